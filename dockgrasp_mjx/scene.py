@@ -1,0 +1,203 @@
+"""Loading the MJCF scenes and placing them in one task frame (DESIGN §2).
+
+`load_scene(name)` returns the compiled C model with:
+  - the arm at its home pose (grasp centre above the cube region, pointing down, fingers open),
+  - in the dock scene, the hull at its calm-water equilibrium (draft and trim from hydro.py),
+  - in the static scene, the fixed arm base at exactly the dock scene's calm-water base pose,
+and the name -> index lookups every other module needs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import pathlib
+
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+
+from dockgrasp_mjx import hydro, kinematics
+
+ASSETS = pathlib.Path(__file__).resolve().parents[1] / "assets" / "mjcf"
+SCENE_FILES = {"static": "scene_static.xml", "dock": "scene_dock.xml"}
+
+# Home grasp-centre position in the task frame (m) and yaw (rad): 0.25 m above a cube in the
+# middle of the reset region.
+HOME_GRASP_TASK = (0.85, 0.0, -0.30)
+HOME_YAW = 0.0
+
+
+@dataclasses.dataclass(frozen=True)
+class Scene:
+  """A compiled scene and its lookups.
+
+  Attributes:
+    name: "static" or "dock".
+    m: the C MuJoCo model (its qpos0 holds the hull at calm equilibrium and the cube centred).
+    chain: arm kinematic constants.
+    task_pos: (3,) task-frame origin in the world (the calm-water arm base position), m.
+    task_rot: (3, 3) task-frame axes in the world (gravity-aligned; x outboard).
+    support_z_task: height of the support surface (dock top / plane) in the task frame, m.
+    home_q: (6,) arm joint angles of the home pose, rad.
+    home_qpos: (nq,) qpos of the home state (arm home, fingers open, hull calm, cube centred).
+    equilibrium: (z m, roll rad, pitch rad) of the hull origin in calm water (dock scene; the
+      values the static scene copies).
+    hull_body: body id of the hull (-1 in the static scene).
+    hull_qpos: qpos address of the hull free joint (-1 in the static scene).
+    hull_dof: dof address of the hull free joint (-1 in the static scene).
+    cube_body, cube_qpos, cube_dof: the cube's body id and free-joint addresses.
+    arm_base_body: body id of the arm base.
+    arm_qpos, arm_dof: (6,) addresses of the arm joints.
+    finger_qpos: (2,) qpos addresses of the finger joints.
+    arm_act, finger_act: actuator ids.
+    grasp_site: site id of the grasp centre.
+    geom: name -> geom id for the contact geoms.
+    floating_mass: mass of hull + arm + gripper, kg.
+  """
+
+  name: str
+  m: mujoco.MjModel
+  chain: kinematics.ArmChain
+  task_pos: np.ndarray
+  task_rot: np.ndarray
+  support_z_task: float
+  home_q: np.ndarray
+  home_qpos: np.ndarray
+  equilibrium: tuple[float, float, float]
+  hull_body: int
+  hull_qpos: int
+  hull_dof: int
+  cube_body: int
+  cube_qpos: int
+  cube_dof: int
+  arm_base_body: int
+  arm_qpos: np.ndarray
+  arm_dof: np.ndarray
+  finger_qpos: np.ndarray
+  arm_act: np.ndarray
+  finger_act: np.ndarray
+  grasp_site: int
+  geom: dict
+  floating_mass: float
+
+  @property
+  def floating(self) -> bool:
+    return self.hull_body >= 0
+
+
+def _home_q(chain: kinematics.ArmChain) -> np.ndarray:
+  q0 = jnp.array([0.0, 0.3, 0.0, 0.0, 0.3, 0.0])
+  q = kinematics.solve_ik(chain, q0, jnp.array(HOME_GRASP_TASK),
+                          kinematics.top_grasp_rotation(jnp.float32(HOME_YAW)), iterations=60)
+  p, _ = kinematics.forward(chain, q)
+  if np.linalg.norm(np.asarray(p) - np.array(HOME_GRASP_TASK)) > 1e-3:
+    raise RuntimeError(f"home pose unreachable: IK reached {p}")
+  return np.asarray(q, dtype=np.float64)
+
+
+def _set_arm(m: mujoco.MjModel, qpos: np.ndarray, q: np.ndarray) -> None:
+  """Writes the arm joints `q` and open fingers into `qpos`.
+
+  (m.qpos0 of hinges must stay 0: MuJoCo measures hinge angles from qpos0.)
+  """
+  for name, qi in zip(kinematics.ARM_JOINTS, q):
+    qpos[m.joint(name).qposadr[0]] = qi
+  for name in kinematics.FINGER_JOINTS:
+    qpos[m.joint(name).qposadr[0]] = kinematics.FINGER_OPEN_RAD
+
+
+def _dock_equilibrium(home_q: np.ndarray) -> tuple[mujoco.MjModel, tuple[float, float, float]]:
+  m = mujoco.MjModel.from_xml_path(str(ASSETS / SCENE_FILES["dock"]))
+  hull = m.body("hull").id
+  adr = m.joint("hull").qposadr[0]
+  d = mujoco.MjData(m)
+  _set_arm(m, d.qpos, home_q)
+  d.qpos[adr:adr + 7] = [0, 0, 0, 1, 0, 0, 0]
+  mujoco.mj_forward(m, d)
+  mass = float(m.body_subtreemass[hull])
+  com = d.subtree_com[hull].copy()
+  z, roll, pitch = hydro.calm_equilibrium(hydro.HullParams(), mass, com)
+  m.qpos0[adr:adr + 3] = [0.0, 0.0, z]  # free joints: qpos0 is the absolute initial pose
+  m.qpos0[adr + 3:adr + 7] = hydro.euler_rp_to_quat(roll, pitch)
+  return m, (z, roll, pitch)
+
+
+@functools.lru_cache(maxsize=None)
+def _load(name: str) -> Scene:
+  if name not in SCENE_FILES:
+    raise ValueError(f"unknown scene {name!r}; valid: {', '.join(SCENE_FILES)}")
+  chain = kinematics.ArmChain.from_model(mujoco.MjModel.from_xml_path(str(ASSETS / SCENE_FILES["dock"])))
+  home_q = _home_q(chain)
+  mdock, eq = _dock_equilibrium(home_q)
+  ddock = mujoco.MjData(mdock)
+  _set_arm(mdock, ddock.qpos, home_q)
+  mujoco.mj_forward(mdock, ddock)
+  base = mdock.body("arm_base").id
+  base_pos = ddock.xpos[base].copy()
+  base_quat = ddock.xquat[base].copy()
+  hull_yaw = 0.0
+  yaw = hull_yaw + np.pi / 2  # arm_slot_0: arm +x along hull +y
+  task_rot = np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1.0]])
+
+  if name == "dock":
+    m = mdock
+  else:
+    m = mujoco.MjModel.from_xml_path(str(ASSETS / SCENE_FILES["static"]))
+    m.body_pos[m.body("pedestal").id] = base_pos
+    m.body_quat[m.body("arm_slot_0").id] = base_quat
+    m.body_pos[m.body("arm_slot_0").id] = 0.0
+
+  support = m.geom("support").id
+  support_z_task = float(m.geom_pos[support][2] - base_pos[2])
+  # Cube at rest at the centre of the reset region.
+  cube_j = m.joint("cube")
+  cube_task = np.array([HOME_GRASP_TASK[0], 0.0, support_z_task + 0.05])
+  m.qpos0[cube_j.qposadr[0]:cube_j.qposadr[0] + 3] = base_pos + task_rot @ cube_task
+  m.qpos0[cube_j.qposadr[0] + 3:cube_j.qposadr[0] + 7] = [1, 0, 0, 0]
+
+  home_qpos = m.qpos0.copy()
+  _set_arm(m, home_qpos, home_q)
+
+  floating = name == "dock"
+  arm_qpos = np.array([m.joint(j).qposadr[0] for j in kinematics.ARM_JOINTS])
+  return Scene(
+      name=name,
+      m=m,
+      chain=chain,
+      task_pos=base_pos,
+      task_rot=task_rot,
+      support_z_task=support_z_task,
+      home_q=home_q,
+      home_qpos=home_qpos,
+      equilibrium=eq,
+      hull_body=m.body("hull").id if floating else -1,
+      hull_qpos=int(m.joint("hull").qposadr[0]) if floating else -1,
+      hull_dof=int(m.joint("hull").dofadr[0]) if floating else -1,
+      cube_body=m.body("cube").id,
+      cube_qpos=int(cube_j.qposadr[0]),
+      cube_dof=int(cube_j.dofadr[0]),
+      arm_base_body=m.body("arm_base").id,
+      arm_qpos=arm_qpos,
+      arm_dof=np.array([m.joint(j).dofadr[0] for j in kinematics.ARM_JOINTS]),
+      finger_qpos=np.array([m.joint(j).qposadr[0] for j in kinematics.FINGER_JOINTS]),
+      arm_act=np.array([m.actuator(j).id for j in kinematics.ARM_JOINTS]),
+      finger_act=np.array([m.actuator(j).id for j in kinematics.FINGER_JOINTS]),
+      grasp_site=m.site("grasp_center").id,
+      geom={g: m.geom(g).id for g in ("pad_left", "pad_right", "palm", "cube", "support",
+                                      "tip_left", "tip_right")},
+      floating_mass=float(mdock.body_subtreemass[mdock.body("hull").id]),
+  )
+
+
+def load_scene(name: str) -> Scene:
+  """The compiled scene `name` ("static" or "dock"); cached, so treat the model as read-only."""
+  return _load(name)
+
+
+def home_ctrl(s: Scene) -> np.ndarray:
+  """(nu,) actuator targets holding the home pose with open fingers."""
+  ctrl = np.zeros(s.m.nu)
+  ctrl[s.arm_act] = s.home_q
+  ctrl[s.finger_act] = kinematics.FINGER_OPEN_RAD
+  return ctrl
