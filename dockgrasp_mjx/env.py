@@ -1,0 +1,208 @@
+"""DockGraspEnv: the paper's top-grasp task as a pure, batched MJX environment (brax Env API).
+
+Action a in [-1, 1]^5 = (dx, dy, dz, dpsi, g):
+  gripper target = current grasp pose (task frame) + beta * a * step_unit (m for x, y, z; rad for
+  yaw), pointing down; g = -1 closed, +1 open (finger target (g + 1)/2 * 1.047 rad).
+  The target goes through top-grasp IK computed on the hull's current pose, then the joints'
+  velocity limits (x speed_scale) bound how far the servo targets move per control step.
+Observation: the paper's 10 numbers (OBS_FIELDS, task frame) stacked over t, t-1, t-2 -> 30.
+Reward: rewards.py. Success: grasped and lifted >= 20 cm. Time-outs are truncations
+(info["truncation"] = 1 with done = 1); a cube knocked off the support or a non-finite state
+terminates (done = 1, truncation = 0).
+
+Positions and contacts seen by an observation are those of the last physics substep's forward
+pass (5 ms before the end of the control step).
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+from brax.envs import base as brax_base
+from mujoco import mjx
+
+from dockgrasp_mjx import config, kinematics, rewards, sim as sim_lib
+
+# Layout of one observation frame; the stacked observation is [frame_t, frame_t-1, frame_t-2].
+OBS_FIELDS = (
+    ("p_cube", 3),       # cube centre, task frame, m
+    ("p_gripper", 3),    # grasp centre, task frame, m
+    ("distance", 1),     # |p_cube - p_gripper|, m
+    ("g_state", 1),      # finger opening mapped to [-1 closed, +1 open]
+    ("psi_gripper", 1),  # gripper yaw, rad, in [-pi, pi)
+    ("psi_cube", 1),     # cube yaw modulo its pi/2 symmetry, rad, in [-pi/4, pi/4)
+)
+FRAME_SIZE = sum(n for _, n in OBS_FIELDS)
+STACK = 3
+OBS_SIZE = FRAME_SIZE * STACK
+ACTION_SIZE = 5
+
+
+def obs_slices() -> dict[str, slice]:
+  """Field name -> slice into one observation frame."""
+  out, i = {}, 0
+  for name, n in OBS_FIELDS:
+    out[name] = slice(i, i + n)
+    i += n
+  return out
+
+
+def wrap(angle: jax.Array, period: float) -> jax.Array:
+  """Wraps to [-period/2, period/2)."""
+  return (angle + period / 2) % period - period / 2
+
+
+class DockGraspEnv(brax_base.Env):
+  """See the module docstring. `reset(key) -> State`, `step(state, action) -> State`."""
+
+  def __init__(self, cfg: config.EnvConfig = config.EnvConfig()):
+    cfg.validate()
+    self.cfg = cfg
+    self.sim = sim_lib.Sim(cfg.sim)
+    s = self.sim.scene
+    self.scene = s
+    self._task_pos = jnp.asarray(s.task_pos)
+    self._task_rot = jnp.asarray(s.task_rot)
+    self._vmax = jnp.asarray(kinematics.ARM_VELOCITY_LIMITS) * cfg.speed_scale
+    self._finger_vmax = kinematics.FINGER_VELOCITY_LIMIT * cfg.speed_scale
+    self._support_z = s.support_z_task
+    half = cfg.cube_half_size_m
+    # Workspace box of the gripper target in the task frame (m): keeps IK targets reachable and
+    # the pads above the support (pad bottoms are 0.015 m below the grasp centre).
+    self._target_lo = jnp.array([0.45, -0.5, self._support_z + 0.02])
+    self._target_hi = jnp.array([1.05, 0.5, self._support_z + 0.6])
+    self._rest_z = self._support_z + half
+    g = s.geom
+    self._pad_l, self._pad_r, self._cube = g["pad_left"], g["pad_right"], g["cube"]
+
+  # -- brax Env interface ------------------------------------------------------------------------
+  @property
+  def observation_size(self) -> int:
+    return OBS_SIZE
+
+  @property
+  def action_size(self) -> int:
+    return ACTION_SIZE
+
+  @property
+  def backend(self) -> str:
+    return "mjx"
+
+  # -- measurements ------------------------------------------------------------------------------
+  def _to_task(self, p_world: jax.Array) -> jax.Array:
+    return self._task_rot.T @ (p_world - self._task_pos)
+
+  def _touch(self, d: mjx.Data, pad: int) -> jax.Array:
+    c = d._impl.contact  # pylint: disable=protected-access
+    hit = ((c.geom[:, 0] == pad) & (c.geom[:, 1] == self._cube)) | (
+        (c.geom[:, 1] == pad) & (c.geom[:, 0] == self._cube))
+    return jnp.any(hit & (c.dist < self.cfg.reward.touch_margin_m))
+
+  def measure(self, d: mjx.Data) -> dict[str, jax.Array]:
+    """Task-frame quantities of one environment (privileged state)."""
+    s = self.scene
+    p_g = self._to_task(d.site_xpos[s.grasp_site])
+    r_g = self._task_rot.T @ d.site_xmat[s.grasp_site].reshape(3, 3)
+    p_c = self._to_task(d.xpos[s.cube_body])
+    r_c = self._task_rot.T @ d.xmat[s.cube_body].reshape(3, 3)
+    q_f = d.qpos[s.finger_qpos]
+    return {
+        "p_gripper": p_g,
+        "r_gripper": r_g,
+        "psi_gripper": wrap(kinematics.gripper_yaw(r_g), 2 * jnp.pi),
+        "p_cube": p_c,
+        "psi_cube": wrap(jnp.arctan2(r_c[1, 0], r_c[0, 0]), jnp.pi / 2),
+        "distance": jnp.linalg.norm(p_c - p_g),
+        "g_state": 2.0 * jnp.mean(q_f) / kinematics.FINGER_OPEN_RAD - 1.0,
+        "touch_left": self._touch(d, self._pad_l),
+        "touch_right": self._touch(d, self._pad_r),
+        "lift_m": p_c[2] - self._rest_z,
+    }
+
+  def frame(self, meas: dict[str, jax.Array]) -> jax.Array:
+    """One observation frame (FRAME_SIZE,) in the order of OBS_FIELDS."""
+    return jnp.concatenate([jnp.atleast_1d(meas[name]).astype(jnp.float32) for name, _ in OBS_FIELDS])
+
+  # -- reset / step ------------------------------------------------------------------------------
+  def cube_pose(self, key: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """Random cube centre (task frame, m) on the support and yaw (rad) in [-pi, pi)."""
+    kx, ky, kyaw = jax.random.split(key, 3)
+    x = jax.random.uniform(kx, (), minval=self.cfg.cube_region_x[0], maxval=self.cfg.cube_region_x[1])
+    y = jax.random.uniform(ky, (), minval=self.cfg.cube_region_y[0], maxval=self.cfg.cube_region_y[1])
+    yaw = jax.random.uniform(kyaw, (), minval=-jnp.pi, maxval=jnp.pi)
+    return jnp.array([x, y, self._rest_z]), yaw
+
+  def reset(self, rng: jax.Array) -> brax_base.State:
+    k_cube, k_wave = jax.random.split(rng)
+    p_task, yaw = self.cube_pose(k_cube)
+    s = self.scene
+    p_world = self._task_pos + self._task_rot @ p_task
+    yaw_world = yaw + jnp.arctan2(self._task_rot[1, 0], self._task_rot[0, 0])
+    quat = jnp.array([jnp.cos(yaw_world / 2), 0.0, 0.0, jnp.sin(yaw_world / 2)])
+    qpos = jnp.asarray(s.home_qpos, dtype=jnp.float32)
+    qpos = qpos.at[s.cube_qpos:s.cube_qpos + 3].set(p_world)
+    qpos = qpos.at[s.cube_qpos + 3:s.cube_qpos + 7].set(quat)
+    ps = self.sim.reset(k_wave, qpos)
+    meas = self.measure(ps.data)
+    f = self.frame(meas)
+    zero = jnp.zeros(())
+    metrics = {f"reward/{k}": jnp.zeros(()) for k in rewards.TERMS}
+    metrics.update(success=zero, distance=meas["distance"], lift_m=meas["lift_m"], grasped=zero)
+    info = {"steps": jnp.zeros((), jnp.int32), "truncation": zero, "success": zero}
+    return brax_base.State(pipeline_state=ps, obs=jnp.tile(f, STACK), reward=zero, done=zero,
+                           metrics=metrics, info=info)
+
+  def control(self, d: mjx.Data, action: jax.Array) -> jax.Array:
+    """(nu,) servo targets for `action` from the current data (IK on the current base pose)."""
+    cfg, s = self.cfg, self.scene
+    a = jnp.clip(action, -1.0, 1.0)
+    meas = self.measure(d)
+    target = meas["p_gripper"] + cfg.beta * a[:3] * cfg.step_unit_m
+    target = jnp.clip(target, self._target_lo, self._target_hi)
+    yaw = meas["psi_gripper"] + cfg.beta * a[3] * cfg.step_unit_rad
+    r_task = kinematics.top_grasp_rotation(yaw)
+    base_pos = d.xpos[s.arm_base_body]
+    base_rot = d.xmat[s.arm_base_body].reshape(3, 3)
+    p_base = base_rot.T @ (self._task_pos + self._task_rot @ target - base_pos)
+    r_base = base_rot.T @ self._task_rot @ r_task
+    q_prev = d.ctrl[s.arm_act]
+    q_ik = kinematics.solve_ik(s.chain, q_prev, p_base, r_base, iterations=4)
+    q_arm = kinematics.rate_limit(q_ik, q_prev, self._vmax, cfg.ctrl_dt)
+    f_prev = d.ctrl[s.finger_act]
+    f_target = 0.5 * (a[4] + 1.0) * kinematics.FINGER_OPEN_RAD
+    f_new = kinematics.rate_limit(jnp.full(2, f_target), f_prev, self._finger_vmax, cfg.ctrl_dt)
+    return d.ctrl.at[s.arm_act].set(q_arm).at[s.finger_act].set(f_new)
+
+  def step(self, state: brax_base.State, action: jax.Array) -> brax_base.State:
+    cfg = self.cfg
+    ps = state.pipeline_state
+    ctrl = self.control(ps.data, action)
+    ps = self.sim.step(ps, ctrl, cfg.n_substeps)
+    meas = self.measure(ps.data)
+    named = rewards.terms(cfg.reward, meas["distance"], meas["psi_cube"], meas["psi_gripper"],
+                          meas["touch_left"], meas["touch_right"], meas["lift_m"])
+    reward = rewards.total(named)
+    both = rewards.grasped(meas["touch_left"], meas["touch_right"])
+    success = rewards.is_success(cfg.reward, both, meas["lift_m"]).astype(jnp.float32)
+    steps = state.info["steps"] + 1
+    finite = jnp.all(jnp.isfinite(ps.data.qpos)) & jnp.all(jnp.isfinite(ps.data.qvel))
+    fell = meas["p_cube"][2] < self._support_z - 0.2
+    terminal = jnp.logical_or(~finite, fell)
+    timeout = steps >= cfg.horizon
+    done = jnp.logical_or(terminal, timeout).astype(jnp.float32)
+    truncation = jnp.logical_and(timeout, ~terminal).astype(jnp.float32)
+    reward = jnp.where(finite, reward, 0.0)
+    obs = jnp.concatenate([self.frame(meas), state.obs[:FRAME_SIZE * (STACK - 1)]])
+    obs = jnp.where(finite, obs, 0.0)
+    metrics = {f"reward/{k}": v for k, v in named.items()}
+    metrics.update(success=success, distance=meas["distance"], lift_m=meas["lift_m"],
+                   grasped=both.astype(jnp.float32))
+    info = dict(state.info, steps=steps, truncation=truncation, success=success)
+    return state.replace(pipeline_state=ps, obs=obs, reward=reward, done=done, metrics=metrics,
+                         info=info)
+
+
+def make_batched(env: DockGraspEnv):
+  """jit(vmap) reset and step for a batch: reset(keys (B, 2)), step(states, actions (B, 5))."""
+  return jax.jit(jax.vmap(env.reset)), jax.jit(jax.vmap(env.step))
+

@@ -1,0 +1,149 @@
+"""Batched evaluation episodes over sea states: success with Wilson intervals, time to grasp, lift.
+
+A policy is a function `policy(env, state) -> action (5,)` for one environment (the scripted
+controller, or a trained actor wrapped to read `state.obs`). Episodes run for a fixed number of
+control steps without resets; success is read at the last step (DESIGN §4).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Callable
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from dockgrasp_mjx import config
+from dockgrasp_mjx.env import DockGraspEnv
+
+# The paper's success rates (15 trials each) at WMO sea states 0 / 1 / 2.
+PAPER_SUCCESS = {0: 0.933, 1: 0.87, 2: 0.80}
+
+Policy = Callable[[DockGraspEnv, object], jax.Array]
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+  """Wilson score interval of a binomial proportion (default 95%)."""
+  if n <= 0:
+    raise ValueError("wilson_interval needs n >= 1 trials")
+  p = successes / n
+  denom = 1 + z * z / n
+  centre = (p + z * z / (2 * n)) / denom
+  half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+  return max(0.0, centre - half), min(1.0, centre + half)
+
+
+@dataclasses.dataclass(frozen=True)
+class Episodes:
+  """Per-episode results of one condition.
+
+  Attributes:
+    success: (N,) bool, grasped and lifted >= 20 cm at the last step.
+    time_to_grasp_s: (N,) first time the cube is held and lifted >= 1 cm (nan if never), s.
+    time_to_success_s: (N,) first time the success condition holds (nan if never), s.
+    final_lift_m: (N,) cube lift above its rest height at the last step, m.
+    distance: (N, T) gripper-cube distance per control step, m.
+    dt: control period, s.
+  """
+
+  success: np.ndarray
+  time_to_grasp_s: np.ndarray
+  time_to_success_s: np.ndarray
+  final_lift_m: np.ndarray
+  distance: np.ndarray
+  dt: float
+
+
+def _first_time(flags: np.ndarray, dt: float) -> np.ndarray:
+  hit = flags.any(axis=1)
+  idx = flags.argmax(axis=1).astype(np.float64)
+  return np.where(hit, (idx + 1) * dt, np.nan)
+
+
+def run_episodes(env: DockGraspEnv, policy: Policy, episodes: int, n_steps: int, key: jax.Array,
+                 batch: int | None = None, progress=None) -> Episodes:
+  """Runs `episodes` episodes of `n_steps` control steps in batches of `batch` environments."""
+  if episodes <= 0:
+    raise ValueError(f"episodes must be >= 1, got {episodes}")
+  if n_steps <= 0:
+    raise ValueError(f"the episode needs >= 1 control step, got {n_steps}")
+  batch = episodes if batch is None else min(batch, episodes)
+  lift_min = env.cfg.reward.lift_min_m
+
+  def one(k):
+    state = env.reset(k)
+
+    def body(state, _):
+      state = env.step(state, policy(env, state))
+      m = state.metrics
+      return state, (m["success"], m["grasped"] * (m["lift_m"] >= lift_min), m["lift_m"],
+                     m["distance"])
+
+    _, out = jax.lax.scan(body, state, None, length=n_steps)
+    return out
+
+  run = jax.jit(jax.vmap(one))
+  keys = jax.random.split(key, episodes)
+  outs = []
+  for start in range(0, episodes, batch):
+    k = keys[start:start + batch]
+    if k.shape[0] < batch:  # pad the last batch to keep one compiled shape
+      k = jnp.concatenate([k, keys[:batch - k.shape[0]]])
+    o = jax.device_get(run(k))
+    outs.append([np.asarray(a)[:min(batch, episodes - start)] for a in o])
+    if progress is not None:
+      progress(min(batch, episodes - start))
+  succ, grasp, lift, dist = [np.concatenate([o[i] for o in outs]) for i in range(4)]
+  dt = env.cfg.ctrl_dt
+  return Episodes(success=succ[:, -1] > 0.5, time_to_grasp_s=_first_time(grasp > 0.5, dt),
+                  time_to_success_s=_first_time(succ > 0.5, dt), final_lift_m=lift[:, -1],
+                  distance=dist, dt=dt)
+
+
+def summarize(ep: Episodes) -> dict:
+  """Success rate with its 95% Wilson interval, time-to-grasp median/IQR, final lift."""
+  n = int(ep.success.size)
+  k = int(ep.success.sum())
+  lo, hi = wilson_interval(k, n)
+  t = ep.time_to_grasp_s[np.isfinite(ep.time_to_grasp_s)]
+  q = np.percentile(t, [25, 50, 75]) if t.size else [math.nan] * 3
+  return {
+      "episodes": n,
+      "successes": k,
+      "success_rate": k / n,
+      "success_ci95": [lo, hi],
+      "time_to_grasp_median_s": float(q[1]),
+      "time_to_grasp_iqr_s": [float(q[0]), float(q[2])],
+      "grasped_fraction": float(t.size / n),
+      "final_lift_median_m": float(np.median(ep.final_lift_m)),
+  }
+
+
+def sea_state_env(base: config.EnvConfig, sea_state: int, wave_model: str, seconds: float,
+                  scene: str = "dock") -> config.EnvConfig:
+  """The base task config moved to `scene` at the given sea state with a horizon of `seconds`."""
+  horizon = int(round(seconds / base.ctrl_dt))
+  if horizon <= 0:
+    raise ValueError(f"seconds must be > 0, got {seconds}")
+  waves_cfg = dataclasses.replace(base.sim.waves, model=wave_model, sea_state=sea_state)
+  sim_cfg = dataclasses.replace(base.sim, scene=scene, waves=waves_cfg)
+  cfg = dataclasses.replace(base, sim=sim_cfg, horizon=horizon)
+  cfg.validate()
+  return cfg
+
+
+def format_table(rows: list[dict], label: str = "scripted") -> str:
+  lines = [f"| sea state | {label} success [95% CI] | time to grasp median [IQR] (s) "
+           "| final lift median (m) | paper (15 trials) |", "|---|---|---|---|---|"]
+  for r in rows:
+    lo, hi = r["success_ci95"]
+    iq = r["time_to_grasp_iqr_s"]
+    paper = PAPER_SUCCESS.get(r["sea_state"]) if r.get("scene", "dock") == "dock" else None
+    lines.append(
+        f"| {r.get('scene', 'dock')} {r.get('wave_model', '')} {r['sea_state']} "
+        f"| {r['success_rate']:.3f} [{lo:.3f}, {hi:.3f}] (n={r['episodes']}) "
+        f"| {r['time_to_grasp_median_s']:.1f} [{iq[0]:.1f}, {iq[1]:.1f}] "
+        f"| {r['final_lift_median_m']:.3f} | {'' if paper is None else f'{paper:.3f}'} |")
+  return "\n".join(lines)

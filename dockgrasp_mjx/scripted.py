@@ -1,0 +1,102 @@
+"""A privileged, non-learning top-grasp controller emitting the env's 5-D actions.
+
+Stateless: the phase is read from the current state (task frame, true cube pose), so it re-plans
+every control step and follows a moving base:
+  align    hover `hover_m` above the cube, turn the gripper to the cube's yaw (mod pi/2), open to
+           `open_rad`;
+  descend  once aligned, go down to the cube's centre height;
+  close    once low and still aligned, close (g = -1);
+  lift     once both pads touch and the finger targets have closed below `squeeze_rad`, go up.
+Actions are proportional to the remaining error, saturated at |a| = 1.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+
+from dockgrasp_mjx import kinematics
+from dockgrasp_mjx.env import DockGraspEnv, wrap
+
+
+@dataclasses.dataclass(frozen=True)
+class ScriptedConfig:
+  """Thresholds of the scripted controller."""
+
+  hover_m: float = 0.10
+  """hover height of the grasp centre above the cube centre while aligning, m"""
+  align_xy_m: float = 0.008
+  """horizontal alignment needed before descending, m"""
+  align_yaw_rad: float = 0.06
+  """yaw alignment needed before descending, rad"""
+  low_m: float = 0.012
+  """the gripper is low enough to close when within this of the cube centre height, m"""
+  keep_xy_m: float = 0.025
+  """alignment kept while closing (looser: the closing pads may nudge the cube), m"""
+  open_rad: float = 0.5
+  """finger opening while approaching, rad (pad separation ~0.15 m for a 0.10 m cube)"""
+  squeeze_rad: float = 0.12
+  """a touched cube counts as gripped once the finger servo targets are below this, rad"""
+  lift_m: float = 0.38
+  """lift target above the cube's rest height, m (margin over 0.20 m for the hull's heave)"""
+
+
+def action(env: DockGraspEnv, state, cfg: ScriptedConfig = ScriptedConfig()) -> jax.Array:
+  """(5,) action for one environment's brax State."""
+  ecfg = env.cfg
+  m = env.measure(state.pipeline_state.data)
+  p_g, p_c = m["p_gripper"], m["p_cube"]
+  err = p_c - p_g
+  horiz = jnp.linalg.norm(err[:2])
+  yaw_err = wrap(m["psi_cube"] - m["psi_gripper"], jnp.pi / 2)
+  both = jnp.logical_and(m["touch_left"], m["touch_right"])
+  d = state.pipeline_state.data
+  squeezed = jnp.max(d.ctrl[env.scene.finger_act]) < cfg.squeeze_rad
+  gripped = both & squeezed
+  aligned = (horiz < cfg.align_xy_m) & (jnp.abs(yaw_err) < cfg.align_yaw_rad)
+  low = p_g[2] < p_c[2] + cfg.low_m
+  closing = low & (horiz < cfg.keep_xy_m) & (m["g_state"] < 0.9)
+
+  g_open = 2.0 * cfg.open_rad / kinematics.FINGER_OPEN_RAD - 1.0
+  rest_z = env.scene.support_z_task + ecfg.cube_half_size_m
+  z_target = jnp.where(gripped, rest_z + cfg.lift_m,
+                       jnp.where(aligned | closing, p_c[2], p_c[2] + cfg.hover_m))
+  xy_target = p_c[:2]
+  g = jnp.where(gripped | closing, -1.0, g_open)
+  dpos = jnp.concatenate([xy_target - p_g[:2], (z_target - p_g[2])[None]])
+  # While the gripper is below hover height and not aligned, rise before moving sideways.
+  too_low = (~aligned) & (~closing) & (~gripped) & (p_g[2] < p_c[2] + 0.5 * cfg.hover_m)
+  dpos = jnp.where(too_low, jnp.array([0.0, 0.0, 1.0]) * (p_c[2] + cfg.hover_m - p_g[2]), dpos)
+  a_pos = jnp.clip(dpos / (ecfg.beta * ecfg.step_unit_m), -1.0, 1.0)
+  a_yaw = jnp.clip(yaw_err / (ecfg.beta * ecfg.step_unit_rad), -1.0, 1.0)
+  a_yaw = jnp.where(gripped | closing, 0.0, a_yaw)
+  return jnp.concatenate([a_pos, a_yaw[None], g[None]])
+
+
+def policy(cfg: ScriptedConfig = ScriptedConfig()):
+  """The controller as an evaluation policy `(env, state) -> action`."""
+  return lambda env, state: action(env, state, cfg)
+
+
+def rollout(env: DockGraspEnv, keys: jax.Array, n_steps: int,
+            cfg: ScriptedConfig = ScriptedConfig(), record=None):
+  """Runs the scripted controller on a batch for n_steps; returns (final states, per-step record).
+
+  `record(env, state) -> pytree` picks what to keep per step (default: metrics).
+  Episodes are not reset on done: the evaluation horizon is n_steps.
+  """
+  if record is None:
+    record = lambda e, s: s.metrics
+
+  def one(key):
+    state = env.reset(key)
+
+    def body(state, _):
+      state = env.step(state, action(env, state, cfg))
+      return state, record(env, state)
+
+    return jax.lax.scan(body, state, None, length=n_steps)
+
+  return jax.vmap(one)(keys)

@@ -1,0 +1,166 @@
+"""Evaluation CLI.
+
+  python eval.py motion --sea-states 0 1 2 --wave-model mbzirc --seconds 60 --json motion.json
+  python eval.py scripted --sea-states 0 1 2 --episodes 1000 --json scripted.json
+  python eval.py scripted --video scripted.mp4
+"""
+
+from __future__ import annotations
+
+import os
+
+# MJX on XLA:CPU is ~100x faster without the fusion emitters (DESIGN §7); harmless on GPU.
+os.environ.setdefault("XLA_FLAGS", "--xla_cpu_use_fusion_emitters=false")
+os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering for --video
+
+import dataclasses  # noqa: E402
+import json  # noqa: E402
+import pathlib  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from typing import Optional  # noqa: E402
+
+import tyro  # noqa: E402
+
+
+def write_json(path: pathlib.Path, obj) -> None:
+  """Writes JSON atomically (temporary file + rename)."""
+  path = pathlib.Path(path)
+  path.parent.mkdir(parents=True, exist_ok=True)
+  tmp = path.with_suffix(path.suffix + ".tmp")
+  tmp.write_text(json.dumps(obj, indent=2) + "\n")
+  tmp.replace(path)
+
+
+@dataclasses.dataclass(frozen=True)
+class Motion:
+  """Hold the arm at home on the floating USV and report wave, hull and arm-base motion."""
+
+  sea_states: tuple[int, ...] = (0, 1, 2)
+  """WMO sea-state codes"""
+  wave_model: str = "mbzirc"
+  """mbzirc | regular | spectral"""
+  seconds: float = 60.0
+  """simulated seconds per environment (statistics after the first 10 s of ramp-in)"""
+  envs: int = 4
+  """parallel environments per sea state (random wave phase each); statistics are averaged"""
+  seed: int = 0
+  json: Optional[pathlib.Path] = None
+  """write the rows as JSON here"""
+
+
+def run_motion(args: Motion) -> int:
+  from tqdm import tqdm
+
+  from dockgrasp_mjx import motion
+
+  bar = tqdm(total=len(args.sea_states), desc="sea states", unit="ss")
+  t0 = time.time()
+  try:
+    rows = motion.report(args.sea_states, args.wave_model, args.seconds, args.envs, args.seed,
+                         progress=lambda r: bar.update(1))
+  except ValueError as e:
+    bar.close()
+    print(f"error: {e}", file=sys.stderr)
+    return 2
+  bar.close()
+  print(motion.format_table(rows))
+  print(f"({args.envs} envs x {args.seconds:.0f} s per sea state, {time.time() - t0:.1f} s wall)")
+  if args.json is not None:
+    write_json(args.json, {"rows": rows, "keys": list(motion.KEYS)})
+    print(f"wrote {args.json}")
+  return 0
+
+
+@dataclasses.dataclass(frozen=True)
+class Scripted:
+  """Evaluate the privileged scripted controller: static scene (training horizon) and the dock."""
+
+  sea_states: tuple[int, ...] = (0, 1, 2)
+  """WMO sea-state codes of the dock scene"""
+  wave_model: str = "mbzirc"
+  """mbzirc | regular | spectral"""
+  episodes: Optional[int] = None
+  """episodes per condition (default 1000; 0 with --video = only the video)"""
+  seconds: float = 30.0
+  """simulated seconds per dock episode"""
+  static: bool = True
+  """also run the static scene with the training horizon (100 control steps)"""
+  batch: int = 1000
+  """environments stepped in parallel"""
+  speed_scale: float = 2.0
+  """joint speed limits x this (1 = the real Oberon7)"""
+  seed: int = 0
+  json: Optional[pathlib.Path] = None
+  """write the rows as JSON here"""
+  video: Optional[pathlib.Path] = None
+  """render one dock episode per sea state to this .mp4 or .gif"""
+
+
+def run_scripted(args: Scripted) -> int:
+  import jax
+  from tqdm import tqdm
+
+  from dockgrasp_mjx import config, evaluation, scripted, waves
+  from dockgrasp_mjx.env import DockGraspEnv
+
+  episodes = args.episodes if args.episodes is not None else (0 if args.video else 1000)
+  try:
+    for ss in args.sea_states:
+      waves.validate(args.wave_model, ss)
+    if episodes < 0 or (episodes == 0 and args.video is None):
+      raise ValueError(f"--episodes must be >= 1, got {episodes}")
+    if args.video is not None and args.video.suffix.lower() not in (".mp4", ".gif"):
+      raise ValueError(f"--video must end in .mp4 or .gif, got {args.video.name}")
+  except ValueError as e:
+    print(f"error: {e}", file=sys.stderr)
+    return 2
+  base = config.EnvConfig(speed_scale=args.speed_scale)
+  conditions = []
+  if args.static:
+    conditions.append(("static", 0, base.horizon * base.ctrl_dt))
+  conditions += [("dock", ss, args.seconds) for ss in args.sea_states]
+  rows = []
+  key = jax.random.PRNGKey(args.seed)
+  if episodes > 0:
+    bar = tqdm(total=episodes * len(conditions), desc="scripted episodes", unit="ep")
+    t0 = time.time()
+    for scene, ss, seconds in conditions:
+      cfg = evaluation.sea_state_env(base, ss, args.wave_model, seconds, scene=scene)
+      env = DockGraspEnv(cfg)
+      key, sub = jax.random.split(key)
+      t1 = time.time()
+      ep = evaluation.run_episodes(env, scripted.policy(), episodes, cfg.horizon, sub,
+                                   batch=args.batch, progress=bar.update)
+      row = {"scene": scene, "sea_state": ss, "wave_model": args.wave_model if scene == "dock" else "none",
+             "seconds": seconds, "speed_scale": args.speed_scale, "wall_s": time.time() - t1}
+      row.update(evaluation.summarize(ep))
+      rows.append(row)
+    bar.close()
+    print(evaluation.format_table(rows))
+    print(f"({time.time() - t0:.1f} s wall on {jax.devices()[0].platform})")
+    if args.json is not None:
+      write_json(args.json, {"rows": rows, "device": str(jax.devices()[0])})
+      print(f"wrote {args.json}")
+  if args.video is not None:
+    from dockgrasp_mjx import rendering
+    cfgs = [(f"scripted, {args.wave_model} sea state {ss}",
+             evaluation.sea_state_env(base, ss, args.wave_model, args.seconds))
+            for ss in args.sea_states]
+    path = rendering.policy_video(cfgs, scripted.policy(), args.video, seed=args.seed)
+    print(f"wrote {path}")
+  return 0
+
+
+def main() -> int:
+  cmd = tyro.extras.subcommand_cli_from_dict({"motion": Motion, "scripted": Scripted},
+                                             prog="eval.py")
+  if isinstance(cmd, Motion):
+    return run_motion(cmd)
+  if isinstance(cmd, Scripted):
+    return run_scripted(cmd)
+  raise AssertionError(cmd)
+
+
+if __name__ == "__main__":
+  sys.exit(main())
