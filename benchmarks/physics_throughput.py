@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures
+import copy
 import math
 import os
 import sys
@@ -200,6 +201,8 @@ class JaxHullForcing:
   def __init__(self, sim: sim_lib.Sim):
     self.cpu = jax.devices("cpu")[0]
     hb = sim.scene.hull_body
+    sim = copy.copy(sim)  # host constants, so the CPU computation closes over no accelerator array
+    sim.hull = jax.tree.map(np.asarray, sim.hull)
 
     def one(qpos, qvel, xipos, t, wave):
       d = types.SimpleNamespace(qpos=qpos, qvel=qvel, xipos=xipos, time=t)
@@ -375,7 +378,16 @@ def bench_c(sim: sim_lib.Sim, n: int, args) -> dict:
 
 def check_same_work(sim: sim_lib.Sim, n_sub: int, seed: int) -> dict:
   """Steps env 0 with MJX (one substep per call) and with C MuJoCo + numpy forcing from the same
-  state and waves; asserts the trajectories and the forcing agree. Returns the errors."""
+  state and waves; asserts the trajectories and the forcing agree. Returns the errors.
+
+  The MJX side runs at "highest" matmul precision: on GPUs JAX's default float32 matmuls use TF32
+  (the timed runs keep the default); on the CPU this changes nothing.
+  """
+  with jax.default_matmul_precision("highest"):
+    return _check_same_work(sim, n_sub, seed)
+
+
+def _check_same_work(sim: sim_lib.Sim, n_sub: int, seed: int) -> dict:
   state = jax.tree.map(lambda a: a[0], reset_batch(sim, 1, seed))
   ctrl = jnp.asarray(scene_lib.home_ctrl(sim.scene), dtype=state.data.ctrl.dtype)
   one = jax.jit(lambda s, c: sim.step(s, c, 1))
@@ -397,7 +409,7 @@ def check_same_work(sim: sim_lib.Sim, n_sub: int, seed: int) -> dict:
     qpos_err, qvel_err = max(qpos_err, float(dq)), max(qvel_err, float(dv))
     qpos_scale = max(qpos_scale, float(np.abs(d.qpos - sim.scene.home_qpos).max()))
   batch.close()
-  res = dict(substeps=n_sub, max_qpos_err=qpos_err, max_qvel_err=qvel_err,
+  res = dict(substeps=n_sub, matmul_precision="highest", max_qpos_err=qpos_err, max_qvel_err=qvel_err,
              max_qpos_motion=qpos_scale, max_force_rel_err=force_rel_err)
   assert force_rel_err < 1e-4, f"numpy hull forcing differs from Sim.hull_xfrc: {res}"
   assert qpos_err < 1e-3 and qvel_err < 2e-2, f"MJX and C MuJoCo trajectories of env 0 diverge: {res}"
@@ -425,9 +437,10 @@ def main(args) -> int:
   print(f"device: {dev['platform']} / {dev['device_kind']} (x{dev['device_count']});  host CPU: "
         f"{dev['cpu_model']}, {dev['cpu_count']} cores, load average {dev['loadavg_1min']}")
   print("versions: " + ", ".join(f"{k} {v}" for k, v in vers.items()))
+  where = "" if dev["platform"] == "cpu" else f"; irrelevant to MJX on {dev['platform']}"
   print(f"scene {args.scene}, waves {args.wave_model} sea state {args.sea_state}, sim_dt "
         f"{sim.m.opt.timestep} s, {args.substeps} substeps per control step;  XLA_FLAGS="
-        f"{xla_flags!r} (XLA:CPU fusion emitters {fusion}{'' if dev['platform'] == 'cpu' else ', irrelevant on ' + dev['platform']})")
+        f"{xla_flags!r} (XLA:CPU fusion emitters {fusion}{where})")
   sys.stdout.flush()
 
   check = None
@@ -443,6 +456,7 @@ def main(args) -> int:
   conf = dict(scene=args.scene, wave_model=args.wave_model, sea_state=args.sea_state,
               substeps=args.substeps, sim_dt=float(sim.m.opt.timestep), xla_flags=xla_flags,
               xla_cpu_fusion_emitters=fusion.split()[0], x64=bool(jax.config.jax_enable_x64),
+              matmul_precision=jax.config.jax_default_matmul_precision or "default",
               seed=args.seed, nq=int(sim.m.nq), nv=int(sim.m.nv))
   rows = []
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Literal
+from typing import Literal, Optional
 
 from dockgrasp_mjx import waves
 
@@ -173,4 +173,123 @@ def env_preset(name: str) -> EnvConfig:
   }
   if name not in presets:
     raise ValueError(f"unknown env preset {name!r}; valid: {', '.join(presets)}")
+  return presets[name]()
+
+
+@dataclasses.dataclass(frozen=True)
+class SACConfig:
+  """Soft Actor-Critic hyperparameters (paper preset: gamma 0.98, lr 1e-4, initial alpha 0.5)."""
+
+  actor_hidden: tuple[int, ...] = (256, 256, 256)
+  """actor hidden layer sizes (the paper: 3 x 256; its '28 hidden layers' read as a typo)"""
+  critic_hidden: tuple[int, ...] = (256, 256, 256)
+  """critic hidden layer sizes (twin critics)"""
+  gamma: float = 0.98
+  """discount factor"""
+  learning_rate: float = 1e-4
+  """Adam learning rate of actor, critics and temperature"""
+  init_alpha: float = 0.5
+  """initial entropy temperature (tuned automatically)"""
+  target_entropy: Optional[float] = None
+  """target policy entropy; None = -|A| = -5"""
+  tau: float = 0.005
+  """Polyak factor of the target critics"""
+  batch_size: int = 256
+  """global minibatch size of one gradient step"""
+  reward_scale: float = 1.0
+  """multiplies rewards in the critic target"""
+  normalize_obs: bool = True
+  """running mean/std normalisation of observations"""
+
+  def validate(self) -> None:
+    if not 0 < self.gamma < 1:
+      raise ValueError(f"gamma must be in (0, 1), got {self.gamma}; the paper uses 0.98")
+    if self.learning_rate <= 0 or self.init_alpha <= 0:
+      raise ValueError("learning_rate and init_alpha must be > 0")
+    if not 0 < self.tau <= 1:
+      raise ValueError(f"tau must be in (0, 1], got {self.tau}")
+    if self.batch_size <= 0:
+      raise ValueError(f"batch_size must be >= 1, got {self.batch_size}")
+    if not self.actor_hidden or not self.critic_hidden or min(self.actor_hidden + self.critic_hidden) <= 0:
+      raise ValueError("actor_hidden and critic_hidden need at least one layer, all sizes >= 1")
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainConfig:
+  """A training run: task, SAC, parallelism and budget."""
+
+  env: EnvConfig = EnvConfig()
+  sac: SACConfig = SACConfig()
+  num_envs: int = 4096
+  """parallel environments (global, over all devices)"""
+  num_groups: Optional[int] = None
+  """env/replay shards; None = the number of local devices. Results depend on it, not on devices"""
+  replay_size: int = 1_000_000
+  """replay capacity in transitions (global)"""
+  updates_per_step: int = 16
+  """gradient steps per batched environment step"""
+  warmup_steps: int = 10
+  """batched env steps of uniform random actions before learning starts"""
+  max_env_steps: int = 20_000_000
+  """stop after this many environment steps (all envs)"""
+  target_success: float = 0.93
+  """stop once the deterministic evaluation success reaches this (> 1 disables)"""
+  eval_envs: int = 1024
+  """fresh episodes of each periodic evaluation"""
+  eval_every: int = 1
+  """evaluate every this many epochs (one epoch = one episode of every env)"""
+  checkpoint_every: int = 5
+  """save the full training state every this many epochs"""
+  save_replay: bool = True
+  """include the replay buffer in checkpoints (exact resume)"""
+  final_eval_episodes: int = 1000
+  """episodes per sea state of the evaluation at the end (0 = skip)"""
+  final_eval_seconds: float = 30.0
+  """simulated seconds of each final-evaluation episode"""
+  final_eval_sea_states: tuple[int, ...] = (0, 1, 2)
+  """sea states (mbzirc waves) of the final evaluation"""
+  seed: int = 0
+
+  @property
+  def epoch_env_steps(self) -> int:
+    return self.num_envs * self.env.horizon
+
+  def validate(self, n_devices: int = 1) -> None:
+    self.env.validate()
+    self.sac.validate()
+    g = self.num_groups or n_devices
+    if self.num_envs <= 0 or self.num_envs % g:
+      raise ValueError(f"num_envs ({self.num_envs}) must be a positive multiple of num_groups ({g})")
+    if g % n_devices:
+      raise ValueError(f"num_groups ({g}) must be a multiple of the {n_devices} devices")
+    if self.sac.batch_size % g:
+      raise ValueError(f"batch_size ({self.sac.batch_size}) must be a multiple of num_groups ({g})")
+    if self.replay_size % g or self.replay_size < self.num_envs:
+      raise ValueError(f"replay_size ({self.replay_size}) must be a multiple of num_groups ({g}) "
+                       f"and hold at least one batched step ({self.num_envs})")
+    if self.updates_per_step < 0 or self.warmup_steps < 0:
+      raise ValueError("updates_per_step and warmup_steps must be >= 0")
+    if self.eval_envs <= 0 or self.eval_every <= 0 or self.checkpoint_every <= 0:
+      raise ValueError("eval_envs, eval_every and checkpoint_every must be >= 1")
+
+
+def train_preset(name: str) -> TrainConfig:
+  """paper (the paper's SAC), fast (wall clock on one GPU), cpu (2-core CPU, minutes), smoke (seconds)."""
+  presets = {
+      "paper": lambda: TrainConfig(),
+      "fast": lambda: TrainConfig(
+          sac=SACConfig(learning_rate=3e-4, batch_size=1024), num_envs=4096,
+          updates_per_step=32, replay_size=2_000_000),
+      "cpu": lambda: TrainConfig(
+          sac=SACConfig(learning_rate=3e-4, batch_size=256), num_envs=64, replay_size=200_000,
+          updates_per_step=8, eval_envs=64, max_env_steps=300_000, checkpoint_every=10,
+          final_eval_episodes=64),
+      "smoke": lambda: TrainConfig(
+          env=EnvConfig(horizon=10), sac=SACConfig(actor_hidden=(32, 32), critic_hidden=(32, 32),
+                                                   batch_size=32),
+          num_envs=8, replay_size=2_000, updates_per_step=2, warmup_steps=2, eval_envs=8,
+          max_env_steps=240, checkpoint_every=1, final_eval_episodes=8, final_eval_seconds=1.0),
+  }
+  if name not in presets:
+    raise ValueError(f"unknown preset {name!r}; valid: {', '.join(presets)}")
   return presets[name]()

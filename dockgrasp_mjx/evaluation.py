@@ -1,7 +1,8 @@
 """Batched evaluation episodes over sea states: success with Wilson intervals, time to grasp, lift.
 
-A policy is a function `policy(env, state) -> action (5,)` for one environment (the scripted
-controller, or a trained actor wrapped to read `state.obs`). Episodes run for a fixed number of
+A policy is a function `policy(params, env, state) -> action (5,)` for one environment (the
+scripted controller ignores params; a trained actor reads `state.obs`). Params are a jit argument,
+so one compiled rollout serves every evaluation of a training run. Episodes run for a fixed number of
 control steps without resets; success is read at the last step (DESIGN §4).
 """
 
@@ -21,7 +22,7 @@ from dockgrasp_mjx.env import DockGraspEnv
 # The paper's success rates (15 trials each) at WMO sea states 0 / 1 / 2.
 PAPER_SUCCESS = {0: 0.933, 1: 0.87, 2: 0.80}
 
-Policy = Callable[[DockGraspEnv, object], jax.Array]
+Policy = Callable[[object, DockGraspEnv, object], jax.Array]
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
@@ -62,21 +63,17 @@ def _first_time(flags: np.ndarray, dt: float) -> np.ndarray:
   return np.where(hit, (idx + 1) * dt, np.nan)
 
 
-def run_episodes(env: DockGraspEnv, policy: Policy, episodes: int, n_steps: int, key: jax.Array,
-                 batch: int | None = None, progress=None) -> Episodes:
-  """Runs `episodes` episodes of `n_steps` control steps in batches of `batch` environments."""
-  if episodes <= 0:
-    raise ValueError(f"episodes must be >= 1, got {episodes}")
+def make_rollout(env: DockGraspEnv, policy: Policy, n_steps: int):
+  """jit(fn(params, keys (B, 2))) -> per-step (success, held-and-lifted, lift_m, distance), (B, T)."""
   if n_steps <= 0:
     raise ValueError(f"the episode needs >= 1 control step, got {n_steps}")
-  batch = episodes if batch is None else min(batch, episodes)
   lift_min = env.cfg.reward.lift_min_m
 
-  def one(k):
+  def one(params, k):
     state = env.reset(k)
 
     def body(state, _):
-      state = env.step(state, policy(env, state))
+      state = env.step(state, policy(params, env, state))
       m = state.metrics
       return state, (m["success"], m["grasped"] * (m["lift_m"] >= lift_min), m["lift_m"],
                      m["distance"])
@@ -84,7 +81,17 @@ def run_episodes(env: DockGraspEnv, policy: Policy, episodes: int, n_steps: int,
     _, out = jax.lax.scan(body, state, None, length=n_steps)
     return out
 
-  run = jax.jit(jax.vmap(one))
+  return jax.jit(jax.vmap(one, in_axes=(None, 0)))
+
+
+def run_episodes(env: DockGraspEnv, policy: Policy, episodes: int, n_steps: int, key: jax.Array,
+                 batch: int | None = None, progress=None, params=None) -> Episodes:
+  """Runs `episodes` episodes of `n_steps` control steps in batches of `batch` environments."""
+  if episodes <= 0:
+    raise ValueError(f"episodes must be >= 1, got {episodes}")
+  batch = episodes if batch is None else min(batch, episodes)
+  rollout = make_rollout(env, policy, n_steps)
+  run = lambda k: rollout(params, k)
   keys = jax.random.split(key, episodes)
   outs = []
   for start in range(0, episodes, batch):

@@ -105,14 +105,14 @@ def _label(img: np.ndarray, text: str) -> np.ndarray:
   return np.asarray(im)
 
 
-def record_episode(env, policy, key: jax.Array, n_steps: int):
-  """One episode of `policy(env, state)`: (qpos (T+1, nq), time (T+1,), wave params, success)."""
+def record_episode(env, policy, key: jax.Array, n_steps: int, params=None):
+  """One episode of `policy(params, env, state)`: (qpos (T+1, nq), time (T+1,), wave, success)."""
 
   def run(k):
     state = env.reset(k)
 
     def body(state, _):
-      state = env.step(state, policy(env, state))
+      state = env.step(state, policy(params, env, state))
       d = state.pipeline_state.data
       return state, (d.qpos, d.time, state.metrics["success"])
 
@@ -126,7 +126,7 @@ def record_episode(env, policy, key: jax.Array, n_steps: int):
 
 
 def policy_video(cfgs: list[tuple[str, object]], policy, path: pathlib.Path, seed: int = 0,
-                 width: int = 640, height: int = 480) -> pathlib.Path:
+                 width: int = 640, height: int = 480, params=None) -> pathlib.Path:
   """Renders one episode per (label, EnvConfig) with `policy` into one video file."""
   from dockgrasp_mjx.env import DockGraspEnv
 
@@ -136,7 +136,7 @@ def policy_video(cfgs: list[tuple[str, object]], policy, path: pathlib.Path, see
   for label, cfg in cfgs:
     env = DockGraspEnv(cfg)
     key, sub = jax.random.split(key)
-    qpos, t, wave, succ = record_episode(env, policy, sub, cfg.horizon)
+    qpos, t, wave, succ = record_episode(env, policy, sub, cfg.horizon, params)
     r = EpisodeRenderer(env.sim.m, width, height)
     text = f"{label}  {'success' if succ else 'failure'}"
     for q, ti in zip(qpos, t):

@@ -76,8 +76,8 @@ def action(env: DockGraspEnv, state, cfg: ScriptedConfig = ScriptedConfig()) -> 
 
 
 def policy(cfg: ScriptedConfig = ScriptedConfig()):
-  """The controller as an evaluation policy `(env, state) -> action`."""
-  return lambda env, state: action(env, state, cfg)
+  """The controller as an evaluation policy `(params, env, state) -> action` (params unused)."""
+  return lambda params, env, state: action(env, state, cfg)
 
 
 def rollout(env: DockGraspEnv, keys: jax.Array, n_steps: int,

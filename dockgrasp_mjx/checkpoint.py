@@ -1,0 +1,171 @@
+"""Checkpoints of the full training state (orbax) and the small exported policy.
+
+Run folder layout:
+  config.json               the TrainConfig (+ command line)
+  checkpoints/epoch_NNNNNN  orbax checkpoints of TrainerState (replay optional); orbax writes to a
+                            temporary folder and renames it, so a checkpoint is whole or absent
+  policy.msgpack            actor params + observation normaliser (flax msgpack)
+  policy.json               what is needed to rebuild the actor: sizes, env config, provenance
+"""
+
+from __future__ import annotations
+
+import json
+import pathlib
+import re
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import orbax.checkpoint as ocp
+from flax import serialization
+
+from dockgrasp_mjx import config, networks, sac
+
+CKPT_DIR = "checkpoints"
+_CKPT_RE = re.compile(r"^epoch_(\d{6})$")
+
+
+def list_checkpoints(run_dir: pathlib.Path) -> list[pathlib.Path]:
+  d = pathlib.Path(run_dir) / CKPT_DIR
+  if not d.is_dir():
+    return []
+  return sorted(p for p in d.iterdir() if p.is_dir() and _CKPT_RE.match(p.name))
+
+
+def latest_checkpoint(run_dir: pathlib.Path) -> pathlib.Path | None:
+  c = list_checkpoints(run_dir)
+  return c[-1] if c else None
+
+
+def _payload(ts, with_replay: bool) -> dict:
+  out = {"sac": ts.sac, "key": ts.key, "env_steps": ts.env_steps, "epoch": ts.epoch}
+  if with_replay:
+    out["replay"] = ts.replay
+  return out
+
+
+def save(run_dir: pathlib.Path, ts, with_replay: bool, keep: int = 3) -> pathlib.Path:
+  """Saves TrainerState `ts` as checkpoints/epoch_NNNNNN (keeps the newest `keep`)."""
+  path = (pathlib.Path(run_dir) / CKPT_DIR / f"epoch_{int(ts.epoch):06d}").resolve()
+  if path.exists():
+    return path
+  ckpt = ocp.StandardCheckpointer()
+  ckpt.save(path, _payload(ts, with_replay))
+  ckpt.wait_until_finished()
+  _atomic_write(_sidecar(path), json.dumps({"with_replay": with_replay,
+                                            "env_steps": int(ts.env_steps)}).encode())
+  for old in list_checkpoints(run_dir)[:-keep]:
+    _rmtree(old)
+    _sidecar(old).unlink(missing_ok=True)
+  return path
+
+
+def _sidecar(path: pathlib.Path) -> pathlib.Path:
+  return path.with_name(path.name + ".json")
+
+
+def _rmtree(p: pathlib.Path) -> None:
+  import shutil
+
+  shutil.rmtree(p, ignore_errors=True)
+
+
+def restore(path: pathlib.Path, ts_template):
+  """Restores a checkpoint into the structure (and shardings) of `ts_template`.
+
+  The replay buffer is restored when the checkpoint holds one; otherwise the template's (empty)
+  buffer is kept. Returns (ts, replay_restored).
+  """
+  path = pathlib.Path(path).resolve()
+  if not path.is_dir():
+    raise FileNotFoundError(f"no checkpoint at {path}; pass a run folder or checkpoints/epoch_* folder")
+  side = _sidecar(path)
+  if not side.exists():
+    raise FileNotFoundError(f"checkpoint {path} is incomplete (no {side.name}); use an earlier one")
+  with_replay = bool(json.loads(side.read_text())["with_replay"])
+  target = jax.tree.map(ocp.utils.to_shape_dtype_struct, _payload(ts_template, with_replay))
+  got = ocp.StandardCheckpointer().restore(path, target)
+  ts = ts_template.replace(sac=got["sac"], key=got["key"], env_steps=got["env_steps"],
+                           epoch=got["epoch"])
+  if with_replay:
+    ts = ts.replace(replay=got["replay"])
+  return ts, with_replay
+
+
+# -------------------------------------------------------------------------------------------------
+# Exported policy
+
+
+def export_policy(run_dir: pathlib.Path, ts, cfg: config.TrainConfig, extra: dict | None = None
+                  ) -> pathlib.Path:
+  from dockgrasp_mjx.env import ACTION_SIZE, OBS_SIZE
+
+  """Writes policy.msgpack + policy.json (atomic renames) into run_dir; returns the msgpack path."""
+  run_dir = pathlib.Path(run_dir)
+  blob = serialization.to_bytes({"actor": jax.device_get(ts.sac.actor),
+                                 "normalizer": jax.device_get(ts.sac.normalizer)})
+  meta = {
+      "format": "dockgrasp_mjx.policy/1",
+      "obs_size": OBS_SIZE,
+      "action_size": ACTION_SIZE,
+      "actor_hidden": list(cfg.sac.actor_hidden),
+      "normalize_obs": cfg.sac.normalize_obs,
+      "env": json.loads(json.dumps(config_to_dict(cfg.env))),
+      "env_steps": int(ts.env_steps),
+      "grad_steps": int(ts.sac.grad_steps),
+      "epoch": int(ts.epoch),
+  }
+  meta.update(extra or {})
+  _atomic_write(run_dir / "policy.msgpack", blob)
+  _atomic_write(run_dir / "policy.json", (json.dumps(meta, indent=2) + "\n").encode())
+  return run_dir / "policy.msgpack"
+
+
+def _atomic_write(path: pathlib.Path, data: bytes) -> None:
+  path.parent.mkdir(parents=True, exist_ok=True)
+  tmp = path.with_name(path.name + ".tmp")
+  tmp.write_bytes(data)
+  tmp.replace(path)
+
+
+def config_to_dict(cfg) -> dict:
+  import dataclasses
+
+  return dataclasses.asdict(cfg)
+
+
+def env_config_from_dict(d: dict) -> config.EnvConfig:
+  """Rebuilds an EnvConfig from its asdict() form."""
+  sim = d["sim"]
+  sim_cfg = config.SimConfig(scene=sim["scene"], sim_dt=sim["sim_dt"],
+                             waves=config.WaveConfig(**sim["waves"]),
+                             hull=config.HullConfig(**sim["hull"]))
+  rest = {k: (tuple(v) if isinstance(v, list) else v) for k, v in d.items()
+          if k not in ("sim", "reward")}
+  return config.EnvConfig(sim=sim_cfg, reward=config.RewardConfig(**d["reward"]), **rest)
+
+
+def load_policy(path: pathlib.Path):
+  """Loads an exported policy (a policy.msgpack file or a run folder holding one).
+
+  Returns (nets, (actor params, normalizer), meta dict).
+  """
+  path = pathlib.Path(path)
+  if path.is_dir():
+    path = path / "policy.msgpack"
+  meta_path = path.with_name("policy.json")
+  if not path.exists() or not meta_path.exists():
+    raise FileNotFoundError(
+        f"no exported policy at {path} (needs policy.msgpack and policy.json); pass a run folder "
+        "written by train.py or omit --checkpoint for the shipped policy")
+  meta = json.loads(meta_path.read_text())
+  scfg = config.SACConfig(actor_hidden=tuple(meta["actor_hidden"]),
+                          normalize_obs=bool(meta["normalize_obs"]))
+  nets = sac.make_nets(scfg, int(meta["action_size"]))
+  obs = jnp.zeros((1, int(meta["obs_size"])))
+  template = {"actor": nets.actor.init(jax.random.PRNGKey(0), obs),
+              "normalizer": networks.Normalizer.create(int(meta["obs_size"]))}
+  got = serialization.from_bytes(template, path.read_bytes())
+  got = jax.tree.map(lambda x: jnp.asarray(np.asarray(x)), got)
+  return nets, (got["actor"], got["normalizer"]), meta

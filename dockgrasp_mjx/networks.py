@@ -1,0 +1,100 @@
+"""Flax networks of SAC: a tanh-Gaussian actor and twin critics, plus running obs normalisation."""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import flax.linen as nn
+import jax
+import jax.numpy as jnp
+from flax import struct
+
+LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0
+
+
+class MLP(nn.Module):
+  """ReLU multilayer perceptron with a linear output layer."""
+
+  hidden: Sequence[int]
+  out: int
+
+  @nn.compact
+  def __call__(self, x):
+    for h in self.hidden:
+      x = nn.relu(nn.Dense(h)(x))
+    return nn.Dense(self.out)(x)
+
+
+class Actor(nn.Module):
+  """Gaussian policy head: returns (mean, log_std) of the pre-tanh action."""
+
+  hidden: Sequence[int]
+  action_size: int
+
+  @nn.compact
+  def __call__(self, obs):
+    out = MLP(self.hidden, 2 * self.action_size)(obs)
+    mean, log_std = jnp.split(out, 2, axis=-1)
+    return mean, jnp.clip(log_std, LOG_STD_MIN, LOG_STD_MAX)
+
+
+class TwinCritic(nn.Module):
+  """Two independent Q(s, a) networks; returns (..., 2)."""
+
+  hidden: Sequence[int]
+
+  @nn.compact
+  def __call__(self, obs, action):
+    x = jnp.concatenate([obs, action], axis=-1)
+    q1 = MLP(self.hidden, 1, name="q1")(x)
+    q2 = MLP(self.hidden, 1, name="q2")(x)
+    return jnp.concatenate([q1, q2], axis=-1)
+
+
+def sample_tanh_gaussian(mean: jax.Array, log_std: jax.Array, key: jax.Array):
+  """Reparameterised tanh-Gaussian sample and its log-probability (summed over action dims)."""
+  std = jnp.exp(log_std)
+  eps = jax.random.normal(key, mean.shape)
+  u = mean + std * eps
+  a = jnp.tanh(u)
+  logp = -0.5 * (eps**2 + 2 * log_std + jnp.log(2 * jnp.pi))
+  # log|d tanh(u)/du| = log(1 - tanh(u)^2), in a numerically stable form.
+  logp = logp - 2.0 * (jnp.log(2.0) - u - jax.nn.softplus(-2.0 * u))
+  return a, jnp.sum(logp, axis=-1)
+
+
+@struct.dataclass
+class Normalizer:
+  """Running mean / variance of observations (parallel Welford merge).
+
+  Attributes:
+    count: number of samples seen.
+    mean: (obs_size,) running mean.
+    m2: (obs_size,) running sum of squared deviations.
+  """
+
+  count: jax.Array
+  mean: jax.Array
+  m2: jax.Array
+
+  @classmethod
+  def create(cls, size: int) -> "Normalizer":
+    return cls(count=jnp.zeros(()), mean=jnp.zeros(size), m2=jnp.zeros(size))
+
+  def update(self, x: jax.Array) -> "Normalizer":
+    """Merges a batch x (..., obs_size)."""
+    x = x.reshape(-1, x.shape[-1])
+    n = jnp.float32(x.shape[0])
+    bmean = x.mean(0)
+    bm2 = ((x - bmean) ** 2).sum(0)
+    tot = self.count + n
+    delta = bmean - self.mean
+    mean = self.mean + delta * n / tot
+    m2 = self.m2 + bm2 + delta**2 * self.count * n / tot
+    return Normalizer(count=tot, mean=mean, m2=m2)
+
+  def __call__(self, x: jax.Array, enabled: bool = True) -> jax.Array:
+    if not enabled:
+      return x
+    var = jnp.where(self.count > 1, self.m2 / jnp.maximum(self.count - 1, 1), 1.0)
+    return jnp.clip((x - self.mean) / jnp.sqrt(var + 1e-6), -10.0, 10.0)

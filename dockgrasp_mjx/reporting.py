@@ -1,0 +1,82 @@
+"""Run logging: metrics.jsonl, TensorBoard events, and plots of learning curves."""
+
+from __future__ import annotations
+
+import json
+import math
+import pathlib
+import time
+
+
+class RunLogger:
+  """Appends one JSON line per epoch to metrics.jsonl and mirrors scalars to TensorBoard."""
+
+  def __init__(self, run_dir: pathlib.Path, tensorboard: bool = True):
+    self.run_dir = pathlib.Path(run_dir)
+    self.run_dir.mkdir(parents=True, exist_ok=True)
+    self.path = self.run_dir / "metrics.jsonl"
+    self._tb = None
+    if tensorboard:
+      try:
+        from tensorboardX import SummaryWriter
+
+        self._tb = SummaryWriter(str(self.run_dir / "tb"))
+      except ImportError:  # optional on the GPU image
+        self._tb = None
+
+  def log(self, row: dict) -> None:
+    row = {k: (float(v) if hasattr(v, "__float__") and not isinstance(v, (int, bool)) else v)
+           for k, v in row.items()}
+    row.setdefault("time", time.time())
+    with self.path.open("a") as f:
+      f.write(json.dumps(row) + "\n")
+    if self._tb is not None:
+      step = int(row.get("env_steps", 0))
+      for k, v in row.items():
+        if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v):
+          self._tb.add_scalar(k, v, step)
+      self._tb.flush()
+
+  def close(self) -> None:
+    if self._tb is not None:
+      self._tb.close()
+
+
+def read_metrics(path: pathlib.Path) -> list[dict]:
+  path = pathlib.Path(path)
+  if path.is_dir():
+    path = path / "metrics.jsonl"
+  return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+
+
+def plot_learning_curve(rows: list[dict], out: pathlib.Path, title: str = "",
+                        target: float | None = 0.93) -> pathlib.Path:
+  """Success (deterministic eval and training) vs wall clock and env steps."""
+  import matplotlib
+
+  matplotlib.use("Agg")
+  import matplotlib.pyplot as plt
+
+  rows = [r for r in rows if "env_steps" in r]
+  fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+  for ax, xkey, xlabel in ((axes[0], "wall_s", "wall clock (s, compile included)"),
+                           (axes[1], "env_steps", "environment steps")):
+    xs = [r[xkey] for r in rows if xkey in r]
+    if "eval_success" in rows[0]:
+      ax.plot(xs, [r.get("eval_success", math.nan) for r in rows], "o-", label="eval (deterministic)")
+    ax.plot(xs, [r.get("train_success", math.nan) for r in rows], ".-", alpha=0.7,
+            label="training episodes (stochastic)")
+    if target is not None:
+      ax.axhline(target, color="gray", ls="--", lw=1, label=f"paper {target:.0%}")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("success rate")
+    ax.set_ylim(-0.02, 1.02)
+    ax.grid(alpha=0.3)
+  axes[0].legend(loc="lower right")
+  fig.suptitle(title)
+  fig.tight_layout()
+  out = pathlib.Path(out)
+  out.parent.mkdir(parents=True, exist_ok=True)
+  fig.savefig(out, dpi=120)
+  plt.close(fig)
+  return out

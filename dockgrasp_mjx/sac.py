@@ -1,0 +1,183 @@
+"""SAC losses and one update step (automatic temperature, twin target critics, Polyak averaging).
+
+Continuous hyperparameters live in the state (`Hyper`, and the learning rates inside the optax
+states via `inject_hyperparams`), so a sweep can vmap over them.
+Masked means: transitions with mask 0 (padding) do not count.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import optax
+from flax import struct
+
+from dockgrasp_mjx import networks
+from dockgrasp_mjx.config import SACConfig
+from dockgrasp_mjx.replay import Transition
+
+
+@struct.dataclass
+class Hyper:
+  """Per-run continuous hyperparameters (arrays, so sweeps can vmap them).
+
+  Attributes:
+    gamma: discount.
+    tau: Polyak factor.
+    target_entropy: entropy target of the temperature loss.
+    reward_scale: reward multiplier in the critic target.
+  """
+
+  gamma: jax.Array
+  tau: jax.Array
+  target_entropy: jax.Array
+  reward_scale: jax.Array
+
+
+@struct.dataclass
+class SACState:
+  """Everything SAC learns.
+
+  Attributes:
+    actor, critic, target: network parameters (target = Polyak average of critic).
+    log_alpha: log of the entropy temperature.
+    actor_opt, critic_opt, alpha_opt: optax states (learning rate inside, injectable).
+    hyper: continuous hyperparameters.
+    normalizer: running observation statistics.
+    grad_steps: gradient steps taken.
+  """
+
+  actor: dict
+  critic: dict
+  target: dict
+  log_alpha: jax.Array
+  actor_opt: optax.OptState
+  critic_opt: optax.OptState
+  alpha_opt: optax.OptState
+  hyper: Hyper
+  normalizer: networks.Normalizer
+  grad_steps: jax.Array
+
+
+@dataclasses.dataclass(frozen=True)
+class Nets:
+  """The (stateless) flax modules and optimizer of a configuration."""
+
+  actor: networks.Actor
+  critic: networks.TwinCritic
+  optimizer: optax.GradientTransformation
+  normalize: bool
+
+
+def make_nets(cfg: SACConfig, action_size: int) -> Nets:
+  opt = optax.inject_hyperparams(optax.adam)(learning_rate=cfg.learning_rate)
+  return Nets(networks.Actor(tuple(cfg.actor_hidden), action_size),
+              networks.TwinCritic(tuple(cfg.critic_hidden)), opt, cfg.normalize_obs)
+
+
+def init(nets: Nets, cfg: SACConfig, key: jax.Array, obs_size: int, action_size: int,
+         learning_rate: jax.Array | None = None) -> SACState:
+  ka, kc = jax.random.split(key)
+  obs = jnp.zeros((1, obs_size))
+  act = jnp.zeros((1, action_size))
+  actor = nets.actor.init(ka, obs)
+  critic = nets.critic.init(kc, obs, act)
+  log_alpha = jnp.log(jnp.float32(cfg.init_alpha))
+  lr = jnp.float32(cfg.learning_rate) if learning_rate is None else learning_rate
+
+  def opt_init(p):
+    s = nets.optimizer.init(p)
+    s.hyperparams["learning_rate"] = jnp.array(lr, jnp.float32, copy=True)
+    return s
+
+  te = -float(action_size) if cfg.target_entropy is None else cfg.target_entropy
+  hyper = Hyper(gamma=jnp.float32(cfg.gamma), tau=jnp.float32(cfg.tau),
+                target_entropy=jnp.float32(te), reward_scale=jnp.float32(cfg.reward_scale))
+  target = jax.tree.map(lambda x: jnp.array(x, copy=True), critic)  # distinct buffers (donation)
+  return SACState(actor=actor, critic=critic, target=target, log_alpha=log_alpha,
+                  actor_opt=opt_init(actor), critic_opt=opt_init(critic),
+                  alpha_opt=opt_init(log_alpha), hyper=hyper,
+                  normalizer=networks.Normalizer.create(obs_size),
+                  grad_steps=jnp.zeros((), jnp.int32))
+
+
+def _masked_mean(x: jax.Array, mask: jax.Array) -> jax.Array:
+  return jnp.sum(x * mask) / jnp.maximum(jnp.sum(mask), 1.0)
+
+
+def policy_sample(nets: Nets, state: SACState, obs: jax.Array, key: jax.Array):
+  """Stochastic action and log-prob for raw observations."""
+  mean, log_std = nets.actor.apply(state.actor, state.normalizer(obs, nets.normalize))
+  return networks.sample_tanh_gaussian(mean, log_std, key)
+
+
+def policy_mode(nets: Nets, actor_params, normalizer: networks.Normalizer, obs: jax.Array):
+  """Deterministic action tanh(mean) for raw observations."""
+  mean, _ = nets.actor.apply(actor_params, normalizer(obs, nets.normalize))
+  return jnp.tanh(mean)
+
+
+def make_losses(nets: Nets):
+  """Returns (critic_loss, actor_loss, alpha_loss) closures over the modules."""
+
+  def critic_loss(critic, state: SACState, batch: Transition, key):
+    h = state.hyper
+    alpha = jnp.exp(state.log_alpha)
+    obs = state.normalizer(batch.obs, nets.normalize)
+    nxt = state.normalizer(batch.next_obs, nets.normalize)
+    mean, log_std = nets.actor.apply(state.actor, nxt)
+    a2, logp2 = networks.sample_tanh_gaussian(mean, log_std, key)
+    q_next = jnp.min(nets.critic.apply(state.target, nxt, a2), axis=-1) - alpha * logp2
+    y = h.reward_scale * batch.reward + h.gamma * batch.discount * q_next
+    y = jax.lax.stop_gradient(y)
+    q = nets.critic.apply(critic, obs, batch.action)
+    err = jnp.sum((q - y[..., None]) ** 2, axis=-1)
+    return 0.5 * _masked_mean(err, batch.mask), jnp.mean(q)
+
+  def actor_loss(actor, state: SACState, batch: Transition, key):
+    alpha = jnp.exp(state.log_alpha)
+    obs = state.normalizer(batch.obs, nets.normalize)
+    mean, log_std = nets.actor.apply(actor, obs)
+    a, logp = networks.sample_tanh_gaussian(mean, log_std, key)
+    q = jnp.min(nets.critic.apply(state.critic, obs, a), axis=-1)
+    return _masked_mean(alpha * logp - q, batch.mask), logp
+
+  def alpha_loss(log_alpha, state: SACState, logp, mask):
+    ent = jax.lax.stop_gradient(logp + state.hyper.target_entropy)
+    return _masked_mean(-log_alpha * ent, mask)
+
+  return critic_loss, actor_loss, alpha_loss
+
+
+def make_update(nets: Nets):
+  """Returns update(state, batch, key) -> (state, metrics): critic, actor, alpha, then targets."""
+  critic_loss, actor_loss, alpha_loss = make_losses(nets)
+  opt = nets.optimizer
+
+  def update(state: SACState, batch: Transition, key: jax.Array):
+    kc, ka = jax.random.split(key)
+    (lc, q_mean), gc = jax.value_and_grad(critic_loss, has_aux=True)(state.critic, state, batch, kc)
+    upd, critic_opt = opt.update(gc, state.critic_opt, state.critic)
+    critic = optax.apply_updates(state.critic, upd)
+    state = state.replace(critic=critic, critic_opt=critic_opt)
+
+    (la, logp), ga = jax.value_and_grad(actor_loss, has_aux=True)(state.actor, state, batch, ka)
+    upd, actor_opt = opt.update(ga, state.actor_opt, state.actor)
+    actor = optax.apply_updates(state.actor, upd)
+
+    lt, gt = jax.value_and_grad(alpha_loss)(state.log_alpha, state, logp, batch.mask)
+    upd, alpha_opt = opt.update(gt, state.alpha_opt, state.log_alpha)
+    log_alpha = optax.apply_updates(state.log_alpha, upd)
+
+    tau = state.hyper.tau
+    target = jax.tree.map(lambda t, c: (1 - tau) * t + tau * c, state.target, critic)
+    state = state.replace(actor=actor, actor_opt=actor_opt, log_alpha=log_alpha,
+                          alpha_opt=alpha_opt, target=target, grad_steps=state.grad_steps + 1)
+    metrics = {"critic_loss": lc, "actor_loss": la, "alpha_loss": lt,
+               "alpha": jnp.exp(log_alpha), "q_mean": q_mean,
+               "entropy": -_masked_mean(logp, batch.mask)}
+    return state, metrics
+
+  return update

@@ -1,0 +1,171 @@
+"""The host side of training: run folder, progress bar, logging, evaluation, checkpoints, resume.
+
+The jitted work is in trainer.py; this loop only calls one compiled epoch at a time.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import pathlib
+import shutil
+import time
+
+import jax
+
+
+from dockgrasp_mjx import checkpoint, config, evaluation, reporting, trainer as trainer_lib
+
+
+class TrainingDiverged(RuntimeError):
+  """A loss became non-finite; the run folder keeps the last good checkpoint."""
+
+
+def prepare_run_dir(run_dir: pathlib.Path, force: bool) -> pathlib.Path:
+  run_dir = pathlib.Path(run_dir)
+  if run_dir.exists() and any(run_dir.iterdir()):
+    if not force:
+      raise FileExistsError(f"run folder {run_dir} already exists; pass --force to overwrite it or "
+                            f"--resume {run_dir} to continue it")
+    shutil.rmtree(run_dir)
+  run_dir.mkdir(parents=True, exist_ok=True)
+  return run_dir
+
+
+def load_run_config(run_dir: pathlib.Path) -> config.TrainConfig:
+  path = pathlib.Path(run_dir) / "config.json"
+  if not path.exists():
+    raise FileNotFoundError(f"{run_dir} is not a training run (no config.json); check --resume")
+  return train_config_from_dict(json.loads(path.read_text())["config"])
+
+
+def train_config_from_dict(d: dict) -> config.TrainConfig:
+  sac_d = dict(d["sac"])
+  for k in ("actor_hidden", "critic_hidden"):
+    sac_d[k] = tuple(sac_d[k])
+  rest = {k: (tuple(v) if isinstance(v, list) else v) for k, v in d.items() if k not in ("env", "sac")}
+  return config.TrainConfig(env=checkpoint.env_config_from_dict(d["env"]),
+                            sac=config.SACConfig(**sac_d), **rest)
+
+
+def _write_config(run_dir: pathlib.Path, cfg: config.TrainConfig, command: str) -> None:
+  body = {"config": dataclasses.asdict(cfg), "command": command,
+          "git_sha": _git_sha(), "jax": jax.__version__, "device": str(jax.devices()[0])}
+  checkpoint._atomic_write(run_dir / "config.json", (json.dumps(body, indent=2) + "\n").encode())
+
+
+def _git_sha() -> str:
+  import subprocess
+
+  try:
+    return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                          check=True, cwd=pathlib.Path(__file__).parent).stdout.strip()
+  except Exception:
+    return "unknown"
+
+
+def train(cfg: config.TrainConfig, run_dir: pathlib.Path, resume: bool = False, force: bool = False,
+          command: str = "", progress: bool = True, final_eval: bool = True) -> dict:
+  """Trains until max_env_steps or target_success; returns a summary dict."""
+  from tqdm import tqdm
+
+  run_dir = pathlib.Path(run_dir)
+  if resume:
+    cfg = load_run_config(run_dir)
+  else:
+    prepare_run_dir(run_dir, force)
+    _write_config(run_dir, cfg, command)
+  t_start = time.time()
+  tr = trainer_lib.Trainer(cfg)
+  ts = tr.init(jax.random.PRNGKey(cfg.seed))
+  if resume:
+    last = checkpoint.latest_checkpoint(run_dir)
+    if last is None:
+      raise FileNotFoundError(f"no checkpoint in {run_dir}/checkpoints to resume from")
+    ts, had_replay = checkpoint.restore(last, ts)
+    ts = tr.place(ts)
+    print(f"resumed {last} at {int(ts.env_steps):,} env steps"
+          + ("" if had_replay else " (no replay saved: buffer starts empty)"))
+  t_c = time.time()
+  epoch_fn = tr.epoch.lower(ts).compile()
+  compile_s = time.time() - t_c
+  logger = reporting.RunLogger(run_dir)
+  bar = tqdm(total=cfg.max_env_steps, initial=int(ts.env_steps), unit="env-step",
+             unit_scale=True, dynamic_ncols=True, disable=not progress)
+  eval_success = math.nan
+  status = "budget"
+  try:
+    while int(ts.env_steps) < cfg.max_env_steps:
+      t0 = time.time()
+      ts, m = epoch_fn(ts)
+      m = {k: float(v) for k, v in jax.device_get(m).items()}
+      epoch_s = time.time() - t0
+      bad = [k for k, v in m.items() if not math.isfinite(v)]
+      if bad:
+        last = checkpoint.latest_checkpoint(run_dir)
+        raise TrainingDiverged(f"non-finite {', '.join(bad)} at epoch {int(ts.epoch)}; the run "
+                               f"stopped. Last good checkpoint: {last}. Lower the learning rate "
+                               "or check the environment for NaNs.")
+      epoch = int(ts.epoch)
+      if epoch % cfg.eval_every == 0:
+        eval_success = tr.evaluate(ts, tr.eval_key(ts))
+      row = {"epoch": epoch, "env_steps": int(ts.env_steps), "grad_steps": int(ts.sac.grad_steps),
+             "wall_s": time.time() - t_start, "epoch_s": epoch_s,
+             "env_steps_per_s": cfg.epoch_env_steps / epoch_s, "eval_success": eval_success, **m}
+      logger.log(row)
+      bar.update(cfg.epoch_env_steps)
+      bar.set_postfix(sps=f"{row['env_steps_per_s']:.3g}", success=f"{eval_success:.2f}",
+                      train=f"{m['train_success']:.2f}")
+      if epoch % cfg.checkpoint_every == 0:
+        checkpoint.save(run_dir, ts, cfg.save_replay)
+      if eval_success >= cfg.target_success:
+        status = "target"
+        break
+  except KeyboardInterrupt:
+    bar.close()
+    path = checkpoint.save(run_dir, ts, cfg.save_replay)
+    checkpoint.export_policy(run_dir, ts, cfg, {"command": command})
+    print(f"\ninterrupted: saved {path}; continue with --resume {run_dir}")
+    return {"status": "interrupted", "env_steps": int(ts.env_steps)}
+  bar.close()
+  wall_s = time.time() - t_start
+  checkpoint.save(run_dir, ts, cfg.save_replay)
+  summary = {"status": status, "env_steps": int(ts.env_steps), "grad_steps": int(ts.sac.grad_steps),
+             "epochs": int(ts.epoch), "eval_success": eval_success, "wall_s": wall_s,
+             "compile_s": compile_s, "device": str(jax.devices()[0])}
+  checkpoint.export_policy(run_dir, ts, cfg, {"command": command, "git_sha": _git_sha(),
+                                              "train_summary": summary})
+  rows = reporting.read_metrics(run_dir)
+  reporting.plot_learning_curve(rows, run_dir / "learning_curve.png",
+                                title=f"{run_dir.name}: {cfg.env.sim.scene} scene, {cfg.num_envs} envs")
+  if final_eval and cfg.final_eval_episodes > 0:
+    summary["final_eval"] = final_evaluation(tr, ts, cfg)
+    print(evaluation.format_table(summary["final_eval"], label="policy"))
+  checkpoint._atomic_write(run_dir / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
+  logger.close()
+  return summary
+
+
+def final_evaluation(tr: trainer_lib.Trainer, ts, cfg: config.TrainConfig) -> list[dict]:
+  """The trained deterministic policy on the dock at each final-eval sea state (mbzirc waves)."""
+  from dockgrasp_mjx.env import DockGraspEnv
+
+  policy = trainer_lib.actor_policy(tr.nets)
+  params = (ts.sac.actor, ts.sac.normalizer)
+  rows = []
+  key = jax.random.PRNGKey(cfg.seed + 7)
+  for ss in cfg.final_eval_sea_states:
+    ecfg = evaluation.sea_state_env(cfg.env, ss, "mbzirc", cfg.final_eval_seconds)
+    env = DockGraspEnv(ecfg)
+    key, sub = jax.random.split(key)
+    ep = evaluation.run_episodes(env, policy, cfg.final_eval_episodes, ecfg.horizon, sub,
+                                 params=params)
+    row = {"scene": "dock", "sea_state": ss, "wave_model": "mbzirc",
+           "seconds": cfg.final_eval_seconds}
+    row.update(evaluation.summarize(ep))
+    rows.append(row)
+  return rows
+
+
+

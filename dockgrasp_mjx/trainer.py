@@ -1,0 +1,187 @@
+"""The jitted SAC training loop: one epoch = one episode of every env, all inside `lax.scan`.
+
+Epoch (jitted, state donated): reset all envs, then for each of `horizon` control steps:
+act (stochastic policy, or uniform random during warm-up) -> batched env step -> insert into the
+replay -> `updates_per_step` gradient steps. Episodes have a fixed horizon, so all environments
+are in step and reset together at the epoch boundary; a terminal step masks that env's later
+transitions (mask = 0) until the next epoch.
+
+Parallelism: environments and replay are split into `num_groups` groups (leading axis G), each
+sampling its share of every minibatch from its own buffer; the loss is the mean over the whole
+(G x b) batch. The G axis is sharded over the local devices with `jax.sharding`, so XLA averages
+gradients across devices, and a run depends on G and the seed, not on how many devices hold it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from flax import struct
+from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
+
+from dockgrasp_mjx import config, evaluation, replay as replay_lib, sac
+from dockgrasp_mjx.env import DockGraspEnv
+
+
+@struct.dataclass
+class TrainerState:
+  """The full training state (what a checkpoint holds).
+
+  Attributes:
+    sac: networks, optimisers, temperature, hyperparameters, normaliser, gradient-step counter.
+    replay: per-group replay buffers, leading axis G.
+    key: PRNG key of the run.
+    env_steps: environment steps taken (all envs).
+    epoch: epochs completed.
+  """
+
+  sac: sac.SACState
+  replay: replay_lib.Replay
+  key: jax.Array
+  env_steps: jax.Array
+  epoch: jax.Array
+
+
+def actor_policy(nets: sac.Nets):
+  """Deterministic actor as an evaluation policy; params = (actor params, normalizer)."""
+
+  def policy(params, env, state):
+    actor, normalizer = params
+    return sac.policy_mode(nets, actor, normalizer, state.obs)
+
+  return policy
+
+
+class Trainer:
+  """Builds the jitted epoch and evaluation of a TrainConfig."""
+
+  def __init__(self, cfg: config.TrainConfig, devices=None):
+    devices = list(devices) if devices is not None else jax.local_devices()
+    cfg.validate(len(devices))
+    self.cfg = cfg
+    self.devices = devices
+    self.G = cfg.num_groups or len(devices)
+    self.n_per = cfg.num_envs // self.G
+    self.b_per = cfg.sac.batch_size // self.G
+    self.cap_per = cfg.replay_size // self.G
+    self.env = DockGraspEnv(cfg.env)
+    self.obs_size = self.env.observation_size
+    self.act_size = self.env.action_size
+    self.nets = sac.make_nets(cfg.sac, self.act_size)
+    self._update = sac.make_update(self.nets)
+    self.mesh = Mesh(np.array(devices), ("g",))
+    free = _device_free_bytes(devices[0])
+    self.replay_bytes = replay_lib.check_fits(cfg.replay_size // len(devices), self.obs_size,
+                                              self.act_size, free)
+    self.epoch = jax.jit(self._epoch, donate_argnums=0)
+    self._eval_rollout = evaluation.make_rollout(self.env, actor_policy(self.nets),
+                                                 cfg.env.horizon)
+
+  # ---------------------------------------------------------------------------------------------
+  def init(self, key: jax.Array, learning_rate=None) -> TrainerState:
+    k_sac, k_run = jax.random.split(key)
+    s = sac.init(self.nets, self.cfg.sac, k_sac, self.obs_size, self.act_size, learning_rate)
+    one = replay_lib.init(self.cap_per, self.obs_size, self.act_size)
+    rep = jax.tree.map(lambda x: jnp.broadcast_to(x, (self.G,) + x.shape), one)
+    ts = TrainerState(sac=s, replay=rep, key=k_run, env_steps=jnp.zeros((), jnp.int32),
+                      epoch=jnp.zeros((), jnp.int32))
+    # Every leaf its own buffer: the epoch donates the whole state.
+    return self.place(jax.tree.map(lambda x: jnp.array(x, copy=True), ts))
+
+  def shardings(self, ts: TrainerState):
+    """Replay leaves sharded on their group axis, everything else replicated."""
+    rep = NamedSharding(self.mesh, P())
+    grp = NamedSharding(self.mesh, P("g"))
+    return TrainerState(sac=jax.tree.map(lambda _: rep, ts.sac),
+                        replay=jax.tree.map(lambda _: grp, ts.replay),
+                        key=rep, env_steps=rep, epoch=rep)
+
+  def place(self, ts: TrainerState) -> TrainerState:
+    return jax.device_put(ts, self.shardings(ts))
+
+  # ---------------------------------------------------------------------------------------------
+  def _epoch(self, ts: TrainerState):
+    cfg, env, G, n = self.cfg, self.env, self.G, self.n_per
+    key, k_reset, k_loop = jax.random.split(ts.key, 3)
+    env_state = jax.vmap(jax.vmap(env.reset))(jax.random.split(k_reset, G * n).reshape(G, n, -1))
+    env_state = jax.lax.with_sharding_constraint(
+        env_state, jax.tree.map(lambda _: NamedSharding(self.mesh, P("g")), env_state))
+    warmup = cfg.warmup_steps * cfg.num_envs
+    n_upd = cfg.updates_per_step
+
+    def do_updates(s, replay, k):
+      def one(s, k):
+        ks = jax.random.split(k, G + 1)
+        b = jax.vmap(replay_lib.sample, in_axes=(0, 0, None))(replay, ks[:G], self.b_per)
+        b = jax.tree.map(lambda x: x.reshape((G * self.b_per,) + x.shape[2:]), b)
+        return self._update(s, b, ks[G])
+
+      s, m = jax.lax.scan(one, s, jax.random.split(k, n_upd))
+      return s, jax.tree.map(jnp.mean, m)
+
+    zero_metrics = jax.eval_shape(lambda s, r, k: do_updates(s, r, k)[1], ts.sac, ts.replay,
+                                  jax.random.PRNGKey(0)) if n_upd else {}
+
+    def step(carry, _):
+      s, replay, es, key, steps = carry
+      key, k_act, k_rand, k_upd = jax.random.split(key, 4)
+      obs = es.obs
+      a_pol, _ = sac.policy_sample(self.nets, s, obs, k_act)
+      a_rand = jax.random.uniform(k_rand, a_pol.shape, minval=-1.0, maxval=1.0)
+      a = jnp.where(steps < warmup, a_rand, a_pol)
+      nxt = jax.vmap(jax.vmap(env.step))(es, a)
+      terminal = nxt.done * (1.0 - nxt.info["truncation"])
+      trans = replay_lib.Transition(obs=obs, action=a, reward=nxt.reward, discount=1.0 - terminal,
+                                    next_obs=nxt.obs, mask=1.0 - es.done)
+      replay = jax.vmap(replay_lib.insert)(replay, trans)
+      s = s.replace(normalizer=s.normalizer.update(obs))
+      steps = steps + cfg.num_envs
+      if n_upd:
+        learning = steps > warmup
+        s, m = jax.lax.cond(
+            learning, lambda s: do_updates(s, replay, k_upd),
+            lambda s: (s, jax.tree.map(lambda z: jnp.zeros(z.shape, z.dtype), zero_metrics)), s)
+      else:
+        m, learning = {}, steps > warmup
+      m = dict(m, reward=jnp.mean(nxt.reward * trans.mask), learning=learning.astype(jnp.float32))
+      return (s, replay, nxt, key, steps), m
+
+    (s, replay, es, _, steps), m = jax.lax.scan(
+        step, (ts.sac, ts.replay, env_state, k_loop, ts.env_steps), None, length=cfg.env.horizon)
+    w = m.pop("learning")
+    reward = m.pop("reward")
+    metrics = {k: jnp.sum(v * w) / jnp.maximum(jnp.sum(w), 1.0) for k, v in m.items()}
+    metrics["reward"] = jnp.mean(reward)
+    metrics["episode_return"] = jnp.sum(reward)
+    metrics["train_success"] = jnp.mean(es.metrics["success"])
+    metrics["train_lift_m"] = jnp.mean(es.metrics["lift_m"])
+    ts = TrainerState(sac=s, replay=replay, key=key, env_steps=steps, epoch=ts.epoch + 1)
+    return ts, metrics
+
+  # ---------------------------------------------------------------------------------------------
+  def evaluate(self, ts: TrainerState, key: jax.Array) -> float:
+    """Deterministic-policy success rate on `eval_envs` fresh training episodes."""
+    keys = jax.random.split(key, self.cfg.eval_envs)
+    succ, *_ = self._eval_rollout((ts.sac.actor, ts.sac.normalizer), keys)
+    return float(jnp.mean(succ[:, -1]))
+
+  def eval_key(self, ts: TrainerState) -> jax.Array:
+    """Evaluation key of the current epoch (a function of seed and epoch: resume-exact)."""
+    return jax.random.fold_in(jax.random.PRNGKey(self.cfg.seed + 1_000_003), int(ts.epoch))
+
+
+def _device_free_bytes(device) -> int | None:
+  try:
+    stats = device.memory_stats()
+  except Exception:  # CPU devices have no memory stats
+    return None
+  if not stats or "bytes_limit" not in stats:
+    return None
+  return int(stats["bytes_limit"] - stats.get("bytes_in_use", 0))
+
+
+def config_dict(cfg) -> dict:
+  return dataclasses.asdict(cfg)

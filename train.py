@@ -1,0 +1,82 @@
+"""Training CLI.
+
+  python train.py --preset smoke                      # seconds, CPU
+  python train.py --preset fast --out runs/fast       # one GPU
+  python train.py --preset cpu --num-envs 32          # any TrainConfig field can be overridden
+  python train.py --resume runs/fast                  # continue a run (same counters, same numbers)
+  python train.py sweep --preset smoke --seeds 0-3 --learning-rate 1e-4,3e-4
+"""
+
+from __future__ import annotations
+
+import os
+
+# MJX on XLA:CPU is ~100x faster without the fusion emitters (DESIGN §7); harmless on GPU.
+os.environ.setdefault("XLA_FLAGS", "--xla_cpu_use_fusion_emitters=false")
+
+import argparse  # noqa: E402
+import dataclasses  # noqa: E402
+import pathlib  # noqa: E402
+import shlex  # noqa: E402
+import sys  # noqa: E402
+from typing import Annotated, Optional  # noqa: E402
+
+import tyro  # noqa: E402
+
+from dockgrasp_mjx import config  # noqa: E402
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainArgs:
+  """Train SAC on the dock-grasp task."""
+
+  cfg: Annotated[config.TrainConfig, tyro.conf.arg(name="")]
+  preset: str = "paper"
+  """paper | fast | cpu | smoke (chosen before the other flags apply)"""
+  out: Optional[pathlib.Path] = None
+  """run folder (default runs/PRESET)"""
+  resume: Optional[pathlib.Path] = None
+  """continue the run in this folder with its saved config"""
+  force: bool = False
+  """overwrite an existing run folder"""
+
+
+def _preset_name(argv: list[str]) -> str:
+  p = argparse.ArgumentParser(add_help=False)
+  p.add_argument("--preset", default="paper")
+  known, _ = p.parse_known_args(argv)
+  return known.preset
+
+
+def main(argv: list[str] | None = None) -> int:
+  argv = sys.argv[1:] if argv is None else argv
+  if argv and argv[0] == "sweep":
+    from dockgrasp_mjx import sweep
+
+    return sweep.main(argv[1:])
+  try:
+    base = config.train_preset(_preset_name(argv))
+  except ValueError as e:
+    print(f"error: {e}", file=sys.stderr)
+    return 2
+  args = tyro.cli(TrainArgs, default=TrainArgs(cfg=base, preset=_preset_name(argv)), args=argv,
+                  prog="train.py")
+  from dockgrasp_mjx import train_loop
+
+  command = "python train.py " + shlex.join(argv)
+  try:
+    if args.resume is not None:
+      summary = train_loop.train(args.cfg, args.resume, resume=True, command=command)
+    else:
+      out = args.out or pathlib.Path("runs") / args.preset
+      summary = train_loop.train(args.cfg, out, force=args.force, command=command)
+  except (FileExistsError, FileNotFoundError, ValueError, train_loop.TrainingDiverged) as e:
+    print(f"error: {e}", file=sys.stderr)
+    return 2
+  keys = ("status", "env_steps", "grad_steps", "eval_success", "wall_s", "compile_s")
+  print("summary: " + ", ".join(f"{k}={summary[k]}" for k in keys if k in summary))
+  return 0
+
+
+if __name__ == "__main__":
+  sys.exit(main())
