@@ -278,8 +278,8 @@ def train_preset(name: str) -> TrainConfig:
   presets = {
       "paper": lambda: TrainConfig(),
       "fast": lambda: TrainConfig(
-          sac=SACConfig(learning_rate=3e-4, batch_size=1024), num_envs=4096,
-          updates_per_step=32, replay_size=2_000_000),
+          sac=SACConfig(learning_rate=3e-4, batch_size=1024), num_envs=2048,
+          updates_per_step=16, replay_size=2_000_000),
       "cpu": lambda: TrainConfig(
           sac=SACConfig(learning_rate=3e-4, batch_size=256), num_envs=64, replay_size=200_000,
           updates_per_step=8, eval_envs=64, max_env_steps=300_000, checkpoint_every=10,

@@ -21,7 +21,7 @@ import jax.numpy as jnp
 from brax.envs import base as brax_base
 from mujoco import mjx
 
-from dockgrasp_mjx import config, kinematics, rewards, sim as sim_lib
+from dockgrasp_mjx import config, kinematics, rewards, scene as scene_lib, sim as sim_lib
 
 # Layout of one observation frame; the stacked observation is [frame_t, frame_t-1, frame_t-2].
 OBS_FIELDS = (
@@ -130,7 +130,7 @@ class DockGraspEnv(brax_base.Env):
     x = jax.random.uniform(kx, (), minval=self.cfg.cube_region_x[0], maxval=self.cfg.cube_region_x[1])
     y = jax.random.uniform(ky, (), minval=self.cfg.cube_region_y[0], maxval=self.cfg.cube_region_y[1])
     yaw = jax.random.uniform(kyaw, (), minval=-jnp.pi, maxval=jnp.pi)
-    return jnp.array([x, y, self._rest_z]), yaw
+    return jnp.array([x, y, self._rest_z - scene_lib.CUBE_START_PENETRATION_M]), yaw
 
   def reset(self, rng: jax.Array) -> brax_base.State:
     k_cube, k_wave = jax.random.split(rng)

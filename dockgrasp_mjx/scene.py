@@ -26,6 +26,9 @@ SCENE_FILES = {"static": "scene_static.xml", "dock": "scene_dock.xml"}
 # middle of the reset region.
 HOME_GRASP_TASK = (0.85, 0.0, -0.30)
 HOME_YAW = 0.0
+# The cube starts this far into its support, so the contact is active from the first step in
+# both MJX and C MuJoCo (at exactly zero distance MJX detects none and the cube drops 0.25 mm).
+CUBE_START_PENETRATION_M = 1e-4
 
 
 @dataclasses.dataclass(frozen=True)
@@ -86,12 +89,17 @@ class Scene:
     return self.hull_body >= 0
 
 
-def _home_q(chain: kinematics.ArmChain) -> np.ndarray:
+def _home_q(chain: kinematics.ArmChain, base_rot_task: np.ndarray = np.eye(3)) -> np.ndarray:
+  """Arm joints putting the grasp centre at HOME_GRASP_TASK pointing down in the task frame.
+
+  base_rot_task: rotation of the arm base in the task frame (the hull's calm trim tilts it).
+  """
   q0 = jnp.array([0.0, 0.3, 0.0, 0.0, 0.3, 0.0])
-  q = kinematics.solve_ik(chain, q0, jnp.array(HOME_GRASP_TASK),
-                          kinematics.top_grasp_rotation(jnp.float32(HOME_YAW)), iterations=60)
+  target_p = base_rot_task.T @ np.array(HOME_GRASP_TASK)
+  target_r = base_rot_task.T @ np.asarray(kinematics.top_grasp_rotation(jnp.float32(HOME_YAW)))
+  q = kinematics.solve_ik(chain, q0, jnp.asarray(target_p), jnp.asarray(target_r), iterations=60)
   p, _ = kinematics.forward(chain, q)
-  if np.linalg.norm(np.asarray(p) - np.array(HOME_GRASP_TASK)) > 1e-3:
+  if np.linalg.norm(np.asarray(p) - target_p) > 1e-3:
     raise RuntimeError(f"home pose unreachable: IK reached {p}")
   return np.asarray(q, dtype=np.float64)
 
@@ -128,17 +136,24 @@ def _load(name: str) -> Scene:
   if name not in SCENE_FILES:
     raise ValueError(f"unknown scene {name!r}; valid: {', '.join(SCENE_FILES)}")
   chain = kinematics.ArmChain.from_model(mujoco.MjModel.from_xml_path(str(ASSETS / SCENE_FILES["dock"])))
+  yaw = np.pi / 2  # arm_slot_0 on the hull at rest (yaw 0): arm +x along hull +y
+  task_rot = np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1.0]])
+  # The calm trim depends on the arm's COM and the home pose on the trim: two fixed-point rounds
+  # (the second changes roll by ~4e-6 rad).
   home_q = _home_q(chain)
+  for _ in range(2):
+    mdock, eq = _dock_equilibrium(home_q)
+    ddock = mujoco.MjData(mdock)
+    _set_arm(mdock, ddock.qpos, home_q)
+    mujoco.mj_forward(mdock, ddock)
+    base = mdock.body("arm_base").id
+    home_q = _home_q(chain, task_rot.T @ ddock.xmat[base].reshape(3, 3))
   mdock, eq = _dock_equilibrium(home_q)
   ddock = mujoco.MjData(mdock)
   _set_arm(mdock, ddock.qpos, home_q)
   mujoco.mj_forward(mdock, ddock)
-  base = mdock.body("arm_base").id
   base_pos = ddock.xpos[base].copy()
   base_quat = ddock.xquat[base].copy()
-  hull_yaw = 0.0
-  yaw = hull_yaw + np.pi / 2  # arm_slot_0: arm +x along hull +y
-  task_rot = np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1.0]])
 
   if name == "dock":
     m = mdock
@@ -152,7 +167,8 @@ def _load(name: str) -> Scene:
   support_z_task = float(m.geom_pos[support][2] - base_pos[2])
   # Cube at rest at the centre of the reset region.
   cube_j = m.joint("cube")
-  cube_task = np.array([HOME_GRASP_TASK[0], 0.0, support_z_task + 0.05])
+  half = float(m.geom_size[m.geom("cube").id][2])
+  cube_task = np.array([HOME_GRASP_TASK[0], 0.0, support_z_task + half - CUBE_START_PENETRATION_M])
   m.qpos0[cube_j.qposadr[0]:cube_j.qposadr[0] + 3] = base_pos + task_rot @ cube_task
   m.qpos0[cube_j.qposadr[0] + 3:cube_j.qposadr[0] + 7] = [1, 0, 0, 0]
 

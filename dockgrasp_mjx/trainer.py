@@ -82,14 +82,19 @@ class Trainer:
 
   # ---------------------------------------------------------------------------------------------
   def init(self, key: jax.Array, learning_rate=None) -> TrainerState:
+    """A fresh training state placed on the devices (replay sharded over groups)."""
+    ts = self.init_state(key, learning_rate)
+    # Every leaf its own buffer: the epoch donates the whole state.
+    return self.place(jax.tree.map(lambda x: jnp.array(x, copy=True), ts))
+
+  def init_state(self, key: jax.Array, learning_rate=None) -> TrainerState:
+    """Pure (vmappable) initial state; learning_rate may be a traced scalar."""
     k_sac, k_run = jax.random.split(key)
     s = sac.init(self.nets, self.cfg.sac, k_sac, self.obs_size, self.act_size, learning_rate)
     one = replay_lib.init(self.cap_per, self.obs_size, self.act_size)
     rep = jax.tree.map(lambda x: jnp.broadcast_to(x, (self.G,) + x.shape), one)
-    ts = TrainerState(sac=s, replay=rep, key=k_run, env_steps=jnp.zeros((), jnp.int32),
-                      epoch=jnp.zeros((), jnp.int32))
-    # Every leaf its own buffer: the epoch donates the whole state.
-    return self.place(jax.tree.map(lambda x: jnp.array(x, copy=True), ts))
+    return TrainerState(sac=s, replay=rep, key=k_run, env_steps=jnp.zeros((), jnp.int32),
+                        epoch=jnp.zeros((), jnp.int32))
 
   def shardings(self, ts: TrainerState):
     """Replay leaves sharded on their group axis, everything else replicated."""
@@ -167,6 +172,11 @@ class Trainer:
     keys = jax.random.split(key, self.cfg.eval_envs)
     succ, *_ = self._eval_rollout((ts.sac.actor, ts.sac.normalizer), keys)
     return float(jnp.mean(succ[:, -1]))
+
+  def eval_success(self, params, keys: jax.Array) -> jax.Array:
+    """Success rate of the deterministic policy with params (actor, normalizer) on keys (B, 2)."""
+    succ, *_ = self._eval_rollout(params, keys)
+    return jnp.mean(succ[:, -1])
 
   def eval_key(self, ts: TrainerState) -> jax.Array:
     """Evaluation key of the current epoch (a function of seed and epoch: resume-exact)."""

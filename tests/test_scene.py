@@ -356,21 +356,13 @@ def home_data(name):
 
 
 @pytest.mark.parametrize("name", SCENES)
-def test_home_pose_in_arm_base_frame(name):
-  """What scene._home_q solves: HOME_GRASP_TASK reached, pointing down, in the arm-base frame."""
+def test_home_pose_fingers_open_within_limits(name):
+  """The home state opens the fingers and keeps the arm within its joint limits."""
   s, d = home_data(name)
-  p0, r0 = base_frame(s.m, d)
-  np.testing.assert_allclose(r0.T @ (d.site_xpos[s.grasp_site] - p0), scene.HOME_GRASP_TASK, atol=1e-3)
-  approach = r0.T @ d.site_xmat[s.grasp_site].reshape(3, 3)[:, 0]
-  np.testing.assert_allclose(approach, (0, 0, -1), atol=1e-3)
   np.testing.assert_allclose(d.qpos[s.finger_qpos], kinematics.FINGER_OPEN_RAD, atol=TOL_TABLE)
   assert np.all((s.home_q >= s.chain.lower) & (s.home_q <= s.chain.upper))
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "scene._home_q solves the home IK in the arm-base frame, which is tilted by the hull's calm "
-    "roll trim (-0.436 deg) against the gravity-aligned task frame: the home grasp centre is "
-    "(0.8477, 0, -0.3065) in the task frame instead of HOME_GRASP_TASK (0.85, 0, -0.30)"))
 @pytest.mark.parametrize("name", SCENES)
 def test_home_pose_in_task_frame(name):
   """scene.py docstring: the home grasp centre is HOME_GRASP_TASK in the task frame, pointing down."""
@@ -427,10 +419,12 @@ def test_static_base_pose_equals_dock_calm_pose():
   for s, d in ((sd, dd), (ss, ds)):
     support_world_z = d.geom_xpos[s.geom["support"]][2]
     np.testing.assert_allclose(s.support_z_task, support_world_z - s.task_pos[2], atol=TOL_SAME_POSE)
-  # The home cube rests on the support (centre 0.05 m above it) in both scenes.
+  # The home cube rests on the support (centre 0.05 m above it, minus the start penetration that
+  # makes the contact active from the first step) in both scenes.
   for s in (sd, ss):
     cube_task = s.task_rot.T @ (s.home_qpos[s.cube_qpos:s.cube_qpos + 3] - s.task_pos)
-    np.testing.assert_allclose(cube_task[2], s.support_z_task + 0.05, atol=TOL_SAME_POSE)
+    np.testing.assert_allclose(cube_task[2], s.support_z_task + 0.05 - scene.CUBE_START_PENETRATION_M,
+                               atol=TOL_SAME_POSE)
   np.testing.assert_allclose(ss.equilibrium, sd.equilibrium, atol=0)
 
 

@@ -1,0 +1,136 @@
+"""Hyperparameter sweeps in one program: seeds x learning rates x gammas x taus, vmapped.
+
+  python train.py sweep --preset smoke --seeds 0-3 --learning-rate 1e-4,3e-4 --out runs/sweep
+
+Every member is a full SAC run with its own envs and replay; the members' states are stacked on a
+leading axis and one `jit(vmap(epoch))` advances them all. Writes summary.md / summary.csv (final
+deterministic success, mean +- std over seeds, per setting) and members.csv (every member's curve).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import itertools
+import json
+import pathlib
+import sys
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from dockgrasp_mjx import config, trainer as trainer_lib
+
+
+def parse_seeds(text: str) -> list[int]:
+  """'0-3' -> [0, 1, 2, 3]; '1,5,7' -> [1, 5, 7]."""
+  out = []
+  for part in text.split(","):
+    part = part.strip()
+    if "-" in part:
+      lo, hi = part.split("-")
+      out += list(range(int(lo), int(hi) + 1))
+    elif part:
+      out.append(int(part))
+  if not out:
+    raise ValueError(f"no seeds in {text!r}; use e.g. 0-7 or 0,1,2")
+  return out
+
+
+def parse_floats(text: str | None) -> list[float] | None:
+  if text is None:
+    return None
+  vals = [float(v) for v in text.split(",") if v.strip()]
+  if not vals:
+    raise ValueError(f"no values in {text!r}; use e.g. 1e-4,3e-4")
+  return vals
+
+
+def run_sweep(cfg: config.TrainConfig, seeds: list[int], lrs: list[float], gammas: list[float],
+              taus: list[float], out: pathlib.Path, progress: bool = True) -> list[dict]:
+  from tqdm import tqdm
+
+  members = list(itertools.product(lrs, gammas, taus, seeds))
+  tr = trainer_lib.Trainer(dataclasses.replace(cfg, num_groups=1), devices=jax.local_devices()[:1])
+  lr = jnp.array([m[0] for m in members], jnp.float32)
+  keys = jnp.stack([jax.random.PRNGKey(m[3]) for m in members])
+  ts = jax.jit(jax.vmap(tr.init_state))(keys, lr)
+  hyper = ts.sac.hyper.replace(gamma=jnp.array([m[1] for m in members], jnp.float32),
+                               tau=jnp.array([m[2] for m in members], jnp.float32))
+  ts = ts.replace(sac=ts.sac.replace(hyper=hyper))
+  epoch = jax.jit(jax.vmap(tr._epoch), donate_argnums=0)  # pylint: disable=protected-access
+  evaluate = jax.jit(jax.vmap(tr.eval_success, in_axes=(0, None)))
+  curves = [[] for _ in members]
+  t0 = time.time()
+  n_epochs = max(1, -(-cfg.max_env_steps // cfg.epoch_env_steps))
+  bar = tqdm(total=n_epochs, desc=f"sweep of {len(members)} runs", unit="epoch", disable=not progress)
+  for e in range(n_epochs):
+    ts, m = epoch(ts)
+    k = jax.random.fold_in(jax.random.PRNGKey(cfg.seed + 1_000_003), e + 1)
+    succ = np.asarray(evaluate((ts.sac.actor, ts.sac.normalizer),
+                               jax.random.split(k, cfg.eval_envs)))
+    for i, s in enumerate(succ):
+      curves[i].append(float(s))
+    bar.update(1)
+    bar.set_postfix(best=f"{succ.max():.2f}", mean=f"{succ.mean():.2f}")
+  bar.close()
+  out.mkdir(parents=True, exist_ok=True)
+  with (out / "members.csv").open("w", newline="") as f:
+    w = csv.writer(f)
+    w.writerow(["learning_rate", "gamma", "tau", "seed"] + [f"epoch_{i + 1}" for i in range(n_epochs)])
+    for mem, c in zip(members, curves):
+      w.writerow(list(mem) + c)
+  rows = []
+  for setting in itertools.product(lrs, gammas, taus):
+    finals = [c[-1] for mem, c in zip(members, curves) if mem[:3] == setting]
+    rows.append({"learning_rate": setting[0], "gamma": setting[1], "tau": setting[2],
+                 "seeds": len(finals), "success_mean": float(np.mean(finals)),
+                 "success_std": float(np.std(finals))})
+  with (out / "summary.csv").open("w", newline="") as f:
+    w = csv.DictWriter(f, fieldnames=list(rows[0]))
+    w.writeheader()
+    w.writerows(rows)
+  md = ["| learning rate | gamma | tau | seeds | final success (mean ± std) |", "|---|---|---|---|---|"]
+  md += [f"| {r['learning_rate']:g} | {r['gamma']:g} | {r['tau']:g} | {r['seeds']} "
+         f"| {r['success_mean']:.3f} ± {r['success_std']:.3f} |" for r in rows]
+  (out / "summary.md").write_text("\n".join(md) + "\n")
+  (out / "sweep.json").write_text(json.dumps(
+      {"config": dataclasses.asdict(cfg), "seeds": seeds, "wall_s": time.time() - t0,
+       "env_steps_per_member": n_epochs * cfg.epoch_env_steps}, indent=2) + "\n")
+  print("\n".join(md))
+  return rows
+
+
+def main(argv: list[str]) -> int:
+  p = argparse.ArgumentParser(prog="train.py sweep", description=__doc__.split("\n\n")[0])
+  p.add_argument("--preset", default="smoke")
+  p.add_argument("--seeds", default="0-3")
+  p.add_argument("--learning-rate", default=None, help="comma list, e.g. 1e-4,3e-4")
+  p.add_argument("--gamma", default=None, help="comma list")
+  p.add_argument("--tau", default=None, help="comma list")
+  p.add_argument("--max-env-steps", type=int, default=None)
+  p.add_argument("--num-envs", type=int, default=None)
+  p.add_argument("--out", type=pathlib.Path, default=None)
+  p.add_argument("--force", action="store_true", help="overwrite an existing sweep folder")
+  a = p.parse_args(argv)
+  try:
+    cfg = config.train_preset(a.preset)
+    over = {k: v for k, v in (("max_env_steps", a.max_env_steps), ("num_envs", a.num_envs)) if v}
+    cfg = dataclasses.replace(cfg, **over)
+    seeds = parse_seeds(a.seeds)
+    lrs = parse_floats(a.learning_rate) or [cfg.sac.learning_rate]
+    gammas = parse_floats(a.gamma) or [cfg.sac.gamma]
+    taus = parse_floats(a.tau) or [cfg.sac.tau]
+    for g in gammas:
+      dataclasses.replace(cfg.sac, gamma=g).validate()
+    out = a.out or pathlib.Path("runs") / f"sweep_{a.preset}"
+    if out.exists() and any(out.iterdir()) and not a.force:
+      raise FileExistsError(f"sweep folder {out} exists; pass --force to overwrite")
+  except (ValueError, FileExistsError) as e:
+    print(f"error: {e}", file=sys.stderr)
+    return 2
+  run_sweep(cfg, seeds, lrs, gammas, taus, out)
+  return 0

@@ -1,0 +1,326 @@
+"""Tests of the jitted SAC trainer, checkpoints, exported policies, the run folder and the CLI.
+
+One Trainer of the smoke preset (8 envs x 10 steps, 2 updates per step, 2 warm-up steps) is built
+for the whole module, and its epoch is compiled once (~70 s on a 2-core CPU); every test then runs
+epochs of ~0.2 s. The epoch donates its input state: anything read from a state is read before
+it goes into the next epoch.
+"""
+import dataclasses
+import json
+import os
+import pathlib
+import subprocess
+import sys
+import textwrap
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from dockgrasp_mjx import checkpoint, config, sac, train_loop, trainer as trainer_lib
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def cfg():
+  return config.train_preset("smoke")
+
+
+@pytest.fixture(scope="module")
+def tr(cfg):
+  t = trainer_lib.Trainer(cfg)
+  ts = t.init(jax.random.PRNGKey(0))
+  t.epoch.lower(ts).compile()  # warms the jit cache that t.epoch(...) uses
+  return t
+
+
+def run_epochs(tr, ts, n):
+  ms = []
+  for _ in range(n):
+    ts, m = tr.epoch(ts)
+    ms.append(jax.device_get(m))
+  return ts, ms
+
+
+def host(tree):
+  """A host copy (numpy) of a pytree: survives donation of the device arrays."""
+  return jax.tree.map(lambda x: np.array(x, copy=True), jax.device_get(tree))
+
+
+def assert_trees_equal(a, b):
+  la, ta = jax.tree.flatten(a)
+  lb, tb = jax.tree.flatten(b)
+  assert ta == tb
+  for x, y in zip(la, lb):
+    np.testing.assert_array_equal(x, y)
+
+
+def random_obs(tr, n=16, seed=0):
+  return jax.random.normal(jax.random.PRNGKey(seed), (n, tr.obs_size)) * 0.5
+
+
+# -------------------------------------------------------------------------------------------------
+# The epoch
+
+
+def test_epoch_advances_counters(tr, cfg):
+  G = tr.G
+  assert G == 1 and tr.n_per == cfg.num_envs and tr.b_per == cfg.sac.batch_size
+  ts = tr.init(jax.random.PRNGKey(1))
+  assert int(ts.env_steps) == 0 and int(ts.epoch) == 0 and int(ts.sac.grad_steps) == 0
+  assert ts.replay.size.shape == (G,) and int(ts.replay.size[0]) == 0
+  steps = cfg.num_envs * cfg.env.horizon  # 80
+  # Learning starts after the warm-up steps: (horizon - warmup) * updates in the first epoch.
+  grad_1 = (cfg.env.horizon - cfg.warmup_steps) * cfg.updates_per_step  # 16
+  grad_2 = grad_1 + cfg.env.horizon * cfg.updates_per_step  # 36
+  expect = [(steps, 1, grad_1), (2 * steps, 2, grad_2)]
+  for e, (env_steps, epoch, grad) in enumerate(expect):
+    ts, m = tr.epoch(ts)
+    assert int(ts.env_steps) == env_steps
+    assert int(ts.epoch) == epoch
+    assert int(ts.sac.grad_steps) == grad
+    assert int(ts.replay.size[0]) == min(env_steps, tr.cap_per)
+    assert int(ts.replay.position[0]) == env_steps % tr.cap_per
+    assert float(ts.sac.normalizer.count) == env_steps  # every observation went into the stats
+    m = jax.device_get(m)
+    for k in ("critic_loss", "actor_loss", "alpha_loss", "alpha", "q_mean", "entropy", "reward",
+              "episode_return", "train_success", "train_lift_m"):
+      assert k in m, k
+      assert np.isfinite(m[k]), (k, m[k])
+    assert m["critic_loss"] > 0 and m["alpha"] > 0  # learning happened (not the zero fill)
+  # The stored transitions: actions in [-1, 1], discount and mask in {0, 1}, slots past the
+  # write position untouched, and the stored obs are what the normaliser saw.
+  d = jax.device_get(ts.replay.data)
+  n = 2 * steps
+  assert np.all(np.abs(d.action[0, :n]) <= 1.0)
+  assert set(np.unique(d.discount[0, :n])) <= {0.0, 1.0}
+  assert set(np.unique(d.mask[0, :n])) <= {0.0, 1.0}
+  assert np.all(d.reward[0, n:] == 0) and np.all(d.mask[0, n:] == 0)  # untouched slots
+  np.testing.assert_allclose(ts.sac.normalizer.mean, d.obs[0, :n].mean(0), rtol=1e-4, atol=1e-5)
+  # Warm-up: the first 2 batched steps are uniform random actions (spread over [-1, 1]).
+  warm = d.action[0, :cfg.warmup_steps * cfg.num_envs]
+  assert warm.min() < -0.5 and warm.max() > 0.5
+
+
+def test_same_seed_same_params_different_seed_differs(tr):
+  def two_epochs(seed):
+    ts, _ = run_epochs(tr, tr.init(jax.random.PRNGKey(seed)), 2)
+    return host((ts.sac.actor, ts.sac.critic, ts.sac.log_alpha, ts.replay.data.obs))
+
+  a, b, c = two_epochs(5), two_epochs(5), two_epochs(6)
+  assert_trees_equal(a, b)
+  assert not np.array_equal(jax.tree.leaves(a[0])[0], jax.tree.leaves(c[0])[0])
+  assert not np.array_equal(a[3], c[3])
+
+
+# -------------------------------------------------------------------------------------------------
+# Checkpoints and the exported policy
+
+
+def test_checkpoint_roundtrip_and_policy_export(tr, cfg, tmp_path):
+  ts, _ = run_epochs(tr, tr.init(jax.random.PRNGKey(2)), 1)
+  obs = random_obs(tr)
+  act = np.asarray(sac.policy_mode(tr.nets, ts.sac.actor, ts.sac.normalizer, obs))
+  ref = host(ts)
+
+  path = checkpoint.save(tmp_path, ts, with_replay=True)
+  assert path == (tmp_path / "checkpoints" / "epoch_000001").resolve()
+  assert checkpoint.latest_checkpoint(tmp_path) == path
+  side = json.loads((path.parent / "epoch_000001.json").read_text())
+  assert side == {"with_replay": True, "env_steps": 80}
+
+  # Restore into a fresh state of another seed: everything comes back, bit for bit.
+  got, had_replay = checkpoint.restore(path, tr.init(jax.random.PRNGKey(77)))
+  assert had_replay
+  assert_trees_equal(host(got), ref)
+  act2 = np.asarray(sac.policy_mode(tr.nets, got.sac.actor, got.sac.normalizer, obs))
+  np.testing.assert_array_equal(act2, act)
+  assert np.abs(act).max() > 0  # the check compares real actions
+
+  # The small exported policy gives the same deterministic actions.
+  mp = checkpoint.export_policy(tmp_path, ts, cfg, {"note": "test"})
+  assert mp == tmp_path / "policy.msgpack"
+  nets, params, meta = checkpoint.load_policy(tmp_path)
+  assert (meta["obs_size"], meta["action_size"]) == (tr.obs_size, tr.act_size)
+  assert (meta["epoch"], meta["env_steps"], meta["grad_steps"]) == (1, 80, 16)
+  assert meta["actor_hidden"] == list(cfg.sac.actor_hidden) and meta["note"] == "test"
+  assert checkpoint.env_config_from_dict(meta["env"]) == cfg.env
+  act3 = np.asarray(sac.policy_mode(nets, params[0], params[1], obs))
+  np.testing.assert_allclose(act3, act, rtol=0, atol=1e-7)
+  # Also through the msgpack path itself.
+  _, params_b, _ = checkpoint.load_policy(mp)
+  assert_trees_equal(host(params_b), host(params))
+
+
+def test_checkpoint_without_replay_keeps_template_buffer(tr, tmp_path):
+  ts, _ = run_epochs(tr, tr.init(jax.random.PRNGKey(3)), 1)
+  ref_sac = host(ts.sac)
+  path = checkpoint.save(tmp_path, ts, with_replay=False)
+  template = tr.init(jax.random.PRNGKey(4))
+  empty = host(template.replay)
+  got, had_replay = checkpoint.restore(path, template)
+  assert not had_replay
+  assert_trees_equal(host(got.sac), ref_sac)
+  assert_trees_equal(host(got.replay), empty)
+  assert int(got.epoch) == 1 and int(got.env_steps) == 80
+
+
+def test_checkpoint_keeps_newest_and_rejects_incomplete(tr, tmp_path):
+  ts = tr.init(jax.random.PRNGKey(8))
+  for _ in range(4):
+    ts, _ = tr.epoch(ts)
+    checkpoint.save(tmp_path, ts, with_replay=False, keep=2)
+  names = [p.name for p in checkpoint.list_checkpoints(tmp_path)]
+  assert names == ["epoch_000003", "epoch_000004"]
+  assert not (tmp_path / "checkpoints" / "epoch_000001.json").exists()
+  last = checkpoint.latest_checkpoint(tmp_path)
+  (last.parent / (last.name + ".json")).unlink()  # as if the run died before the sidecar
+  with pytest.raises(FileNotFoundError, match="incomplete"):
+    checkpoint.restore(last, ts)
+  with pytest.raises(FileNotFoundError, match="no checkpoint"):
+    checkpoint.restore(tmp_path / "checkpoints" / "epoch_000009", ts)
+  assert checkpoint.latest_checkpoint(tmp_path / "nothing") is None
+  with pytest.raises(FileNotFoundError, match="no exported policy"):
+    checkpoint.load_policy(tmp_path)
+
+
+def test_resume_equivalence(tr, tmp_path):
+  key = jax.random.PRNGKey(11)
+  straight, _ = run_epochs(tr, tr.init(key), 3)
+  straight = host(straight)
+
+  ts, _ = run_epochs(tr, tr.init(key), 1)
+  path = checkpoint.save(tmp_path, ts, with_replay=True)
+  del ts
+  resumed, had_replay = checkpoint.restore(path, tr.init(jax.random.PRNGKey(999)))
+  assert had_replay
+  resumed = tr.place(resumed)
+  resumed, _ = run_epochs(tr, resumed, 2)
+  resumed = host(resumed)
+  assert int(resumed.epoch) == 3 and int(resumed.env_steps) == 240
+  assert_trees_equal(resumed.sac, straight.sac)
+  assert_trees_equal(resumed.replay, straight.replay)
+  np.testing.assert_array_equal(resumed.key, straight.key)
+
+
+# -------------------------------------------------------------------------------------------------
+# Run folder and config round trip
+
+
+def test_prepare_run_dir(tmp_path):
+  fresh = tmp_path / "a" / "b"
+  assert train_loop.prepare_run_dir(fresh, force=False) == fresh and fresh.is_dir()
+  train_loop.prepare_run_dir(fresh, force=False)  # an existing empty folder is fine
+  (fresh / "metrics.jsonl").write_text("{}\n")
+  (fresh / "checkpoints").mkdir()
+  (fresh / "checkpoints" / "x").write_text("keep?")
+  with pytest.raises(FileExistsError, match=r"--force.*--resume"):
+    train_loop.prepare_run_dir(fresh, force=False)
+  assert (fresh / "metrics.jsonl").exists()  # nothing was deleted
+  train_loop.prepare_run_dir(fresh, force=True)
+  assert fresh.is_dir() and list(fresh.iterdir()) == []
+
+
+def test_train_config_round_trips_through_json(cfg):
+  for c in (cfg, config.train_preset("cpu"),
+            dataclasses.replace(cfg, num_groups=2, final_eval_sea_states=(1,))):
+    d = json.loads(json.dumps(dataclasses.asdict(c)))
+    assert train_loop.train_config_from_dict(d) == c
+
+
+# -------------------------------------------------------------------------------------------------
+# One vs two devices (subprocess with two host devices)
+
+TWO_DEVICE_SCRIPT = textwrap.dedent("""
+    import dataclasses, sys
+    import jax, numpy as np
+    from dockgrasp_mjx import config, trainer
+    assert len(jax.devices()) == 2, jax.devices()
+    cfg = dataclasses.replace(config.train_preset("smoke"), num_groups=2)
+    for name, devs in (("one", jax.devices()[:1]), ("two", jax.devices())):
+      tr = trainer.Trainer(cfg, devices=devs)
+      ts = tr.init(jax.random.PRNGKey(0))
+      for _ in range(2):
+        ts, m = tr.epoch(ts)
+      if name == "two":
+        assert ts.replay.data.obs.sharding.num_devices == 2
+      leaves = jax.tree.leaves(jax.device_get(ts.sac.actor))
+      np.savez(sys.argv[1] + f"/{name}.npz", *leaves, grad_steps=int(ts.sac.grad_steps),
+               replay_obs=np.asarray(ts.replay.data.obs))
+""")
+
+
+@pytest.mark.slow
+def test_one_and_two_devices_agree(tmp_path):
+  env = dict(os.environ, JAX_PLATFORMS="cpu",
+             XLA_FLAGS="--xla_cpu_use_fusion_emitters=false "
+                       "--xla_force_host_platform_device_count=2")
+  r = subprocess.run([sys.executable, "-c", TWO_DEVICE_SCRIPT, str(tmp_path)], env=env, cwd=REPO,
+                     capture_output=True, text=True, timeout=900)
+  assert r.returncode == 0, r.stderr[-3000:]
+  one, two = np.load(tmp_path / "one.npz"), np.load(tmp_path / "two.npz")
+  assert int(one["grad_steps"]) == int(two["grad_steps"]) == 36
+  # The environment data do not depend on the devices at all.
+  np.testing.assert_array_equal(one["replay_obs"], two["replay_obs"])
+  keys = [k for k in one.files if k.startswith("arr_")]
+  assert keys
+  diffs = [float(np.abs(one[k] - two[k]).max()) for k in keys]
+  print(f"one vs two devices: max |actor param difference| = {max(diffs):.3g}")
+  for k in keys:
+    np.testing.assert_allclose(one[k], two[k], rtol=1e-5, atol=1e-6, err_msg=k)
+
+
+# -------------------------------------------------------------------------------------------------
+# The CLI end to end
+
+
+def _cli(*args, timeout=1200):
+  env = dict(os.environ, JAX_PLATFORMS="cpu", MPLBACKEND="Agg")
+  return subprocess.run([sys.executable, "train.py", *args], cwd=REPO, env=env,
+                        capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.mark.slow
+def test_smoke_cli_end_to_end(tmp_path):
+  run = tmp_path / "run"
+  r = _cli("--preset", "smoke", "--out", str(run))
+  assert r.returncode == 0, r.stderr[-3000:]
+  for name in ("config.json", "metrics.jsonl", "policy.msgpack", "policy.json", "summary.json",
+               "learning_curve.png"):
+    assert (run / name).is_file(), name
+  ckpts = [p.name for p in checkpoint.list_checkpoints(run)]
+  assert ckpts == ["epoch_000001", "epoch_000002", "epoch_000003"]
+  summary = json.loads((run / "summary.json").read_text())
+  assert summary["status"] in ("budget", "target")
+  assert summary["env_steps"] == 240 and summary["epochs"] == 3 and summary["grad_steps"] == 56
+  assert [row["sea_state"] for row in summary["final_eval"]] == [0, 1, 2]
+  rows = [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
+  assert [row["epoch"] for row in rows] == [1, 2, 3]
+  assert [row["env_steps"] for row in rows] == [80, 160, 240]
+  saved = json.loads((run / "config.json").read_text())
+  assert train_loop.train_config_from_dict(saved["config"]) == config.train_preset("smoke")
+  assert "--preset smoke" in saved["command"]
+  policy_1 = (run / "policy.msgpack").read_bytes()
+
+  # A second run into the same folder without --force is refused.
+  r2 = _cli("--preset", "smoke", "--out", str(run))
+  assert r2.returncode == 2
+  assert "--force" in r2.stderr
+  assert (run / "policy.msgpack").read_bytes() == policy_1  # untouched
+
+  # Resume from epoch 2 (the epoch-3 checkpoint removed, as if the run stopped after epoch 2):
+  # the continued run reproduces the uninterrupted one's final policy bit for bit.
+  import shutil
+  shutil.rmtree(run / "checkpoints" / "epoch_000003")
+  (run / "checkpoints" / "epoch_000003.json").unlink()
+  r3 = _cli("--resume", str(run))
+  assert r3.returncode == 0, r3.stderr[-3000:]
+  assert "resumed" in r3.stdout and "160 env steps" in r3.stdout
+  assert [p.name for p in checkpoint.list_checkpoints(run)][-1] == "epoch_000003"
+  rows = [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
+  assert [row["epoch"] for row in rows] == [1, 2, 3, 3]
+  for k in ("critic_loss", "actor_loss", "alpha", "reward", "eval_success"):
+    assert rows[3][k] == rows[2][k], k
+  assert (run / "policy.msgpack").read_bytes() == policy_1
