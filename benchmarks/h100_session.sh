@@ -10,7 +10,7 @@ nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee -a "$out/gp
 quiet() { grep -v -e 'Failed to import' | tr '\r' '\n' | grep -v -E '^ *[0-9]+%\|' ; }
 case "$stage" in
   train)
-    python train.py --preset fast --out /tmp/run_fast 2>&1 | quiet | tail -25
+    python train.py --preset fast --out /tmp/run_fast --max-env-steps ${MAX_STEPS:-12000000} 2>&1 | quiet | tail -25
     tar -C /tmp/run_fast -czf "$out/run_fast.tgz" --exclude checkpoints --exclude tb .
     python eval.py scripted --sea-states 0 1 2 --episodes 1000 --json "$out/scripted.json" 2>&1 | quiet | tail -10
     ;;
