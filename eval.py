@@ -3,6 +3,8 @@
   python eval.py motion --sea-states 0 1 2 --wave-model mbzirc --seconds 60 --json motion.json
   python eval.py scripted --sea-states 0 1 2 --episodes 1000 --json scripted.json
   python eval.py scripted --video scripted.mp4
+  python eval.py policy --sea-states 0 1 2 --episodes 1000 --md results.md --plot plots/
+  python eval.py policy --checkpoint runs/fast --wave-model regular --video policy.mp4
 """
 
 from __future__ import annotations
@@ -152,13 +154,136 @@ def run_scripted(args: Scripted) -> int:
   return 0
 
 
+SHIPPED_POLICY = pathlib.Path(__file__).resolve().parent / "policies" / "static_sac"
+
+
+@dataclasses.dataclass(frozen=True)
+class Policy:
+  """Evaluate a trained policy (default: the one shipped in policies/static_sac) across sea states,
+  beside the scripted baseline and the paper's numbers."""
+
+  checkpoint: Optional[pathlib.Path] = None
+  """run folder or policy.msgpack written by train.py (default: the shipped policy)"""
+  sea_states: tuple[int, ...] = (0, 1, 2)
+  """WMO sea-state codes"""
+  wave_model: str = "mbzirc"
+  """mbzirc | regular | spectral"""
+  episodes: int = 1000
+  """episodes per sea state"""
+  seconds: float = 30.0
+  """simulated seconds per episode"""
+  current: float = 0.0
+  """uniform current speed, m/s (held by station keeping)"""
+  baseline: bool = True
+  """also evaluate the scripted baseline on the same episodes"""
+  static: bool = False
+  """also evaluate the static training scene (100-step episodes)"""
+  batch: int = 1000
+  """environments stepped in parallel"""
+  seed: int = 0
+  json: Optional[pathlib.Path] = None
+  csv: Optional[pathlib.Path] = None
+  md: Optional[pathlib.Path] = None
+  plot: Optional[pathlib.Path] = None
+  """folder for distance_vs_time.png and success_vs_sea_state.png"""
+  video: Optional[pathlib.Path] = None
+  """render one episode per sea state with the policy (.mp4 or .gif)"""
+
+
+def run_policy(args: Policy) -> int:
+  import jax
+  from tqdm import tqdm
+
+  from dockgrasp_mjx import checkpoint, config, evaluation, reporting, scripted, trainer, waves
+  from dockgrasp_mjx.env import ACTION_SIZE, OBS_SIZE, DockGraspEnv
+
+  path = args.checkpoint or SHIPPED_POLICY
+  try:
+    for ss in args.sea_states:
+      waves.validate(args.wave_model, ss)
+    if args.episodes <= 0:
+      raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
+    if args.seconds <= 0:
+      raise ValueError(f"--seconds must be > 0, got {args.seconds}")
+    nets, params, meta = checkpoint.load_policy(path)
+    if meta["obs_size"] != OBS_SIZE or meta["action_size"] != ACTION_SIZE:
+      raise ValueError(
+          f"policy {path} has observation/action size {meta['obs_size']}/{meta['action_size']} but "
+          f"the env has {OBS_SIZE}/{ACTION_SIZE}; use a policy trained with this version of the task")
+    base = checkpoint.env_config_from_dict(meta["env"])
+    if args.current:
+      base = dataclasses.replace(base, sim=dataclasses.replace(
+          base.sim, hull=dataclasses.replace(base.sim.hull, current_speed=args.current)))
+    base.validate()
+  except (ValueError, FileNotFoundError, KeyError) as e:
+    print(f"error: {e}", file=sys.stderr)
+    return 2
+  policy = trainer.actor_policy(nets)
+  agents = [("policy", policy, params)]
+  if args.baseline:
+    agents.append(("scripted", scripted.policy(), None))
+  conditions = ([("static", 0, base.horizon * base.ctrl_dt)] if args.static else [])
+  conditions += [("dock", ss, args.seconds) for ss in args.sea_states]
+  rows, curves = [], {}
+  bar = tqdm(total=args.episodes * len(conditions) * len(agents), desc="episodes", unit="ep")
+  t0 = time.time()
+  for scene, ss, seconds in conditions:
+    cfg = evaluation.sea_state_env(base, ss, args.wave_model, seconds, scene=scene)
+    env = DockGraspEnv(cfg)
+    key = jax.random.fold_in(jax.random.PRNGKey(args.seed), ss + (100 if scene == "static" else 0))
+    for name, pol, prm in agents:  # same key: the same cube poses and waves for each agent
+      t1 = time.time()
+      ep = evaluation.run_episodes(env, pol, args.episodes, cfg.horizon, key, batch=args.batch,
+                                   progress=bar.update, params=prm)
+      row = {"agent": name, "scene": scene, "sea_state": ss,
+             "wave_model": args.wave_model if scene == "dock" else "none", "seconds": seconds,
+             "current_m_s": args.current, "wall_s": time.time() - t1}
+      row.update(evaluation.summarize(ep))
+      rows.append(row)
+      if name == "policy" and scene == "dock":
+        curves[f"sea state {ss}"] = ep.distance[:8]
+  bar.close()
+  wall = time.time() - t0
+  table = evaluation.comparison_table(rows)
+  print(table)
+  print(f"({wall:.1f} s wall on {jax.devices()[0].platform}; policy {path})")
+  outputs = {"rows": rows, "policy": str(path), "policy_meta": {k: meta.get(k) for k in
+             ("command", "git_sha", "env_steps", "grad_steps", "train_summary")},
+             "device": str(jax.devices()[0]), "wall_s": wall}
+  if args.json is not None:
+    write_json(args.json, outputs)
+  if args.md is not None:
+    args.md.parent.mkdir(parents=True, exist_ok=True)
+    args.md.write_text(table + "\n")
+  if args.csv is not None:
+    evaluation.write_csv(args.csv, rows)
+  if args.plot is not None:
+    reporting.plot_distance_vs_time(curves, base.ctrl_dt, args.plot / "distance_vs_time.png",
+                                    title=f"policy, {args.wave_model} waves: gripper-cube distance")
+    series = {name: [r for r in rows if r["agent"] == name and r["scene"] == "dock"]
+              for name, _, _ in agents}
+    paper = evaluation.PAPER_SUCCESS if args.wave_model == "mbzirc" else None
+    reporting.plot_success_vs_sea_state(series, args.plot / "success_vs_sea_state.png", paper,
+                                        title=f"{args.wave_model} waves, {args.episodes} episodes")
+  if args.video is not None:
+    from dockgrasp_mjx import rendering
+    cfgs = [(f"policy, {args.wave_model} sea state {ss}",
+             evaluation.sea_state_env(base, ss, args.wave_model, args.seconds))
+            for ss in args.sea_states]
+    rendering.policy_video(cfgs, policy, args.video, seed=args.seed, params=params)
+    print(f"wrote {args.video}")
+  return 0
+
+
 def main() -> int:
-  cmd = tyro.extras.subcommand_cli_from_dict({"motion": Motion, "scripted": Scripted},
-                                             prog="eval.py")
+  cmd = tyro.extras.subcommand_cli_from_dict(
+      {"motion": Motion, "scripted": Scripted, "policy": Policy}, prog="eval.py")
   if isinstance(cmd, Motion):
     return run_motion(cmd)
   if isinstance(cmd, Scripted):
     return run_scripted(cmd)
+  if isinstance(cmd, Policy):
+    return run_policy(cmd)
   raise AssertionError(cmd)
 
 

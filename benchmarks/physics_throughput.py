@@ -63,6 +63,9 @@ def build_parser() -> argparse.ArgumentParser:
                  help="substeps of the MJX-vs-C trajectory check of env 0 (0: skip)")
   p.add_argument("--json", default="benchmarks/results.jsonl",
                  help="JSON-lines file to append one record per (backend, envs) to ('' : none)")
+  p.add_argument("--cpu-async-dispatch", action=argparse.BooleanOptionalAction, default=False,
+                 help="JAX's asynchronous dispatch on the CPU backend. Off by default: with jax 0.10.2, "
+                      "donated MJX calls at >= 256 envs hung forever in block_until_ready with it on")
   p.add_argument("--no-xla-flag", action="store_true",
                  help=f"do not set XLA_FLAGS={XLA_CPU_FLAG} (and strip it from XLA_FLAGS): "
                       "measures XLA:CPU with its fusion emitters on")
@@ -94,6 +97,9 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
 from dockgrasp_mjx import config, hydro, scene as scene_lib, sim as sim_lib  # noqa: E402
+
+if ARGS is not None:  # before any computation creates the CPU client
+  jax.config.update("jax_cpu_enable_async_dispatch", bool(ARGS.cpu_async_dispatch))
 
 
 # -------------------------------------------------------------------------------------------------
@@ -437,10 +443,12 @@ def main(args) -> int:
   print(f"device: {dev['platform']} / {dev['device_kind']} (x{dev['device_count']});  host CPU: "
         f"{dev['cpu_model']}, {dev['cpu_count']} cores, load average {dev['loadavg_1min']}")
   print("versions: " + ", ".join(f"{k} {v}" for k, v in vers.items()))
+  cpu_async = bool(jax.config.read("jax_cpu_enable_async_dispatch"))
   where = "" if dev["platform"] == "cpu" else f"; irrelevant to MJX on {dev['platform']}"
   print(f"scene {args.scene}, waves {args.wave_model} sea state {args.sea_state}, sim_dt "
         f"{sim.m.opt.timestep} s, {args.substeps} substeps per control step;  XLA_FLAGS="
-        f"{xla_flags!r} (XLA:CPU fusion emitters {fusion}{where})")
+        f"{xla_flags!r} (XLA:CPU fusion emitters {fusion}{where});  CPU async dispatch "
+        f"{'on' if cpu_async else 'off'}, state donated")
   sys.stdout.flush()
 
   check = None
@@ -457,6 +465,7 @@ def main(args) -> int:
               substeps=args.substeps, sim_dt=float(sim.m.opt.timestep), xla_flags=xla_flags,
               xla_cpu_fusion_emitters=fusion.split()[0], x64=bool(jax.config.jax_enable_x64),
               matmul_precision=jax.config.jax_default_matmul_precision or "default",
+              donate=True, cpu_async_dispatch=cpu_async,
               seed=args.seed, nq=int(sim.m.nq), nv=int(sim.m.nv))
   rows = []
 

@@ -154,3 +154,44 @@ def format_table(rows: list[dict], label: str = "scripted") -> str:
         f"| {r['time_to_grasp_median_s']:.1f} [{iq[0]:.1f}, {iq[1]:.1f}] "
         f"| {r['final_lift_median_m']:.3f} | {'' if paper is None else f'{paper:.3f}'} |")
   return "\n".join(lines)
+
+
+def comparison_table(rows: list[dict]) -> str:
+  """Markdown: per condition, each agent's success [95% CI], time to grasp, lift, the paper."""
+  agents = list(dict.fromkeys(r["agent"] for r in rows))
+  conds = list(dict.fromkeys((r["scene"], r["wave_model"], r["sea_state"]) for r in rows))
+  head = "| condition | " + " | ".join(f"{a} success [95% CI]" for a in agents)
+  head += " | " + " | ".join(f"{a} time to grasp, median [IQR] s" for a in agents) + " | paper |"
+  lines = [head, "|" + "---|" * (2 * len(agents) + 2)]
+  for scene, wm, ss in conds:
+    cells_s, cells_t = [], []
+    for a in agents:
+      r = next(x for x in rows if x["agent"] == a and (x["scene"], x["wave_model"], x["sea_state"]) == (scene, wm, ss))
+      lo, hi = r["success_ci95"]
+      iq = r["time_to_grasp_iqr_s"]
+      cells_s.append(f"{r['success_rate']:.3f} [{lo:.3f}, {hi:.3f}]")
+      cells_t.append(f"{r['time_to_grasp_median_s']:.1f} [{iq[0]:.1f}, {iq[1]:.1f}]")
+    n = rows[0]["episodes"]
+    paper = PAPER_SUCCESS.get(ss) if scene == "dock" and wm == "mbzirc" else None
+    name = "static (training scene)" if scene == "static" else f"{wm} sea state {ss}"
+    lines.append(f"| {name} (n={n}) | " + " | ".join(cells_s) + " | " + " | ".join(cells_t)
+                 + f" | {'' if paper is None else f'{paper:.3f}'} |")
+  return "\n".join(lines)
+
+
+def write_csv(path, rows: list[dict]) -> None:
+  import csv
+  import pathlib
+
+  path = pathlib.Path(path)
+  path.parent.mkdir(parents=True, exist_ok=True)
+  flat = []
+  for r in rows:
+    f = dict(r)
+    f["success_ci95_lo"], f["success_ci95_hi"] = f.pop("success_ci95")
+    f["time_to_grasp_q25_s"], f["time_to_grasp_q75_s"] = f.pop("time_to_grasp_iqr_s")
+    flat.append(f)
+  with path.open("w", newline="") as fh:
+    w = csv.DictWriter(fh, fieldnames=list(flat[0]))
+    w.writeheader()
+    w.writerows(flat)

@@ -80,3 +80,68 @@ def plot_learning_curve(rows: list[dict], out: pathlib.Path, title: str = "",
   fig.savefig(out, dpi=120)
   plt.close(fig)
   return out
+
+
+def plot_distance_vs_time(curves: dict, dt: float, out: pathlib.Path, n_show: int = 8,
+                          title: str = "gripper-cube distance") -> pathlib.Path:
+  """The paper's figure: distance gripper-to-cube vs time for sample episodes per condition.
+
+  curves: label -> (N, T) distance array (m).
+  """
+  import matplotlib
+
+  matplotlib.use("Agg")
+  import matplotlib.pyplot as plt
+  import numpy as np
+
+  labels = list(curves)
+  fig, axes = plt.subplots(1, len(labels), figsize=(4.2 * len(labels), 3.6), sharey=True,
+                           squeeze=False)
+  for ax, label in zip(axes[0], labels):
+    d = np.asarray(curves[label])
+    t = (np.arange(d.shape[1]) + 1) * dt
+    for row in d[:n_show]:
+      ax.plot(t, row, lw=1, alpha=0.8)
+    ax.set_title(label)
+    ax.set_xlabel("time (s)")
+    ax.grid(alpha=0.3)
+  axes[0][0].set_ylabel("distance (m)")
+  fig.suptitle(title)
+  fig.tight_layout()
+  out = pathlib.Path(out)
+  out.parent.mkdir(parents=True, exist_ok=True)
+  fig.savefig(out, dpi=120)
+  plt.close(fig)
+  return out
+
+
+def plot_success_vs_sea_state(series: dict, out: pathlib.Path, paper: dict | None = None,
+                              title: str = "success vs sea state") -> pathlib.Path:
+  """Success rate with 95% intervals per sea state; series: label -> list of summary rows."""
+  import matplotlib
+
+  matplotlib.use("Agg")
+  import matplotlib.pyplot as plt
+
+  fig, ax = plt.subplots(figsize=(6, 4))
+  for i, (label, rows) in enumerate(series.items()):
+    xs = [r["sea_state"] + 0.08 * (i - (len(series) - 1) / 2) for r in rows]
+    ys = [r["success_rate"] for r in rows]
+    lo = [r["success_rate"] - r["success_ci95"][0] for r in rows]
+    hi = [r["success_ci95"][1] - r["success_rate"] for r in rows]
+    ax.errorbar(xs, ys, yerr=[lo, hi], fmt="o-", capsize=3, label=label)
+  if paper:
+    ks = sorted(paper)
+    ax.plot(ks, [paper[k] for k in ks], "k^--", label="paper (15 trials)")
+  ax.set_xlabel("WMO sea state")
+  ax.set_ylabel("success rate")
+  ax.set_ylim(-0.02, 1.05)
+  ax.grid(alpha=0.3)
+  ax.legend(loc="lower left")
+  ax.set_title(title)
+  fig.tight_layout()
+  out = pathlib.Path(out)
+  out.parent.mkdir(parents=True, exist_ok=True)
+  fig.savefig(out, dpi=120)
+  plt.close(fig)
+  return out
