@@ -63,9 +63,11 @@ def build_parser() -> argparse.ArgumentParser:
                  help="substeps of the MJX-vs-C trajectory check of env 0 (0: skip)")
   p.add_argument("--json", default="benchmarks/results.jsonl",
                  help="JSON-lines file to append one record per (backend, envs) to ('' : none)")
-  p.add_argument("--cpu-async-dispatch", action=argparse.BooleanOptionalAction, default=False,
-                 help="JAX's asynchronous dispatch on the CPU backend. Off by default: with jax 0.10.2, "
-                      "donated MJX calls at >= 256 envs hung forever in block_until_ready with it on")
+  p.add_argument("--pin-xla-cpu", choices=("auto", "on", "off"), default="auto",
+                 help="run the MJX part on one core (CPU affinity set before jax starts, so XLA:CPU "
+                      "makes one worker thread; C MuJoCo then gets all cores again). With jaxlib 0.10.2 "
+                      "on a 2-core VM, MJX calls at >= 256 envs otherwise hung in XLA:CPU. auto: on "
+                      "unless an accelerator plugin for jax is installed and JAX_PLATFORMS allows it")
   p.add_argument("--no-xla-flag", action="store_true",
                  help=f"do not set XLA_FLAGS={XLA_CPU_FLAG} (and strip it from XLA_FLAGS): "
                       "measures XLA:CPU with its fusion emitters on")
@@ -87,8 +89,40 @@ def setup_xla_flags(use_flag: bool) -> None:
       os.environ.pop("XLA_FLAGS", None)
 
 
+def _accelerator_plugin_installed() -> bool:
+  platforms = os.environ.get("JAX_PLATFORMS", "").replace(" ", "")
+  if platforms and set(platforms.lower().split(",")) <= {"cpu"}:
+    return False
+  import importlib.metadata  # noqa: PLC0415
+  names = ((d.metadata["Name"] or "").lower() for d in importlib.metadata.distributions())
+  return any(n.startswith(("jax-cuda", "jax_cuda", "jax-rocm", "jax_rocm", "libtpu")) for n in names)
+
+
+FULL_AFFINITY = None  # the CPU set to restore for C MuJoCo when pinned
+
+
+def pin_xla_cpu(mode: str) -> bool:
+  """Must run before jax is imported: restricts the process to one core so that XLA:CPU's
+  client, created later, sizes its thread pool to 1 (see --pin-xla-cpu)."""
+  global FULL_AFFINITY
+  if mode == "off" or (mode == "auto" and _accelerator_plugin_installed()):
+    return False
+  if not hasattr(os, "sched_setaffinity"):
+    return False
+  FULL_AFFINITY = os.sched_getaffinity(0)
+  os.sched_setaffinity(0, {min(FULL_AFFINITY)})
+  return True
+
+
+def unpin() -> None:
+  """Gives the calling thread (and the threads it starts later) all cores back."""
+  if FULL_AFFINITY is not None:
+    os.sched_setaffinity(0, FULL_AFFINITY)
+
+
 ARGS = build_parser().parse_args() if __name__ == "__main__" else None
 setup_xla_flags(ARGS is None or not ARGS.no_xla_flag)
+PINNED = pin_xla_cpu(ARGS.pin_xla_cpu) if ARGS is not None else False
 
 # pylint: disable=wrong-import-position
 import jax  # noqa: E402
@@ -97,9 +131,6 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
 from dockgrasp_mjx import config, hydro, scene as scene_lib, sim as sim_lib  # noqa: E402
-
-if ARGS is not None:  # before any computation creates the CPU client
-  jax.config.update("jax_cpu_enable_async_dispatch", bool(ARGS.cpu_async_dispatch))
 
 
 # -------------------------------------------------------------------------------------------------
@@ -429,6 +460,8 @@ def main(args) -> int:
   if args.substeps < 1 or any(n < 1 for n in args.envs) or args.threads < 1:
     raise SystemExit("--substeps, --envs and --threads must be >= 1")
   dev = _common.device_info()
+  if PINNED:
+    dev["cpu_count"] = len(FULL_AFFINITY)
   vers = _common.versions()
   sha = _common.git_sha()
   xla_flags = os.environ.get("XLA_FLAGS")
@@ -443,12 +476,13 @@ def main(args) -> int:
   print(f"device: {dev['platform']} / {dev['device_kind']} (x{dev['device_count']});  host CPU: "
         f"{dev['cpu_model']}, {dev['cpu_count']} cores, load average {dev['loadavg_1min']}")
   print("versions: " + ", ".join(f"{k} {v}" for k, v in vers.items()))
-  cpu_async = bool(jax.config.read("jax_cpu_enable_async_dispatch"))
   where = "" if dev["platform"] == "cpu" else f"; irrelevant to MJX on {dev['platform']}"
   print(f"scene {args.scene}, waves {args.wave_model} sea state {args.sea_state}, sim_dt "
         f"{sim.m.opt.timestep} s, {args.substeps} substeps per control step;  XLA_FLAGS="
-        f"{xla_flags!r} (XLA:CPU fusion emitters {fusion}{where});  CPU async dispatch "
-        f"{'on' if cpu_async else 'off'}, state donated")
+        f"{xla_flags!r} (XLA:CPU fusion emitters {fusion}{where})")
+  if PINNED:
+    print(f"MJX part pinned to one core (--pin-xla-cpu {args.pin_xla_cpu}); C MuJoCo gets "
+          f"{len(FULL_AFFINITY)} cores")
   sys.stdout.flush()
 
   check = None
@@ -465,7 +499,7 @@ def main(args) -> int:
               substeps=args.substeps, sim_dt=float(sim.m.opt.timestep), xla_flags=xla_flags,
               xla_cpu_fusion_emitters=fusion.split()[0], x64=bool(jax.config.jax_enable_x64),
               matmul_precision=jax.config.jax_default_matmul_precision or "default",
-              donate=True, cpu_async_dispatch=cpu_async,
+              donate=True, mjx_pinned_one_core=PINNED,
               seed=args.seed, nq=int(sim.m.nq), nv=int(sim.m.nv))
   rows = []
 
@@ -490,6 +524,7 @@ def main(args) -> int:
   for n in args.envs:
     record(bench_mjx(sim, n, args))
   if args.cpu_mujoco:
+    unpin()  # C MuJoCo's worker threads, started from here, may use every core
     for n in args.envs:
       record(bench_c(sim, n, args))
 

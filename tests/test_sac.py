@@ -167,7 +167,7 @@ def test_default_target_entropy_is_minus_action_size():
 def test_polyak_tau_one_copies_critic():
   _, nets, state = setup(4, 2, tau=1.0)
   b = _random_batch(jax.random.PRNGKey(0), 32, 4, 2)
-  new, _ = sac.make_update(nets)(state, b, jax.random.PRNGKey(1))
+  new, _ = jax.jit(sac.make_update(nets))(state, b, jax.random.PRNGKey(1))
   moved = jax.tree.map(lambda a, b: bool(jnp.any(a != b)), new.critic, state.critic)
   assert all(jax.tree.leaves(moved))  # the critic did change in the update
   for t, c in zip(jax.tree.leaves(new.target), jax.tree.leaves(new.critic)):
@@ -181,7 +181,7 @@ def test_polyak_small_tau_moves_target_by_tau_of_the_difference():
   other = sac.init(nets, cfg, jax.random.PRNGKey(123), 4, 2)
   state = state.replace(target=other.critic)
   b = _random_batch(jax.random.PRNGKey(0), 32, 4, 2)
-  new, _ = sac.make_update(nets)(state, b, jax.random.PRNGKey(1))
+  new, _ = jax.jit(sac.make_update(nets))(state, b, jax.random.PRNGKey(1))
   t_old = np.asarray(state.target["params"]["q1"]["Dense_0"]["kernel"], np.float64)
   c_new = np.asarray(new.critic["params"]["q1"]["Dense_0"]["kernel"], np.float64)
   t_new = np.asarray(new.target["params"]["q1"]["Dense_0"]["kernel"], np.float64)
@@ -228,8 +228,8 @@ def test_masked_transitions_do_not_count():
 
   # Gradients of the critic loss directly: identical with and without the padding.
   critic_loss, _, _ = sac.make_losses(nets)
-  g_ref = jax.grad(lambda c: critic_loss(c, state, real, key)[0])(state.critic)
-  g_big = jax.grad(lambda c: critic_loss(c, state, big, key)[0])(state.critic)
+  grad = jax.jit(jax.grad(lambda c, b: critic_loss(c, state, b, key)[0]))
+  g_ref, g_big = grad(state.critic, real), grad(state.critic, big)
   for x, y in zip(jax.tree.leaves(g_big), jax.tree.leaves(g_ref)):
     np.testing.assert_allclose(x, y, rtol=1e-4, atol=1e-6)
   # A fully unmasked big batch would have changed everything (the check above has teeth).

@@ -2,7 +2,7 @@
      Angles in radians; euler = SDF rpy (R = Rz(yaw) Ry(pitch) Rx(roll), fixed axes "XYZ"). -->
 <mujoco>
   <compiler angle="radian" eulerseq="XYZ" autolimits="true" inertiafromgeom="false"/>
-  <option timestep="0.005" integrator="implicitfast" cone="elliptic" iterations="4" ls_iterations="8">
+  <option timestep="0.005" integrator="implicitfast" cone="pyramidal" iterations="4" ls_iterations="8">
     <flag eulerdamp="disable"/>
   </option>
   <size memory="4M"/>
