@@ -88,8 +88,9 @@ class Scripted:
   """simulated seconds per dock episode"""
   static: bool = True
   """also run the static scene with the training horizon (100 control steps)"""
-  batch: int = 1000
-  """environments stepped in parallel"""
+  batch: Optional[int] = None
+  """environments stepped in parallel (default: 1000 on an accelerator, 64 on CPU, where larger
+  batches gain nothing and XLA:CPU 0.10 was seen to hang at >= 256)"""
   speed_scale: float = 2.0
   """joint speed limits x this (1 = the real Oberon7)"""
   seed: int = 0
@@ -178,8 +179,8 @@ class Policy:
   """also evaluate the scripted baseline on the same episodes"""
   static: bool = False
   """also evaluate the static training scene (100-step episodes)"""
-  batch: int = 1000
-  """environments stepped in parallel"""
+  batch: Optional[int] = None
+  """environments stepped in parallel (default: 1000 on an accelerator, 64 on CPU)"""
   seed: int = 0
   json: Optional[pathlib.Path] = None
   csv: Optional[pathlib.Path] = None

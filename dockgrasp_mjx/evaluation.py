@@ -84,12 +84,23 @@ def make_rollout(env: DockGraspEnv, policy: Policy, n_steps: int):
   return jax.jit(jax.vmap(one, in_axes=(None, 0)))
 
 
+def default_batch(episodes: int, batch: int | None = None) -> int:
+  """Parallel environments: all episodes on an accelerator (capped at 4096); 64 on CPU, where
+  larger batches gain nothing and XLA:CPU (jaxlib 0.10.2) was seen to hang at >= 256 envs."""
+  if batch is not None:
+    if batch <= 0:
+      raise ValueError(f"batch must be >= 1, got {batch}")
+    return min(batch, episodes)
+  cap = 64 if jax.devices()[0].platform == "cpu" else 4096
+  return min(episodes, cap)
+
+
 def run_episodes(env: DockGraspEnv, policy: Policy, episodes: int, n_steps: int, key: jax.Array,
                  batch: int | None = None, progress=None, params=None) -> Episodes:
   """Runs `episodes` episodes of `n_steps` control steps in batches of `batch` environments."""
   if episodes <= 0:
     raise ValueError(f"episodes must be >= 1, got {episodes}")
-  batch = episodes if batch is None else min(batch, episodes)
+  batch = default_batch(episodes, batch)
   rollout = make_rollout(env, policy, n_steps)
   run = lambda k: rollout(params, k)
   keys = jax.random.split(key, episodes)

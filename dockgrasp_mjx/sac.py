@@ -134,7 +134,7 @@ def make_losses(nets: Nets):
     y = jax.lax.stop_gradient(y)
     q = nets.critic.apply(critic, obs, batch.action)
     err = jnp.sum((q - y[..., None]) ** 2, axis=-1)
-    return 0.5 * _masked_mean(err, batch.mask), jnp.mean(q)
+    return 0.5 * _masked_mean(err, batch.mask), _masked_mean(jnp.mean(q, axis=-1), batch.mask)
 
   def actor_loss(actor, state: SACState, batch: Transition, key):
     alpha = jnp.exp(state.log_alpha)

@@ -9,7 +9,9 @@ transitions (mask = 0) until the next epoch.
 Parallelism: environments and replay are split into `num_groups` groups (leading axis G), each
 sampling its share of every minibatch from its own buffer; the loss is the mean over the whole
 (G x b) batch. The G axis is sharded over the local devices with `jax.sharding`, so XLA averages
-gradients across devices, and a run depends on G and the seed, not on how many devices hold it.
+gradients across devices. A run is defined by G and the seed, not by how many devices hold it:
+one- and two-device runs agree up to floating-point rounding (4.5e-8 in actor params after two
+smoke epochs without obs normalisation; the closed loop amplifies rounding to ~2e-4 with it).
 """
 
 from __future__ import annotations

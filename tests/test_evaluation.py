@@ -1,0 +1,109 @@
+"""Evaluation: Wilson intervals, a tiny end-to-end evaluation, and the CLIs' one-line errors."""
+
+import json
+import os
+import pathlib
+import subprocess
+import sys
+
+import jax
+import numpy as np
+import pytest
+
+from dockgrasp_mjx import config, evaluation, scripted
+from dockgrasp_mjx.env import DockGraspEnv
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize("k, n, lo, hi", [
+    (0, 10, 0.0, 0.27753),      # Wilson 95%: roots of (p_hat - p)^2 = z^2 p (1 - p) / n
+    (5, 10, 0.23659, 0.76341),
+    (10, 10, 0.72247, 1.0),
+    (14, 15, 0.70184, 0.98813),  # the paper's 0.933 at sea state 0
+    (800, 1000, 0.77408, 0.82362),
+])
+def test_wilson_interval_known_values(k, n, lo, hi):
+  got = evaluation.wilson_interval(k, n)
+  assert got[0] == pytest.approx(lo, abs=2e-5) and got[1] == pytest.approx(hi, abs=2e-5)
+
+
+def test_wilson_needs_trials():
+  with pytest.raises(ValueError, match="n >= 1"):
+    evaluation.wilson_interval(0, 0)
+
+
+def test_first_time_and_summary():
+  flags = np.array([[0, 0, 1, 1], [0, 0, 0, 0], [1, 0, 0, 0]], bool)
+  t = evaluation._first_time(flags, 0.1)
+  np.testing.assert_allclose(t[[0, 2]], [0.3, 0.1])
+  assert np.isnan(t[1])
+  ep = evaluation.Episodes(success=np.array([True, False, True]), time_to_grasp_s=t,
+                           time_to_success_s=t, final_lift_m=np.array([0.3, 0.0, 0.25]),
+                           distance=np.zeros((3, 4)), dt=0.1)
+  s = evaluation.summarize(ep)
+  assert s["successes"] == 2 and s["episodes"] == 3
+  assert s["time_to_grasp_median_s"] == pytest.approx(0.2)
+  assert s["grasped_fraction"] == pytest.approx(2 / 3)
+
+
+def test_tiny_end_to_end_scripted_evaluation():
+  """3 static episodes of 60 steps with the scripted controller: all succeed, same as metrics."""
+  env = DockGraspEnv(config.EnvConfig(horizon=60))
+  ep = evaluation.run_episodes(env, scripted.policy(), 3, 60, jax.random.PRNGKey(0), batch=2)
+  assert ep.success.shape == (3,) and ep.distance.shape == (3, 60)
+  assert ep.success.all(), ep.final_lift_m
+  assert np.all(ep.final_lift_m >= 0.2)
+  assert np.all(np.isfinite(ep.time_to_grasp_s)) and np.all(ep.time_to_grasp_s < 6.0)
+  assert np.all(ep.time_to_success_s >= ep.time_to_grasp_s)
+  rows = [dict(evaluation.summarize(ep), agent="scripted", scene="static", wave_model="none",
+               sea_state=0)]
+  table = evaluation.comparison_table(rows)
+  assert "1.000" in table and "static" in table
+  with pytest.raises(ValueError, match="episodes must be >= 1"):
+    evaluation.run_episodes(env, scripted.policy(), 0, 60, jax.random.PRNGKey(0))
+
+
+def test_sea_state_env_validates():
+  base = config.EnvConfig()
+  cfg = evaluation.sea_state_env(base, 2, "mbzirc", 30.0)
+  assert cfg.horizon == 300 and cfg.sim.scene == "dock" and cfg.sim.waves.sea_state == 2
+  with pytest.raises(ValueError, match="valid codes: 0, 1, 2"):
+    evaluation.sea_state_env(base, 3, "mbzirc", 30.0)
+
+
+def _run(*args):
+  env = dict(os.environ, XLA_FLAGS="--xla_cpu_use_fusion_emitters=false", JAX_PLATFORMS="cpu")
+  return subprocess.run([sys.executable, *args], cwd=ROOT, capture_output=True, text=True,
+                        env=env, timeout=300)
+
+
+def _error_line(p):
+  lines = [l for l in p.stderr.splitlines() if l.startswith("error:")]
+  assert p.returncode == 2, p.stderr[-2000:]
+  assert len(lines) == 1, p.stderr[-2000:]
+  return lines[0]
+
+
+def test_cli_missing_checkpoint(tmp_path):
+  line = _error_line(_run("eval.py", "policy", "--checkpoint", str(tmp_path / "nope"), "--episodes", "1"))
+  assert "no exported policy" in line and "--checkpoint" in line
+
+
+def test_cli_mismatched_policy(tmp_path):
+  (tmp_path / "policy.msgpack").write_bytes(b"")
+  (tmp_path / "policy.json").write_text(json.dumps({"obs_size": 20, "action_size": 5,
+                                                    "actor_hidden": [8], "normalize_obs": False}))
+  line = _error_line(_run("eval.py", "policy", "--checkpoint", str(tmp_path), "--episodes", "1"))
+  assert "observation/action size 20/5" in line and "30/5" in line
+
+
+@pytest.mark.parametrize("args, match", [
+    (("policy", "--sea-states", "7"), "valid codes"),
+    (("policy", "--wave-model", "tsunami"), "valid: mbzirc, regular, spectral"),
+    (("policy", "--episodes", "0"), "--episodes must be >= 1"),
+    (("scripted", "--sea-states", "5"), "valid codes"),
+    (("motion", "--sea-states", "0", "--seconds", "5"), "must exceed"),
+])
+def test_cli_bad_input(args, match):
+  assert match in _error_line(_run("eval.py", *args))
