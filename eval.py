@@ -206,11 +206,7 @@ def run_policy(args: Policy) -> int:
       raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
     if args.seconds <= 0:
       raise ValueError(f"--seconds must be > 0, got {args.seconds}")
-    nets, params, meta = checkpoint.load_policy(path)
-    if meta["obs_size"] != OBS_SIZE or meta["action_size"] != ACTION_SIZE:
-      raise ValueError(
-          f"policy {path} has observation/action size {meta['obs_size']}/{meta['action_size']} but "
-          f"the env has {OBS_SIZE}/{ACTION_SIZE}; use a policy trained with this version of the task")
+    nets, params, meta = checkpoint.load_policy(path, OBS_SIZE, ACTION_SIZE)
     base = checkpoint.env_config_from_dict(meta["env"])
     if args.current:
       base = dataclasses.replace(base, sim=dataclasses.replace(

@@ -146,9 +146,10 @@ def env_config_from_dict(d: dict) -> config.EnvConfig:
   return config.EnvConfig(sim=sim_cfg, reward=config.RewardConfig(**d["reward"]), **rest)
 
 
-def load_policy(path: pathlib.Path):
+def load_policy(path: pathlib.Path, obs_size: int | None = None, action_size: int | None = None):
   """Loads an exported policy (a policy.msgpack file or a run folder holding one).
 
+  obs_size / action_size: the env's sizes; a policy of other sizes is refused before loading.
   Returns (nets, (actor params, normalizer), meta dict).
   """
   path = pathlib.Path(path)
@@ -160,6 +161,11 @@ def load_policy(path: pathlib.Path):
         f"no exported policy at {path} (needs policy.msgpack and policy.json); pass a run folder "
         "written by train.py or omit --checkpoint for the shipped policy")
   meta = json.loads(meta_path.read_text())
+  if (obs_size is not None and meta["obs_size"] != obs_size) or (
+      action_size is not None and meta["action_size"] != action_size):
+    raise ValueError(
+        f"policy {path} has observation/action size {meta['obs_size']}/{meta['action_size']} but "
+        f"the env has {obs_size}/{action_size}; use a policy trained with this version of the task")
   scfg = config.SACConfig(actor_hidden=tuple(meta["actor_hidden"]),
                           normalize_obs=bool(meta["normalize_obs"]))
   nets = sac.make_nets(scfg, int(meta["action_size"]))

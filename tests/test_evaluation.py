@@ -48,10 +48,10 @@ def test_first_time_and_summary():
 
 
 def test_tiny_end_to_end_scripted_evaluation():
-  """3 static episodes of 60 steps with the scripted controller: all succeed, same as metrics."""
-  env = DockGraspEnv(config.EnvConfig(horizon=60))
-  ep = evaluation.run_episodes(env, scripted.policy(), 3, 60, jax.random.PRNGKey(0), batch=2)
-  assert ep.success.shape == (3,) and ep.distance.shape == (3, 60)
+  """3 static episodes of 100 steps with the scripted controller: all succeed."""
+  env = DockGraspEnv(config.EnvConfig())
+  ep = evaluation.run_episodes(env, scripted.policy(), 3, 100, jax.random.PRNGKey(0), batch=2)
+  assert ep.success.shape == (3,) and ep.distance.shape == (3, 100)
   assert ep.success.all(), ep.final_lift_m
   assert np.all(ep.final_lift_m >= 0.2)
   assert np.all(np.isfinite(ep.time_to_grasp_s)) and np.all(ep.time_to_grasp_s < 6.0)
@@ -61,7 +61,7 @@ def test_tiny_end_to_end_scripted_evaluation():
   table = evaluation.comparison_table(rows)
   assert "1.000" in table and "static" in table
   with pytest.raises(ValueError, match="episodes must be >= 1"):
-    evaluation.run_episodes(env, scripted.policy(), 0, 60, jax.random.PRNGKey(0))
+    evaluation.run_episodes(env, scripted.policy(), 0, 100, jax.random.PRNGKey(0))
 
 
 def test_sea_state_env_validates():
