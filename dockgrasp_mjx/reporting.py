@@ -42,6 +42,23 @@ class RunLogger:
       self._tb.close()
 
 
+def _pyplot():
+  import matplotlib
+
+  matplotlib.use("Agg")
+  import matplotlib.pyplot as plt
+
+  return plt
+
+
+def _save(plt, fig, out: pathlib.Path) -> pathlib.Path:
+  out = pathlib.Path(out)
+  out.parent.mkdir(parents=True, exist_ok=True)
+  fig.savefig(out, dpi=120)
+  plt.close(fig)
+  return out
+
+
 def read_metrics(path: pathlib.Path) -> list[dict]:
   path = pathlib.Path(path)
   if path.is_dir():
@@ -52,10 +69,7 @@ def read_metrics(path: pathlib.Path) -> list[dict]:
 def plot_learning_curve(rows: list[dict], out: pathlib.Path, title: str = "",
                         target: float | None = 0.93) -> pathlib.Path:
   """Success (deterministic eval and training) vs wall clock and env steps."""
-  import matplotlib
-
-  matplotlib.use("Agg")
-  import matplotlib.pyplot as plt
+  plt = _pyplot()
 
   rows = [r for r in rows if "env_steps" in r]
   fig, axes = plt.subplots(1, 2, figsize=(11, 4))
@@ -75,11 +89,7 @@ def plot_learning_curve(rows: list[dict], out: pathlib.Path, title: str = "",
   axes[0].legend(loc="lower right")
   fig.suptitle(title)
   fig.tight_layout()
-  out = pathlib.Path(out)
-  out.parent.mkdir(parents=True, exist_ok=True)
-  fig.savefig(out, dpi=120)
-  plt.close(fig)
-  return out
+  return _save(plt, fig, out)
 
 
 def plot_distance_vs_time(curves: dict, dt: float, out: pathlib.Path, n_show: int = 8,
@@ -88,10 +98,7 @@ def plot_distance_vs_time(curves: dict, dt: float, out: pathlib.Path, n_show: in
 
   curves: label -> (N, T) distance array (m).
   """
-  import matplotlib
-
-  matplotlib.use("Agg")
-  import matplotlib.pyplot as plt
+  plt = _pyplot()
   import numpy as np
 
   labels = list(curves)
@@ -108,20 +115,13 @@ def plot_distance_vs_time(curves: dict, dt: float, out: pathlib.Path, n_show: in
   axes[0][0].set_ylabel("distance (m)")
   fig.suptitle(title)
   fig.tight_layout()
-  out = pathlib.Path(out)
-  out.parent.mkdir(parents=True, exist_ok=True)
-  fig.savefig(out, dpi=120)
-  plt.close(fig)
-  return out
+  return _save(plt, fig, out)
 
 
 def plot_success_vs_sea_state(series: dict, out: pathlib.Path, paper: dict | None = None,
                               title: str = "success vs sea state") -> pathlib.Path:
   """Success rate with 95% intervals per sea state; series: label -> list of summary rows."""
-  import matplotlib
-
-  matplotlib.use("Agg")
-  import matplotlib.pyplot as plt
+  plt = _pyplot()
 
   fig, ax = plt.subplots(figsize=(6, 4))
   for i, (label, rows) in enumerate(series.items()):
@@ -140,8 +140,4 @@ def plot_success_vs_sea_state(series: dict, out: pathlib.Path, paper: dict | Non
   ax.legend(loc="lower left")
   ax.set_title(title)
   fig.tight_layout()
-  out = pathlib.Path(out)
-  out.parent.mkdir(parents=True, exist_ok=True)
-  fig.savefig(out, dpi=120)
-  plt.close(fig)
-  return out
+  return _save(plt, fig, out)
