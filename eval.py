@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import os
 
-# MJX on XLA:CPU is ~100x faster without the fusion emitters (DESIGN §7); harmless on GPU.
-os.environ.setdefault("XLA_FLAGS", "--xla_cpu_use_fusion_emitters=false")
-os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering for --video
+from dockgrasp_mjx import xla_flags  # noqa: E402  (no jax import)
+
+xla_flags.set_cpu_flags()  # before jax is imported: MJX on XLA:CPU 0.10 is ~100x faster
 
 import dataclasses  # noqa: E402
 import json  # noqa: E402
@@ -273,6 +273,8 @@ def run_policy(args: Policy) -> int:
 
 
 def main() -> int:
+  if "--video" in sys.argv:
+    xla_flags.set_headless_gl()
   cmd = tyro.extras.subcommand_cli_from_dict(
       {"motion": Motion, "scripted": Scripted, "policy": Policy}, prog="eval.py")
   if isinstance(cmd, Motion):

@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import os
 
-# MJX on XLA:CPU is ~100x faster without the fusion emitters (DESIGN §7); harmless on GPU.
-os.environ.setdefault("XLA_FLAGS", "--xla_cpu_use_fusion_emitters=false")
+from dockgrasp_mjx import xla_flags  # noqa: E402  (no jax import)
+
+xla_flags.set_cpu_flags()  # before jax is imported: MJX on XLA:CPU 0.10 is ~100x faster
 
 import argparse  # noqa: E402
 import dataclasses  # noqa: E402

@@ -31,7 +31,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(args) -> int:
-  os.environ.setdefault("XLA_FLAGS", "--xla_cpu_use_fusion_emitters=false")
+  from dockgrasp_mjx import xla_flags
+
+  xla_flags.set_cpu_flags()
   import jax
   import jax.numpy as jnp
 

@@ -77,6 +77,9 @@ def build_parser() -> argparse.ArgumentParser:
 def setup_xla_flags(use_flag: bool) -> None:
   """Must run before jax is imported. The flag only affects XLA:CPU; on GPU it is inert."""
   flags = os.environ.get("XLA_FLAGS", "")
+  from dockgrasp_mjx import xla_flags  # noqa: PLC0415 (does not import jax)
+  if use_flag and not xla_flags.cpu_flag_supported():
+    return  # jaxlib >= 0.11 aborts on the unknown flag
   if use_flag:
     os.environ.setdefault("XLA_FLAGS", XLA_CPU_FLAG)
     if _FLAG_NAME not in os.environ["XLA_FLAGS"]:  # XLA_FLAGS was set, to other flags

@@ -158,8 +158,8 @@ def load_policy(path: pathlib.Path, obs_size: int | None = None, action_size: in
   meta_path = path.with_name("policy.json")
   if not path.exists() or not meta_path.exists():
     raise FileNotFoundError(
-        f"no exported policy at {path} (needs policy.msgpack and policy.json); pass a run folder "
-        "written by train.py or omit --checkpoint for the shipped policy")
+        f"no exported policy at {path} (needs policy.msgpack and policy.json); pass --checkpoint "
+        "with a run folder written by train.py")
   meta = json.loads(meta_path.read_text())
   if (obs_size is not None and meta["obs_size"] != obs_size) or (
       action_size is not None and meta["action_size"] != action_size):

@@ -1,0 +1,35 @@
+"""XLA flags that the CLIs and tests set before jax is imported (this module never imports jax).
+
+jaxlib 0.10's XLA:CPU fusion emitters make MJX ~100x slower (DESIGN §7; measured 12 vs 8,734
+physics steps/s at 64 envs); `--xla_cpu_use_fusion_emitters=false` turns them off. jaxlib 0.11
+no longer knows the flag and aborts on it, so it is only set for jaxlib 0.10.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import os
+
+CPU_FLAG = "--xla_cpu_use_fusion_emitters=false"
+
+
+def cpu_flag_supported() -> bool:
+  try:
+    version = importlib.metadata.version("jaxlib")
+  except importlib.metadata.PackageNotFoundError:
+    return False
+  return version.startswith("0.10.")
+
+
+def set_cpu_flags() -> None:
+  """Appends CPU_FLAG to XLA_FLAGS where this jaxlib has it (call before importing jax)."""
+  if not cpu_flag_supported():
+    return
+  flags = os.environ.get("XLA_FLAGS", "")
+  if "xla_cpu_use_fusion_emitters" not in flags:
+    os.environ["XLA_FLAGS"] = (flags + " " + CPU_FLAG).strip()
+
+
+def set_headless_gl() -> None:
+  """MUJOCO_GL=egl unless set (call before importing mujoco, only when rendering)."""
+  os.environ.setdefault("MUJOCO_GL", "egl")
