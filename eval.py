@@ -16,7 +16,6 @@ from dockgrasp_mjx import xla_flags  # noqa: E402  (no jax import)
 xla_flags.set_cpu_flags()  # before jax is imported: MJX on XLA:CPU 0.10 is ~100x faster
 
 import dataclasses  # noqa: E402
-import json  # noqa: E402
 import pathlib  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
@@ -26,12 +25,9 @@ import tyro  # noqa: E402
 
 
 def write_json(path: pathlib.Path, obj) -> None:
-  """Writes JSON atomically (temporary file + rename)."""
-  path = pathlib.Path(path)
-  path.parent.mkdir(parents=True, exist_ok=True)
-  tmp = path.with_suffix(path.suffix + ".tmp")
-  tmp.write_text(json.dumps(obj, indent=2) + "\n")
-  tmp.replace(path)
+  from dockgrasp_mjx import checkpoint
+
+  checkpoint.write_json(path, obj)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -53,7 +53,7 @@ def save(run_dir: pathlib.Path, ts, with_replay: bool, keep: int = 3) -> pathlib
   ckpt = ocp.StandardCheckpointer()
   ckpt.save(path, _payload(ts, with_replay))
   ckpt.wait_until_finished()
-  _atomic_write(_sidecar(path), json.dumps({"with_replay": with_replay,
+  atomic_write(_sidecar(path), json.dumps({"with_replay": with_replay,
                                             "env_steps": int(ts.env_steps)}).encode())
   for old in list_checkpoints(run_dir)[:-keep]:
     _rmtree(old)
@@ -117,16 +117,22 @@ def export_policy(run_dir: pathlib.Path, ts, cfg: config.TrainConfig, extra: dic
       "epoch": int(ts.epoch),
   }
   meta.update(extra or {})
-  _atomic_write(run_dir / "policy.msgpack", blob)
-  _atomic_write(run_dir / "policy.json", (json.dumps(meta, indent=2) + "\n").encode())
+  atomic_write(run_dir / "policy.msgpack", blob)
+  write_json(run_dir / "policy.json", meta)
   return run_dir / "policy.msgpack"
 
 
-def _atomic_write(path: pathlib.Path, data: bytes) -> None:
+def atomic_write(path: pathlib.Path, data: bytes) -> None:
+  """Writes `data` to `path` through a temporary file and a rename (whole or absent)."""
   path.parent.mkdir(parents=True, exist_ok=True)
   tmp = path.with_name(path.name + ".tmp")
   tmp.write_bytes(data)
   tmp.replace(path)
+
+
+def write_json(path: pathlib.Path, obj) -> None:
+  """JSON, indented, written atomically."""
+  atomic_write(pathlib.Path(path), (json.dumps(obj, indent=2) + "\n").encode())
 
 
 def config_to_dict(cfg) -> dict:

@@ -52,7 +52,7 @@ def train_config_from_dict(d: dict) -> config.TrainConfig:
 def _write_config(run_dir: pathlib.Path, cfg: config.TrainConfig, command: str) -> None:
   body = {"config": dataclasses.asdict(cfg), "command": command,
           "git_sha": _git_sha(), "jax": jax.__version__, "device": str(jax.devices()[0])}
-  checkpoint._atomic_write(run_dir / "config.json", (json.dumps(body, indent=2) + "\n").encode())
+  checkpoint.write_json(run_dir / "config.json", body)
 
 
 def _git_sha() -> str:
@@ -142,7 +142,7 @@ def train(cfg: config.TrainConfig, run_dir: pathlib.Path, resume: bool = False, 
   if final_eval and cfg.final_eval_episodes > 0:
     summary["final_eval"] = final_evaluation(tr, ts, cfg)
     print(evaluation.format_table(summary["final_eval"], label="policy"))
-  checkpoint._atomic_write(run_dir / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
+  checkpoint.write_json(run_dir / "summary.json", summary)
   logger.close()
   return summary
 

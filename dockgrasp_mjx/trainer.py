@@ -16,8 +16,6 @@ smoke epochs without obs normalisation; the closed loop amplifies rounding to ~2
 
 from __future__ import annotations
 
-import dataclasses
-
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -194,6 +192,3 @@ def _device_free_bytes(device) -> int | None:
     return None
   return int(stats["bytes_limit"] - stats.get("bytes_in_use", 0))
 
-
-def config_dict(cfg) -> dict:
-  return dataclasses.asdict(cfg)

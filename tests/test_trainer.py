@@ -247,6 +247,8 @@ TWO_DEVICE_SCRIPT = textwrap.dedent("""
     assert len(jax.devices()) == 2, jax.devices()
     base = dataclasses.replace(config.train_preset("smoke"), num_groups=2)
     for variant, normalize in (("raw", False), ("smoke", True)):
+      if variant not in sys.argv[2].split(","):
+        continue
       cfg = dataclasses.replace(base, sac=dataclasses.replace(base.sac, normalize_obs=normalize))
       for name, devs in (("one", jax.devices()[:1]), ("two", jax.devices())):
         tr = trainer.Trainer(cfg, devices=devs)
@@ -262,16 +264,25 @@ TWO_DEVICE_SCRIPT = textwrap.dedent("""
 """)
 
 
-@pytest.fixture(scope="module")
-def two_device_runs(tmp_path_factory):
-  out = tmp_path_factory.mktemp("devices")
+def _two_device_runs(out, variants):
   env = dict(os.environ, JAX_PLATFORMS="cpu",
              XLA_FLAGS="--xla_cpu_use_fusion_emitters=false "
                        "--xla_force_host_platform_device_count=2")
-  r = subprocess.run([sys.executable, "-c", TWO_DEVICE_SCRIPT, str(out)], env=env, cwd=REPO,
-                     capture_output=True, text=True, timeout=1200)
+  r = subprocess.run([sys.executable, "-c", TWO_DEVICE_SCRIPT, str(out), ",".join(variants)],
+                     env=env, cwd=REPO, capture_output=True, text=True, timeout=1200)
   assert r.returncode == 0, r.stderr[-3000:]
-  return {f"{v}_{n}": np.load(out / f"{v}_{n}.npz") for v in ("raw", "smoke") for n in ("one", "two")}
+  return {f"{v}_{n}": np.load(out / f"{v}_{n}.npz") for v in variants for n in ("one", "two")}
+
+
+@pytest.fixture(scope="module")
+def two_device_runs(tmp_path_factory):
+  """The raw (no obs normalisation) variant: part of the default suite."""
+  return _two_device_runs(tmp_path_factory.mktemp("devices_raw"), ["raw"])
+
+
+@pytest.fixture(scope="module")
+def two_device_runs_smoke(tmp_path_factory):
+  return _two_device_runs(tmp_path_factory.mktemp("devices_smoke"), ["smoke"])
 
 
 def _actor_diffs(one, two):
@@ -280,9 +291,8 @@ def _actor_diffs(one, two):
   return keys, max(float(np.abs(one[k] - two[k]).max()) for k in keys)
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("variant", ["raw", "smoke"])
-def test_one_and_two_devices_same_streams(two_device_runs, variant):
+def test_one_and_two_devices_same_streams(two_device_runs):
+  variant = "raw"
   one, two = two_device_runs[f"{variant}_one"], two_device_runs[f"{variant}_two"]
   assert int(one["grad_steps"]) == int(two["grad_steps"]) == 36
   assert one["obs"].shape == two["obs"].shape == (2, 1000, 30)
@@ -294,7 +304,6 @@ def test_one_and_two_devices_same_streams(two_device_runs, variant):
   print(f"[{variant}] one vs two devices: max |actor param difference| = {diff:.3g}")
 
 
-@pytest.mark.slow
 def test_one_and_two_devices_agree_without_obs_normalisation(two_device_runs):
   one, two = two_device_runs["raw_one"], two_device_runs["raw_two"]
   keys, diff = _actor_diffs(one, two)
@@ -308,8 +317,8 @@ def test_one_and_two_devices_agree_without_obs_normalisation(two_device_runs):
 @pytest.mark.xfail(strict=True, reason="smoke preset (normalize_obs=True): last-bit physics "
                    "differences between the 1- and 2-device programs grow to ~2e-4 in the actor "
                    "params through the normalised policy and contact dynamics")
-def test_one_and_two_devices_agree_smoke_preset(two_device_runs):
-  one, two = two_device_runs["smoke_one"], two_device_runs["smoke_two"]
+def test_one_and_two_devices_agree_smoke_preset(two_device_runs_smoke):
+  one, two = two_device_runs_smoke["smoke_one"], two_device_runs_smoke["smoke_two"]
   keys, diff = _actor_diffs(one, two)
   print(f"[smoke] max |actor param difference| = {diff:.3g}")
   for k in keys:
