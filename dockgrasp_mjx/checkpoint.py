@@ -10,6 +10,7 @@ Run folder layout:
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import pathlib
 import re
@@ -111,7 +112,7 @@ def export_policy(run_dir: pathlib.Path, ts, cfg: config.TrainConfig, extra: dic
       "action_size": ACTION_SIZE,
       "actor_hidden": list(cfg.sac.actor_hidden),
       "normalize_obs": cfg.sac.normalize_obs,
-      "env": json.loads(json.dumps(config_to_dict(cfg.env))),
+      "env": json.loads(json.dumps(dataclasses.asdict(cfg.env))),
       "env_steps": int(ts.env_steps),
       "grad_steps": int(ts.sac.grad_steps),
       "epoch": int(ts.epoch),
@@ -133,12 +134,6 @@ def atomic_write(path: pathlib.Path, data: bytes) -> None:
 def write_json(path: pathlib.Path, obj) -> None:
   """JSON, indented, written atomically."""
   atomic_write(pathlib.Path(path), (json.dumps(obj, indent=2) + "\n").encode())
-
-
-def config_to_dict(cfg) -> dict:
-  import dataclasses
-
-  return dataclasses.asdict(cfg)
 
 
 def env_config_from_dict(d: dict) -> config.EnvConfig:
