@@ -115,24 +115,34 @@ def run_scripted(args: Scripted) -> int:
     print(f"error: {e}", file=sys.stderr)
     return 2
   base = config.EnvConfig(speed_scale=args.speed_scale)
-  conditions = []
-  if args.static:
-    conditions.append(("static", 0, base.horizon * base.ctrl_dt))
-  conditions += [("dock", ss, args.seconds) for ss in args.sea_states]
   rows = []
   key = jax.random.PRNGKey(args.seed)
   if episodes > 0:
-    bar = tqdm(total=episodes * len(conditions), desc="scripted episodes", unit="ep")
+    n_cond = len(args.sea_states) + (1 if args.static else 0)
+    bar = tqdm(total=episodes * n_cond, desc="scripted episodes", unit="ep")
     t0 = time.time()
-    for scene, ss, seconds in conditions:
-      cfg = evaluation.sea_state_env(base, ss, args.wave_model, seconds, scene=scene)
-      env = DockGraspEnv(cfg)
-      key, sub = jax.random.split(key)
+    if args.static:
+      cfg = evaluation.sea_state_env(base, 0, args.wave_model, base.horizon * base.ctrl_dt,
+                                     scene="static")
       t1 = time.time()
-      ep = evaluation.run_episodes(env, scripted.policy(), episodes, cfg.horizon, sub,
-                                   batch=args.batch, progress=bar.update)
-      row = {"scene": scene, "sea_state": ss, "wave_model": args.wave_model if scene == "dock" else "none",
-             "seconds": seconds, "speed_scale": args.speed_scale, "wall_s": time.time() - t1}
+      ep = evaluation.run_episodes(DockGraspEnv(cfg), scripted.policy(), episodes, cfg.horizon,
+                                   jax.random.fold_in(key, 100), batch=args.batch,
+                                   progress=bar.update)
+      row = {"scene": "static", "sea_state": 0, "wave_model": "none",
+             "seconds": cfg.horizon * cfg.ctrl_dt, "speed_scale": args.speed_scale,
+             "wall_s": time.time() - t1}
+      row.update(evaluation.summarize(ep))
+      rows.append(row)
+    t1 = time.time()
+    keys = {ss: jax.random.fold_in(key, ss) for ss in args.sea_states}
+    eps = evaluation.run_sea_states(base, scripted.policy(), tuple(args.sea_states),
+                                    args.wave_model, episodes, args.seconds, keys,
+                                    batch=args.batch, progress=bar.update)
+    wall_dock = time.time() - t1
+    for ss, ep in eps.items():
+      row = {"scene": "dock", "sea_state": ss, "wave_model": args.wave_model,
+             "seconds": args.seconds, "speed_scale": args.speed_scale,
+             "wall_s_all_sea_states": wall_dock}
       row.update(evaluation.summarize(ep))
       rows.append(row)
     bar.close()
@@ -154,13 +164,20 @@ def run_scripted(args: Scripted) -> int:
 SHIPPED_POLICY = pathlib.Path(__file__).resolve().parent / "policies" / "static_sac"
 
 
+def _agent_name(path: pathlib.Path) -> str:
+  """A table name for a checkpoint: its folder (or the msgpack's folder)."""
+  path = pathlib.Path(path)
+  return (path.parent if path.suffix == ".msgpack" else path).name
+
+
 @dataclasses.dataclass(frozen=True)
 class Policy:
   """Evaluate a trained policy (default: the one shipped in policies/static_sac) across sea states,
   beside the scripted baseline and the paper's numbers."""
 
-  checkpoint: Optional[pathlib.Path] = None
-  """run folder or policy.msgpack written by train.py (default: the shipped policy)"""
+  checkpoint: tuple[pathlib.Path, ...] = ()
+  """run folders or policy.msgpack files written by train.py (default: the shipped policy); with
+  several, each is a column of the table (named by its folder) on the same episodes"""
   sea_states: tuple[int, ...] = (0, 1, 2)
   """WMO sea-state codes"""
   wave_model: str = "mbzirc"
@@ -194,7 +211,7 @@ def run_policy(args: Policy) -> int:
   from dockgrasp_mjx import checkpoint, config, evaluation, reporting, scripted, trainer, waves
   from dockgrasp_mjx.env import ACTION_SIZE, OBS_SIZE, DockGraspEnv
 
-  path = args.checkpoint or SHIPPED_POLICY
+  paths = list(args.checkpoint) or [SHIPPED_POLICY]
   try:
     for ss in args.sea_states:
       waves.validate(args.wave_model, ss)
@@ -202,7 +219,8 @@ def run_policy(args: Policy) -> int:
       raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
     if args.seconds <= 0:
       raise ValueError(f"--seconds must be > 0, got {args.seconds}")
-    nets, params, meta = checkpoint.load_policy(path, OBS_SIZE, ACTION_SIZE)
+    loaded = [checkpoint.load_policy(p, OBS_SIZE, ACTION_SIZE) for p in paths]
+    meta = loaded[0][2]
     base = checkpoint.env_config_from_dict(meta["env"])
     if args.current:
       base = dataclasses.replace(base, sim=dataclasses.replace(
@@ -211,37 +229,57 @@ def run_policy(args: Policy) -> int:
   except (ValueError, FileNotFoundError, KeyError) as e:
     print(f"error: {e}", file=sys.stderr)
     return 2
-  policy = trainer.actor_policy(nets)
-  agents = [("policy", policy, params)]
+  policies = {}  # one policy function per network shape: params are jit arguments, so policies
+  agents = []    # of the same shape share one compiled rollout
+  for p, (nets, prm, m) in zip(paths, loaded):
+    shape = (tuple(m["actor_hidden"]), m["normalize_obs"])
+    policies.setdefault(shape, trainer.actor_policy(nets))
+    agents.append(("policy" if len(paths) == 1 else _agent_name(p), policies[shape], prm))
+  policy, params, path = agents[0][1], agents[0][2], paths[0]
   if args.baseline:
     agents.append(("scripted", scripted.policy(), None))
-  conditions = ([("static", 0, base.horizon * base.ctrl_dt)] if args.static else [])
-  conditions += [("dock", ss, args.seconds) for ss in args.sea_states]
+  n_cond = len(args.sea_states) + (1 if args.static else 0)
   rows, curves = [], {}
-  bar = tqdm(total=args.episodes * len(conditions) * len(agents), desc="episodes", unit="ep")
+  bar = tqdm(total=args.episodes * n_cond * len(agents), desc="episodes", unit="ep")
   t0 = time.time()
-  for scene, ss, seconds in conditions:
-    cfg = evaluation.sea_state_env(base, ss, args.wave_model, seconds, scene=scene)
-    env = DockGraspEnv(cfg)
-    key = jax.random.fold_in(jax.random.PRNGKey(args.seed), ss + (100 if scene == "static" else 0))
-    for name, pol, prm in agents:  # same key: the same cube poses and waves for each agent
+  seed_key = jax.random.PRNGKey(args.seed)
+  # Per condition one key, the same for each agent: the same cube poses and waves for each.
+  keys = {ss: jax.random.fold_in(seed_key, ss) for ss in args.sea_states}
+  for name, pol, prm in agents:
+    if args.static:
+      cfg = evaluation.sea_state_env(base, 0, args.wave_model, base.horizon * base.ctrl_dt,
+                                     scene="static")
       t1 = time.time()
-      ep = evaluation.run_episodes(env, pol, args.episodes, cfg.horizon, key, batch=args.batch,
+      ep = evaluation.run_episodes(DockGraspEnv(cfg), pol, args.episodes, cfg.horizon,
+                                   jax.random.fold_in(seed_key, 100), batch=args.batch,
                                    progress=bar.update, params=prm)
-      row = {"agent": name, "scene": scene, "sea_state": ss,
-             "wave_model": args.wave_model if scene == "dock" else "none", "seconds": seconds,
-             "current_m_s": args.current, "wall_s": time.time() - t1}
+      row = {"agent": name, "scene": "static", "sea_state": 0, "wave_model": "none",
+             "seconds": cfg.horizon * cfg.ctrl_dt, "current_m_s": args.current,
+             "wall_s": time.time() - t1}
       row.update(evaluation.summarize(ep))
       rows.append(row)
-      if name == "policy" and scene == "dock":
+    t1 = time.time()
+    eps = evaluation.run_sea_states(base, pol, tuple(args.sea_states), args.wave_model,
+                                    args.episodes, args.seconds, keys, batch=args.batch,
+                                    progress=bar.update, params=prm)
+    wall_dock = time.time() - t1
+    for ss, ep in eps.items():
+      row = {"agent": name, "scene": "dock", "sea_state": ss, "wave_model": args.wave_model,
+             "seconds": args.seconds, "current_m_s": args.current,
+             "wall_s_all_sea_states": wall_dock}
+      row.update(evaluation.summarize(ep))
+      rows.append(row)
+      if name == agents[0][0]:
         curves[f"sea state {ss}"] = ep.distance[:8]
   bar.close()
   wall = time.time() - t0
   table = evaluation.comparison_table(rows)
   print(table)
   print(f"({wall:.1f} s wall on {jax.devices()[0].platform}; policy {path})")
-  outputs = {"rows": rows, "policy": str(path), "policy_meta": {k: meta.get(k) for k in
-             ("command", "git_sha", "env_steps", "grad_steps", "train_summary")},
+  keep = ("command", "git_sha", "env_steps", "grad_steps", "train_summary", "sweep_member")
+  outputs = {"rows": rows, "policy": str(path), "policy_meta": {k: meta.get(k) for k in keep},
+             "policies": {name: {"path": str(p), **{k: m.get(k) for k in keep}}
+                          for (name, _, _), p, (_, _, m) in zip(agents, paths, loaded)},
              "device": str(jax.devices()[0]), "wall_s": wall}
   if args.json is not None:
     write_json(args.json, outputs)

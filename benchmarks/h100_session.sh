@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Device-machine runs, in stages so each call stays under the 10-minute limit:
-#   bash benchmarks/h100_session.sh OUT train   # fast-preset training to 93% + scripted baseline table
+#   bash benchmarks/h100_session.sh OUT train   # fast-preset training to 93% (seed 0) + scripted tables
+#   bash benchmarks/h100_session.sh OUT seeds   # seeds 1-2 in one vmapped sweep, their policies
+#   bash benchmarks/h100_session.sh OUT evals   # 1000 episodes x 3 sea states x 2 wave models, 3 seeds
 #   bash benchmarks/h100_session.sh OUT bench   # env and physics throughput at 1024..16384 envs
 set -uo pipefail
 out=${1:?out dir}; stage=${2:?train|bench}
@@ -10,9 +12,24 @@ nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee -a "$out/gp
 quiet() { grep -v -e 'Failed to import' | tr '\r' '\n' | grep -v -E '^ *[0-9]+%\|' ; }
 case "$stage" in
   train)
-    python train.py --preset fast --out /tmp/run_fast --max-env-steps ${MAX_STEPS:-12000000} 2>&1 | quiet | tail -25
+    timeout ${TRAIN_S:-300} python train.py --preset fast --out /tmp/run_fast --final-eval-episodes 0 \
+      --max-env-steps ${MAX_STEPS:-3000000} 2>&1 | quiet | tail -25
     tar -C /tmp/run_fast -czf "$out/run_fast.tgz" --exclude checkpoints --exclude tb .
-    python eval.py scripted --sea-states 0 1 2 --episodes 1000 --json "$out/scripted.json" 2>&1 | quiet | tail -10
+    for wm in mbzirc regular; do
+      python eval.py scripted --sea-states 0 1 2 --episodes 1000 --wave-model $wm \
+        --json "$out/scripted_$wm.json" 2>&1 | quiet | tail -6
+    done
+    ;;
+  seeds)
+    timeout ${TRAIN_S:-420} python train.py sweep --preset fast --seeds 1-2 --out /tmp/sweep \
+      --max-env-steps ${MAX_STEPS:-3000000} 2>&1 | quiet | tail -8
+    tar -C /tmp/sweep -czf "$out/sweep.tgz" .
+    ;;
+  evals)
+    for wm in mbzirc regular; do
+      python eval.py policy --checkpoint ${POLICIES:?} --episodes 1000 --wave-model $wm \
+        --json "$out/policies_$wm.json" --md "$out/policies_$wm.md" 2>&1 | quiet | tail -8
+    done
     ;;
   bench)
     python benchmarks/env_throughput.py --envs 1024 4096 8192 16384 --json "$out/results.jsonl" 2>&1 | quiet

@@ -100,9 +100,9 @@ def restore(path: pathlib.Path, ts_template):
 
 def export_policy(run_dir: pathlib.Path, ts, cfg: config.TrainConfig, extra: dict | None = None
                   ) -> pathlib.Path:
+  """Writes policy.msgpack + policy.json (atomic renames) into run_dir; returns the msgpack path."""
   from dockgrasp_mjx.env import ACTION_SIZE, OBS_SIZE
 
-  """Writes policy.msgpack + policy.json (atomic renames) into run_dir; returns the msgpack path."""
   run_dir = pathlib.Path(run_dir)
   blob = serialization.to_bytes({"actor": jax.device_get(ts.sac.actor),
                                  "normalizer": jax.device_get(ts.sac.normalizer)})

@@ -50,6 +50,12 @@ class HullConfig:
   """station-keeping yaw stiffness, N m/rad"""
   keep_damping_yaw: float = 4000.0
   """station-keeping yaw damping, N m s/rad"""
+  roll_pitch_damping: float = 2000.0
+  """linear roll and pitch damping, N m s/rad (ours; the simulator's kP = mQ = 100). The simulator
+  has no radiation damping: at 100 the roll mode (~2 Hz) has a damping ratio of ~0.004 and the arm's
+  10 Hz servo loop pumps it while holding the cube (scripted success at sea state 0 over 30 s
+  falls to ~0.5). 2000 gives a damping ratio of ~0.08, typical of small craft; waves (< 0.3 Hz) are
+  followed quasi-statically either way"""
   current_speed: float = 0.0
   """uniform current speed, m/s"""
   current_direction_rad: float = 0.0
@@ -57,7 +63,7 @@ class HullConfig:
 
   def validate(self) -> None:
     for name in ("keep_stiffness_xy", "keep_damping_xy", "keep_stiffness_yaw", "keep_damping_yaw",
-                 "current_speed"):
+                 "roll_pitch_damping", "current_speed"):
       v = getattr(self, name)
       if not (math.isfinite(v) and v >= 0):
         raise ValueError(f"hull.{name} must be a finite number >= 0, got {v}")
@@ -277,9 +283,11 @@ def train_preset(name: str) -> TrainConfig:
   """paper (the paper's SAC), fast (wall clock on one GPU), cpu (2-core CPU, minutes), smoke (seconds)."""
   presets = {
       "paper": lambda: TrainConfig(),
+      # Env-bound on an H100 (2048 envs x 20 substeps ~ 50 ms per step; 16 updates ~ 4 ms), so
+      # many updates per step are nearly free: 64 per step.
       "fast": lambda: TrainConfig(
           sac=SACConfig(learning_rate=3e-4, batch_size=1024), num_envs=2048,
-          updates_per_step=16, replay_size=2_000_000),
+          updates_per_step=64, replay_size=2_000_000),
       "cpu": lambda: TrainConfig(
           sac=SACConfig(learning_rate=3e-4, batch_size=256), num_envs=64, replay_size=200_000,
           updates_per_step=8, eval_envs=64, max_env_steps=300_000, checkpoint_every=10,

@@ -9,6 +9,7 @@ control steps without resets; success is read at the last step (DESIGN §4).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from typing import Callable
 
@@ -16,7 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from dockgrasp_mjx import config
+from dockgrasp_mjx import config, sim as sim_lib
 from dockgrasp_mjx.env import DockGraspEnv
 
 # The paper's success rates (15 trials each) at WMO sea states 0 / 1 / 2.
@@ -64,13 +65,17 @@ def _first_time(flags: np.ndarray, dt: float) -> np.ndarray:
 
 
 def make_rollout(env: DockGraspEnv, policy: Policy, n_steps: int):
-  """jit(fn(params, keys (B, 2))) -> per-step (success, held-and-lifted, lift_m, distance), (B, T)."""
+  """jit(fn(params, keys (B, 2), waves)) -> per-step (success, held-and-lifted, lift_m, distance),
+  each (B, T). `waves` (a batched WaveParams or None) replaces the waves drawn at reset, so one
+  compiled rollout serves every sea state of a wave model (only the parameters differ)."""
   if n_steps <= 0:
     raise ValueError(f"the episode needs >= 1 control step, got {n_steps}")
   lift_min = env.cfg.reward.lift_min_m
 
-  def one(params, k):
+  def one(params, k, wave):
     state = env.reset(k)
+    if wave is not None:
+      state = state.replace(pipeline_state=state.pipeline_state.replace(wave=wave))
 
     def body(state, _):
       state = env.step(state, policy(params, env, state))
@@ -81,7 +86,7 @@ def make_rollout(env: DockGraspEnv, policy: Policy, n_steps: int):
     _, out = jax.lax.scan(body, state, None, length=n_steps)
     return out
 
-  return jax.jit(jax.vmap(one, in_axes=(None, 0)))
+  return jax.jit(jax.vmap(one, in_axes=(None, 0, 0)))
 
 
 def default_batch(episodes: int, batch: int | None = None) -> int:
@@ -100,24 +105,68 @@ def run_episodes(env: DockGraspEnv, policy: Policy, episodes: int, n_steps: int,
   """Runs `episodes` episodes of `n_steps` control steps in batches of `batch` environments."""
   if episodes <= 0:
     raise ValueError(f"episodes must be >= 1, got {episodes}")
-  batch = default_batch(episodes, batch)
-  rollout = make_rollout(env, policy, n_steps)
-  run = lambda k: rollout(params, k)
-  keys = jax.random.split(key, episodes)
+  return _run_keys(env, policy, jax.random.split(key, episodes), None, n_steps, batch, progress,
+                   params)
+
+
+_ROLLOUTS: dict = {}  # (env config, policy, n_steps) -> compiled rollout, shared across calls
+
+
+def _rollout_for(env: DockGraspEnv, policy: Policy, n_steps: int):
+  key = (env.cfg, policy, n_steps)
+  if key not in _ROLLOUTS:
+    _ROLLOUTS[key] = make_rollout(env, policy, n_steps)
+  return _ROLLOUTS[key]
+
+
+def _run_keys(env, policy, keys, wave, n_steps, batch, progress, params) -> Episodes:
+  n = keys.shape[0]
+  batch = default_batch(n, batch)
+  rollout = _rollout_for(env, policy, n_steps)
   outs = []
-  for start in range(0, episodes, batch):
-    k = keys[start:start + batch]
-    if k.shape[0] < batch:  # pad the last batch to keep one compiled shape
-      k = jnp.concatenate([k, keys[:batch - k.shape[0]]])
-    o = jax.device_get(run(k))
-    outs.append([np.asarray(a)[:min(batch, episodes - start)] for a in o])
+  for start in range(0, n, batch):
+    idx = np.arange(start, start + batch) % n  # pad the last batch to keep one compiled shape
+    w = None if wave is None else jax.tree.map(lambda a: a[idx], wave)
+    o = jax.device_get(rollout(params, keys[idx], w))
+    outs.append([np.asarray(a)[:min(batch, n - start)] for a in o])
     if progress is not None:
-      progress(min(batch, episodes - start))
+      progress(min(batch, n - start))
   succ, grasp, lift, dist = [np.concatenate([o[i] for o in outs]) for i in range(4)]
   dt = env.cfg.ctrl_dt
   return Episodes(success=succ[:, -1] > 0.5, time_to_grasp_s=_first_time(grasp > 0.5, dt),
                   time_to_success_s=_first_time(succ > 0.5, dt), final_lift_m=lift[:, -1],
                   distance=dist, dt=dt)
+
+
+def run_sea_states(base: config.EnvConfig, policy: Policy, sea_states, wave_model: str,
+                   episodes: int, seconds: float, keys: dict, batch: int | None = None,
+                   progress=None, params=None) -> dict[int, Episodes]:
+  """Dock episodes at several sea states of one wave model in one compiled rollout.
+
+  `keys[ss]` is the key of sea state ss; each episode's cube and waves are those that
+  `run_episodes` with that key would draw (the waves are drawn per sea state and passed in).
+  """
+  if episodes <= 0:
+    raise ValueError(f"episodes must be >= 1, got {episodes}")
+  cfgs = {ss: sea_state_env(base, ss, wave_model, seconds) for ss in sea_states}
+  env = DockGraspEnv(cfgs[sea_states[0]])
+  ep_keys, wave_list = [], []
+  for ss in sea_states:
+    w = cfgs[ss].sim.waves
+    k = jax.random.split(keys[ss], episodes)
+    k_wave = jax.vmap(lambda kk: jax.random.split(kk)[1])(k)
+    wave_list.append(jax.vmap(functools.partial(sim_lib.sample_waves, w))(k_wave))
+    ep_keys.append(k)
+  wave = jax.tree.map(lambda *a: jnp.concatenate(a), *wave_list)
+  ep = _run_keys(env, policy, jnp.concatenate(ep_keys), wave, cfgs[sea_states[0]].horizon, batch,
+                 progress, params)
+  out = {}
+  for i, ss in enumerate(sea_states):
+    sl = slice(i * episodes, (i + 1) * episodes)
+    out[ss] = Episodes(success=ep.success[sl], time_to_grasp_s=ep.time_to_grasp_s[sl],
+                       time_to_success_s=ep.time_to_success_s[sl],
+                       final_lift_m=ep.final_lift_m[sl], distance=ep.distance[sl], dt=ep.dt)
+  return out
 
 
 def summarize(ep: Episodes) -> dict:

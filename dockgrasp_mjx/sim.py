@@ -34,14 +34,24 @@ class SimState:
 
 
 def hull_params(cfg: config.HullConfig) -> hydro.HullParams:
-  """HullParams with the simulator's hydrodynamics and the configured station keeping/current."""
+  """HullParams with the simulator's hydrodynamics, the configured roll/pitch damping, station
+  keeping and current."""
   c = cfg.current_speed
+  drag = hydro.HullParams().drag_linear
   return hydro.HullParams(
+      drag_linear=drag.at[3].set(cfg.roll_pitch_damping).at[4].set(cfg.roll_pitch_damping),
       keep_stiffness=jnp.array([cfg.keep_stiffness_xy, cfg.keep_stiffness_xy, cfg.keep_stiffness_yaw]),
       keep_damping=jnp.array([cfg.keep_damping_xy, cfg.keep_damping_xy, cfg.keep_damping_yaw]),
       current_velocity=jnp.array([c * np.cos(cfg.current_direction_rad),
                                   c * np.sin(cfg.current_direction_rad)]),
   )
+
+
+def sample_waves(cfg: config.WaveConfig, key: jax.Array) -> waves.WaveParams:
+  """One environment's wave parameters for the configured model and sea state."""
+  return waves.sample(key, cfg.model, cfg.sea_state, n_spectral=cfg.n_spectral,
+                      spectrum=cfg.spectrum, random_direction=cfg.random_direction,
+                      ramp_tau_s=cfg.ramp_tau_s)
 
 
 class Sim:
@@ -69,9 +79,7 @@ class Sim:
 
   # ---------------------------------------------------------------------------------------------
   def sample_waves(self, key: jax.Array) -> waves.WaveParams:
-    w = self.cfg.waves
-    return waves.sample(key, w.model, w.sea_state, n_spectral=w.n_spectral, spectrum=w.spectrum,
-                        random_direction=w.random_direction, ramp_tau_s=w.ramp_tau_s)
+    return sample_waves(self.cfg.waves, key)
 
   def reset(self, key: jax.Array, qpos: jax.Array | None = None) -> SimState:
     """Home pose (hull at calm equilibrium) or the given qpos, zero velocity, fresh waves."""

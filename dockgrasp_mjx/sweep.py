@@ -4,7 +4,9 @@
 
 Every member is a full SAC run with its own envs and replay; the members' states are stacked on a
 leading axis and one `jit(vmap(epoch))` advances them all. Writes summary.md / summary.csv (final
-deterministic success, mean +- std over seeds, per setting) and members.csv (every member's curve).
+deterministic success, mean +- std over seeds, per setting), members.csv (every member's curve and
+when it first reached target_success) and member_NN/policy.msgpack (each member's policy, loadable
+by `eval.py policy --checkpoint`). Stops early once every member has reached target_success.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from dockgrasp_mjx import config, trainer as trainer_lib
+from dockgrasp_mjx import checkpoint, config, trainer as trainer_lib
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -67,6 +69,7 @@ def run_sweep(cfg: config.TrainConfig, seeds: list[int], lrs: list[float], gamma
   t0 = time.time()
   n_epochs = max(1, -(-cfg.max_env_steps // cfg.epoch_env_steps))
   bar = tqdm(total=n_epochs, desc=f"sweep of {len(members)} runs", unit="epoch", disable=not progress)
+  reached = [None] * len(members)  # (epoch, wall s) when a member first reached target_success
   for e in range(n_epochs):
     ts, m = epoch(ts)
     k = jax.random.fold_in(jax.random.PRNGKey(cfg.seed + 1_000_003), e + 1)
@@ -74,15 +77,30 @@ def run_sweep(cfg: config.TrainConfig, seeds: list[int], lrs: list[float], gamma
                                jax.random.split(k, cfg.eval_envs)))
     for i, s in enumerate(succ):
       curves[i].append(float(s))
+      if reached[i] is None and s >= cfg.target_success:
+        reached[i] = (e + 1, time.time() - t0)
     bar.update(1)
     bar.set_postfix(best=f"{succ.max():.2f}", mean=f"{succ.mean():.2f}")
+    if all(r is not None for r in reached):  # every member reached the target: stop
+      break
   bar.close()
+  n_done = len(curves[0])
   out.mkdir(parents=True, exist_ok=True)
   with (out / "members.csv").open("w", newline="") as f:
     w = csv.writer(f)
-    w.writerow(["learning_rate", "gamma", "tau", "seed"] + [f"epoch_{i + 1}" for i in range(n_epochs)])
-    for mem, c in zip(members, curves):
-      w.writerow(list(mem) + c)
+    w.writerow(["learning_rate", "gamma", "tau", "seed", "target_epoch", "target_wall_s"]
+               + [f"epoch_{i + 1}" for i in range(n_done)])
+    for mem, c, r in zip(members, curves, reached):
+      w.writerow(list(mem) + (list(r) if r else ["", ""]) + c)
+  for i, (lr_i, g_i, tau_i, seed_i) in enumerate(members):  # each member's policy, as train.py's
+    member_cfg = dataclasses.replace(cfg, seed=seed_i, sac=dataclasses.replace(
+        cfg.sac, learning_rate=lr_i, gamma=g_i, tau=tau_i))
+    ts_i = jax.tree.map(lambda a, i=i: a[i], ts)
+    checkpoint.export_policy(out / f"member_{i:02d}", ts_i, member_cfg, extra={
+        "command": "python train.py sweep " + " ".join(sys.argv[2:]),
+        "sweep_member": {"learning_rate": lr_i, "gamma": g_i, "tau": tau_i, "seed": seed_i},
+        "target_reached": None if reached[i] is None else
+        {"epoch": reached[i][0], "wall_s": reached[i][1]}, "final_eval_success": curves[i][-1]})
   rows = []
   for setting in itertools.product(lrs, gammas, taus):
     finals = [c[-1] for mem, c in zip(members, curves) if mem[:3] == setting]
@@ -99,7 +117,8 @@ def run_sweep(cfg: config.TrainConfig, seeds: list[int], lrs: list[float], gamma
   (out / "summary.md").write_text("\n".join(md) + "\n")
   (out / "sweep.json").write_text(json.dumps(
       {"config": dataclasses.asdict(cfg), "seeds": seeds, "wall_s": time.time() - t0,
-       "env_steps_per_member": n_epochs * cfg.epoch_env_steps}, indent=2) + "\n")
+       "epochs": n_done, "env_steps_per_member": n_done * cfg.epoch_env_steps,
+       "device": str(jax.devices()[0])}, indent=2) + "\n")
   print("\n".join(md))
   return rows
 

@@ -149,23 +149,16 @@ def train(cfg: config.TrainConfig, run_dir: pathlib.Path, resume: bool = False, 
 
 def final_evaluation(tr: trainer_lib.Trainer, ts, cfg: config.TrainConfig) -> list[dict]:
   """The trained deterministic policy on the dock at each final-eval sea state (mbzirc waves)."""
-  from dockgrasp_mjx.env import DockGraspEnv
-
   policy = trainer_lib.actor_policy(tr.nets)
   params = (ts.sac.actor, ts.sac.normalizer)
+  sea_states = tuple(cfg.final_eval_sea_states)
+  keys = dict(zip(sea_states, jax.random.split(jax.random.PRNGKey(cfg.seed + 7), len(sea_states))))
+  eps = evaluation.run_sea_states(cfg.env, policy, sea_states, "mbzirc", cfg.final_eval_episodes,
+                                  cfg.final_eval_seconds, keys, params=params)
   rows = []
-  key = jax.random.PRNGKey(cfg.seed + 7)
-  for ss in cfg.final_eval_sea_states:
-    ecfg = evaluation.sea_state_env(cfg.env, ss, "mbzirc", cfg.final_eval_seconds)
-    env = DockGraspEnv(ecfg)
-    key, sub = jax.random.split(key)
-    ep = evaluation.run_episodes(env, policy, cfg.final_eval_episodes, ecfg.horizon, sub,
-                                 params=params)
+  for ss in sea_states:
     row = {"scene": "dock", "sea_state": ss, "wave_model": "mbzirc",
            "seconds": cfg.final_eval_seconds}
-    row.update(evaluation.summarize(ep))
+    row.update(evaluation.summarize(eps[ss]))
     rows.append(row)
   return rows
-
-
-

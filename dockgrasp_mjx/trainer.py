@@ -170,12 +170,12 @@ class Trainer:
   def evaluate(self, ts: TrainerState, key: jax.Array) -> float:
     """Deterministic-policy success rate on `eval_envs` fresh training episodes."""
     keys = jax.random.split(key, self.cfg.eval_envs)
-    succ, *_ = self._eval_rollout((ts.sac.actor, ts.sac.normalizer), keys)
+    succ, *_ = self._eval_rollout((ts.sac.actor, ts.sac.normalizer), keys, None)
     return float(jnp.mean(succ[:, -1]))
 
   def eval_success(self, params, keys: jax.Array) -> jax.Array:
     """Success rate of the deterministic policy with params (actor, normalizer) on keys (B, 2)."""
-    succ, *_ = self._eval_rollout(params, keys)
+    succ, *_ = self._eval_rollout(params, keys, None)
     return jnp.mean(succ[:, -1])
 
   def eval_key(self, ts: TrainerState) -> jax.Array:

@@ -202,3 +202,26 @@ def test_brax_wrappers_work(env):
   st = jax.jit(w.reset)(jax.random.split(jax.random.PRNGKey(0), 2))
   st = jax.jit(w.step)(st, jnp.zeros((2, 5)))
   assert st.obs.shape == (2, 30)
+
+
+def _hull_roll_deg(qpos: np.ndarray) -> np.ndarray:
+  w, x, y, z = (qpos[..., i] for i in range(3, 7))
+  return np.degrees(np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)))
+
+
+def test_scripted_holds_the_cube_for_30_s_on_the_calm_floating_hull():
+  """Regression: with the simulator's roll/pitch damping (100 N m s/rad, damping ratio ~0.004) the
+  arm's 10 Hz servo loop pumped the ~2 Hz roll mode while holding the cube, the roll grew to ~2 deg
+  and about half the cubes fell within 30 s at sea state 0. The hull's roll must stay quiet."""
+  cfg = config.EnvConfig(sim=config.SimConfig(scene="dock"), horizon=300)
+  env = env_lib.DockGraspEnv(cfg)
+
+  def rec(e, s):
+    return s.metrics["success"], s.pipeline_state.data.qpos[:7]
+
+  run = jax.jit(lambda k: scripted.rollout(env, k, cfg.horizon, record=rec))
+  _, (succ, qpos) = jax.device_get(run(jax.random.split(jax.random.PRNGKey(3), 4)))
+  roll = _hull_roll_deg(np.asarray(qpos))
+  assert np.all(np.asarray(succ)[:, -1] == 1.0)
+  # Roll about its mean over the last 10 s (the arm holds the lifted cube): < 0.05 deg.
+  assert np.all(roll[:, 200:].std(axis=1) < 0.05), roll[:, 200:].std(axis=1)

@@ -107,3 +107,15 @@ def test_cli_mismatched_policy(tmp_path):
 ])
 def test_cli_bad_input(args, match):
   assert match in _error_line(_run("eval.py", *args))
+
+
+def test_sea_states_in_one_rollout_match_separate_rollouts():
+  """run_sea_states (waves passed in, one compiled rollout) = run_episodes per sea state."""
+  base = config.EnvConfig()
+  keys = {1: jax.random.PRNGKey(11), 2: jax.random.PRNGKey(12)}
+  eps = evaluation.run_sea_states(base, scripted.policy(), (1, 2), "mbzirc", 3, 1.0, keys, batch=4)
+  for ss in (1, 2):
+    cfg = evaluation.sea_state_env(base, ss, "mbzirc", 1.0)
+    ref = evaluation.run_episodes(DockGraspEnv(cfg), scripted.policy(), 3, cfg.horizon, keys[ss])
+    np.testing.assert_allclose(eps[ss].distance, ref.distance, rtol=0, atol=1e-6)
+    np.testing.assert_array_equal(eps[ss].success, ref.success)

@@ -377,3 +377,28 @@ def test_smoke_cli_end_to_end(tmp_path):
   for k in ("critic_loss", "actor_loss", "alpha", "reward", "eval_success"):
     assert rows[3][k] == rows[2][k], k
   assert (run / "policy.msgpack").read_bytes() == policy_1
+
+
+def test_sweep_members_are_independent_runs_and_export_policies(tr, cfg, tmp_path):
+  """A vmapped sweep of seeds 0 and 3 (one epoch): member 0's actor matches a plain run of seed 0,
+  the members differ, and each member's exported policy loads with its own actions."""
+  from dockgrasp_mjx import sweep
+
+  one = dataclasses.replace(cfg, max_env_steps=cfg.epoch_env_steps)
+  rows = sweep.run_sweep(one, [0, 3], [cfg.sac.learning_rate], [cfg.sac.gamma], [cfg.sac.tau],
+                         tmp_path, progress=False)
+  assert len(rows) == 1 and rows[0]["seeds"] == 2
+  assert (tmp_path / "summary.md").exists() and (tmp_path / "summary.csv").exists()
+  head = (tmp_path / "members.csv").read_text().splitlines()[0]
+  assert head.startswith("learning_rate,gamma,tau,seed,target_epoch,target_wall_s,epoch_1")
+
+  plain, _ = run_epochs(tr, tr.init(jax.random.PRNGKey(0)), 1)
+  obs = random_obs(tr)
+  ref = np.asarray(sac.policy_mode(tr.nets, plain.sac.actor, plain.sac.normalizer, obs))
+  acts = []
+  for i, seed in enumerate((0, 3)):
+    nets, params, meta = checkpoint.load_policy(tmp_path / f"member_{i:02d}")
+    assert meta["sweep_member"]["seed"] == seed and meta["epoch"] == 1
+    acts.append(np.asarray(sac.policy_mode(nets, params[0], params[1], obs)))
+  np.testing.assert_allclose(acts[0], ref, rtol=0, atol=1e-4)  # vmapped vs plain arithmetic
+  assert np.abs(acts[0] - acts[1]).max() > 1e-2
