@@ -136,6 +136,10 @@ def write_json(path: pathlib.Path, obj) -> None:
   atomic_write(pathlib.Path(path), (json.dumps(obj, indent=2) + "\n").encode())
 
 
+# The gripper-target box of policies exported before EnvConfig had workspace_* fields.
+LEGACY_WORKSPACE = {"workspace_x": (0.45, 1.05), "workspace_y": (-0.5, 0.5), "workspace_z_top_m": 0.6}
+
+
 def env_config_from_dict(d: dict) -> config.EnvConfig:
   """Rebuilds an EnvConfig from its asdict() form."""
   sim = d["sim"]
@@ -144,6 +148,8 @@ def env_config_from_dict(d: dict) -> config.EnvConfig:
                              hull=config.HullConfig(**sim["hull"]))
   rest = {k: (tuple(v) if isinstance(v, list) else v) for k, v in d.items()
           if k not in ("sim", "reward")}
+  if "workspace_x" not in rest:  # written before the workspace box was configurable
+    rest.update(LEGACY_WORKSPACE)
   return config.EnvConfig(sim=sim_cfg, reward=config.RewardConfig(**d["reward"]), **rest)
 
 

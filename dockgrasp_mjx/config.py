@@ -142,6 +142,13 @@ class EnvConfig:
   """cube centre y range in the task frame, m"""
   cube_half_size_m: float = 0.05
   """half the cube edge (must match assets/mjcf/cube.xml)"""
+  workspace_x: tuple[float, float] = (0.6, 1.05)
+  """gripper target x range in the task frame, m (was 0.45-1.05: policies drifting to x = 0.45,
+  y = -0.5 with the cube lifted lost it there; the box keeps the arm in its dexterous region)"""
+  workspace_y: tuple[float, float] = (-0.3, 0.3)
+  """gripper target y range in the task frame, m (was -0.5-0.5)"""
+  workspace_z_top_m: float = 0.45
+  """highest gripper target above the support, m (was 0.6; a success needs the cube >= 0.20 m up)"""
   reward: RewardConfig = RewardConfig()
 
   @property
@@ -164,7 +171,10 @@ class EnvConfig:
       raise ValueError(f"beta must be in (0, 1], got {self.beta}; the paper uses 0.5")
     if self.speed_scale <= 0:
       raise ValueError(f"speed_scale must be > 0, got {self.speed_scale}; 1 = the real arm's speed")
-    for name in ("cube_region_x", "cube_region_y"):
+    if self.workspace_z_top_m < self.reward.success_lift_m + 0.05:
+      raise ValueError(f"workspace_z_top_m ({self.workspace_z_top_m} m) must leave room for the "
+                       f"success lift ({self.reward.success_lift_m} m) + 0.05 m")
+    for name in ("cube_region_x", "cube_region_y", "workspace_x", "workspace_y"):
       lo, hi = getattr(self, name)
       if not lo <= hi:
         raise ValueError(f"{name} must be (low, high) with low <= high, got {(lo, hi)}")

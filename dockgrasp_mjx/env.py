@@ -69,8 +69,9 @@ class DockGraspEnv(brax_base.Env):
     half = cfg.cube_half_size_m
     # Workspace box of the gripper target in the task frame (m): keeps IK targets reachable and
     # the pads above the support (pad bottoms are 0.015 m below the grasp centre).
-    self._target_lo = jnp.array([0.45, -0.5, self._support_z + 0.02])
-    self._target_hi = jnp.array([1.05, 0.5, self._support_z + 0.6])
+    self._target_lo = jnp.array([cfg.workspace_x[0], cfg.workspace_y[0], self._support_z + 0.02])
+    self._target_hi = jnp.array([cfg.workspace_x[1], cfg.workspace_y[1],
+                                 self._support_z + cfg.workspace_z_top_m])
     self._rest_z = self._support_z + half
     g = s.geom
     self._pad_l, self._pad_r, self._cube = g["pad_left"], g["pad_right"], g["cube"]

@@ -184,6 +184,9 @@ def summarize(ep: Episodes) -> dict:
       "time_to_grasp_median_s": float(q[1]),
       "time_to_grasp_iqr_s": [float(q[0]), float(q[2])],
       "grasped_fraction": float(t.size / n),
+      # The paper's test criterion (§4.2): grasped and lifted >= 20 cm at some time within the
+      # episode; `success_rate` above is the stricter DESIGN one (still so at the episode's end).
+      "success_within_rate": float(np.isfinite(ep.time_to_success_s).mean()),
       "final_lift_median_m": float(np.median(ep.final_lift_m)),
   }
 
@@ -220,7 +223,8 @@ def comparison_table(rows: list[dict]) -> str:
   """Markdown: per condition, each agent's success [95% CI], time to grasp, lift, the paper."""
   agents = list(dict.fromkeys(r["agent"] for r in rows))
   conds = list(dict.fromkeys((r["scene"], r["wave_model"], r["sea_state"]) for r in rows))
-  head = "| condition | " + " | ".join(f"{a} success [95% CI]" for a in agents)
+  head = "| condition | " + " | ".join(f"{a} success at the end [95% CI] (within the episode)"
+                                       for a in agents)
   head += " | " + " | ".join(f"{a} time to grasp, median [IQR] s" for a in agents) + " | paper |"
   lines = [head, "|" + "---|" * (2 * len(agents) + 2)]
   for scene, wm, ss in conds:
@@ -229,7 +233,9 @@ def comparison_table(rows: list[dict]) -> str:
       r = next(x for x in rows if x["agent"] == a and (x["scene"], x["wave_model"], x["sea_state"]) == (scene, wm, ss))
       lo, hi = r["success_ci95"]
       iq = r["time_to_grasp_iqr_s"]
-      cells_s.append(f"{r['success_rate']:.3f} [{lo:.3f}, {hi:.3f}]")
+      within = r.get("success_within_rate")
+      cells_s.append(f"{r['success_rate']:.3f} [{lo:.3f}, {hi:.3f}]"
+                     + ("" if within is None else f" (within: {within:.3f})"))
       cells_t.append(f"{r['time_to_grasp_median_s']:.1f} [{iq[0]:.1f}, {iq[1]:.1f}]")
     n = rows[0]["episodes"]
     paper = PAPER_SUCCESS.get(ss) if scene == "dock" and wm == "mbzirc" else None
