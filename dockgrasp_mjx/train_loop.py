@@ -9,17 +9,45 @@ import dataclasses
 import json
 import math
 import pathlib
+import contextlib
 import shutil
+import signal
+import threading
 import time
 
 import jax
-
 
 from dockgrasp_mjx import checkpoint, config, evaluation, reporting, trainer as trainer_lib
 
 
 class TrainingDiverged(RuntimeError):
   """A loss became non-finite; the run folder keeps the last good checkpoint."""
+
+
+class StopRequest:
+  """Ctrl-C (SIGINT) during training: the first one asks the loop to stop after the current epoch
+  (the epoch donates its input, so an exception in the middle could lose the state); a second
+  one interrupts at once."""
+
+  def __init__(self):
+    self.requested = False
+
+  def _handler(self, signum, frame):
+    if self.requested:
+      raise KeyboardInterrupt
+    self.requested = True
+    print("\nCtrl-C: stopping after this epoch and saving (press again to abort at once)")
+
+  @contextlib.contextmanager
+  def installed(self):
+    if threading.current_thread() is not threading.main_thread():
+      yield self
+      return
+    old = signal.signal(signal.SIGINT, self._handler)
+    try:
+      yield self
+    finally:
+      signal.signal(signal.SIGINT, old)
 
 
 def prepare_run_dir(run_dir: pathlib.Path, force: bool) -> pathlib.Path:
@@ -95,7 +123,8 @@ def train(cfg: config.TrainConfig, run_dir: pathlib.Path, resume: bool = False, 
              unit_scale=True, dynamic_ncols=True, disable=not progress)
   eval_success = math.nan
   status = "budget"
-  try:
+  stop = StopRequest()
+  with stop.installed():
     while int(ts.env_steps) < cfg.max_env_steps:
       t0 = time.time()
       ts, m = epoch_fn(ts)
@@ -103,6 +132,7 @@ def train(cfg: config.TrainConfig, run_dir: pathlib.Path, resume: bool = False, 
       epoch_s = time.time() - t0
       bad = [k for k, v in m.items() if not math.isfinite(v)]
       if bad:
+        bar.close()
         last = checkpoint.latest_checkpoint(run_dir)
         raise TrainingDiverged(f"non-finite {', '.join(bad)} at epoch {int(ts.epoch)}; the run "
                                f"stopped. Last good checkpoint: {last}. Lower the learning rate "
@@ -117,17 +147,18 @@ def train(cfg: config.TrainConfig, run_dir: pathlib.Path, resume: bool = False, 
       bar.update(cfg.epoch_env_steps)
       bar.set_postfix(sps=f"{row['env_steps_per_s']:.3g}", success=f"{eval_success:.2f}",
                       train=f"{m['train_success']:.2f}")
+      if stop.requested:
+        bar.close()
+        path = checkpoint.save(run_dir, ts, cfg.save_replay)
+        checkpoint.export_policy(run_dir, ts, cfg, {"command": command})
+        logger.close()
+        print(f"interrupted: saved {path}; continue with --resume {run_dir}")
+        return {"status": "interrupted", "env_steps": int(ts.env_steps), "epochs": epoch}
       if epoch % cfg.checkpoint_every == 0:
         checkpoint.save(run_dir, ts, cfg.save_replay)
       if eval_success >= cfg.target_success:
         status = "target"
         break
-  except KeyboardInterrupt:
-    bar.close()
-    path = checkpoint.save(run_dir, ts, cfg.save_replay)
-    checkpoint.export_policy(run_dir, ts, cfg, {"command": command})
-    print(f"\ninterrupted: saved {path}; continue with --resume {run_dir}")
-    return {"status": "interrupted", "env_steps": int(ts.env_steps)}
   bar.close()
   wall_s = time.time() - t_start
   checkpoint.save(run_dir, ts, cfg.save_replay)
