@@ -131,5 +131,12 @@ def format_table(rows: list[dict], columns: list[tuple[str, str, str]]) -> str:
   return "\n".join(out)
 
 
+def finish(path, rows: list[dict], dev: dict) -> None:
+  """Appends the rows to the JSON-lines file and prints the device line every script ends with."""
+  append_jsonl(path, rows)
+  print(f"device: {dev['platform']} {dev['device_kind']} ({dev['cpu_model']}, {dev['cpu_count']} "
+        f"cores); appended {len(rows)} lines to {path}")
+
+
 def eprint(*args) -> None:
   print(*args, file=sys.stderr, flush=True)

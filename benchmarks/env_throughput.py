@@ -78,9 +78,7 @@ def main(args) -> int:
     rows.append(row)
     print(f"envs {n:6d}: compile {compile_s:6.1f} s, {ctrl:12,.0f} control steps/s, "
           f"{ctrl * cfg.n_substeps:14,.0f} physics steps/s ({steps} calls, {run_s:.2f} s)", flush=True)
-  _common.append_jsonl(args.json, rows)
-  print(f"device: {dev['platform']} {dev['device_kind']} ({dev['cpu_model']}, {dev['cpu_count']} cores); "
-        f"appended {len(rows)} lines to {args.json}")
+  _common.finish(args.json, rows, dev)
   return 0
 
 

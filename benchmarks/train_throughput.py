@@ -78,9 +78,7 @@ def main(args) -> int:
       print(f"envs {n:6d}, {k:4d} updates/step: compile {compile_s:6.1f} s, "
             f"{row['env_steps_per_s']:12,.0f} env steps/s, {row['grad_steps_per_s']:10,.0f} "
             f"gradient steps/s ({args.epochs} epochs, {run_s:.2f} s)", flush=True)
-  _common.append_jsonl(args.json, rows)
-  print(f"device: {dev['platform']} {dev['device_kind']} ({dev['cpu_model']}, {dev['cpu_count']} "
-        f"cores); appended {len(rows)} lines to {args.json}")
+  _common.finish(args.json, rows, dev)
   return 0
 
 
