@@ -404,43 +404,35 @@ def test_sweep_members_are_independent_runs_and_export_policies(tr, cfg, tmp_pat
   assert np.abs(acts[0] - acts[1]).max() > 1e-2
 
 
-def test_ctrl_c_stops_after_the_epoch_and_nan_keeps_the_last_good_checkpoint(cfg, tmp_path,
+def test_ctrl_c_stops_after_the_epoch_and_nan_keeps_the_last_good_checkpoint(tr, cfg, tmp_path,
                                                                              monkeypatch):
   """A SIGINT during epoch 2 -> the loop saves epoch 2, exports the policy and returns
   'interrupted'; resumed, a NaN critic loss at epoch 4 stops the run naming epoch 3's checkpoint,
-  which stays the newest. (The compiled epoch is shared by both runs; faults are injected after it.)"""
+  which stays the newest. (Both runs step with the module's compiled epoch, same config; faults
+  are injected after it.)"""
   import signal
   import types
 
-  cache, faults = {}, {}
+  faults = {}
+
+  def run(ts):
+    ts, m = tr.epoch(ts)
+    fault = faults.get(int(ts.epoch))
+    if fault == "sigint":
+      os.kill(os.getpid(), signal.SIGINT)
+    if fault == "nan":
+      m = dict(m, critic_loss=jnp.asarray(jnp.nan))
+    return ts, m
 
   class Faulty(trainer_lib.Trainer):
     def __init__(self, c, devices=None):
       super().__init__(c, devices)
-      jitted = self.epoch
-
-      def lower(ts):
-        def compile():
-          if "fn" not in cache:
-            cache["fn"] = jitted.lower(ts).compile()
-          fn = cache["fn"]
-
-          def run(ts):
-            ts, m = fn(ts)
-            fault = faults.get(int(ts.epoch))
-            if fault == "sigint":
-              os.kill(os.getpid(), signal.SIGINT)
-            if fault == "nan":
-              m = dict(m, critic_loss=jnp.asarray(jnp.nan))
-            return ts, m
-          return run
-        return types.SimpleNamespace(compile=compile)
-
-      self.epoch = types.SimpleNamespace(lower=lower)
+      self.epoch = types.SimpleNamespace(
+          lower=lambda ts: types.SimpleNamespace(compile=lambda: run))
 
   monkeypatch.setattr(train_loop.trainer_lib, "Trainer", Faulty)
   c = dataclasses.replace(cfg, max_env_steps=10 * cfg.epoch_env_steps, target_success=2.0,
-                          final_eval_episodes=0)
+                          final_eval_episodes=0, eval_every=100)
   out = tmp_path / "run"
   faults[2] = "sigint"
   s = train_loop.train(c, out, progress=False)
