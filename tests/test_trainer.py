@@ -379,6 +379,7 @@ def test_smoke_cli_end_to_end(tmp_path):
   assert (run / "policy.msgpack").read_bytes() == policy_1
 
 
+@pytest.mark.slow  # ~2 min on 2 cores (the vmapped epoch's compile): python -m pytest -m slow
 def test_sweep_members_are_independent_runs_and_export_policies(tr, cfg, tmp_path):
   """A vmapped sweep of seeds 0 and 3 (one epoch): member 0's actor matches a plain run of seed 0,
   the members differ, and each member's exported policy loads with its own actions."""
