@@ -101,7 +101,6 @@ def run_scripted(args: Scripted) -> int:
   from tqdm import tqdm
 
   from dockgrasp_mjx import config, evaluation, scripted, waves
-  from dockgrasp_mjx.env import DockGraspEnv
 
   episodes = args.episodes if args.episodes is not None else (0 if args.video else 1000)
   try:
@@ -116,35 +115,15 @@ def run_scripted(args: Scripted) -> int:
     return 2
   base = config.EnvConfig(speed_scale=args.speed_scale)
   rows = []
-  key = jax.random.PRNGKey(args.seed)
+  key = jax.random.PRNGKey(args.seed)  # per condition fold_in(key, ss), static fold_in(key, 100)
   if episodes > 0:
     n_cond = len(args.sea_states) + (1 if args.static else 0)
     bar = tqdm(total=episodes * n_cond, desc="scripted episodes", unit="ep")
     t0 = time.time()
-    if args.static:
-      cfg = evaluation.sea_state_env(base, 0, args.wave_model, base.horizon * base.ctrl_dt,
-                                     scene="static")
-      t1 = time.time()
-      ep = evaluation.run_episodes(DockGraspEnv(cfg), scripted.policy(), episodes, cfg.horizon,
-                                   jax.random.fold_in(key, 100), batch=args.batch,
-                                   progress=bar.update)
-      row = {"scene": "static", "sea_state": 0, "wave_model": "none",
-             "seconds": cfg.horizon * cfg.ctrl_dt, "speed_scale": args.speed_scale,
-             "wall_s": time.time() - t1}
-      row.update(evaluation.summarize(ep))
-      rows.append(row)
-    t1 = time.time()
-    keys = {ss: jax.random.fold_in(key, ss) for ss in args.sea_states}
-    eps = evaluation.run_sea_states(base, scripted.policy(), tuple(args.sea_states),
-                                    args.wave_model, episodes, args.seconds, keys,
-                                    batch=args.batch, progress=bar.update)
-    wall_dock = time.time() - t1
-    for ss, ep in eps.items():
-      row = {"scene": "dock", "sea_state": ss, "wave_model": args.wave_model,
-             "seconds": args.seconds, "speed_scale": args.speed_scale,
-             "wall_s_all_sea_states": wall_dock}
-      row.update(evaluation.summarize(ep))
-      rows.append(row)
+    rows, _ = evaluation.condition_rows(base, scripted.policy(), args.sea_states, args.wave_model,
+                                        episodes, args.seconds, key, static=args.static,
+                                        batch=args.batch, progress=bar.update,
+                                        extra={"speed_scale": args.speed_scale})
     bar.close()
     print(evaluation.format_table(rows))
     print(f"({time.time() - t0:.1f} s wall on {jax.devices()[0].platform})")
@@ -209,7 +188,7 @@ def run_policy(args: Policy) -> int:
   from tqdm import tqdm
 
   from dockgrasp_mjx import checkpoint, config, evaluation, reporting, scripted, trainer, waves
-  from dockgrasp_mjx.env import ACTION_SIZE, OBS_SIZE, DockGraspEnv
+  from dockgrasp_mjx.env import ACTION_SIZE, OBS_SIZE
 
   paths = list(args.checkpoint) or [SHIPPED_POLICY]
   try:
@@ -242,35 +221,15 @@ def run_policy(args: Policy) -> int:
   rows, curves = [], {}
   bar = tqdm(total=args.episodes * n_cond * len(agents), desc="episodes", unit="ep")
   t0 = time.time()
-  seed_key = jax.random.PRNGKey(args.seed)
-  # Per condition one key, the same for each agent: the same cube poses and waves for each.
-  keys = {ss: jax.random.fold_in(seed_key, ss) for ss in args.sea_states}
+  seed_key = jax.random.PRNGKey(args.seed)  # the same for each agent: same cubes and waves
   for name, pol, prm in agents:
-    if args.static:
-      cfg = evaluation.sea_state_env(base, 0, args.wave_model, base.horizon * base.ctrl_dt,
-                                     scene="static")
-      t1 = time.time()
-      ep = evaluation.run_episodes(DockGraspEnv(cfg), pol, args.episodes, cfg.horizon,
-                                   jax.random.fold_in(seed_key, 100), batch=args.batch,
-                                   progress=bar.update, params=prm)
-      row = {"agent": name, "scene": "static", "sea_state": 0, "wave_model": "none",
-             "seconds": cfg.horizon * cfg.ctrl_dt, "current_m_s": args.current,
-             "wall_s": time.time() - t1}
-      row.update(evaluation.summarize(ep))
-      rows.append(row)
-    t1 = time.time()
-    eps = evaluation.run_sea_states(base, pol, tuple(args.sea_states), args.wave_model,
-                                    args.episodes, args.seconds, keys, batch=args.batch,
-                                    progress=bar.update, params=prm)
-    wall_dock = time.time() - t1
-    for ss, ep in eps.items():
-      row = {"agent": name, "scene": "dock", "sea_state": ss, "wave_model": args.wave_model,
-             "seconds": args.seconds, "current_m_s": args.current,
-             "wall_s_all_sea_states": wall_dock}
-      row.update(evaluation.summarize(ep))
-      rows.append(row)
-      if name == agents[0][0]:
-        curves[f"sea state {ss}"] = ep.distance[:8]
+    agent_rows, eps = evaluation.condition_rows(
+        base, pol, args.sea_states, args.wave_model, args.episodes, args.seconds, seed_key,
+        static=args.static, batch=args.batch, progress=bar.update, params=prm,
+        extra={"agent": name, "current_m_s": args.current})
+    rows += agent_rows
+    if name == agents[0][0]:
+      curves = {f"sea state {ss}": ep.distance[:8] for ss, ep in eps.items()}
   bar.close()
   wall = time.time() - t0
   table = evaluation.comparison_table(rows)

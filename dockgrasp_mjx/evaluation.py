@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import time
 from typing import Callable
 
 import jax
@@ -167,6 +168,37 @@ def run_sea_states(base: config.EnvConfig, policy: Policy, sea_states, wave_mode
                        time_to_success_s=ep.time_to_success_s[sl],
                        final_lift_m=ep.final_lift_m[sl], distance=ep.distance[sl], dt=ep.dt)
   return out
+
+
+def condition_rows(base: config.EnvConfig, policy: Policy, sea_states, wave_model: str,
+                   episodes: int, seconds: float, key: jax.Array, static: bool = False,
+                   batch: int | None = None, progress=None, params=None,
+                   extra: dict | None = None) -> tuple[list[dict], dict[int, Episodes]]:
+  """Summary rows of one agent: the static scene (training horizon; key fold_in(key, 100)) if
+  `static`, then the dock at each sea state (key fold_in(key, ss)) in one compiled rollout.
+  Every row gets `extra`'s items. Also returns the dock Episodes per sea state."""
+  extra = extra or {}
+  rows = []
+  if static:
+    cfg = sea_state_env(base, 0, wave_model, base.horizon * base.ctrl_dt, scene="static")
+    t1 = time.time()
+    ep = run_episodes(DockGraspEnv(cfg), policy, episodes, cfg.horizon,
+                      jax.random.fold_in(key, 100), batch=batch, progress=progress, params=params)
+    row = {**extra, "scene": "static", "sea_state": 0, "wave_model": "none",
+           "seconds": cfg.horizon * cfg.ctrl_dt, "wall_s": time.time() - t1}
+    row.update(summarize(ep))
+    rows.append(row)
+  t1 = time.time()
+  keys = {ss: jax.random.fold_in(key, ss) for ss in sea_states}
+  eps = run_sea_states(base, policy, tuple(sea_states), wave_model, episodes, seconds, keys,
+                       batch=batch, progress=progress, params=params)
+  wall_dock = time.time() - t1
+  for ss, ep in eps.items():
+    row = {**extra, "scene": "dock", "sea_state": ss, "wave_model": wave_model,
+           "seconds": seconds, "wall_s_all_sea_states": wall_dock}
+    row.update(summarize(ep))
+    rows.append(row)
+  return rows, eps
 
 
 def summarize(ep: Episodes) -> dict:

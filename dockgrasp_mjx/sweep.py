@@ -52,7 +52,8 @@ def parse_floats(text: str | None) -> list[float] | None:
 
 
 def run_sweep(cfg: config.TrainConfig, seeds: list[int], lrs: list[float], gammas: list[float],
-              taus: list[float], out: pathlib.Path, progress: bool = True) -> list[dict]:
+              taus: list[float], out: pathlib.Path, progress: bool = True,
+              command: str = "") -> list[dict]:
   from tqdm import tqdm
 
   members = list(itertools.product(lrs, gammas, taus, seeds))
@@ -97,7 +98,7 @@ def run_sweep(cfg: config.TrainConfig, seeds: list[int], lrs: list[float], gamma
         cfg.sac, learning_rate=lr_i, gamma=g_i, tau=tau_i))
     ts_i = jax.tree.map(lambda a, i=i: a[i], ts)
     checkpoint.export_policy(out / f"member_{i:02d}", ts_i, member_cfg, extra={
-        "command": "python train.py sweep " + " ".join(sys.argv[2:]),
+        "command": command,
         "sweep_member": {"learning_rate": lr_i, "gamma": g_i, "tau": tau_i, "seed": seed_i},
         "target_reached": None if reached[i] is None else
         {"epoch": reached[i][0], "wall_s": reached[i][1]}, "final_eval_success": curves[i][-1]})
@@ -151,5 +152,5 @@ def main(argv: list[str]) -> int:
   except (ValueError, FileExistsError) as e:
     print(f"error: {e}", file=sys.stderr)
     return 2
-  run_sweep(cfg, seeds, lrs, gammas, taus, out)
+  run_sweep(cfg, seeds, lrs, gammas, taus, out, command="python train.py sweep " + " ".join(argv))
   return 0
