@@ -167,6 +167,13 @@ class Policy:
   """simulated seconds per episode"""
   current: float = 0.0
   """uniform current speed, m/s (held by station keeping)"""
+  current_drift_rad: Optional[float] = None
+  """amplitude of the slow sinusoidal variation of the current's direction, rad (phase random per
+  episode; period --current-period-s); default: the policy's training config (0 for the shipped one)"""
+  current_period_s: Optional[float] = None
+  """period of that variation, s (default: the policy's training config, 120 s)"""
+  current_random_direction: bool = False
+  """draw the current's base direction uniformly per episode (default: +x)"""
   baseline: bool = True
   """also evaluate the scripted baseline on the same episodes"""
   static: bool = False
@@ -188,7 +195,7 @@ def run_policy(args: Policy) -> int:
   from tqdm import tqdm
 
   from dockgrasp_mjx import checkpoint, config, evaluation, reporting, scripted, trainer, waves
-  from dockgrasp_mjx.env import ACTION_SIZE, OBS_SIZE
+  from dockgrasp_mjx.env import ACTION_SIZE, OBS_SIZE, observation_size
 
   paths = list(args.checkpoint) or [SHIPPED_POLICY]
   try:
@@ -198,12 +205,22 @@ def run_policy(args: Policy) -> int:
       raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
     if args.seconds <= 0:
       raise ValueError(f"--seconds must be > 0, got {args.seconds}")
-    loaded = [checkpoint.load_policy(p, OBS_SIZE, ACTION_SIZE) for p in paths]
+    first = checkpoint.policy_meta(paths[0])  # the task (and observation variant) of the run
+    obs_size = (observation_size(checkpoint.env_config_from_dict(first["env"])) if "env" in first
+                else OBS_SIZE)
+    loaded = [checkpoint.load_policy(p, obs_size, ACTION_SIZE) for p in paths]
     meta = loaded[0][2]
     base = checkpoint.env_config_from_dict(meta["env"])
+    hull = base.sim.hull
     if args.current:
-      base = dataclasses.replace(base, sim=dataclasses.replace(
-          base.sim, hull=dataclasses.replace(base.sim.hull, current_speed=args.current)))
+      hull = dataclasses.replace(hull, current_speed=args.current)
+    if args.current_drift_rad is not None:
+      hull = dataclasses.replace(hull, current_direction_drift_rad=args.current_drift_rad)
+    if args.current_period_s is not None:
+      hull = dataclasses.replace(hull, current_direction_period_s=args.current_period_s)
+    if args.current_random_direction:
+      hull = dataclasses.replace(hull, current_random_direction=True)
+    base = dataclasses.replace(base, sim=dataclasses.replace(base.sim, hull=hull))
     base.validate()
   except (ValueError, FileNotFoundError, KeyError) as e:
     print(f"error: {e}", file=sys.stderr)
@@ -226,7 +243,9 @@ def run_policy(args: Policy) -> int:
     agent_rows, eps = evaluation.condition_rows(
         base, pol, args.sea_states, args.wave_model, args.episodes, args.seconds, seed_key,
         static=args.static, batch=args.batch, progress=bar.update, params=prm,
-        extra={"agent": name, "current_m_s": args.current})
+        extra={"agent": name, "current_m_s": hull.current_speed,
+               "current_drift_rad": hull.current_direction_drift_rad,
+               "current_random_direction": hull.current_random_direction})
     rows += agent_rows
     if name == agents[0][0]:
       curves = {f"sea state {ss}": ep.distance[:8] for ss, ep in eps.items()}

@@ -3,8 +3,11 @@
   python train.py --preset smoke                      # seconds, CPU
   python train.py --preset fast --out runs/fast       # one GPU
   python train.py --preset cpu --num-envs 32          # any TrainConfig field can be overridden
+  python train.py --preset fast_waves                 # wave-aware: random sea states + current
   python train.py --resume runs/fast                  # continue a run (same counters, same numbers)
   python train.py sweep --preset smoke --seeds 0-3 --learning-rate 1e-4,3e-4
+  python train.py --preset fast --coordinator-address host0:12345 --num-processes 2 --process-id 0
+                                                      # one of several processes (distributed.py)
 """
 
 from __future__ import annotations
@@ -24,7 +27,7 @@ from typing import Annotated, Optional  # noqa: E402
 
 import tyro  # noqa: E402
 
-from dockgrasp_mjx import config  # noqa: E402
+from dockgrasp_mjx import config, distributed  # noqa: E402
 
 
 @dataclasses.dataclass(frozen=True)
@@ -33,13 +36,16 @@ class TrainArgs:
 
   cfg: Annotated[config.TrainConfig, tyro.conf.arg(name="")]
   preset: str = "paper"
-  """paper | fast | cpu | smoke (chosen before the other flags apply)"""
+  """paper | fast | cpu | smoke | fast_waves | fast_waves_mbzirc | smoke_waves (chosen before the
+  other flags apply)"""
   out: Optional[pathlib.Path] = None
   """run folder (default runs/PRESET)"""
   resume: Optional[pathlib.Path] = None
   """continue the run in this folder with its saved config"""
   force: bool = False
   """overwrite an existing run folder"""
+  dist: Annotated[distributed.DistributedArgs, tyro.conf.arg(name="")] = distributed.DistributedArgs()
+  """several processes/hosts in one run (see dockgrasp_mjx/distributed.py)"""
 
 
 def _preset_name(argv: list[str]) -> str:
@@ -62,6 +68,11 @@ def main(argv: list[str] | None = None) -> int:
     return 2
   args = tyro.cli(TrainArgs, default=TrainArgs(cfg=base, preset=_preset_name(argv)), args=argv,
                   prog="train.py")
+  try:
+    distributed.initialize(args.dist)
+  except ValueError as e:
+    print(f"error: {e}", file=sys.stderr)
+    return 2
   from dockgrasp_mjx import train_loop
 
   command = "python train.py " + shlex.join(argv)

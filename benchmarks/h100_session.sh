@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Device-machine runs, in stages so each call stays under the 10-minute limit:
-#   bash benchmarks/h100_session.sh OUT train   # fast-preset training to 93% (seed 0) + scripted tables
+#   bash benchmarks/h100_session.sh OUT train   # fast-preset training to 93% (seed 0)
 #   bash benchmarks/h100_session.sh OUT seeds   # seeds 1-2 in one vmapped sweep, their policies
 #   bash benchmarks/h100_session.sh OUT evals   # 1000 episodes x 3 sea states x 2 wave models, 3 seeds
 #   bash benchmarks/h100_session.sh OUT bench   # env and physics throughput at 1024..16384 envs
@@ -12,16 +12,13 @@ nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee -a "$out/gp
 quiet() { grep -v -e 'Failed to import' | tr '\r' '\n' | grep -v -E '^ *[0-9]+%\|' ; }
 case "$stage" in
   train)
-    timeout ${TRAIN_S:-300} python train.py --preset fast --out /tmp/run_fast --final-eval-episodes 0 \
-      --max-env-steps ${MAX_STEPS:-3000000} 2>&1 | quiet | tail -25
+    # SIGINT: the run saves and exports its policy after the current epoch (train_loop.StopRequest)
+    timeout -s INT -k 60 ${TRAIN_S:-300} python train.py --preset fast --out /tmp/run_fast --final-eval-episodes 0 \
+      --max-env-steps ${MAX_STEPS:-6000000} 2>&1 | quiet | tail -25
     tar -C /tmp/run_fast -czf "$out/run_fast.tgz" --exclude checkpoints --exclude tb .
-    for wm in mbzirc regular; do
-      python eval.py scripted --sea-states 0 1 2 --episodes 1000 --wave-model $wm \
-        --json "$out/scripted_$wm.json" 2>&1 | quiet | tail -6
-    done
     ;;
   seeds)
-    timeout ${TRAIN_S:-420} python train.py sweep --preset fast --seeds 1-2 --out /tmp/sweep \
+    timeout -s INT -k 60 ${TRAIN_S:-420} python train.py sweep --preset fast --seeds 1-2 --out /tmp/sweep \
       --max-env-steps ${MAX_STEPS:-3000000} 2>&1 | quiet | tail -8
     tar -C /tmp/sweep -czf "$out/sweep.tgz" .
     ;;
@@ -33,6 +30,6 @@ case "$stage" in
     ;;
   bench)
     python benchmarks/env_throughput.py --envs 1024 4096 8192 16384 --json "$out/results.jsonl" 2>&1 | quiet
-    python benchmarks/physics_throughput.py --envs 1024 4096 8192 16384 --json "$out/results.jsonl" 2>&1 | quiet | tail -20
+    python benchmarks/physics_throughput.py --envs ${PHYS_ENVS:-4096 16384} --json "$out/results.jsonl" 2>&1 | quiet | tail -20
     ;;
 esac

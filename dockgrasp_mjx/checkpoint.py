@@ -21,7 +21,7 @@ import numpy as np
 import orbax.checkpoint as ocp
 from flax import serialization
 
-from dockgrasp_mjx import config, networks, sac
+from dockgrasp_mjx import config, distributed, networks, sac
 
 CKPT_DIR = "checkpoints"
 _CKPT_RE = re.compile(r"^epoch_(\d{6})$")
@@ -49,16 +49,21 @@ def _payload(ts, with_replay: bool) -> dict:
 def save(run_dir: pathlib.Path, ts, with_replay: bool, keep: int = 3) -> pathlib.Path:
   """Saves TrainerState `ts` as checkpoints/epoch_NNNNNN (keeps the newest `keep`)."""
   path = (pathlib.Path(run_dir) / CKPT_DIR / f"epoch_{int(ts.epoch):06d}").resolve()
-  if path.exists():
+  exists = path.exists()
+  # Several processes: all must look before any writes, and all take part in orbax's save.
+  distributed.barrier(f"checkpoint {path.name}")
+  if exists:
     return path
   ckpt = ocp.StandardCheckpointer()
   ckpt.save(path, _payload(ts, with_replay))
   ckpt.wait_until_finished()
-  atomic_write(_sidecar(path), json.dumps({"with_replay": with_replay,
-                                            "env_steps": int(ts.env_steps)}).encode())
-  for old in list_checkpoints(run_dir)[:-keep]:
-    _rmtree(old)
-    _sidecar(old).unlink(missing_ok=True)
+  if distributed.is_primary():
+    atomic_write(_sidecar(path), json.dumps({"with_replay": with_replay,
+                                              "env_steps": int(ts.env_steps)}).encode())
+    for old in list_checkpoints(run_dir)[:-keep]:
+      _rmtree(old)
+      _sidecar(old).unlink(missing_ok=True)
+  distributed.barrier(f"checkpoint {path.name} done")
   return path
 
 
@@ -101,14 +106,14 @@ def restore(path: pathlib.Path, ts_template):
 def export_policy(run_dir: pathlib.Path, ts, cfg: config.TrainConfig, extra: dict | None = None
                   ) -> pathlib.Path:
   """Writes policy.msgpack + policy.json (atomic renames) into run_dir; returns the msgpack path."""
-  from dockgrasp_mjx.env import ACTION_SIZE, OBS_SIZE
+  from dockgrasp_mjx.env import ACTION_SIZE, observation_size
 
   run_dir = pathlib.Path(run_dir)
   blob = serialization.to_bytes({"actor": jax.device_get(ts.sac.actor),
                                  "normalizer": jax.device_get(ts.sac.normalizer)})
   meta = {
       "format": "dockgrasp_mjx.policy/1",
-      "obs_size": OBS_SIZE,
+      "obs_size": observation_size(cfg.env),
       "action_size": ACTION_SIZE,
       "actor_hidden": list(cfg.sac.actor_hidden),
       "normalize_obs": cfg.sac.normalize_obs,
@@ -143,14 +148,32 @@ LEGACY_WORKSPACE = {"workspace_x": (0.45, 1.05), "workspace_y": (-0.5, 0.5), "wo
 def env_config_from_dict(d: dict) -> config.EnvConfig:
   """Rebuilds an EnvConfig from its asdict() form."""
   sim = d["sim"]
+  rnd = {k: tuple(v) if isinstance(v, list) else v for k, v in sim.get("randomize", {}).items()}
   sim_cfg = config.SimConfig(scene=sim["scene"], sim_dt=sim["sim_dt"],
                              waves=config.WaveConfig(**sim["waves"]),
-                             hull=config.HullConfig(**sim["hull"]))
+                             hull=config.HullConfig(**sim["hull"]),
+                             randomize=config.RandomizationConfig(**rnd))
   rest = {k: (tuple(v) if isinstance(v, list) else v) for k, v in d.items()
           if k not in ("sim", "reward")}
   if "workspace_x" not in rest:  # written before the workspace box was configurable
     rest.update(LEGACY_WORKSPACE)
   return config.EnvConfig(sim=sim_cfg, reward=config.RewardConfig(**d["reward"]), **rest)
+
+
+def _policy_path(path: pathlib.Path) -> pathlib.Path:
+  path = pathlib.Path(path)
+  return path / "policy.msgpack" if path.is_dir() else path
+
+
+def policy_meta(path: pathlib.Path) -> dict:
+  """policy.json of an exported policy (a policy.msgpack file or a run folder holding one)."""
+  path = _policy_path(path)
+  meta_path = path.with_name("policy.json")
+  if not path.exists() or not meta_path.exists():
+    raise FileNotFoundError(
+        f"no exported policy at {path} (needs policy.msgpack and policy.json); pass --checkpoint "
+        "with a run folder written by train.py")
+  return json.loads(meta_path.read_text())
 
 
 def load_policy(path: pathlib.Path, obs_size: int | None = None, action_size: int | None = None):
@@ -159,15 +182,8 @@ def load_policy(path: pathlib.Path, obs_size: int | None = None, action_size: in
   obs_size / action_size: the env's sizes; a policy of other sizes is refused before loading.
   Returns (nets, (actor params, normalizer), meta dict).
   """
-  path = pathlib.Path(path)
-  if path.is_dir():
-    path = path / "policy.msgpack"
-  meta_path = path.with_name("policy.json")
-  if not path.exists() or not meta_path.exists():
-    raise FileNotFoundError(
-        f"no exported policy at {path} (needs policy.msgpack and policy.json); pass --checkpoint "
-        "with a run folder written by train.py")
-  meta = json.loads(meta_path.read_text())
+  path = _policy_path(path)
+  meta = policy_meta(path)
   if (obs_size is not None and meta["obs_size"] != obs_size) or (
       action_size is not None and meta["action_size"] != action_size):
     raise ValueError(

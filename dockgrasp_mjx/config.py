@@ -59,14 +59,77 @@ class HullConfig:
   current_speed: float = 0.0
   """uniform current speed, m/s"""
   current_direction_rad: float = 0.0
-  """current direction in the world xy plane, rad from +x"""
+  """current direction in the world xy plane, rad from +x (the base direction when it drifts)"""
+  current_random_direction: bool = False
+  """draw the base current direction uniformly in [0, 2 pi) per episode"""
+  current_direction_drift_rad: float = 0.0
+  """amplitude of the slow direction variation, rad: direction(t) = base + drift * sin(2 pi t /
+  period + phase), phase uniform per episode (0 = a fixed direction)"""
+  current_direction_period_s: float = 120.0
+  """period of the current direction variation, s"""
+
+  @property
+  def current_varies(self) -> bool:
+    """True when the current differs between episodes or over time (drawn per episode at reset)."""
+    return self.current_random_direction or self.current_direction_drift_rad > 0
 
   def validate(self) -> None:
     for name in ("keep_stiffness_xy", "keep_damping_xy", "keep_stiffness_yaw", "keep_damping_yaw",
-                 "roll_pitch_damping", "current_speed"):
+                 "roll_pitch_damping", "current_speed", "current_direction_drift_rad"):
       v = getattr(self, name)
       if not (math.isfinite(v) and v >= 0):
         raise ValueError(f"hull.{name} must be a finite number >= 0, got {v}")
+    if not math.isfinite(self.current_direction_rad):
+      raise ValueError(f"hull.current_direction_rad must be finite, got {self.current_direction_rad}")
+    p = self.current_direction_period_s
+    if not (math.isfinite(p) and p > 0):
+      raise ValueError(f"hull.current_direction_period_s must be a finite number > 0 s, got {p}; "
+                       "e.g. 120")
+
+
+@dataclasses.dataclass(frozen=True)
+class RandomizationConfig:
+  """Per-episode domain randomisation of the dock scene, drawn at reset inside jit (off by default).
+
+  A training curriculum (TrainConfig.curriculum_env_steps) caps what is drawn with a difficulty
+  d in [0, 1]: sea states up to min + d * (max - min) of `sea_states` and current speeds up to
+  d * current_max_m_s.
+  """
+
+  sea_states: tuple[int, ...] = ()
+  """WMO codes of the wave model drawn per episode (empty: the fixed waves.sea_state)"""
+  sea_state_weights: tuple[float, ...] = ()
+  """relative probability of each of sea_states, all > 0 (empty: uniform)"""
+  current_max_m_s: float = 0.0
+  """> 0: current speed uniform in [0, current_max_m_s] m/s per episode with a uniform random base
+  direction (drift: hull.current_direction_drift_rad / _period_s); 0: hull.current_speed applies"""
+
+  @property
+  def active(self) -> bool:
+    return bool(self.sea_states) or self.current_max_m_s > 0
+
+  def validate(self, wave_model: str) -> None:
+    codes = self.sea_states
+    for c in codes:
+      try:
+        waves.validate(wave_model, c)
+      except ValueError as e:
+        raise ValueError(f"randomize.sea_states: {e}") from None
+    if len(set(codes)) != len(codes):
+      raise ValueError(f"randomize.sea_states has repeated codes {codes}; list each code once and "
+                       "use sea_state_weights to draw some more often")
+    w = self.sea_state_weights
+    if w and not codes:
+      raise ValueError("randomize.sea_state_weights needs randomize.sea_states (one weight per code)")
+    if w and len(w) != len(codes):
+      raise ValueError(f"randomize.sea_state_weights has {len(w)} weights for {len(codes)} sea "
+                       f"states {codes}; give one weight per code or none (uniform)")
+    if any(not (math.isfinite(x) and x > 0) for x in w):
+      raise ValueError(f"randomize.sea_state_weights must all be finite and > 0, got {w}; leave a "
+                       "code out of sea_states instead of giving it weight 0")
+    m = self.current_max_m_s
+    if not (math.isfinite(m) and m >= 0):
+      raise ValueError(f"randomize.current_max_m_s must be a finite speed >= 0 m/s, got {m}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -79,6 +142,7 @@ class SimConfig:
   """physics substep, s (<= 0.005)"""
   waves: WaveConfig = WaveConfig()
   hull: HullConfig = HullConfig()
+  randomize: RandomizationConfig = RandomizationConfig()
 
   def validate(self) -> None:
     if self.scene not in SCENES:
@@ -87,6 +151,10 @@ class SimConfig:
       raise ValueError(f"sim_dt must be in (0, 0.005] s, got {self.sim_dt}; use e.g. 0.005 or 0.004")
     self.waves.validate()
     self.hull.validate()
+    self.randomize.validate(self.waves.model)
+    if self.randomize.active and self.scene != "dock":
+      raise ValueError(f"randomize (sea states / current) needs scene='dock'; the {self.scene} "
+                       "scene has no waves or hull")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -150,6 +218,9 @@ class EnvConfig:
   workspace_z_top_m: float = 0.45
   """highest gripper target above the support, m (was 0.6; a success needs the cube >= 0.20 m up)"""
   reward: RewardConfig = RewardConfig()
+  obs_hull_velocity: bool = False
+  """append the hull's linear (m/s) and angular (rad/s) velocity, task frame, to each observation
+  frame (16 numbers per frame, 48 stacked; zeros in the static scene). False = the paper's 30"""
 
   @property
   def n_substeps(self) -> int:
@@ -264,6 +335,11 @@ class TrainConfig:
   """simulated seconds of each final-evaluation episode"""
   final_eval_sea_states: tuple[int, ...] = (0, 1, 2)
   """sea states (mbzirc waves) of the final evaluation"""
+  curriculum_env_steps: int = 0
+  """> 0: the randomisation difficulty rises linearly from curriculum_start to 1 over this many
+  env steps (per epoch, from the steps before it); 0 = no curriculum (full range from the start)"""
+  curriculum_start: float = 0.0
+  """difficulty of the first epoch with a curriculum, in [0, 1]"""
   seed: int = 0
 
   @property
@@ -287,26 +363,63 @@ class TrainConfig:
       raise ValueError("updates_per_step and warmup_steps must be >= 0")
     if self.eval_envs <= 0 or self.eval_every <= 0 or self.checkpoint_every <= 0:
       raise ValueError("eval_envs, eval_every and checkpoint_every must be >= 1")
+    if not (isinstance(self.curriculum_env_steps, int) and self.curriculum_env_steps >= 0):
+      raise ValueError(f"curriculum_env_steps must be an integer >= 0, got "
+                       f"{self.curriculum_env_steps!r}; 0 = no curriculum")
+    if not 0 <= self.curriculum_start <= 1:
+      raise ValueError(f"curriculum_start must be in [0, 1], got {self.curriculum_start}")
+    if self.curriculum_env_steps and not self.env.sim.randomize.active:
+      raise ValueError("curriculum_env_steps needs randomisation to act on: set "
+                       "env.sim.randomize.sea_states and/or env.sim.randomize.current_max_m_s "
+                       "(e.g. --preset fast_waves)")
+
+
+def wave_training_env(model: str = "spectral", sea_states: tuple[int, ...] = (0, 1, 2, 3, 4),
+                      current_max_m_s: float = 0.5, horizon: int = 100) -> EnvConfig:
+  """The dock scene with a sea state drawn per episode (uniform over `sea_states` of `model`) and
+  a current of uniform speed in [0, current_max_m_s] m/s, uniform base direction, drifting
+  +-0.5 rad over 120 s (issue #7's wave-aware training)."""
+  return EnvConfig(horizon=horizon, sim=SimConfig(
+      scene="dock", waves=WaveConfig(model=model), hull=HullConfig(current_direction_drift_rad=0.5),
+      randomize=RandomizationConfig(sea_states=sea_states, current_max_m_s=current_max_m_s)))
 
 
 def train_preset(name: str) -> TrainConfig:
-  """paper (the paper's SAC), fast (wall clock on one GPU), cpu (2-core CPU, minutes), smoke (seconds)."""
+  """paper (the paper's SAC), fast (wall clock on one GPU), cpu (2-core CPU, minutes), smoke
+  (seconds); fast_waves / fast_waves_mbzirc / smoke_waves: the same with wave-aware training."""
+  def fast():
+    # 16 updates per batched step of 2048 envs: 93% training success at 5.7M env steps on the
+    # H100 (session 1). 64 (tried in session 3 on an H200: epochs 6.75 s, the epoch being
+    # env-bound) had not one training success after 2.9M env steps (docs/results.md).
+    return TrainConfig(sac=SACConfig(learning_rate=3e-4, batch_size=1024), num_envs=2048,
+                       updates_per_step=16, replay_size=2_000_000)
+
+  def smoke():
+    return TrainConfig(
+        env=EnvConfig(horizon=10), sac=SACConfig(actor_hidden=(32, 32), critic_hidden=(32, 32),
+                                                 batch_size=32),
+        num_envs=8, replay_size=2_000, updates_per_step=2, warmup_steps=2, eval_envs=8,
+        max_env_steps=240, checkpoint_every=1, final_eval_episodes=8, final_eval_seconds=1.0)
+
   presets = {
       "paper": lambda: TrainConfig(),
-      # Env-bound on an H100 (2048 envs x 20 substeps ~ 50 ms per step; 16 updates ~ 4 ms), so
-      # many updates per step are nearly free: 64 per step.
-      "fast": lambda: TrainConfig(
-          sac=SACConfig(learning_rate=3e-4, batch_size=1024), num_envs=2048,
-          updates_per_step=64, replay_size=2_000_000),
+      "fast": fast,
       "cpu": lambda: TrainConfig(
           sac=SACConfig(learning_rate=3e-4, batch_size=256), num_envs=64, replay_size=200_000,
           updates_per_step=8, eval_envs=64, max_env_steps=300_000, checkpoint_every=10,
           final_eval_episodes=64),
-      "smoke": lambda: TrainConfig(
-          env=EnvConfig(horizon=10), sac=SACConfig(actor_hidden=(32, 32), critic_hidden=(32, 32),
-                                                   batch_size=32),
-          num_envs=8, replay_size=2_000, updates_per_step=2, warmup_steps=2, eval_envs=8,
-          max_env_steps=240, checkpoint_every=1, final_eval_episodes=8, final_eval_seconds=1.0),
+      "smoke": smoke,
+      # Dock scene, spectral sea states 0-4 and a 0-0.5 m/s drifting current drawn per episode;
+      # the curriculum opens them from calm (sea state 0, no current) over the first 4M env steps
+      # (~20 epochs of 2048 envs).
+      "fast_waves": lambda: dataclasses.replace(fast(), env=wave_training_env(),
+                                                curriculum_env_steps=4_000_000),
+      # The paper's test seas (mbzirc 0-2) and the same current, no curriculum.
+      "fast_waves_mbzirc": lambda: dataclasses.replace(
+          fast(), env=wave_training_env("mbzirc", (0, 1, 2))),
+      # smoke sizes with fast_waves' randomisation; the curriculum spans the first two epochs.
+      "smoke_waves": lambda: dataclasses.replace(smoke(), env=wave_training_env(horizon=10),
+                                                 curriculum_env_steps=160),
   }
   if name not in presets:
     raise ValueError(f"unknown preset {name!r}; valid: {', '.join(presets)}")

@@ -5,10 +5,15 @@ Action a in [-1, 1]^5 = (dx, dy, dz, dpsi, g):
   yaw), pointing down; g = -1 closed, +1 open (finger target (g + 1)/2 * 1.047 rad).
   The target goes through top-grasp IK computed on the hull's current pose, then the joints'
   velocity limits (x speed_scale) bound how far the servo targets move per control step.
-Observation: the paper's 10 numbers (OBS_FIELDS, task frame) stacked over t, t-1, t-2 -> 30.
+Observation: the paper's 10 numbers (OBS_FIELDS, task frame) stacked over t, t-1, t-2 -> 30;
+with EnvConfig.obs_hull_velocity each frame also holds the hull's velocity (HULL_VELOCITY_FIELDS,
+task frame) -> 16 x 3 = 48.
 Reward: rewards.py. Success: grasped and lifted >= 20 cm. Time-outs are truncations
 (info["truncation"] = 1 with done = 1); a cube knocked off the support or a non-finite state
 terminates (done = 1, truncation = 0).
+`reset(key, difficulty=None)`: `difficulty` in [0, 1] caps a randomised sea state and current
+(SimConfig.randomize; the trainer's curriculum); info["sea_state"], info["current_speed"] and
+info["current_direction_rad"] (its base direction) record what the episode drew.
 
 Positions and contacts seen by an observation are those of the last physics substep's forward
 pass (5 ms before the end of the control step).
@@ -21,7 +26,7 @@ import jax.numpy as jnp
 from brax.envs import base as brax_base
 from mujoco import mjx
 
-from dockgrasp_mjx import config, kinematics, rewards, scene as scene_lib, sim as sim_lib
+from dockgrasp_mjx import config, kinematics, precision, rewards, scene as scene_lib, sim as sim_lib
 
 # Layout of one observation frame; the stacked observation is [frame_t, frame_t-1, frame_t-2].
 OBS_FIELDS = (
@@ -32,16 +37,31 @@ OBS_FIELDS = (
     ("psi_gripper", 1),  # gripper yaw, rad, in [-pi, pi)
     ("psi_cube", 1),     # cube yaw modulo its pi/2 symmetry, rad, in [-pi/4, pi/4)
 )
+# Appended to each frame with EnvConfig.obs_hull_velocity (zeros in the static scene).
+HULL_VELOCITY_FIELDS = (
+    ("hull_lin_vel", 3),  # hull origin's linear velocity, task frame, m/s
+    ("hull_ang_vel", 3),  # hull angular velocity, task frame, rad/s
+)
 FRAME_SIZE = sum(n for _, n in OBS_FIELDS)
 STACK = 3
 OBS_SIZE = FRAME_SIZE * STACK
 ACTION_SIZE = 5
 
 
-def obs_slices() -> dict[str, slice]:
-  """Field name -> slice into one observation frame."""
+def obs_fields(cfg: config.EnvConfig) -> tuple[tuple[str, int], ...]:
+  """The fields of one observation frame of the task `cfg`."""
+  return OBS_FIELDS + (HULL_VELOCITY_FIELDS if cfg.obs_hull_velocity else ())
+
+
+def observation_size(cfg: config.EnvConfig) -> int:
+  """Length of the stacked observation of the task `cfg` (30, or 48 with obs_hull_velocity)."""
+  return STACK * sum(n for _, n in obs_fields(cfg))
+
+
+def obs_slices(fields=OBS_FIELDS) -> dict[str, slice]:
+  """Field name -> slice into one observation frame (default: the paper's frame)."""
   out, i = {}, 0
-  for name, n in OBS_FIELDS:
+  for name, n in fields:
     out[name] = slice(i, i + n)
     i += n
   return out
@@ -75,11 +95,13 @@ class DockGraspEnv(brax_base.Env):
     self._rest_z = self._support_z + half
     g = s.geom
     self._pad_l, self._pad_r, self._cube = g["pad_left"], g["pad_right"], g["cube"]
+    self.obs_fields = obs_fields(cfg)
+    self.frame_size = sum(n for _, n in self.obs_fields)
 
   # -- brax Env interface ------------------------------------------------------------------------
   @property
   def observation_size(self) -> int:
-    return OBS_SIZE
+    return STACK * self.frame_size
 
   @property
   def action_size(self) -> int:
@@ -120,9 +142,23 @@ class DockGraspEnv(brax_base.Env):
         "lift_m": p_c[2] - self._rest_z,
     }
 
-  def frame(self, meas: dict[str, jax.Array]) -> jax.Array:
-    """One observation frame (FRAME_SIZE,) in the order of OBS_FIELDS."""
-    return jnp.concatenate([jnp.atleast_1d(meas[name]).astype(jnp.float32) for name, _ in OBS_FIELDS])
+  def hull_velocity(self, d: mjx.Data) -> dict[str, jax.Array]:
+    """Hull linear (m/s) and angular (rad/s) velocity in the task frame (zeros without a hull)."""
+    s = self.scene
+    if not s.floating:
+      return {"hull_lin_vel": jnp.zeros(3), "hull_ang_vel": jnp.zeros(3)}
+    qv = d.qvel[s.hull_dof:s.hull_dof + 6]  # world linear, body angular (MuJoCo free joint)
+    rot = d.xmat[s.hull_body].reshape(3, 3)
+    return {"hull_lin_vel": self._task_rot.T @ qv[:3],
+            "hull_ang_vel": self._task_rot.T @ (rot @ qv[3:])}
+
+  def frame(self, meas: dict[str, jax.Array], d: mjx.Data | None = None) -> jax.Array:
+    """One observation frame (frame_size,) in the order of obs_fields; `d` is needed for the
+    hull velocity fields."""
+    if self.cfg.obs_hull_velocity:
+      meas = dict(meas, **self.hull_velocity(d))
+    return jnp.concatenate([jnp.atleast_1d(meas[name]).astype(jnp.float32)
+                            for name, _ in self.obs_fields])
 
   # -- reset / step ------------------------------------------------------------------------------
   def cube_pose(self, key: jax.Array) -> tuple[jax.Array, jax.Array]:
@@ -133,7 +169,8 @@ class DockGraspEnv(brax_base.Env):
     yaw = jax.random.uniform(kyaw, (), minval=-jnp.pi, maxval=jnp.pi)
     return jnp.array([x, y, self._rest_z - scene_lib.CUBE_START_PENETRATION_M]), yaw
 
-  def reset(self, rng: jax.Array) -> brax_base.State:
+  @precision.physics
+  def reset(self, rng: jax.Array, difficulty: jax.Array | None = None) -> brax_base.State:
     k_cube, k_wave = jax.random.split(rng)
     p_task, yaw = self.cube_pose(k_cube)
     s = self.scene
@@ -143,13 +180,15 @@ class DockGraspEnv(brax_base.Env):
     qpos = jnp.asarray(s.home_qpos, dtype=jnp.float32)
     qpos = qpos.at[s.cube_qpos:s.cube_qpos + 3].set(p_world)
     qpos = qpos.at[s.cube_qpos + 3:s.cube_qpos + 7].set(quat)
-    ps = self.sim.reset(k_wave, qpos)
+    ps = self.sim.reset(k_wave, qpos, difficulty)
     meas = self.measure(ps.data)
-    f = self.frame(meas)
+    f = self.frame(meas, ps.data)
     zero = jnp.zeros(())
     metrics = {f"reward/{k}": jnp.zeros(()) for k in rewards.TERMS}
     metrics.update(success=zero, distance=meas["distance"], lift_m=meas["lift_m"], grasped=zero)
-    info = {"steps": jnp.zeros((), jnp.int32), "truncation": zero, "success": zero}
+    info = {"steps": jnp.zeros((), jnp.int32), "truncation": zero, "success": zero,
+            "sea_state": ps.sea_state, "current_speed": ps.current.speed_m_s,
+            "current_direction_rad": ps.current.direction_rad}
     return brax_base.State(pipeline_state=ps, obs=jnp.tile(f, STACK), reward=zero, done=zero,
                            metrics=metrics, info=info)
 
@@ -174,6 +213,7 @@ class DockGraspEnv(brax_base.Env):
     f_new = kinematics.rate_limit(jnp.full(2, f_target), f_prev, self._finger_vmax, cfg.ctrl_dt)
     return d.ctrl.at[s.arm_act].set(q_arm).at[s.finger_act].set(f_new)
 
+  @precision.physics
   def step(self, state: brax_base.State, action: jax.Array) -> brax_base.State:
     cfg = self.cfg
     ps = state.pipeline_state
@@ -193,7 +233,7 @@ class DockGraspEnv(brax_base.Env):
     done = jnp.logical_or(terminal, timeout).astype(jnp.float32)
     truncation = jnp.logical_and(timeout, ~terminal).astype(jnp.float32)
     reward = jnp.where(finite, reward, 0.0)
-    obs = jnp.concatenate([self.frame(meas), state.obs[:FRAME_SIZE * (STACK - 1)]])
+    obs = jnp.concatenate([self.frame(meas, ps.data), state.obs[:self.frame_size * (STACK - 1)]])
     obs = jnp.where(finite, obs, 0.0)
     metrics = {f"reward/{k}": v for k, v in named.items()}
     metrics.update(success=success, distance=meas["distance"], lift_m=meas["lift_m"],

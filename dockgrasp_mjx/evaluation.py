@@ -68,7 +68,8 @@ def _first_time(flags: np.ndarray, dt: float) -> np.ndarray:
 def make_rollout(env: DockGraspEnv, policy: Policy, n_steps: int):
   """jit(fn(params, keys (B, 2), waves)) -> per-step (success, held-and-lifted, lift_m, distance),
   each (B, T). `waves` (a batched WaveParams or None) replaces the waves drawn at reset, so one
-  compiled rollout serves every sea state of a wave model (only the parameters differ)."""
+  compiled rollout serves every sea state of a wave model (only the parameters differ); the
+  state's info["sea_state"] then still names the config's code, not that of `waves`."""
   if n_steps <= 0:
     raise ValueError(f"the episode needs >= 1 control step, got {n_steps}")
   lift_min = env.cfg.reward.lift_min_m
@@ -225,12 +226,16 @@ def summarize(ep: Episodes) -> dict:
 
 def sea_state_env(base: config.EnvConfig, sea_state: int, wave_model: str, seconds: float,
                   scene: str = "dock") -> config.EnvConfig:
-  """The base task config moved to `scene` at the given sea state with a horizon of `seconds`."""
+  """The base task config moved to `scene` at the given sea state with a horizon of `seconds`.
+
+  Randomisation (a wave-aware training config's SimConfig.randomize) is turned off: the condition
+  is this sea state and the base's HullConfig current."""
   horizon = int(round(seconds / base.ctrl_dt))
   if horizon <= 0:
     raise ValueError(f"seconds must be > 0, got {seconds}")
   waves_cfg = dataclasses.replace(base.sim.waves, model=wave_model, sea_state=sea_state)
-  sim_cfg = dataclasses.replace(base.sim, scene=scene, waves=waves_cfg)
+  sim_cfg = dataclasses.replace(base.sim, scene=scene, waves=waves_cfg,
+                                randomize=config.RandomizationConfig())
   cfg = dataclasses.replace(base, sim=sim_cfg, horizon=horizon)
   cfg.validate()
   return cfg

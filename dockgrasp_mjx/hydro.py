@@ -4,6 +4,9 @@ All functions are pure JAX and return a wrench in the world frame about the hull
 (the hull body's origin), ready for `xfrc_applied`. Numbers are the MBZIRC simulator's
 (`reference/mbzirc_model.md` §4) unless marked as ours.
 
+The current is a HullParams field; a current that varies between episodes or drifts in direction
+(CurrentParams, drawn at reset) is written into it by sim.py before every substep.
+
 Buoyancy (the simulator's Surface plugin): 2 hulls x `n_samples` points in the hull frame at
 y = +-width/2, x = ((j + 0.5)/N - 0.5) * length, z = 0; at each point
 dz = clip(fluid_level + eta(x, y, t) - z_point, 0, r), and a vertical world force
@@ -59,6 +62,39 @@ class HullParams:
       default_factory=lambda: jnp.array([1800.0, 1800.0, 4000.0]))
   keep_target: jax.Array = dataclasses.field(default_factory=lambda: jnp.zeros(3))
   current_velocity: jax.Array = dataclasses.field(default_factory=lambda: jnp.zeros(2))
+
+
+@struct.dataclass
+class CurrentParams:
+  """One environment's uniform water current, drawn at reset (all scalars).
+
+  Direction(t) = direction_rad + drift_rad * sin(omega * t + phase_rad); velocity = speed *
+  (cos, sin) of it, in the world xy plane.
+
+  Attributes:
+    speed_m_s: current speed, m/s.
+    direction_rad: base direction, rad from +x.
+    drift_rad: amplitude of the slow direction variation, rad.
+    omega: angular frequency of the variation, rad/s (2 pi / period).
+    phase_rad: phase of the variation, rad.
+  """
+
+  speed_m_s: jax.Array
+  direction_rad: jax.Array
+  drift_rad: jax.Array
+  omega: jax.Array
+  phase_rad: jax.Array
+
+
+def current_direction(c: CurrentParams, t: jax.Array) -> jax.Array:
+  """Current direction at time t (s), rad from +x."""
+  return c.direction_rad + c.drift_rad * jnp.sin(c.omega * t + c.phase_rad)
+
+
+def current_velocity(c: CurrentParams, t: jax.Array) -> jax.Array:
+  """(2,) current velocity in world x, y at time t (s), m/s."""
+  a = current_direction(c, t)
+  return c.speed_m_s * jnp.stack([jnp.cos(a), jnp.sin(a)])
 
 
 def sample_points(p: HullParams, xp=jnp):

@@ -8,6 +8,16 @@ import pathlib
 import time
 
 
+class NullLogger:
+  """RunLogger's interface, writing nothing (processes other than 0 of a multi-process run)."""
+
+  def log(self, row: dict) -> None:
+    del row
+
+  def close(self) -> None:
+    pass
+
+
 class RunLogger:
   """Appends one JSON line per epoch to metrics.jsonl and mirrors scalars to TensorBoard."""
 

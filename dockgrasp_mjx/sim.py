@@ -4,6 +4,11 @@
 work for one environment; `jax.vmap` them for a batch. Before every physics substep the hull wrench
 (hydro.py, against the wave elevation at `data.time`) is written to the hull's `xfrc_applied`
 inside one `lax.scan` over substeps.
+
+Reset draws the episode's waves from `key` (and, with SimConfig.randomize, first its sea state
+from fold_in(key, 2)) and its current from fold_in(key, 1), so the waves of a fixed sea state are
+those of the key alone. A current that varies (HullConfig.current_varies or randomize) is
+evaluated at `data.time` before every substep; a fixed one is the constant HullParams field.
 """
 
 from __future__ import annotations
@@ -17,7 +22,7 @@ import numpy as np
 from flax import struct
 from mujoco import mjx
 
-from dockgrasp_mjx import config, hydro, scene as scene_lib, waves
+from dockgrasp_mjx import config, hydro, precision, randomization, scene as scene_lib, waves
 
 
 @struct.dataclass
@@ -27,10 +32,14 @@ class SimState:
   Attributes:
     data: MJX data.
     wave: wave parameters sampled at reset (all-zero amplitudes in calm water / static scene).
+    sea_state: int32 WMO code the waves were drawn for.
+    current: the episode's current (speed, base direction, drift).
   """
 
   data: mjx.Data
   wave: waves.WaveParams
+  sea_state: jax.Array
+  current: hydro.CurrentParams
 
 
 def hull_params(cfg: config.HullConfig) -> hydro.HullParams:
@@ -64,8 +73,11 @@ class Sim:
     m = copy.copy(self.scene.m)
     m.opt.timestep = cfg.sim_dt
     self.m = m
-    self.mx = mjx.put_model(m, impl="jax")
+    # mjx places on jax.devices()[0] by default: a device of process 0 when several processes run.
+    dev = jax.local_devices()[0]
+    self.mx = mjx.put_model(m, device=dev, impl="jax")
     self.hull = hull_params(cfg.hull)
+    self._varying_current = cfg.hull.current_varies or cfg.randomize.current_max_m_s > 0
     # Arm bodies with gravity compensation: their upward force must not lift the hull (sim.py's
     # compensation wrench below cancels the part MuJoCo maps onto the hull's free joint).
     gc = np.nonzero(m.body_gravcomp > 0)[0]
@@ -75,42 +87,69 @@ class Sim:
     d.qpos[:] = self.scene.home_qpos
     d.ctrl[:] = scene_lib.home_ctrl(self.scene)
     mujoco.mj_forward(m, d)
-    self._data0 = mjx.put_data(m, d, impl="jax")
+    self._data0 = mjx.put_data(m, d, device=dev, impl="jax")
 
   # ---------------------------------------------------------------------------------------------
   def sample_waves(self, key: jax.Array) -> waves.WaveParams:
     return sample_waves(self.cfg.waves, key)
 
-  def reset(self, key: jax.Array, qpos: jax.Array | None = None) -> SimState:
-    """Home pose (hull at calm equilibrium) or the given qpos, zero velocity, fresh waves."""
+  def sample_sea(self, key: jax.Array, difficulty: jax.Array | None = None
+                 ) -> tuple[jax.Array, waves.WaveParams]:
+    """(int32 WMO code, waves) of one episode: the configured sea state, or one drawn from
+    randomize.sea_states (capped by `difficulty`)."""
+    w, r = self.cfg.waves, self.cfg.randomize
+    if not r.sea_states:
+      return jnp.asarray(w.sea_state, jnp.int32), self.sample_waves(key)
+    idx = randomization.sea_state_index(r, jax.random.fold_in(key, 2), difficulty)
+    wave = waves.sample_among(key, w.model, r.sea_states, idx, n_spectral=w.n_spectral,
+                              spectrum=w.spectrum, random_direction=w.random_direction,
+                              ramp_tau_s=w.ramp_tau_s)
+    return jnp.asarray(r.sea_states, jnp.int32)[idx], wave
+
+  @precision.physics
+  def reset(self, key: jax.Array, qpos: jax.Array | None = None,
+            difficulty: jax.Array | None = None) -> SimState:
+    """Home pose (hull at calm equilibrium) or the given qpos, zero velocity, fresh waves and
+    current; `difficulty` in [0, 1] caps the randomised sea state and current (None: no cap)."""
     d = self._data0
     if qpos is not None:
       d = mjx.forward(self.mx, d.replace(qpos=qpos))
-    return SimState(data=d, wave=self.sample_waves(key))
+    code, wave = self.sample_sea(key, difficulty)
+    current = randomization.sample_current(self.cfg.hull, self.cfg.randomize,
+                                           jax.random.fold_in(key, 1), difficulty)
+    return SimState(data=d, wave=wave, sea_state=code, current=current)
 
   # ---------------------------------------------------------------------------------------------
-  def hull_xfrc(self, d: mjx.Data, wave: waves.WaveParams) -> jax.Array:
-    """(nbody, 6) xfrc_applied: hydro wrench on the hull, minus the gravcomp side effect."""
+  def hull_xfrc(self, d: mjx.Data, wave: waves.WaveParams,
+                current: hydro.CurrentParams | None = None) -> jax.Array:
+    """(nbody, 6) xfrc_applied: hydro wrench on the hull, minus the gravcomp side effect.
+
+    `current` is used when the configured current varies (else, or when None, the fixed one)."""
     s = self.scene
     qp = d.qpos[s.hull_qpos:s.hull_qpos + 7]
     qv = d.qvel[s.hull_dof:s.hull_dof + 6]
-    wrench = hydro.hull_wrench(self.hull, wave, qp, qv, d.time)
+    hull = self.hull
+    if current is not None and self._varying_current:
+      hull = hull.replace(current_velocity=hydro.current_velocity(current, d.time))
+    wrench = hydro.hull_wrench(hull, wave, qp, qv, d.time)
     lever = d.xipos[self._gc_bodies] - d.xipos[s.hull_body]
     f = jnp.asarray(self._gc_force)
     cancel = -jnp.concatenate([f.sum(0), jnp.cross(lever, f).sum(0)])
     return jnp.zeros((self.m.nbody, 6)).at[s.hull_body].set(wrench + cancel)
 
-  def substep(self, d: mjx.Data, wave: waves.WaveParams) -> mjx.Data:
+  def substep(self, d: mjx.Data, wave: waves.WaveParams,
+              current: hydro.CurrentParams | None = None) -> mjx.Data:
     if self.scene.floating:
-      d = d.replace(xfrc_applied=self.hull_xfrc(d, wave))
+      d = d.replace(xfrc_applied=self.hull_xfrc(d, wave, current))
     return mjx.step(self.mx, d)
 
+  @precision.physics
   def step(self, state: SimState, ctrl: jax.Array, n_substeps: int) -> SimState:
     """Sets `ctrl` and advances `n_substeps` physics steps of `sim_dt`."""
     d = state.data.replace(ctrl=ctrl)
 
     def body(d, _):
-      return self.substep(d, state.wave), None
+      return self.substep(d, state.wave, state.current), None
 
     d, _ = jax.lax.scan(body, d, None, length=n_substeps)
     return state.replace(data=d)

@@ -1,6 +1,8 @@
 """The host side of training: run folder, progress bar, logging, evaluation, checkpoints, resume.
 
-The jitted work is in trainer.py; this loop only calls one compiled epoch at a time.
+The jitted work is in trainer.py; this loop only calls one compiled epoch at a time. With several
+processes (distributed.py) every process runs this loop; process 0 alone writes files other than
+checkpoints.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import time
 
 import jax
 
-from dockgrasp_mjx import checkpoint, config, evaluation, reporting, trainer as trainer_lib
+from dockgrasp_mjx import checkpoint, config, distributed, evaluation, reporting, trainer as trainer_lib
 
 
 class TrainingDiverged(RuntimeError):
@@ -99,11 +101,14 @@ def train(cfg: config.TrainConfig, run_dir: pathlib.Path, resume: bool = False, 
   from tqdm import tqdm
 
   run_dir = pathlib.Path(run_dir)
+  primary = distributed.is_primary()
+  progress = progress and primary
   if resume:
     cfg = load_run_config(run_dir)
-  else:
+  elif primary:
     prepare_run_dir(run_dir, force)
     _write_config(run_dir, cfg, command)
+  distributed.barrier("run folder ready")
   t_start = time.time()
   tr = trainer_lib.Trainer(cfg)
   ts = tr.init(jax.random.PRNGKey(cfg.seed))
@@ -118,7 +123,7 @@ def train(cfg: config.TrainConfig, run_dir: pathlib.Path, resume: bool = False, 
   t_c = time.time()
   epoch_fn = tr.epoch.lower(ts).compile()
   compile_s = time.time() - t_c
-  logger = reporting.RunLogger(run_dir)
+  logger = reporting.RunLogger(run_dir) if primary else reporting.NullLogger()
   bar = tqdm(total=cfg.max_env_steps, initial=int(ts.env_steps), unit="env-step",
              unit_scale=True, dynamic_ncols=True, disable=not progress)
   eval_success = math.nan
@@ -146,11 +151,13 @@ def train(cfg: config.TrainConfig, run_dir: pathlib.Path, resume: bool = False, 
       logger.log(row)
       bar.update(cfg.epoch_env_steps)
       bar.set_postfix(sps=f"{row['env_steps_per_s']:.3g}", success=f"{eval_success:.2f}",
-                      train=f"{m['train_success']:.2f}")
-      if stop.requested:
+                      train=f"{m['train_success']:.2f}",
+                      **({"difficulty": f"{m['difficulty']:.2f}"} if "difficulty" in m else {}))
+      if distributed.any_process(stop.requested):
         bar.close()
         path = checkpoint.save(run_dir, ts, cfg.save_replay)
-        checkpoint.export_policy(run_dir, ts, cfg, {"command": command})
+        if primary:
+          checkpoint.export_policy(run_dir, ts, cfg, {"command": command})
         logger.close()
         print(f"interrupted: saved {path}; continue with --resume {run_dir}")
         return {"status": "interrupted", "env_steps": int(ts.env_steps), "epochs": epoch}
@@ -164,7 +171,11 @@ def train(cfg: config.TrainConfig, run_dir: pathlib.Path, resume: bool = False, 
   checkpoint.save(run_dir, ts, cfg.save_replay)
   summary = {"status": status, "env_steps": int(ts.env_steps), "grad_steps": int(ts.sac.grad_steps),
              "epochs": int(ts.epoch), "eval_success": eval_success, "wall_s": wall_s,
-             "compile_s": compile_s, "device": str(jax.devices()[0])}
+             "compile_s": compile_s, "device": str(jax.devices()[0]),
+             "processes": jax.process_count(), "devices": jax.device_count()}
+  if not primary:
+    logger.close()
+    return summary
   checkpoint.export_policy(run_dir, ts, cfg, {"command": command, "git_sha": _git_sha(),
                                               "train_summary": summary})
   rows = reporting.read_metrics(run_dir)
@@ -181,7 +192,8 @@ def train(cfg: config.TrainConfig, run_dir: pathlib.Path, resume: bool = False, 
 def final_evaluation(tr: trainer_lib.Trainer, ts, cfg: config.TrainConfig) -> list[dict]:
   """The trained deterministic policy on the dock at each final-eval sea state (mbzirc waves)."""
   policy = trainer_lib.actor_policy(tr.nets)
-  params = (ts.sac.actor, ts.sac.normalizer)
+  # Host copies: the rollout then runs on this process's devices alone (multi-process safe).
+  params = jax.device_get((ts.sac.actor, ts.sac.normalizer))
   sea_states = tuple(cfg.final_eval_sea_states)
   keys = dict(zip(sea_states, jax.random.split(jax.random.PRNGKey(cfg.seed + 7), len(sea_states))))
   eps = evaluation.run_sea_states(cfg.env, policy, sea_states, "mbzirc", cfg.final_eval_episodes,

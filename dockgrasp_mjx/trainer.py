@@ -6,11 +6,17 @@ replay -> `updates_per_step` gradient steps. Episodes have a fixed horizon, so a
 are in step and reset together at the epoch boundary; a terminal step masks that env's later
 transitions (mask = 0) until the next epoch.
 
+Wave-aware training (EnvConfig.sim.randomize): every reset draws a sea state and current per env;
+with TrainConfig.curriculum_env_steps the epoch's resets get the difficulty of the env steps taken
+before it (randomization.curriculum_difficulty), which caps what is drawn. The periodic
+evaluation draws from the full range (difficulty 1). The epoch then also logs the difficulty, the
+mean drawn sea state and current, and per sea state the share of episodes and their success.
+
 Parallelism: environments and replay are split into `num_groups` groups (leading axis G), each
 sampling its share of every minibatch from its own buffer; the loss is the mean over the whole
-(G x b) batch. The G axis is sharded over the local devices with `jax.sharding`, so XLA averages
-gradients across devices. A run is defined by G and the seed, not by how many devices hold it:
-one- and two-device runs agree up to floating-point rounding (4.5e-8 in actor params after two
+(G x b) batch. The G axis is sharded over all devices (of every process, see distributed.py) with
+`jax.sharding`, so XLA averages gradients across devices. A run is defined by G and the seed, not
+by how many devices hold it: one- and two-device runs agree up to floating-point rounding (4.5e-8 in actor params after two
 smoke epochs without obs normalisation; the closed loop amplifies rounding to ~2e-4 with it).
 """
 
@@ -22,7 +28,7 @@ import numpy as np
 from flax import struct
 from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
 
-from dockgrasp_mjx import config, evaluation, replay as replay_lib, sac
+from dockgrasp_mjx import config, evaluation, randomization, replay as replay_lib, sac
 from dockgrasp_mjx.env import DockGraspEnv
 
 
@@ -59,7 +65,8 @@ class Trainer:
   """Builds the jitted epoch and evaluation of a TrainConfig."""
 
   def __init__(self, cfg: config.TrainConfig, devices=None):
-    devices = list(devices) if devices is not None else jax.local_devices()
+    # All devices of all processes (== local devices unless jax.distributed is initialised).
+    devices = list(devices) if devices is not None else jax.devices()
     cfg.validate(len(devices))
     self.cfg = cfg
     self.devices = devices
@@ -111,7 +118,12 @@ class Trainer:
   def _epoch(self, ts: TrainerState):
     cfg, env, G, n = self.cfg, self.env, self.G, self.n_per
     key, k_reset, k_loop = jax.random.split(ts.key, 3)
-    env_state = jax.vmap(jax.vmap(env.reset))(jax.random.split(k_reset, G * n).reshape(G, n, -1))
+    difficulty, reset = None, env.reset
+    if cfg.curriculum_env_steps:
+      difficulty = randomization.curriculum_difficulty(ts.env_steps, cfg.curriculum_env_steps,
+                                                       cfg.curriculum_start)
+      reset = lambda k: env.reset(k, difficulty)  # noqa: E731
+    env_state = jax.vmap(jax.vmap(reset))(jax.random.split(k_reset, G * n).reshape(G, n, -1))
     env_state = jax.lax.with_sharding_constraint(
         env_state, jax.tree.map(lambda _: NamedSharding(self.mesh, P("g")), env_state))
     warmup = cfg.warmup_steps * cfg.num_envs
@@ -163,6 +175,8 @@ class Trainer:
     metrics["episode_return"] = jnp.sum(reward)
     metrics["train_success"] = jnp.mean(es.metrics["success"])
     metrics["train_lift_m"] = jnp.mean(es.metrics["lift_m"])
+    if cfg.env.sim.randomize.active:
+      metrics.update(randomization_metrics(cfg.env.sim.randomize, es, difficulty))
     ts = TrainerState(sac=s, replay=replay, key=key, env_steps=steps, epoch=ts.epoch + 1)
     return ts, metrics
 
@@ -181,6 +195,20 @@ class Trainer:
   def eval_key(self, ts: TrainerState) -> jax.Array:
     """Evaluation key of the current epoch (a function of seed and epoch: resume-exact)."""
     return jax.random.fold_in(jax.random.PRNGKey(self.cfg.seed + 1_000_003), int(ts.epoch))
+
+
+def randomization_metrics(rcfg: config.RandomizationConfig, es, difficulty) -> dict:
+  """Epoch metrics of wave-aware training from the final env states `es` (any batch shape)."""
+  ss = es.info["sea_state"]
+  succ = es.metrics["success"]
+  out = {"difficulty": jnp.float32(1.0) if difficulty is None else difficulty,
+         "train_sea_state_mean": jnp.mean(ss.astype(jnp.float32)),
+         "train_current_mean_m_s": jnp.mean(es.info["current_speed"])}
+  for c in rcfg.sea_states:
+    hit = (ss == c).astype(jnp.float32)
+    out[f"train_share/sea_state_{c}"] = jnp.mean(hit)
+    out[f"train_success/sea_state_{c}"] = jnp.sum(succ * hit) / jnp.maximum(jnp.sum(hit), 1.0)
+  return out
 
 
 def _device_free_bytes(device) -> int | None:

@@ -28,7 +28,8 @@ Three wave models, all linear superpositions of long-crested sinusoids
 Everything here is a pure function.  :func:`sample` and :func:`elevation` are
 jittable and vmappable; the model name, the sea-state code and all options
 are static Python values, only the PRNG key (and, for :func:`elevation`, the
-parameters, points and times) are traced.
+parameters, points and times) are traced; :func:`sample_among` picks the code
+from a static list with a traced index (per-episode sea-state randomisation).
 
 Units: metres, seconds, radians; angular frequencies in rad/s, wavenumbers in
 rad/m ("1/m").  Directions are propagation directions in the world xy plane,
@@ -62,6 +63,7 @@ __all__ = [
     "mbzirc_components",
     "pm_peak_omega",
     "sample",
+    "sample_among",
     "elevation",
     "significant_height",
 ]
@@ -549,6 +551,39 @@ def sample(
         phase=phase,
         ramp_tau_s=jnp.asarray(ramp_tau_s, _dtype()),
     )
+
+
+def sample_among(
+    key: jax.Array, model: str, sea_states, index: jax.Array, **options
+) -> WaveParams:
+    """Draw one environment's waves for the sea state ``sea_states[index]``, ``index`` traced.
+
+    One :func:`sample` branch per code in a ``lax.switch`` (all codes of a
+    model give the same shapes), so the result equals
+    ``sample(key, model, sea_states[index], **options)`` for the same key.
+    Under ``vmap`` every branch is computed and one is selected per
+    environment (cheap: sampling runs at reset only).
+
+    Args:
+        key: JAX PRNG key.
+        model: one of :data:`WAVE_MODELS`.
+        sea_states: static sequence of WMO codes of ``model`` (non-empty).
+        index: traced integer scalar, an index into ``sea_states`` (clamped
+            to its range by ``lax.switch``).
+        **options: keyword options of :func:`sample`.
+
+    Returns:
+        :class:`WaveParams` with ``num_components(model, n_spectral)`` components.
+    """
+    codes = tuple(int(c) for c in sea_states)
+    if not codes:
+        raise ValueError("sea_states must hold at least one WMO code")
+    for c in codes:
+        validate(model, c)
+    branches = [
+        (lambda k, c=c: sample(k, model, c, **options)) for c in codes
+    ]
+    return jax.lax.switch(jnp.asarray(index, jnp.int32), branches, key)
 
 
 # --------------------------------------------------------------------------

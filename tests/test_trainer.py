@@ -224,8 +224,13 @@ def test_prepare_run_dir(tmp_path):
 
 
 def test_train_config_round_trips_through_json(cfg):
+  waves = config.train_preset("smoke_waves")
+  weighted = dataclasses.replace(waves.env.sim.randomize, sea_state_weights=(1.0, 2.0, 1.0, 1.0, 0.5))
   for c in (cfg, config.train_preset("cpu"),
-            dataclasses.replace(cfg, num_groups=2, final_eval_sea_states=(1,))):
+            dataclasses.replace(cfg, num_groups=2, final_eval_sea_states=(1,)), waves,
+            dataclasses.replace(waves, env=dataclasses.replace(
+                waves.env, obs_hull_velocity=True,
+                sim=dataclasses.replace(waves.env.sim, randomize=weighted)))):
     d = json.loads(json.dumps(dataclasses.asdict(c)))
     assert train_loop.train_config_from_dict(d) == c
 

@@ -289,6 +289,28 @@ def test_sample_deterministic_and_vmappable(model, code):
     assert eta.shape == (4, 3) and np.all(np.isfinite(eta))
 
 
+@pytest.mark.parametrize("model, codes", [("spectral", (0, 2, 4)), ("mbzirc", (0, 1, 2)),
+                                          ("regular", (1, 3))])
+def test_sample_among_equals_sample_of_the_indexed_code(model, codes):
+    """A traced index (jit + vmap, as in a batched reset) picks exactly sample(key, codes[i])."""
+    keys = jax.random.split(jax.random.PRNGKey(9), 6)
+    idx = jnp.arange(6) % len(codes)
+    opts = dict(n_spectral=16, random_direction=True, ramp_tau_s=1.5)
+    got = jax.jit(jax.vmap(lambda k, i: waves.sample_among(k, model, codes, i, **opts)))(keys, idx)
+    assert got.amplitude.shape == (6, waves.num_components(model, 16))
+    for b in range(6):
+        ref = waves.sample(keys[b], model, codes[int(idx[b])], **opts)
+        for x, y in zip(jax.tree.leaves(got), jax.tree.leaves(ref)):
+            np.testing.assert_allclose(x[b], y, rtol=1e-6, atol=1e-7)
+    # different codes really give different waves (the index is not ignored)
+    hs = 4 * np.sqrt(np.sum(np.asarray(got.amplitude, np.float64) ** 2, axis=1) / 2)
+    assert len(set(np.round(hs, 6))) > 1
+    with pytest.raises(ValueError, match="not defined for wave model 'mbzirc'"):
+        waves.sample_among(keys[0], "mbzirc", (0, 5), 0)
+    with pytest.raises(ValueError, match="at least one"):
+        waves.sample_among(keys[0], "spectral", (), 0)
+
+
 def test_ramp_tau_option():
     p = waves.sample(jax.random.PRNGKey(0), "regular", 2, ramp_tau_s=0.0)
     assert float(p.ramp_tau_s) == 0.0
