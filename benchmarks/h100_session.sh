@@ -3,7 +3,10 @@
 #   bash benchmarks/h100_session.sh OUT train   # fast-preset training to 93% (seed 0)
 #   bash benchmarks/h100_session.sh OUT seeds   # seeds 1-2 in one vmapped sweep, their policies
 #   bash benchmarks/h100_session.sh OUT evals   # 1000 episodes x 3 sea states x 2 wave models, 3 seeds
-#   bash benchmarks/h100_session.sh OUT bench   # env and physics throughput at 1024..16384 envs
+#   bash benchmarks/h100_session.sh OUT bench   # env and physics (MJX vs C MuJoCo on the host) throughput
+#   bash benchmarks/h100_session.sh OUT brax    # brax's SAC on our env, fast-preset size, 3M env steps
+#   bash benchmarks/h100_session.sh OUT trainbench  # train_throughput: env/gradient steps/s vs envs x updates
+#   bash benchmarks/h100_session.sh OUT waves   # wave-aware training (fast_waves_mbzirc), seed 0
 set -uo pipefail
 out=${1:?out dir}; stage=${2:?train|bench}
 mkdir -p "$out"
@@ -31,5 +34,18 @@ case "$stage" in
   bench)
     python benchmarks/env_throughput.py --envs 1024 4096 8192 16384 --json "$out/results.jsonl" 2>&1 | quiet
     python benchmarks/physics_throughput.py --envs ${PHYS_ENVS:-4096 16384} --json "$out/results.jsonl" 2>&1 | quiet | tail -20
+    ;;
+  brax)
+    timeout ${TRAIN_S:-540} python benchmarks/brax_sac.py --env-steps ${MAX_STEPS:-3000000} --no-ours \
+      --json "$out/results.jsonl" 2>&1 | quiet | tail -20
+    ;;
+  trainbench)
+    python benchmarks/train_throughput.py --preset fast --envs 1024 2048 4096 --updates 16 64 \
+      --epochs 1 --json "$out/results.jsonl" 2>&1 | quiet | tail -10
+    ;;
+  waves)
+    timeout -s INT -k 60 ${TRAIN_S:-420} python train.py --preset ${WAVE_PRESET:-fast_waves_mbzirc} \
+      --out /tmp/run_waves --final-eval-episodes 0 --max-env-steps ${MAX_STEPS:-8000000} 2>&1 | quiet | tail -25
+    tar -C /tmp/run_waves -czf "$out/run_waves.tgz" --exclude checkpoints --exclude tb .
     ;;
 esac

@@ -319,6 +319,9 @@ class TrainConfig:
   """batched env steps of uniform random actions before learning starts"""
   max_env_steps: int = 20_000_000
   """stop after this many environment steps (all envs)"""
+  max_wall_s: float = 0.0
+  """stop after the epoch that passes this wall-clock time in s, compile included (0 = no limit;
+  a resumed run counts from its restart)"""
   target_success: float = 0.93
   """stop once the deterministic evaluation success reaches this (> 1 disables)"""
   eval_envs: int = 1024
@@ -361,6 +364,8 @@ class TrainConfig:
                        f"and hold at least one batched step ({self.num_envs})")
     if self.updates_per_step < 0 or self.warmup_steps < 0:
       raise ValueError("updates_per_step and warmup_steps must be >= 0")
+    if self.max_wall_s < 0:
+      raise ValueError(f"max_wall_s must be >= 0 (0 = no limit), got {self.max_wall_s}")
     if self.eval_envs <= 0 or self.eval_every <= 0 or self.checkpoint_every <= 0:
       raise ValueError("eval_envs, eval_every and checkpoint_every must be >= 1")
     if not (isinstance(self.curriculum_env_steps, int) and self.curriculum_env_steps >= 0):
@@ -404,10 +409,14 @@ def train_preset(name: str) -> TrainConfig:
   presets = {
       "paper": lambda: TrainConfig(),
       "fast": fast,
+      # 2-core CPU, 15 min: gradient steps dominate the epoch there (3 x 256 nets: ~70 ms per
+      # update at batch 256), so 3 x 128 networks with 16 updates per step, evaluated every
+      # other epoch (docs/results.md).
       "cpu": lambda: TrainConfig(
-          sac=SACConfig(learning_rate=3e-4, batch_size=256), num_envs=64, replay_size=200_000,
-          updates_per_step=8, eval_envs=64, max_env_steps=300_000, checkpoint_every=10,
-          final_eval_episodes=64),
+          sac=SACConfig(learning_rate=3e-4, batch_size=256, actor_hidden=(128, 128, 128),
+                        critic_hidden=(128, 128, 128)),
+          num_envs=64, replay_size=200_000, updates_per_step=16, eval_envs=64, eval_every=2,
+          max_env_steps=1_000_000, max_wall_s=840.0, checkpoint_every=10, final_eval_episodes=64),
       "smoke": smoke,
       # Dock scene, spectral sea states 0-4 and a 0-0.5 m/s drifting current drawn per episode;
       # the curriculum opens them from calm (sea state 0, no current) over the first 4M env steps

@@ -166,6 +166,9 @@ def train(cfg: config.TrainConfig, run_dir: pathlib.Path, resume: bool = False, 
       if eval_success >= cfg.target_success:
         status = "target"
         break
+      if cfg.max_wall_s and time.time() - t_start >= cfg.max_wall_s:
+        status = "wall"
+        break
   bar.close()
   wall_s = time.time() - t_start
   checkpoint.save(run_dir, ts, cfg.save_replay)

@@ -397,6 +397,8 @@ def test_train_config_validation():
   with pytest.raises(ValueError, match=r"num_groups \(3\) must be a multiple of the 2 devices"):
     config.TrainConfig(num_envs=6, num_groups=3, sac=config.SACConfig(batch_size=6),
                        replay_size=600).validate(n_devices=2)
+  with pytest.raises(ValueError, match=r"max_wall_s must be >= 0 \(0 = no limit\), got -1"):
+    config.TrainConfig(max_wall_s=-1).validate()
   with pytest.raises(ValueError, match=r"gamma"):  # nested SAC config is validated too
     config.TrainConfig(sac=config.SACConfig(gamma=1.5)).validate()
   # The valid neighbour of the first case passes.

@@ -453,3 +453,8 @@ def test_ctrl_c_stops_after_the_epoch_and_nan_keeps_the_last_good_checkpoint(tr,
                      match=r"non-finite critic_loss at epoch 4.*epoch_000003"):
     train_loop.train(c, out, resume=True, progress=False)
   assert checkpoint.latest_checkpoint(out).name == "epoch_000003"
+
+  # A wall-clock budget stops after the epoch that passes it.
+  faults.clear()
+  s = train_loop.train(dataclasses.replace(c, max_wall_s=1e-6), tmp_path / "wall", progress=False)
+  assert s["status"] == "wall" and s["epochs"] == 1
