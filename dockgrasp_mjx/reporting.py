@@ -87,7 +87,10 @@ def plot_learning_curve(rows: list[dict], out: pathlib.Path, title: str = "",
                            (axes[1], "env_steps", "environment steps")):
     xs = [r[xkey] for r in rows if xkey in r]
     if "eval_success" in rows[0]:
-      ax.plot(xs, [r.get("eval_success", math.nan) for r in rows], "o-", label="eval (deterministic)")
+      # Epochs without an evaluation log NaN: join the measured points only.
+      ev = [(x, r["eval_success"]) for x, r in zip(xs, rows)
+            if math.isfinite(r.get("eval_success", math.nan))]
+      ax.plot([x for x, _ in ev], [y for _, y in ev], "o-", label="eval (deterministic)")
     ax.plot(xs, [r.get("train_success", math.nan) for r in rows], ".-", alpha=0.7,
             label="training episodes (stochastic)")
     if target is not None:

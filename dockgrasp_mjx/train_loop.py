@@ -143,11 +143,14 @@ def train(cfg: config.TrainConfig, run_dir: pathlib.Path, resume: bool = False, 
                                f"stopped. Last good checkpoint: {last}. Lower the learning rate "
                                "or check the environment for NaNs.")
       epoch = int(ts.epoch)
-      if epoch % cfg.eval_every == 0:
+      evaluated = epoch % cfg.eval_every == 0
+      if evaluated:
         eval_success = tr.evaluate(ts, tr.eval_key(ts))
       row = {"epoch": epoch, "env_steps": int(ts.env_steps), "grad_steps": int(ts.sac.grad_steps),
              "wall_s": time.time() - t_start, "epoch_s": epoch_s,
-             "env_steps_per_s": cfg.epoch_env_steps / epoch_s, "eval_success": eval_success, **m}
+             "env_steps_per_s": cfg.epoch_env_steps / epoch_s,
+             # NaN in epochs without an evaluation (eval_every > 1): the log holds measurements only
+             "eval_success": eval_success if evaluated else math.nan, **m}
       logger.log(row)
       bar.update(cfg.epoch_env_steps)
       bar.set_postfix(sps=f"{row['env_steps_per_s']:.3g}", success=f"{eval_success:.2f}",
