@@ -71,19 +71,32 @@ def run_sweep(cfg: config.TrainConfig, seeds: list[int], lrs: list[float], gamma
   n_epochs = max(1, -(-cfg.max_env_steps // cfg.epoch_env_steps))
   bar = tqdm(total=n_epochs, desc=f"sweep of {len(members)} runs", unit="epoch", disable=not progress)
   reached = [None] * len(members)  # (epoch, wall s) when a member first reached target_success
-  for e in range(n_epochs):
-    ts, m = epoch(ts)
-    k = jax.random.fold_in(jax.random.PRNGKey(cfg.seed + 1_000_003), e + 1)
-    succ = np.asarray(evaluate((ts.sac.actor, ts.sac.normalizer),
-                               jax.random.split(k, cfg.eval_envs)))
-    for i, s in enumerate(succ):
-      curves[i].append(float(s))
-      if reached[i] is None and s >= cfg.target_success:
-        reached[i] = (e + 1, time.time() - t0)
-    bar.update(1)
-    bar.set_postfix(best=f"{succ.max():.2f}", mean=f"{succ.mean():.2f}")
-    if all(r is not None for r in reached):  # every member reached the target: stop
-      break
+  epoch_wall = []  # wall seconds since the start at the end of each epoch (compile included)
+  status = "max_env_steps"
+  from dockgrasp_mjx.train_loop import StopRequest  # pylint: disable=import-outside-toplevel
+  stop = StopRequest()
+  with stop.installed():
+    for e in range(n_epochs):
+      ts, m = epoch(ts)
+      k = jax.random.fold_in(jax.random.PRNGKey(cfg.seed + 1_000_003), e + 1)
+      succ = np.asarray(evaluate((ts.sac.actor, ts.sac.normalizer),
+                                 jax.random.split(k, cfg.eval_envs)))
+      epoch_wall.append(time.time() - t0)
+      for i, s in enumerate(succ):
+        curves[i].append(float(s))
+        if reached[i] is None and s >= cfg.target_success:
+          reached[i] = (e + 1, epoch_wall[-1])
+      bar.update(1)
+      bar.set_postfix(best=f"{succ.max():.2f}", mean=f"{succ.mean():.2f}")
+      if all(r is not None for r in reached):  # every member reached the target: stop
+        status = "target"
+        break
+      if stop.requested:  # Ctrl-C / SIGINT: export what was learnt so far
+        status = "interrupted"
+        break
+      if cfg.max_wall_s and epoch_wall[-1] >= cfg.max_wall_s:
+        status = "wall"
+        break
   bar.close()
   n_done = len(curves[0])
   out.mkdir(parents=True, exist_ok=True)
@@ -118,7 +131,8 @@ def run_sweep(cfg: config.TrainConfig, seeds: list[int], lrs: list[float], gamma
   (out / "summary.md").write_text("\n".join(md) + "\n")
   (out / "sweep.json").write_text(json.dumps(
       {"config": dataclasses.asdict(cfg), "seeds": seeds, "wall_s": time.time() - t0,
-       "epochs": n_done, "env_steps_per_member": n_done * cfg.epoch_env_steps,
+       "epochs": n_done, "env_steps_per_member": n_done * cfg.epoch_env_steps, "status": status,
+       "epoch_wall_s": epoch_wall,
        "device": str(jax.devices()[0])}, indent=2) + "\n")
   print("\n".join(md))
   return rows
@@ -133,13 +147,17 @@ def main(argv: list[str]) -> int:
   p.add_argument("--tau", default=None, help="comma list")
   p.add_argument("--max-env-steps", type=int, default=None)
   p.add_argument("--num-envs", type=int, default=None)
+  p.add_argument("--max-wall-s", type=float, default=None,
+                 help="stop after the epoch that passes this many seconds (0 = no limit)")
   p.add_argument("--out", type=pathlib.Path, default=None)
   p.add_argument("--force", action="store_true", help="overwrite an existing sweep folder")
   a = p.parse_args(argv)
   try:
     cfg = config.train_preset(a.preset)
-    over = {k: v for k, v in (("max_env_steps", a.max_env_steps), ("num_envs", a.num_envs)) if v}
+    over = {k: v for k, v in (("max_env_steps", a.max_env_steps), ("num_envs", a.num_envs),
+                              ("max_wall_s", a.max_wall_s)) if v is not None}
     cfg = dataclasses.replace(cfg, **over)
+    cfg.validate()
     seeds = parse_seeds(a.seeds)
     lrs = parse_floats(a.learning_rate) or [cfg.sac.learning_rate]
     gammas = parse_floats(a.gamma) or [cfg.sac.gamma]

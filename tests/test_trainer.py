@@ -395,6 +395,8 @@ def test_sweep_members_are_independent_runs_and_export_policies(tr, cfg, tmp_pat
                          tmp_path, progress=False)
   assert len(rows) == 1 and rows[0]["seeds"] == 2
   assert (tmp_path / "summary.md").exists() and (tmp_path / "summary.csv").exists()
+  info = json.loads((tmp_path / "sweep.json").read_text())
+  assert info["status"] == "max_env_steps" and len(info["epoch_wall_s"]) == info["epochs"] == 1
   head = (tmp_path / "members.csv").read_text().splitlines()[0]
   assert head.startswith("learning_rate,gamma,tau,seed,target_epoch,target_wall_s,epoch_1")
 
