@@ -5,6 +5,7 @@
   python train.py --preset cpu --num-envs 32          # any TrainConfig field can be overridden
   python train.py --preset fast_waves                 # wave-aware: random sea states + current
   python train.py --resume runs/fast                  # continue a run (same counters, same numbers)
+  python train.py --resume runs/fast --max-env-steps 12000000   # ... and train it longer
   python train.py sweep --preset smoke --seeds 0-3 --learning-rate 1e-4,3e-4
   python train.py --preset fast --coordinator-address host0:12345 --num-processes 2 --process-id 0
                                                       # one of several processes (distributed.py)
@@ -41,7 +42,8 @@ class TrainArgs:
   out: Optional[pathlib.Path] = None
   """run folder (default runs/PRESET)"""
   resume: Optional[pathlib.Path] = None
-  """continue the run in this folder with its saved config"""
+  """continue the run in this folder with its saved config; --max-env-steps, --max-wall-s and
+  --target-success given with it change that run's limits (e.g. to train it longer)"""
   force: bool = False
   """overwrite an existing run folder"""
   dist: Annotated[distributed.DistributedArgs, tyro.conf.arg(name="")] = distributed.DistributedArgs()
@@ -77,8 +79,11 @@ def main(argv: list[str] | None = None) -> int:
 
   command = "python train.py " + shlex.join(argv)
   try:
-    if args.resume is not None:
-      summary = train_loop.train(args.cfg, args.resume, resume=True, command=command)
+    if args.resume is not None:  # limits given on the command line extend the saved run
+      flags = {f"--{k.replace('_', '-')}": k for k in train_loop.RESUME_LIMITS}
+      given = {flags[a.split("=")[0]] for a in argv if a.split("=")[0] in flags}
+      summary = train_loop.train(args.cfg, args.resume, resume=True, command=command,
+                                 resume_limits={k: getattr(args.cfg, k) for k in given})
     else:
       out = args.out or pathlib.Path("runs") / args.preset
       summary = train_loop.train(args.cfg, out, force=args.force, command=command)

@@ -95,9 +95,17 @@ def _git_sha() -> str:
     return "unknown"
 
 
+# Settings a resumed run may change (`train.py --resume RUN --max-env-steps N`): its limits only;
+# everything that shapes the learning stays as saved.
+RESUME_LIMITS = ("max_env_steps", "max_wall_s", "target_success")
+
+
 def train(cfg: config.TrainConfig, run_dir: pathlib.Path, resume: bool = False, force: bool = False,
-          command: str = "", progress: bool = True, final_eval: bool = True) -> dict:
-  """Trains until max_env_steps or target_success; returns a summary dict."""
+          command: str = "", progress: bool = True, final_eval: bool = True,
+          resume_limits: dict | None = None) -> dict:
+  """Trains until max_env_steps or target_success; returns a summary dict. With resume, the run's
+  saved config is used, except for the limits in resume_limits (keys of RESUME_LIMITS), which
+  are then written back to its config.json."""
   from tqdm import tqdm
 
   run_dir = pathlib.Path(run_dir)
@@ -105,6 +113,19 @@ def train(cfg: config.TrainConfig, run_dir: pathlib.Path, resume: bool = False, 
   progress = progress and primary
   if resume:
     cfg = load_run_config(run_dir)
+    if resume_limits:
+      unknown = set(resume_limits) - set(RESUME_LIMITS)
+      if unknown:
+        raise ValueError(f"a resumed run keeps its config; only {', '.join(RESUME_LIMITS)} may "
+                         f"change, not {', '.join(sorted(unknown))}")
+      cfg = dataclasses.replace(cfg, **resume_limits)
+      cfg.validate()
+      if primary:  # the original command stays; each change of limits is appended
+        body = json.loads((run_dir / "config.json").read_text())
+        body["config"] = dataclasses.asdict(cfg)
+        body.setdefault("resumed_with", []).append({"command": command, "limits": resume_limits,
+                                                    "git_sha": _git_sha()})
+        checkpoint.write_json(run_dir / "config.json", body)
   elif primary:
     prepare_run_dir(run_dir, force)
     _write_config(run_dir, cfg, command)

@@ -460,3 +460,15 @@ def test_ctrl_c_stops_after_the_epoch_and_nan_keeps_the_last_good_checkpoint(tr,
   faults.clear()
   s = train_loop.train(dataclasses.replace(c, max_wall_s=1e-6), tmp_path / "wall", progress=False)
   assert s["status"] == "wall" and s["epochs"] == 1
+
+  # Resuming with new limits trains that run longer and records them; other settings stay.
+  s = train_loop.train(c, tmp_path / "wall", resume=True, progress=False,
+                       resume_limits={"max_wall_s": 0.0, "max_env_steps": 3 * c.epoch_env_steps})
+  assert s["status"] == "budget" and s["epochs"] == 3
+  body = json.loads((tmp_path / "wall" / "config.json").read_text())
+  assert body["config"]["max_env_steps"] == 3 * c.epoch_env_steps
+  assert body["config"]["max_wall_s"] == 0.0 and body["config"]["num_envs"] == c.num_envs
+  assert body["resumed_with"][0]["limits"]["max_env_steps"] == 3 * c.epoch_env_steps
+  with pytest.raises(ValueError, match="only max_env_steps, max_wall_s, target_success may change"):
+    train_loop.train(c, tmp_path / "wall", resume=True, progress=False,
+                     resume_limits={"num_envs": 4})
