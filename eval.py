@@ -42,6 +42,9 @@ class Motion:
   """simulated seconds per environment (statistics after the first 10 s of ramp-in)"""
   envs: int = 4
   """parallel environments per sea state (random wave phase each); statistics are averaged"""
+  buoyancy_samples: int = 2
+  """buoyancy sample points per hull (default 2, the simulator's; more average short waves over
+  the hull, see docs/results.md)"""
   seed: int = 0
   json: Optional[pathlib.Path] = None
   """write the rows as JSON here"""
@@ -56,7 +59,7 @@ def run_motion(args: Motion) -> int:
   t0 = time.time()
   try:
     rows = motion.report(args.sea_states, args.wave_model, args.seconds, args.envs, args.seed,
-                         progress=lambda r: bar.update(1))
+                         progress=lambda r: bar.update(1), buoyancy_samples=args.buoyancy_samples)
   except ValueError as e:
     bar.close()
     print(f"error: {e}", file=sys.stderr)
@@ -89,6 +92,9 @@ class Scripted:
   batches gain nothing and XLA:CPU 0.10 was seen to hang at >= 256)"""
   speed_scale: float = 2.0
   """joint speed limits x this (1 = the real Oberon7)"""
+  buoyancy_samples: int = 2
+  """buoyancy sample points per hull (default 2, the simulator's; more average short waves over
+  the hull, see docs/results.md)"""
   seed: int = 0
   json: Optional[pathlib.Path] = None
   """write the rows as JSON here"""
@@ -114,6 +120,13 @@ def run_scripted(args: Scripted) -> int:
     print(f"error: {e}", file=sys.stderr)
     return 2
   base = config.EnvConfig(speed_scale=args.speed_scale)
+  base = dataclasses.replace(base, sim=dataclasses.replace(base.sim, hull=dataclasses.replace(
+      base.sim.hull, buoyancy_samples=args.buoyancy_samples)))
+  try:
+    base.validate()
+  except ValueError as e:
+    print(f"error: {e}", file=sys.stderr)
+    return 2
   rows = []
   key = jax.random.PRNGKey(args.seed)  # per condition fold_in(key, ss), static fold_in(key, 100)
   if episodes > 0:
@@ -123,7 +136,8 @@ def run_scripted(args: Scripted) -> int:
     rows, _ = evaluation.condition_rows(base, scripted.policy(), args.sea_states, args.wave_model,
                                         episodes, args.seconds, key, static=args.static,
                                         batch=args.batch, progress=bar.update,
-                                        extra={"speed_scale": args.speed_scale})
+                                        extra={"speed_scale": args.speed_scale,
+                                               "buoyancy_samples": args.buoyancy_samples})
     bar.close()
     print(evaluation.format_table(rows))
     print(f"({time.time() - t0:.1f} s wall on {jax.devices()[0].platform})")
@@ -174,6 +188,9 @@ class Policy:
   """period of that variation, s (default: the policy's training config, 120 s)"""
   current_random_direction: bool = False
   """draw the current's base direction uniformly per episode (default: +x)"""
+  buoyancy_samples: Optional[int] = None
+  """buoyancy sample points per hull (default: the policy's training config, 2 = the simulator's;
+  more average short waves over the hull, see docs/results.md)"""
   baseline: bool = True
   """also evaluate the scripted baseline on the same episodes"""
   static: bool = False
@@ -220,6 +237,8 @@ def run_policy(args: Policy) -> int:
       hull = dataclasses.replace(hull, current_direction_period_s=args.current_period_s)
     if args.current_random_direction:
       hull = dataclasses.replace(hull, current_random_direction=True)
+    if args.buoyancy_samples is not None:
+      hull = dataclasses.replace(hull, buoyancy_samples=args.buoyancy_samples)
     base = dataclasses.replace(base, sim=dataclasses.replace(base.sim, hull=hull))
     base.validate()
   except (ValueError, FileNotFoundError, KeyError) as e:
@@ -245,7 +264,8 @@ def run_policy(args: Policy) -> int:
         static=args.static, batch=args.batch, progress=bar.update, params=prm,
         extra={"agent": name, "current_m_s": hull.current_speed,
                "current_drift_rad": hull.current_direction_drift_rad,
-               "current_random_direction": hull.current_random_direction})
+               "current_random_direction": hull.current_random_direction,
+               "buoyancy_samples": hull.buoyancy_samples})
     rows += agent_rows
     if name == agents[0][0]:
       curves = {f"sea state {ss}": ep.distance[:8] for ss, ep in eps.items()}

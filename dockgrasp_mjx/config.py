@@ -67,6 +67,10 @@ class HullConfig:
   period + phase), phase uniform per episode (0 = a fixed direction)"""
   current_direction_period_s: float = 120.0
   """period of the current direction variation, s"""
+  buoyancy_samples: int = 2
+  """buoyancy sample points per hull, evenly spaced along its 6 m (the simulator's num_samples: 2,
+  at x = +-1.5 m). Two points see waves of ~3 m length (spectral sea state 1) at full strength
+  and pump heave and pitch; more points average them over the hull (docs/results.md)"""
 
   @property
   def current_varies(self) -> bool:
@@ -81,6 +85,9 @@ class HullConfig:
         raise ValueError(f"hull.{name} must be a finite number >= 0, got {v}")
     if not math.isfinite(self.current_direction_rad):
       raise ValueError(f"hull.current_direction_rad must be finite, got {self.current_direction_rad}")
+    if not (isinstance(self.buoyancy_samples, int) and self.buoyancy_samples >= 1):
+      raise ValueError(f"hull.buoyancy_samples must be an integer >= 1, got "
+                       f"{self.buoyancy_samples!r}; the simulator uses 2")
     p = self.current_direction_period_s
     if not (math.isfinite(p) and p > 0):
       raise ValueError(f"hull.current_direction_period_s must be a finite number > 0 s, got {p}; "

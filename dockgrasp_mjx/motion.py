@@ -17,7 +17,7 @@ from dockgrasp_mjx import config, scene as scene_lib, sim as sim_lib, waves
 
 # JSON keys of one sea state's row, with units (documented in README.md).
 KEYS = (
-    "sea_state", "wave_model", "seconds", "envs",
+    "sea_state", "wave_model", "seconds", "envs", "buoyancy_samples",
     "wave_p2p_m", "wave_4std_m",
     "heave_std_m", "heave_p2p_m",
     "roll_std_deg", "roll_p2p_deg",
@@ -103,7 +103,8 @@ def summarize(rec: Record, skip_s: float) -> dict:
 
 
 def report(sea_states, wave_model: str, seconds: float, envs: int, seed: int = 0,
-           skip_s: float = 10.0, sim_dt: float = 0.005, progress=None) -> list[dict]:
+           skip_s: float = 10.0, sim_dt: float = 0.005, progress=None,
+           buoyancy_samples: int = 2) -> list[dict]:
   """One row (dict with KEYS) per sea state."""
   if envs <= 0:
     raise ValueError(f"envs must be >= 1, got {envs}")
@@ -115,10 +116,13 @@ def report(sea_states, wave_model: str, seconds: float, envs: int, seed: int = 0
   key = jax.random.PRNGKey(seed)
   for ss in sea_states:
     cfg = config.SimConfig(scene="dock", sim_dt=sim_dt,
-                           waves=config.WaveConfig(model=wave_model, sea_state=ss))
+                           waves=config.WaveConfig(model=wave_model, sea_state=ss),
+                           hull=config.HullConfig(buoyancy_samples=buoyancy_samples))
+    cfg.validate()
     key, sub = jax.random.split(key)
     rec = record(cfg, seconds, envs, sub)
-    row = {"sea_state": ss, "wave_model": wave_model, "seconds": seconds, "envs": envs}
+    row = {"sea_state": ss, "wave_model": wave_model, "seconds": seconds, "envs": envs,
+           "buoyancy_samples": buoyancy_samples}
     row.update(summarize(rec, skip_s))
     rows.append(row)
     if progress is not None:

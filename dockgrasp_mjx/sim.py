@@ -53,6 +53,7 @@ def hull_params(cfg: config.HullConfig) -> hydro.HullParams:
       keep_damping=jnp.array([cfg.keep_damping_xy, cfg.keep_damping_xy, cfg.keep_damping_yaw]),
       current_velocity=jnp.array([c * np.cos(cfg.current_direction_rad),
                                   c * np.sin(cfg.current_direction_rad)]),
+      n_samples=cfg.buoyancy_samples,
   )
 
 

@@ -103,6 +103,7 @@ def test_cli_mismatched_policy(tmp_path):
     (("policy", "--wave-model", "tsunami"), "valid: mbzirc, regular, spectral"),
     (("policy", "--episodes", "0"), "--episodes must be >= 1"),
     (("scripted", "--sea-states", "5"), "valid codes"),
+    (("scripted", "--buoyancy-samples", "0"), "buoyancy_samples must be an integer >= 1"),
     (("motion", "--sea-states", "0", "--seconds", "5"), "must exceed"),
 ])
 def test_cli_bad_input(args, match):

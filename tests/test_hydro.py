@@ -181,6 +181,29 @@ def test_buoyancy_uses_the_local_wave_elevation(ref_equilibrium):
   assert tq[1] < -100.0
 
 
+def test_more_buoyancy_samples_average_short_waves_over_the_hull(ref_equilibrium):
+  """Calm water: the level hull's buoyancy is the same for any number of sample points (the
+  segments share the length equally). A 3 m wave along the hull (two wavelengths over its 6 m)
+  puts the simulator's two points (x = +-1.5 m, one wavelength apart) both in its trough at
+  t = 0, so the heave force is that of the whole sea a lower; with 24 points the integral over
+  two wavelengths nearly cancels (0 for a force linear in the depth)."""
+  import dataclasses
+
+  z, _, _ = ref_equilibrium
+  many = dataclasses.replace(P, n_samples=24)
+  np.testing.assert_allclose(buoy(z, p=many)[0], buoy(z)[0], rtol=1e-5)
+  a = 0.01
+  wave = waves.WaveParams(amplitude=jnp.array([a]), omega=jnp.zeros(1),
+                          wavenumber=jnp.array([2 * math.pi / 3.0]), direction=jnp.zeros(1),
+                          phase=jnp.zeros(1), ramp_tau_s=jnp.asarray(0.0))
+  calm = buoy(z)[0][2]
+  uniform_fall = buoy(z + a)[0][2] - calm  # the whole sea a lower (the hull a higher)
+  two = buoy(z, wave=wave)[0][2] - calm
+  avg = buoy(z, wave=wave, p=many)[0][2] - calm
+  np.testing.assert_allclose(two, uniform_fall, rtol=1e-3)  # cos(k * +-1.5 m) = cos(pi) = -1
+  assert uniform_fall < -500.0 and abs(avg) < 0.05 * abs(uniform_fall)
+
+
 # ------------------------------------------------------------------------------------------------
 # Drag
 
