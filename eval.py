@@ -291,7 +291,7 @@ def run_policy(args: Policy) -> int:
                                     title=f"policy, {args.wave_model} waves: gripper-cube distance")
     series = {name: [r for r in rows if r["agent"] == name and r["scene"] == "dock"]
               for name, _, _ in agents}
-    paper = evaluation.PAPER_SUCCESS if args.wave_model == "mbzirc" else None
+    paper = evaluation.PAPER_SUCCESS if args.wave_model in evaluation.PAPER_WAVE_MODELS else None
     reporting.plot_success_vs_sea_state(series, args.plot / "success_vs_sea_state.png", paper,
                                         title=f"{args.wave_model} waves, {args.episodes} episodes")
   if args.video is not None:

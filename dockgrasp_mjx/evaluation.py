@@ -23,6 +23,15 @@ from dockgrasp_mjx.env import DockGraspEnv
 
 # The paper's success rates (15 trials each) at WMO sea states 0 / 1 / 2.
 PAPER_SUCCESS = {0: 0.933, 1: 0.87, 2: 0.80}
+# Wave models that are readings of the paper's seas (DESIGN §6); spectral seas are ours.
+PAPER_WAVE_MODELS = ("mbzirc", "regular")
+
+
+def paper_success(scene: str, wave_model: str, sea_state: int) -> float | None:
+  """The paper's success beside a row, where the row is one of the paper's conditions."""
+  if scene != "dock" or wave_model not in PAPER_WAVE_MODELS:
+    return None
+  return PAPER_SUCCESS.get(sea_state)
 
 Policy = Callable[[object, DockGraspEnv, object], jax.Array]
 
@@ -247,7 +256,7 @@ def format_table(rows: list[dict], label: str = "scripted") -> str:
   for r in rows:
     lo, hi = r["success_ci95"]
     iq = r["time_to_grasp_iqr_s"]
-    paper = PAPER_SUCCESS.get(r["sea_state"]) if r.get("scene", "dock") == "dock" else None
+    paper = paper_success(r.get("scene", "dock"), r.get("wave_model", "mbzirc"), r["sea_state"])
     lines.append(
         f"| {r.get('scene', 'dock')} {r.get('wave_model', '')} {r['sea_state']} "
         f"| {r['success_rate']:.3f} [{lo:.3f}, {hi:.3f}] (n={r['episodes']}) "
@@ -275,7 +284,7 @@ def comparison_table(rows: list[dict]) -> str:
                      + ("" if within is None else f" (within: {within:.3f})"))
       cells_t.append(f"{r['time_to_grasp_median_s']:.1f} [{iq[0]:.1f}, {iq[1]:.1f}]")
     n = rows[0]["episodes"]
-    paper = PAPER_SUCCESS.get(ss) if scene == "dock" and wm == "mbzirc" else None
+    paper = paper_success(scene, wm, ss)
     name = "static (training scene)" if scene == "static" else f"{wm} sea state {ss}"
     lines.append(f"| {name} (n={n}) | " + " | ".join(cells_s) + " | " + " | ".join(cells_t)
                  + f" | {'' if paper is None else f'{paper:.3f}'} |")

@@ -64,6 +64,14 @@ def test_tiny_end_to_end_scripted_evaluation():
     evaluation.run_episodes(env, scripted.policy(), 0, 100, jax.random.PRNGKey(0))
 
 
+def test_paper_numbers_stand_beside_the_papers_conditions_only():
+  assert evaluation.paper_success("dock", "mbzirc", 1) == 0.87
+  assert evaluation.paper_success("dock", "regular", 2) == 0.80
+  assert evaluation.paper_success("dock", "spectral", 1) is None  # our seas, not the paper's
+  assert evaluation.paper_success("dock", "mbzirc", 3) is None
+  assert evaluation.paper_success("static", "mbzirc", 0) is None
+
+
 def test_sea_state_env_validates():
   base = config.EnvConfig()
   cfg = evaluation.sea_state_env(base, 2, "mbzirc", 30.0)
