@@ -7,6 +7,8 @@
 #   bash benchmarks/h100_session.sh OUT brax    # brax's SAC on our env, fast-preset size, 3M env steps
 #   bash benchmarks/h100_session.sh OUT trainbench  # train_throughput: env/gradient steps/s vs envs x updates
 #   bash benchmarks/h100_session.sh OUT waves   # wave-aware training (fast_waves_mbzirc), seed 0
+#   bash benchmarks/h100_session.sh OUT f32     # float32 physics: scripted 1000 eps (vs the CPU's),
+#                                               # shipped-policy eval timing, env throughput
 set -uo pipefail
 out=${1:?out dir}; stage=${2:?train|bench}
 mkdir -p "$out"
@@ -44,6 +46,13 @@ case "$stage" in
   trainbench)
     python benchmarks/train_throughput.py --preset fast --envs 1024 2048 4096 --updates 16 64 \
       --epochs 1 --json "$out/results.jsonl" 2>&1 | quiet | tail -10
+    ;;
+  f32)
+    timeout 150 python eval.py scripted --sea-states 0 1 2 --episodes 1000 --wave-model mbzirc --static \
+      --json "$out/scripted_f32.json" 2>&1 | quiet | tail -9
+    timeout 170 python eval.py policy --episodes 1000 --wave-model mbzirc --no-baseline \
+      --json "$out/policy_f32_mbzirc.json" 2>&1 | quiet | tail -7
+    timeout 170 python benchmarks/env_throughput.py --envs 4096 16384 --json "$out/results.jsonl" 2>&1 | quiet | tail -12
     ;;
   waves)
     timeout -s INT -k 60 ${TRAIN_S:-420} python train.py --preset ${WAVE_PRESET:-fast_waves_mbzirc} \
