@@ -76,14 +76,31 @@ def read_metrics(path: pathlib.Path) -> list[dict]:
   return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
 
 
+def run_wall_clock(rows: list[dict]) -> list[float]:
+  """Wall clock of each metrics row across resumed segments: each process logs wall_s from its own
+  start, so where wall_s falls a new segment began and continues from the previous one's end."""
+  out, offset, last = [], 0.0, None
+  for r in rows:
+    w = float(r["wall_s"])
+    if last is not None and w < last:
+      offset = out[-1]
+    out.append(offset + w)
+    last = w
+  return out
+
+
 def plot_learning_curve(rows: list[dict], out: pathlib.Path, title: str = "",
                         target: float | None = 0.93) -> pathlib.Path:
-  """Success (deterministic eval and training) vs wall clock and env steps."""
+  """Success (deterministic eval and training) vs wall clock (summed over resumed segments) and
+  env steps."""
   plt = _pyplot()
 
   rows = [r for r in rows if "env_steps" in r]
+  if all("wall_s" in r for r in rows):
+    rows = [dict(r, wall_s=w) for r, w in zip(rows, run_wall_clock(rows))]
   fig, axes = plt.subplots(1, 2, figsize=(11, 4))
-  for ax, xkey, xlabel in ((axes[0], "wall_s", "wall clock (s, compile included)"),
+  for ax, xkey, xlabel in ((axes[0], "wall_s", "wall clock (s, compile included; resumed "
+                                               "segments added)"),
                            (axes[1], "env_steps", "environment steps")):
     xs = [r[xkey] for r in rows if xkey in r]
     if "eval_success" in rows[0]:

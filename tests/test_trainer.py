@@ -472,3 +472,12 @@ def test_ctrl_c_stops_after_the_epoch_and_nan_keeps_the_last_good_checkpoint(tr,
   with pytest.raises(ValueError, match="only max_env_steps, max_wall_s, target_success may change"):
     train_loop.train(c, tmp_path / "wall", resume=True, progress=False,
                      resume_limits={"num_envs": 4})
+
+
+def test_learning_curve_wall_clock_adds_resumed_segments():
+  from dockgrasp_mjx import reporting
+
+  rows = [{"wall_s": 10.0}, {"wall_s": 20.0}, {"wall_s": 5.0}, {"wall_s": 8.0}, {"wall_s": 1.0}]
+  assert reporting.run_wall_clock(rows) == [10.0, 20.0, 25.0, 28.0, 29.0]
+  assert reporting.run_wall_clock([]) == []
+
