@@ -154,7 +154,9 @@ def run_scripted(args: Scripted) -> int:
   return 0
 
 
-SHIPPED_POLICY = pathlib.Path(__file__).resolve().parent / "policies" / "static_sac"
+# The default policy: static-scene SAC with the current gripper-target box (policies/*/PROVENANCE.md;
+# policies/static_sac is the older GPU policy with the old box, kept for the results that used it).
+SHIPPED_POLICY = pathlib.Path(__file__).resolve().parent / "policies" / "static_sac_cpu"
 
 
 def _agent_name(path: pathlib.Path) -> str:
@@ -165,7 +167,7 @@ def _agent_name(path: pathlib.Path) -> str:
 
 @dataclasses.dataclass(frozen=True)
 class Policy:
-  """Evaluate a trained policy (default: the one shipped in policies/static_sac) across sea states,
+  """Evaluate a trained policy (default: the one shipped in policies/static_sac_cpu) across sea states,
   beside the scripted baseline and the paper's numbers."""
 
   checkpoint: tuple[pathlib.Path, ...] = ()

@@ -72,6 +72,26 @@ def test_paper_numbers_stand_beside_the_papers_conditions_only():
   assert evaluation.paper_success("static", "mbzirc", 0) is None
 
 
+def test_shipped_policies_load_with_their_task():
+  """The default policy is trained on today's task (current workspace box, the paper's 30
+  observations); the older GPU policy loads with the legacy box it was trained in."""
+  sys.path.insert(0, str(ROOT))
+  import eval as eval_cli  # noqa: E402  (the CLI module names the default)
+  from dockgrasp_mjx import checkpoint
+  from dockgrasp_mjx.env import ACTION_SIZE, OBS_SIZE
+
+  assert eval_cli.SHIPPED_POLICY.name == "static_sac_cpu"
+  nets, params, meta = checkpoint.load_policy(eval_cli.SHIPPED_POLICY, OBS_SIZE, ACTION_SIZE)
+  env = checkpoint.env_config_from_dict(meta["env"])
+  default = config.EnvConfig()
+  assert (env.workspace_x, env.workspace_y, env.workspace_z_top_m) == (
+      default.workspace_x, default.workspace_y, default.workspace_z_top_m)
+  assert tuple(meta["actor_hidden"]) == (128, 128, 128) and meta["env_steps"] == 371_200
+  old = checkpoint.env_config_from_dict(
+      checkpoint.load_policy(ROOT / "policies" / "static_sac", OBS_SIZE, ACTION_SIZE)[2]["env"])
+  assert old.workspace_x == checkpoint.LEGACY_WORKSPACE["workspace_x"]
+
+
 def test_sea_state_env_validates():
   base = config.EnvConfig()
   cfg = evaluation.sea_state_env(base, 2, "mbzirc", 30.0)
