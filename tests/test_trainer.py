@@ -443,11 +443,12 @@ def test_ctrl_c_stops_after_the_epoch_and_nan_keeps_the_last_good_checkpoint(tr,
                           final_eval_episodes=0, eval_every=100)
   out = tmp_path / "run"
   faults[2] = "sigint"
+  before = signal.getsignal(signal.SIGINT)  # SIG_IGN when pytest runs as a background job
   s = train_loop.train(c, out, progress=False)
   assert s == {"status": "interrupted", "env_steps": 2 * c.epoch_env_steps, "epochs": 2}
   assert checkpoint.latest_checkpoint(out).name == "epoch_000002"
   assert (out / "policy.msgpack").exists()
-  assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handler restored
+  assert signal.getsignal(signal.SIGINT) is before  # the previous handler is restored
 
   faults.clear()
   faults[4] = "nan"
