@@ -116,13 +116,9 @@ def run_scripted(args: Scripted) -> int:
       raise ValueError(f"--episodes must be >= 1, got {episodes}")
     if args.video is not None and args.video.suffix.lower() not in (".mp4", ".gif"):
       raise ValueError(f"--video must end in .mp4 or .gif, got {args.video.name}")
-  except ValueError as e:
-    print(f"error: {e}", file=sys.stderr)
-    return 2
-  base = config.EnvConfig(speed_scale=args.speed_scale)
-  base = dataclasses.replace(base, sim=dataclasses.replace(base.sim, hull=dataclasses.replace(
-      base.sim.hull, buoyancy_samples=args.buoyancy_samples)))
-  try:
+    base = config.EnvConfig(speed_scale=args.speed_scale)
+    base = dataclasses.replace(base, sim=dataclasses.replace(base.sim, hull=dataclasses.replace(
+        base.sim.hull, buoyancy_samples=args.buoyancy_samples)))
     base.validate()
   except ValueError as e:
     print(f"error: {e}", file=sys.stderr)
@@ -230,17 +226,13 @@ def run_policy(args: Policy) -> int:
     loaded = [checkpoint.load_policy(p, obs_size, ACTION_SIZE) for p in paths]
     meta = loaded[0][2]
     base = checkpoint.env_config_from_dict(meta["env"])
-    hull = base.sim.hull
-    if args.current:
-      hull = dataclasses.replace(hull, current_speed=args.current)
-    if args.current_drift_rad is not None:
-      hull = dataclasses.replace(hull, current_direction_drift_rad=args.current_drift_rad)
-    if args.current_period_s is not None:
-      hull = dataclasses.replace(hull, current_direction_period_s=args.current_period_s)
-    if args.current_random_direction:
-      hull = dataclasses.replace(hull, current_random_direction=True)
-    if args.buoyancy_samples is not None:
-      hull = dataclasses.replace(hull, buoyancy_samples=args.buoyancy_samples)
+    # Flags left at their defaults keep the policy's training config.
+    over = {"current_speed": args.current or None,
+            "current_direction_drift_rad": args.current_drift_rad,
+            "current_direction_period_s": args.current_period_s,
+            "current_random_direction": args.current_random_direction or None,
+            "buoyancy_samples": args.buoyancy_samples}
+    hull = dataclasses.replace(base.sim.hull, **{k: v for k, v in over.items() if v is not None})
     base = dataclasses.replace(base, sim=dataclasses.replace(base.sim, hull=hull))
     base.validate()
   except (ValueError, FileNotFoundError, KeyError) as e:
