@@ -125,6 +125,8 @@ def _dock_equilibrium(home_q: np.ndarray) -> tuple[mujoco.MjModel, tuple[float, 
   mujoco.mj_forward(m, d)
   mass = float(m.body_subtreemass[hull])
   com = d.subtree_com[hull].copy()
+  # The simulator's 2 buoyancy points per hull; HullConfig.buoyancy_samples = 8 or 24 moves this
+  # equilibrium by < 1e-6 rad in pitch (measured), so one scene serves every setting.
   z, roll, pitch = hydro.calm_equilibrium(hydro.HullParams(), mass, com)
   m.qpos0[adr:adr + 3] = [0.0, 0.0, z]  # free joints: qpos0 is the absolute initial pose
   m.qpos0[adr + 3:adr + 7] = hydro.euler_rp_to_quat(roll, pitch)

@@ -71,12 +71,9 @@ def load_run_config(run_dir: pathlib.Path) -> config.TrainConfig:
 
 
 def train_config_from_dict(d: dict) -> config.TrainConfig:
-  sac_d = dict(d["sac"])
-  for k in ("actor_hidden", "critic_hidden"):
-    sac_d[k] = tuple(sac_d[k])
-  rest = {k: (tuple(v) if isinstance(v, list) else v) for k, v in d.items() if k not in ("env", "sac")}
   return config.TrainConfig(env=checkpoint.env_config_from_dict(d["env"]),
-                            sac=config.SACConfig(**sac_d), **rest)
+                            sac=config.SACConfig(**checkpoint.lists_to_tuples(d["sac"])),
+                            **checkpoint.lists_to_tuples(d, skip=("env", "sac")))
 
 
 def _write_config(run_dir: pathlib.Path, cfg: config.TrainConfig, command: str) -> None:
