@@ -26,7 +26,7 @@ case "$stage" in
     # --max-wall-s stops after the epoch that passes it and still exports every member's policy
     timeout -s INT -k 60 $(( ${TRAIN_S:-420} + 90 )) python train.py sweep --preset ${SWEEP_PRESET:-fast} \
       --seeds ${SEEDS:-1-2} --out /tmp/sweep --max-wall-s ${TRAIN_S:-420} \
-      --max-env-steps ${MAX_STEPS:-8000000} 2>&1 | quiet | tail -8
+      --max-env-steps ${MAX_STEPS:-8000000} --target-success ${TARGET:-0.93} 2>&1 | quiet | tail -8
     tar -C /tmp/sweep -czf "$out/sweep.tgz" .
     ;;
   evals)

@@ -149,13 +149,16 @@ def main(argv: list[str]) -> int:
   p.add_argument("--num-envs", type=int, default=None)
   p.add_argument("--max-wall-s", type=float, default=None,
                  help="stop after the epoch that passes this many seconds (0 = no limit)")
+  p.add_argument("--target-success", type=float, default=None,
+                 help="stop once every member's deterministic success reaches this (0 < t <= 1)")
   p.add_argument("--out", type=pathlib.Path, default=None)
   p.add_argument("--force", action="store_true", help="overwrite an existing sweep folder")
   a = p.parse_args(argv)
   try:
     cfg = config.train_preset(a.preset)
     over = {k: v for k, v in (("max_env_steps", a.max_env_steps), ("num_envs", a.num_envs),
-                              ("max_wall_s", a.max_wall_s)) if v is not None}
+                              ("max_wall_s", a.max_wall_s),
+                              ("target_success", a.target_success)) if v is not None}
     cfg = dataclasses.replace(cfg, **over)
     cfg.validate()
     seeds = parse_seeds(a.seeds)
