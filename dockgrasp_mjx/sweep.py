@@ -147,6 +147,8 @@ def main(argv: list[str]) -> int:
   p.add_argument("--tau", default=None, help="comma list")
   p.add_argument("--max-env-steps", type=int, default=None)
   p.add_argument("--num-envs", type=int, default=None)
+  p.add_argument("--updates-per-step", type=int, default=None)
+  p.add_argument("--replay-size", type=int, default=None)
   p.add_argument("--max-wall-s", type=float, default=None,
                  help="stop after the epoch that passes this many seconds (0 = no limit)")
   p.add_argument("--target-success", type=float, default=None,
@@ -158,6 +160,8 @@ def main(argv: list[str]) -> int:
     cfg = config.train_preset(a.preset)
     over = {k: v for k, v in (("max_env_steps", a.max_env_steps), ("num_envs", a.num_envs),
                               ("max_wall_s", a.max_wall_s),
+                              ("updates_per_step", a.updates_per_step),
+                              ("replay_size", a.replay_size),
                               ("target_success", a.target_success)) if v is not None}
     cfg = dataclasses.replace(cfg, **over)
     cfg.validate()
