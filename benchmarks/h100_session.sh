@@ -2,6 +2,7 @@
 # Device-machine runs, in stages so each call stays under the 10-minute limit:
 #   bash benchmarks/h100_session.sh OUT train   # fast-preset training to 93% (seed 0)
 #   bash benchmarks/h100_session.sh OUT seeds   # seeds 1-2 in one vmapped sweep, their policies
+#   bash benchmarks/h100_session.sh OUT seedpair  # two 3-seed `cpu`-network sweeps side by side
 #   bash benchmarks/h100_session.sh OUT evals   # 1000 episodes x 3 sea states x 2 wave models, 3 seeds
 #   bash benchmarks/h100_session.sh OUT bench   # env and physics (MJX vs C MuJoCo on the host) throughput
 #   bash benchmarks/h100_session.sh OUT brax    # brax's SAC on our env, fast-preset size, 3M env steps
@@ -28,6 +29,24 @@ case "$stage" in
       --seeds ${SEEDS:-1-2} --out /tmp/sweep --max-wall-s ${TRAIN_S:-420} \
       --max-env-steps ${MAX_STEPS:-8000000} --target-success ${TARGET:-0.93} 2>&1 | quiet | tail -8
     tar -C /tmp/sweep -czf "$out/sweep.tgz" .
+    ;;
+  seedpair)
+    # Two 3-seed sweeps of the `cpu` preset's networks side by side on the one GPU (each is
+    # latency-bound at these sizes): A as on the CPU (64 envs, 16 updates per step), B with 256
+    # envs and 32 updates; the scripted float32 check runs beside them (its timing is not clean).
+    export XLA_PYTHON_CLIENT_MEM_FRACTION=0.3
+    sw="python train.py sweep --preset cpu --seeds ${SEEDS:-0-2} --max-wall-s ${TRAIN_S:-330} \
+        --target-success ${TARGET:-0.98} --max-env-steps 4000000"
+    timeout -k 30 $(( ${TRAIN_S:-330} + 120 )) $sw --out /tmp/sA > /tmp/sA.log 2>&1 &
+    timeout -k 30 $(( ${TRAIN_S:-330} + 120 )) $sw --num-envs 256 --updates-per-step 32 \
+      --replay-size 1000000 --out /tmp/sB > /tmp/sB.log 2>&1 &
+    timeout 200 python eval.py scripted --sea-states 0 1 2 --episodes ${SCRIPTED_EPS:-1000} --wave-model mbzirc \
+      --static --json "$out/scripted_f32.json" 2>&1 | quiet | tail -9
+    wait
+    for r in sA sB; do
+      quiet < /tmp/$r.log | tail -6 > "$out/$r.txt"; cat "$out/$r.txt"
+      tar -C /tmp/$r -czf "$out/$r.tgz" .
+    done
     ;;
   evals)
     for wm in mbzirc regular; do
