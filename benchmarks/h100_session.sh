@@ -31,17 +31,19 @@ case "$stage" in
     tar -C /tmp/sweep -czf "$out/sweep.tgz" .
     ;;
   seedpair)
-    # Two 3-seed sweeps of the `cpu` preset's networks side by side on the one GPU (each is
-    # latency-bound at these sizes): A as on the CPU (64 envs, 16 updates per step), B with 256
-    # envs and 32 updates; the scripted float32 check runs beside them (its timing is not clean).
+    # Two 3-seed sweeps with the `cpu` preset's networks side by side on the one GPU: at these
+    # sizes the env step is latency-bound (~45 ms per control step at <= 1024 envs, session 1), so
+    # A uses 1024 envs x 64 updates and B 256 envs x 32 updates per step; the scripted float32
+    # check runs beside them (its timing is therefore not clean).
     export XLA_PYTHON_CLIENT_MEM_FRACTION=0.3
     sw="python train.py sweep --preset cpu --seeds ${SEEDS:-0-2} --max-wall-s ${TRAIN_S:-330} \
-        --target-success ${TARGET:-0.98} --max-env-steps 4000000"
-    timeout -k 30 $(( ${TRAIN_S:-330} + 120 )) $sw --out /tmp/sA > /tmp/sA.log 2>&1 &
+        --target-success ${TARGET:-0.98} --max-env-steps 40000000"
+    timeout -k 30 $(( ${TRAIN_S:-330} + 120 )) $sw --num-envs 1024 --updates-per-step 64 \
+      --replay-size 2000000 --out /tmp/sA > /tmp/sA.log 2>&1 &
     timeout -k 30 $(( ${TRAIN_S:-330} + 120 )) $sw --num-envs 256 --updates-per-step 32 \
       --replay-size 1000000 --out /tmp/sB > /tmp/sB.log 2>&1 &
-    timeout 200 python eval.py scripted --sea-states 0 1 2 --episodes ${SCRIPTED_EPS:-1000} --wave-model mbzirc \
-      --static --json "$out/scripted_f32.json" 2>&1 | quiet | tail -9
+    timeout 200 python eval.py scripted --sea-states 0 1 2 --episodes ${SCRIPTED_EPS:-1000} \
+      --wave-model mbzirc --static --json "$out/scripted_f32.json" 2>&1 | quiet | tail -9
     wait
     for r in sA sB; do
       quiet < /tmp/$r.log | tail -6 > "$out/$r.txt"; cat "$out/$r.txt"

@@ -6,7 +6,8 @@ Every member is a full SAC run with its own envs and replay; the members' states
 leading axis and one `jit(vmap(epoch))` advances them all. Writes summary.md / summary.csv (final
 deterministic success, mean +- std over seeds, per setting), members.csv (every member's curve and
 when it first reached target_success) and member_NN/policy.msgpack (each member's policy, loadable
-by `eval.py policy --checkpoint`). Stops early once every member has reached target_success.
+by `eval.py policy --checkpoint`). Members are evaluated every `eval_every` epochs and after the
+last (NaN in members.csv between). Stops early once every member has reached target_success.
 """
 
 from __future__ import annotations
@@ -78,23 +79,30 @@ def run_sweep(cfg: config.TrainConfig, seeds: list[int], lrs: list[float], gamma
   with stop.installed():
     for e in range(n_epochs):
       ts, m = epoch(ts)
-      k = jax.random.fold_in(jax.random.PRNGKey(cfg.seed + 1_000_003), e + 1)
-      succ = np.asarray(evaluate((ts.sac.actor, ts.sac.normalizer),
-                                 jax.random.split(k, cfg.eval_envs)))
+      jax.block_until_ready(ts)
+      over_wall = bool(cfg.max_wall_s) and time.time() - t0 >= cfg.max_wall_s
+      last = e == n_epochs - 1 or stop.requested or over_wall
+      if (e + 1) % cfg.eval_every == 0 or last:  # the last epoch is always evaluated
+        k = jax.random.fold_in(jax.random.PRNGKey(cfg.seed + 1_000_003), e + 1)
+        succ = np.asarray(evaluate((ts.sac.actor, ts.sac.normalizer),
+                                   jax.random.split(k, cfg.eval_envs)))
+      else:
+        succ = np.full(len(members), np.nan)
       epoch_wall.append(time.time() - t0)
       for i, s in enumerate(succ):
         curves[i].append(float(s))
         if reached[i] is None and s >= cfg.target_success:
           reached[i] = (e + 1, epoch_wall[-1])
       bar.update(1)
-      bar.set_postfix(best=f"{succ.max():.2f}", mean=f"{succ.mean():.2f}")
+      if not np.isnan(succ).any():
+        bar.set_postfix(best=f"{succ.max():.2f}", mean=f"{succ.mean():.2f}")
       if all(r is not None for r in reached):  # every member reached the target: stop
         status = "target"
         break
       if stop.requested:  # Ctrl-C / SIGINT: export what was learnt so far
         status = "interrupted"
         break
-      if cfg.max_wall_s and epoch_wall[-1] >= cfg.max_wall_s:
+      if over_wall:
         status = "wall"
         break
   bar.close()
