@@ -6,6 +6,7 @@
   python train.py --preset fast_waves                 # wave-aware: random sea states + current
   python train.py --resume runs/fast                  # continue a run (same counters, same numbers)
   python train.py --resume runs/fast --max-env-steps 12000000   # ... and train it longer
+  python train.py --preset fast_waves_mbzirc --init-from runs/fast  # waves, from the static agent
   python train.py sweep --preset smoke --seeds 0-3 --learning-rate 1e-4,3e-4
   python train.py --preset fast --coordinator-address host0:12345 --num-processes 2 --process-id 0
                                                       # one of several processes (distributed.py)
@@ -44,6 +45,9 @@ class TrainArgs:
   resume: Optional[pathlib.Path] = None
   """continue the run in this folder with its saved config; --max-env-steps, --max-wall-s and
   --target-success given with it change that run's limits (e.g. to train it longer)"""
+  init_from: Optional[pathlib.Path] = None
+  """start a new run from the networks (actor, critics, alpha, optimisers, normaliser) of this run
+  folder's newest checkpoint, e.g. wave-aware training from the static agent; sizes must match"""
   force: bool = False
   """overwrite an existing run folder"""
   dist: Annotated[distributed.DistributedArgs, tyro.conf.arg(name="")] = distributed.DistributedArgs()
@@ -83,10 +87,12 @@ def main(argv: list[str] | None = None) -> int:
       flags = {f"--{k.replace('_', '-')}": k for k in train_loop.RESUME_LIMITS}
       given = {flags[a.split("=")[0]] for a in argv if a.split("=")[0] in flags}
       summary = train_loop.train(args.cfg, args.resume, resume=True, command=command,
-                                 resume_limits={k: getattr(args.cfg, k) for k in given})
+                                 resume_limits={k: getattr(args.cfg, k) for k in given},
+                                 init_from=args.init_from)
     else:
       out = args.out or pathlib.Path("runs") / args.preset
-      summary = train_loop.train(args.cfg, out, force=args.force, command=command)
+      summary = train_loop.train(args.cfg, out, force=args.force, command=command,
+                                 init_from=args.init_from)
   except (FileExistsError, FileNotFoundError, ValueError, train_loop.TrainingDiverged) as e:
     print(f"error: {e}", file=sys.stderr)
     return 2

@@ -99,6 +99,37 @@ def restore(path: pathlib.Path, ts_template):
   return ts, with_replay
 
 
+def restore_networks(path: pathlib.Path, ts_template):
+  """The SAC state (actor, critics and their targets, alpha, optimisers, normaliser) of another
+  run's checkpoint in `ts_template`, whose counters, key, replay and envs stay fresh: training
+  `--init-from` a run, e.g. wave-aware training that starts from the static-scene agent.
+  `path`: a run folder (its newest checkpoint) or a checkpoints/epoch_* folder. Returns
+  (ts, env_steps of the source)."""
+  path = pathlib.Path(path)
+  if (path / CKPT_DIR).is_dir() or (path / "config.json").exists():
+    last = latest_checkpoint(path)
+    if last is None:
+      raise FileNotFoundError(f"{path} has no checkpoint to start from; pass a run folder with "
+                              "checkpoints/epoch_* (an exported policy.msgpack holds the actor only)")
+    path = last
+  path = path.resolve()
+  side = _sidecar(path)
+  if not path.is_dir() or not side.exists():
+    raise FileNotFoundError(f"no complete checkpoint at {path}; pass a run folder or one of its "
+                            "checkpoints/epoch_* folders")
+  target = jax.tree.map(ocp.utils.to_shape_dtype_struct, {"sac": ts_template.sac})
+  try:
+    got = ocp.PyTreeCheckpointer().restore(path, args=ocp.args.PyTreeRestore(
+        item=target, restore_args=ocp.checkpoint_utils.construct_restore_args(target),
+        partial_restore=True))
+  except ValueError as e:
+    raise ValueError(f"the networks of {path} do not fit this config ({str(e).splitlines()[0]}); "
+                     "use the source run's --sac.actor-hidden / --sac.critic-hidden and its "
+                     "observation") from None
+  env_steps = int(json.loads(side.read_text())["env_steps"])
+  return ts_template.replace(sac=got["sac"]), env_steps
+
+
 # -------------------------------------------------------------------------------------------------
 # Exported policy
 

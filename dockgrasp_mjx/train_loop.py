@@ -99,15 +99,19 @@ RESUME_LIMITS = ("max_env_steps", "max_wall_s", "target_success")
 
 def train(cfg: config.TrainConfig, run_dir: pathlib.Path, resume: bool = False, force: bool = False,
           command: str = "", progress: bool = True, final_eval: bool = True,
-          resume_limits: dict | None = None) -> dict:
+          resume_limits: dict | None = None, init_from: pathlib.Path | None = None) -> dict:
   """Trains until max_env_steps or target_success; returns a summary dict. With resume, the run's
   saved config is used, except for the limits in resume_limits (keys of RESUME_LIMITS), which
-  are then written back to its config.json."""
+  are then written back to its config.json. init_from (a new run only): start from the SAC state
+  of that run's newest checkpoint (checkpoint.restore_networks), with fresh env steps, epochs and
+  replay (the gradient-step count is part of the SAC state and goes on)."""
   from tqdm import tqdm
 
   run_dir = pathlib.Path(run_dir)
   primary = distributed.is_primary()
   progress = progress and primary
+  if resume and init_from is not None:
+    raise ValueError("--init-from starts a new run; a resumed run already has its networks")
   if resume:
     cfg = load_run_config(run_dir)
     if resume_limits:
@@ -138,6 +142,15 @@ def train(cfg: config.TrainConfig, run_dir: pathlib.Path, resume: bool = False, 
     ts = tr.place(ts)
     print(f"resumed {last} at {int(ts.env_steps):,} env steps"
           + ("" if had_replay else " (no replay saved: buffer starts empty)"))
+  elif init_from is not None:
+    ts, src_steps = checkpoint.restore_networks(init_from, ts)
+    ts = tr.place(ts)
+    print(f"networks from {init_from} ({src_steps:,} env steps there); env steps, epochs and replay fresh; "
+          "gradient steps go on from the source's")
+    if primary:
+      body = json.loads((run_dir / "config.json").read_text())
+      body["init_from"] = {"path": str(pathlib.Path(init_from).resolve()), "env_steps": src_steps}
+      checkpoint.write_json(run_dir / "config.json", body)
   t_c = time.time()
   epoch_fn = tr.epoch.lower(ts).compile()
   compile_s = time.time() - t_c

@@ -167,6 +167,32 @@ def test_checkpoint_without_replay_keeps_template_buffer(tr, tmp_path):
   assert int(got.epoch) == 1 and int(got.env_steps) == 80
 
 
+def test_init_from_takes_the_networks_only_and_names_size_mismatches(tr, tmp_path):
+  """checkpoint.restore_networks (train.py --init-from): the source's whole SAC state, bit for bit,
+  in a template whose counters, key and (empty) replay stay; networks of other sizes -> one error
+  naming the size flags; a folder without checkpoints -> FileNotFoundError."""
+  src = tr.init(jax.random.PRNGKey(11))
+  src = src.replace(env_steps=src.env_steps + 4321, epoch=src.epoch + 7)
+  checkpoint.save(tmp_path / "src", src, with_replay=True)
+  template = tr.init(jax.random.PRNGKey(12))
+  got, n = checkpoint.restore_networks(tmp_path / "src", template)
+  assert n == 4321
+  assert_trees_equal(host(got.sac), host(src.sac))
+  assert_trees_equal(host(got.replay), host(template.replay))
+  assert int(got.env_steps) == int(template.env_steps) and int(got.epoch) == int(template.epoch)
+  np.testing.assert_array_equal(np.asarray(got.key), np.asarray(template.key))
+  assert max(np.abs(np.asarray(a) - np.asarray(b)).max() for a, b in zip(
+      jax.tree.leaves(src.sac.actor), jax.tree.leaves(template.sac.actor))) > 0  # seeds differ
+  wider = template.replace(sac=template.sac.replace(actor=jax.tree.map(
+      lambda a: jnp.zeros(a.shape[:-1] + (a.shape[-1] + 1,), a.dtype), template.sac.actor)))
+  with pytest.raises(ValueError, match=r"do not fit this config .*--sac.actor-hidden"):
+    checkpoint.restore_networks(tmp_path / "src", wider)
+  (tmp_path / "empty").mkdir()
+  (tmp_path / "empty" / "config.json").write_text("{}")
+  with pytest.raises(FileNotFoundError, match="has no checkpoint to start from"):
+    checkpoint.restore_networks(tmp_path / "empty", template)
+
+
 def test_checkpoint_keeps_newest_and_rejects_incomplete(tr, tmp_path):
   ts = tr.init(jax.random.PRNGKey(8))
   for _ in range(4):
