@@ -400,7 +400,8 @@ def wave_training_env(model: str = "spectral", sea_states: tuple[int, ...] = (0,
 
 def train_preset(name: str) -> TrainConfig:
   """paper (the paper's SAC), fast (wall clock on one GPU), cpu (2-core CPU, minutes), smoke
-  (seconds); fast_waves / fast_waves_mbzirc / smoke_waves: the same with wave-aware training."""
+  (seconds); fast_waves / fast_waves_mbzirc / cpu_waves_mbzirc / smoke_waves: the same with
+  wave-aware training."""
   def fast():
     # 16 updates per batched step of 2048 envs: 93% training success at 5.7M env steps on the
     # H100 (session 1). 64 (tried in session 3 on an H200: epochs 6.75 s, the epoch being
@@ -415,17 +416,20 @@ def train_preset(name: str) -> TrainConfig:
         num_envs=8, replay_size=2_000, updates_per_step=2, warmup_steps=2, eval_envs=8,
         max_env_steps=240, checkpoint_every=1, final_eval_episodes=8, final_eval_seconds=1.0)
 
+  def cpu():
+    return TrainConfig(
+        sac=SACConfig(learning_rate=3e-4, batch_size=256, actor_hidden=(128, 128, 128),
+                      critic_hidden=(128, 128, 128)),
+        num_envs=64, replay_size=200_000, updates_per_step=16, eval_envs=64, eval_every=2,
+        max_env_steps=1_000_000, max_wall_s=840.0, checkpoint_every=10, final_eval_episodes=64)
+
   presets = {
       "paper": lambda: TrainConfig(),
       "fast": fast,
       # 2-core CPU, 15 min: gradient steps dominate the epoch there (3 x 256 nets: ~70 ms per
       # update at batch 256), so 3 x 128 networks with 16 updates per step, evaluated every
       # other epoch (docs/results.md).
-      "cpu": lambda: TrainConfig(
-          sac=SACConfig(learning_rate=3e-4, batch_size=256, actor_hidden=(128, 128, 128),
-                        critic_hidden=(128, 128, 128)),
-          num_envs=64, replay_size=200_000, updates_per_step=16, eval_envs=64, eval_every=2,
-          max_env_steps=1_000_000, max_wall_s=840.0, checkpoint_every=10, final_eval_episodes=64),
+      "cpu": cpu,
       "smoke": smoke,
       # Dock scene, spectral sea states 0-4 and a 0-0.5 m/s drifting current drawn per episode;
       # the curriculum opens them from calm (sea state 0, no current) over the first 4M env steps
@@ -435,6 +439,10 @@ def train_preset(name: str) -> TrainConfig:
       # The paper's test seas (mbzirc 0-2) and the same current, no curriculum.
       "fast_waves_mbzirc": lambda: dataclasses.replace(
           fast(), env=wave_training_env("mbzirc", (0, 1, 2))),
+      # The `cpu` networks and sizes with fast_waves_mbzirc's seas and current: meant to start
+      # from a static `cpu` run (`--init-from RUN`).
+      "cpu_waves_mbzirc": lambda: dataclasses.replace(
+          cpu(), env=wave_training_env("mbzirc", (0, 1, 2))),
       # smoke sizes with fast_waves' randomisation; the curriculum spans the first two epochs.
       "smoke_waves": lambda: dataclasses.replace(smoke(), env=wave_training_env(horizon=10),
                                                  curriculum_env_steps=160),

@@ -173,6 +173,10 @@ def test_curriculum_config_errors_and_presets():
   r = fw.env.sim.randomize
   assert fw.env.sim.scene == "dock" and fw.env.sim.waves.model == "spectral"
   assert r.sea_states == (0, 1, 2, 3, 4) and r.current_max_m_s == 0.5
+  cw, cpu = config.train_preset("cpu_waves_mbzirc"), config.train_preset("cpu")
+  cw.validate()
+  assert dataclasses.replace(cw, env=cpu.env) == cpu  # cpu + the paper's seas and a current
+  assert cw.env.sim.waves.model == "mbzirc" and cw.env.sim.randomize.sea_states == (0, 1, 2)
   assert not config.TrainConfig().env.sim.randomize.active  # off by default
 
 
