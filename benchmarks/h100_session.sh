@@ -3,6 +3,7 @@
 #   bash benchmarks/h100_session.sh OUT train   # fast-preset training to 93% (seed 0)
 #   bash benchmarks/h100_session.sh OUT seeds   # seeds 1-2 in one vmapped sweep, their policies
 #   bash benchmarks/h100_session.sh OUT seedpair  # two 3-seed `cpu`-network sweeps side by side
+#   bash benchmarks/h100_session.sh OUT oneshot   # seedpair + the better sweep's 1000-episode evals
 #   bash benchmarks/h100_session.sh OUT evals   # 1000 episodes x 3 sea states x 2 wave models, 3 seeds
 #   bash benchmarks/h100_session.sh OUT bench   # env and physics (MJX vs C MuJoCo on the host) throughput
 #   bash benchmarks/h100_session.sh OUT brax    # brax's SAC on our env, fast-preset size, 3M env steps
@@ -49,6 +50,27 @@ case "$stage" in
       quiet < /tmp/$r.log | tail -6 > "$out/$r.txt"; cat "$out/$r.txt"
       tar -C /tmp/$r -czf "$out/$r.tgz" .
     done
+    ;;
+  oneshot)
+    # Everything in one call (the machine is released 30 s after a call): seedpair, then the
+    # better sweep's three members, 1000 episodes x sea states 0-2, mbzirc alone first (clean
+    # per-policy timing), then regular with the scripted baseline, within DEADLINE_S of the start.
+    end=$(( SECONDS + ${DEADLINE_S:-560} ))
+    bash "$0" "$out" seedpair
+    best=$(python - <<'PY'
+import csv
+m = {r: float(next(csv.DictReader(open(f"/tmp/{r}/summary.csv")))["success_mean"])
+     for r in ("sA", "sB") if __import__("os").path.exists(f"/tmp/{r}/summary.csv")}
+print(max(m, key=m.get) if m else "none")
+PY
+)
+    echo "best sweep: $best"
+    [ "$best" = none ] && exit 0
+    pol="/tmp/$best/member_00 /tmp/$best/member_01 /tmp/$best/member_02"
+    timeout $(( end - SECONDS )) python eval.py policy --checkpoint $pol --episodes 1000 \
+      --wave-model mbzirc --no-baseline --json "$out/members_mbzirc.json" 2>&1 | quiet | tail -12
+    timeout $(( end - SECONDS )) python eval.py policy --checkpoint $pol --episodes 1000 \
+      --wave-model regular --json "$out/members_regular.json" 2>&1 | quiet | tail -14
     ;;
   evals)
     for wm in mbzirc regular; do
