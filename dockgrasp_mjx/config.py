@@ -371,8 +371,9 @@ class TrainConfig:
                        f"and hold at least one batched step ({self.num_envs})")
     if self.updates_per_step < 0 or self.warmup_steps < 0:
       raise ValueError("updates_per_step and warmup_steps must be >= 0")
-    if not 0 < self.target_success <= 1:
-      raise ValueError(f"target_success must be in (0, 1], got {self.target_success}")
+    if not self.target_success > 0:  # above 1: never reached, train to the other limits
+      raise ValueError(f"target_success must be > 0 (above 1 = no target), got "
+                       f"{self.target_success}")
     if self.max_wall_s < 0:
       raise ValueError(f"max_wall_s must be >= 0 (0 = no limit), got {self.max_wall_s}")
     if self.eval_envs <= 0 or self.eval_every <= 0 or self.checkpoint_every <= 0:

@@ -160,7 +160,7 @@ def main(argv: list[str]) -> int:
   p.add_argument("--max-wall-s", type=float, default=None,
                  help="stop after the epoch that passes this many seconds (0 = no limit)")
   p.add_argument("--target-success", type=float, default=None,
-                 help="stop once every member's deterministic success reaches this (0 < t <= 1)")
+                 help="stop once every member's deterministic success reaches this (> 1: no target)")
   p.add_argument("--out", type=pathlib.Path, default=None)
   p.add_argument("--force", action="store_true", help="overwrite an existing sweep folder")
   a = p.parse_args(argv)

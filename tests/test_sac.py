@@ -399,8 +399,9 @@ def test_train_config_validation():
                        replay_size=600).validate(n_devices=2)
   with pytest.raises(ValueError, match=r"max_wall_s must be >= 0 \(0 = no limit\), got -1"):
     config.TrainConfig(max_wall_s=-1).validate()
-  with pytest.raises(ValueError, match=r"target_success must be in \(0, 1\], got 1.5"):
-    config.TrainConfig(target_success=1.5).validate()
+  with pytest.raises(ValueError, match=r"target_success must be > 0 \(above 1 = no target\), got 0"):
+    config.TrainConfig(target_success=0.0).validate()
+  config.TrainConfig(target_success=2.0).validate()  # never reached: train to the other limits
   with pytest.raises(ValueError, match=r"gamma"):  # nested SAC config is validated too
     config.TrainConfig(sac=config.SACConfig(gamma=1.5)).validate()
   # The valid neighbour of the first case passes.
