@@ -77,19 +77,25 @@ def _rmtree(p: pathlib.Path) -> None:
   shutil.rmtree(p, ignore_errors=True)
 
 
-def restore(path: pathlib.Path, ts_template):
-  """Restores a checkpoint into the structure (and shardings) of `ts_template`.
-
-  The replay buffer is restored when the checkpoint holds one; otherwise the template's (empty)
-  buffer is kept. Returns (ts, replay_restored).
-  """
+def _complete_checkpoint(path: pathlib.Path) -> tuple[pathlib.Path, dict]:
+  """A checkpoints/epoch_* folder, resolved, and its sidecar; errors name the fix."""
   path = pathlib.Path(path).resolve()
   if not path.is_dir():
     raise FileNotFoundError(f"no checkpoint at {path}; pass a run folder or checkpoints/epoch_* folder")
   side = _sidecar(path)
   if not side.exists():
     raise FileNotFoundError(f"checkpoint {path} is incomplete (no {side.name}); use an earlier one")
-  with_replay = bool(json.loads(side.read_text())["with_replay"])
+  return path, json.loads(side.read_text())
+
+
+def restore(path: pathlib.Path, ts_template):
+  """Restores a checkpoint into the structure (and shardings) of `ts_template`.
+
+  The replay buffer is restored when the checkpoint holds one; otherwise the template's (empty)
+  buffer is kept. Returns (ts, replay_restored).
+  """
+  path, side = _complete_checkpoint(path)
+  with_replay = bool(side["with_replay"])
   target = jax.tree.map(ocp.utils.to_shape_dtype_struct, _payload(ts_template, with_replay))
   got = ocp.StandardCheckpointer().restore(path, target)
   ts = ts_template.replace(sac=got["sac"], key=got["key"], env_steps=got["env_steps"],
@@ -112,11 +118,7 @@ def restore_networks(path: pathlib.Path, ts_template):
       raise FileNotFoundError(f"{path} has no checkpoint to start from; pass a run folder with "
                               "checkpoints/epoch_* (an exported policy.msgpack holds the actor only)")
     path = last
-  path = path.resolve()
-  side = _sidecar(path)
-  if not path.is_dir() or not side.exists():
-    raise FileNotFoundError(f"no complete checkpoint at {path}; pass a run folder or one of its "
-                            "checkpoints/epoch_* folders")
+  path, side = _complete_checkpoint(path)
   target = jax.tree.map(ocp.utils.to_shape_dtype_struct, {"sac": ts_template.sac})
   try:
     got = ocp.PyTreeCheckpointer().restore(path, args=ocp.args.PyTreeRestore(
@@ -126,8 +128,7 @@ def restore_networks(path: pathlib.Path, ts_template):
     raise ValueError(f"the networks of {path} do not fit this config ({str(e).splitlines()[0]}); "
                      "use the source run's --sac.actor-hidden / --sac.critic-hidden and its "
                      "observation") from None
-  env_steps = int(json.loads(side.read_text())["env_steps"])
-  return ts_template.replace(sac=got["sac"]), env_steps
+  return ts_template.replace(sac=got["sac"]), int(side["env_steps"])
 
 
 # -------------------------------------------------------------------------------------------------
