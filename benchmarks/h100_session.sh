@@ -3,14 +3,16 @@
 #   bash benchmarks/h100_session.sh OUT train   # fast-preset training to 93% (seed 0)
 #   bash benchmarks/h100_session.sh OUT seeds   # seeds 1-2 in one vmapped sweep, their policies
 #   bash benchmarks/h100_session.sh OUT seedpair  # two 3-seed `cpu`-network sweeps side by side
-#   bash benchmarks/h100_session.sh OUT oneshot   # seedpair + the better sweep's 1000-episode evals
+#   bash benchmarks/h100_session.sh OUT oneshot   # seedpair, then 1000-episode evals of the shipped
+#                                               # policy and the better sweep's members
 #   bash benchmarks/h100_session.sh OUT evals   # 1000 episodes x 3 sea states x 2 wave models, 3 seeds
 #   bash benchmarks/h100_session.sh OUT bench   # env and physics (MJX vs C MuJoCo on the host) throughput
 #   bash benchmarks/h100_session.sh OUT brax    # brax's SAC on our env, fast-preset size, 3M env steps
 #   bash benchmarks/h100_session.sh OUT trainbench  # train_throughput: env/gradient steps/s vs envs x updates
 #   bash benchmarks/h100_session.sh OUT waves   # wave-aware training (fast_waves_mbzirc), seed 0
 #   bash benchmarks/h100_session.sh OUT f32     # float32 physics: scripted 1000 eps (vs the CPU's),
-#                                               # shipped-policy eval timing, env throughput
+#                                               # shipped-policy eval timing (mbzirc, then regular
+#                                               # with the baseline), env throughput
 set -uo pipefail
 out=${1:?out dir}; stage=${2:?train|bench}
 mkdir -p "$out"
@@ -52,9 +54,9 @@ case "$stage" in
     done
     ;;
   oneshot)
-    # Everything in one call (the machine is released 30 s after a call): seedpair, then the
-    # better sweep's three members, 1000 episodes x sea states 0-2, mbzirc alone first (clean
-    # per-policy timing), then regular with the scripted baseline, within DEADLINE_S of the start.
+    # Everything in one call (the machine is released 30 s after a call): seedpair, then 1000
+    # episodes x sea states 0-2 of the shipped policy and of the better sweep's three members under
+    # mbzirc and regular waves, each eval cut at DEADLINE_S from the start.
     end=$(( SECONDS + ${DEADLINE_S:-560} ))
     bash "$0" "$out" seedpair
     best=$(python - <<'PY'
@@ -65,12 +67,19 @@ print(max(m, key=m.get) if m else "none")
 PY
 )
     echo "best sweep: $best"
+    left() { echo $(( end - SECONDS > 1 ? end - SECONDS : 1 )); }
+    # The shipped policy first (its 1000 x 3 mbzirc episodes alone: the timing of the results issue),
+    # then regular waves with the baseline, then the sweep's members.
+    timeout $(left) python eval.py policy --episodes 1000 --wave-model mbzirc --no-baseline \
+      --json "$out/shipped_mbzirc.json" 2>&1 | quiet | tail -6
+    timeout $(left) python eval.py policy --episodes 1000 --wave-model regular \
+      --json "$out/shipped_regular.json" 2>&1 | quiet | tail -6
     [ "$best" = none ] && exit 0
     pol="/tmp/$best/member_00 /tmp/$best/member_01 /tmp/$best/member_02"
-    timeout $(( end - SECONDS )) python eval.py policy --checkpoint $pol --episodes 1000 \
+    timeout $(left) python eval.py policy --checkpoint $pol --episodes 1000 \
       --wave-model mbzirc --no-baseline --json "$out/members_mbzirc.json" 2>&1 | quiet | tail -12
-    timeout $(( end - SECONDS )) python eval.py policy --checkpoint $pol --episodes 1000 \
-      --wave-model regular --json "$out/members_regular.json" 2>&1 | quiet | tail -14
+    timeout $(left) python eval.py policy --checkpoint $pol --episodes 1000 \
+      --wave-model regular --no-baseline --json "$out/members_regular.json" 2>&1 | quiet | tail -12
     ;;
   evals)
     for wm in mbzirc regular; do
@@ -95,6 +104,8 @@ PY
       --json "$out/scripted_f32.json" 2>&1 | quiet | tail -9
     timeout 170 python eval.py policy --episodes 1000 --wave-model mbzirc --no-baseline \
       --json "$out/policy_f32_mbzirc.json" 2>&1 | quiet | tail -7
+    timeout 200 python eval.py policy --episodes 1000 --wave-model regular \
+      --json "$out/policy_f32_regular.json" 2>&1 | quiet | tail -7
     timeout 170 python benchmarks/env_throughput.py --envs 4096 16384 --json "$out/results.jsonl" 2>&1 | quiet | tail -12
     ;;
   waves)

@@ -149,3 +149,41 @@ def test_sea_states_in_one_rollout_match_separate_rollouts():
   np.testing.assert_allclose(eps[2].distance, ref.distance, rtol=0, atol=1e-6)
   np.testing.assert_array_equal(eps[2].success, ref.success)
   assert eps[1].distance.shape == (3, cfg.horizon)
+
+
+def _shipped_policy_cube_speeds(iterations: int | None = None, n_steps: int = 45) -> np.ndarray:
+  """Max cube speed (m/s) per episode of the shipped policy over the grasp (first 4.5 s) of 64
+  static-scene episodes (those of `eval.py policy --static`)."""
+  import jax.numpy as jnp
+
+  from dockgrasp_mjx import checkpoint, trainer
+  from dockgrasp_mjx.env import ACTION_SIZE, observation_size
+
+  path = ROOT / "policies" / "static_sac_cpu"
+  base = checkpoint.env_config_from_dict(checkpoint.policy_meta(path)["env"])
+  nets, params, _ = checkpoint.load_policy(path, observation_size(base), ACTION_SIZE)
+  policy = trainer.actor_policy(nets)
+  env = DockGraspEnv(evaluation.sea_state_env(base, 0, "mbzirc", 10.0, scene="static"))
+  if iterations is not None:
+    env.sim.mx = env.sim.mx.replace(opt=env.sim.mx.opt.replace(iterations=iterations))
+  dof = env.scene.cube_dof
+
+  def one(key):
+    def body(state, _):
+      state = env.step(state, policy(params, env, state))
+      return state, jnp.linalg.norm(state.pipeline_state.data.qvel[dof:dof + 3])
+
+    return jax.lax.scan(body, env.reset(key), None, length=n_steps)[1].max()
+
+  keys = jax.random.split(jax.random.fold_in(jax.random.PRNGKey(0), 100), 64)
+  return np.asarray(jax.jit(jax.vmap(one))(keys))
+
+
+def test_grasps_do_not_launch_the_cube():
+  """Regression: with 4 constraint-solver iterations (the scenes' option before) the stiff pad
+  contacts were left unconverged while the policy closed on a slightly tilted cube, and the
+  solver kicked the 1 kg cube out of the fingers at 2-7 m/s (static success 0.90 -> 0.98 on 192
+  episodes with 8 iterations, docs/results.md). A lifted cube moves at ~0.2 m/s; with 4
+  iterations 10 of 192 grasps exceeded 1 m/s, with 8 none exceeded 0.3 m/s."""
+  speeds = _shipped_policy_cube_speeds()
+  assert np.all(speeds < 0.6), np.sort(speeds)[-5:]

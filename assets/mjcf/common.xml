@@ -1,8 +1,11 @@
 <!-- Shared compiler settings, options, defaults and materials of both scenes.
-     Angles in radians; euler = SDF rpy (R = Rz(yaw) Ry(pitch) Rx(roll), fixed axes "XYZ"). -->
+     Angles in radians; euler = SDF rpy (R = Rz(yaw) Ry(pitch) Rx(roll), fixed axes "XYZ").
+     iterations="8": with 4 Newton iterations the stiff pad contacts (contacts.xml) were left
+     unconverged when a policy closed on a slightly tilted cube, and the solver launched the cube
+     out of the fingers at 2-7 m/s; 8 removed that (tests/test_evaluation.py, docs/results.md). -->
 <mujoco>
   <compiler angle="radian" eulerseq="XYZ" autolimits="true" inertiafromgeom="false"/>
-  <option timestep="0.005" integrator="implicitfast" cone="pyramidal" iterations="4" ls_iterations="8">
+  <option timestep="0.005" integrator="implicitfast" cone="pyramidal" iterations="8" ls_iterations="8">
     <flag eulerdamp="disable"/>
   </option>
   <size memory="4M"/>
