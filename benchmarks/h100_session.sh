@@ -5,6 +5,7 @@
 #   bash benchmarks/h100_session.sh OUT seedpair  # two 3-seed `cpu`-network sweeps side by side
 #   bash benchmarks/h100_session.sh OUT oneshot   # seedpair, then 1000-episode evals of the shipped
 #                                               # policy and the better sweep's members
+#   bash benchmarks/h100_session.sh OUT shipped # the shipped policy, 1000 eps x 3 sea states, mbzirc + regular
 #   bash benchmarks/h100_session.sh OUT evals   # 1000 episodes x 3 sea states x 2 wave models, 3 seeds
 #   bash benchmarks/h100_session.sh OUT bench   # env and physics (MJX vs C MuJoCo on the host) throughput
 #   bash benchmarks/h100_session.sh OUT brax    # brax's SAC on our env, fast-preset size, 3M env steps
@@ -80,6 +81,14 @@ PY
       --wave-model mbzirc --no-baseline --json "$out/members_mbzirc.json" 2>&1 | quiet | tail -12
     timeout $(left) python eval.py policy --checkpoint $pol --episodes 1000 \
       --wave-model regular --no-baseline --json "$out/members_regular.json" 2>&1 | quiet | tail -12
+    ;;
+  shipped)
+    # The shipped policy alone, 1000 episodes x sea states 0-2: mbzirc (the eval timing of the
+    # results issue), then regular waves with the scripted baseline.
+    timeout ${EVAL_S:-170} python eval.py policy --episodes 1000 --wave-model mbzirc --no-baseline \
+      --json "$out/shipped_mbzirc.json" 2>&1 | quiet | tail -6
+    timeout ${EVAL2_S:-220} python eval.py policy --episodes 1000 --wave-model regular \
+      --json "$out/shipped_regular.json" 2>&1 | quiet | tail -6
     ;;
   evals)
     for wm in mbzirc regular; do
