@@ -20,6 +20,11 @@ mkdir -p "$out"
 export PYTHONUNBUFFERED=1
 nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee -a "$out/gpu.txt"
 quiet() { grep -v -e 'Failed to import' | tr '\r' '\n' | grep -v -E '^ *[0-9]+%\|' ; }
+# shipped_eval TIMEOUT WAVE_MODEL [FLAGS]: the shipped policy, 1000 episodes x sea states 0-2.
+shipped_eval() {
+  timeout "$1" python eval.py policy --episodes 1000 --wave-model "$2" "${@:3}" \
+    --json "$out/shipped_$2.json" 2>&1 | quiet | tail -6
+}
 case "$stage" in
   train)
     # SIGINT: the run saves and exports its policy after the current epoch (train_loop.StopRequest)
@@ -71,10 +76,8 @@ PY
     left() { echo $(( end - SECONDS > 1 ? end - SECONDS : 1 )); }
     # The shipped policy first (its 1000 x 3 mbzirc episodes alone: the timing of the results issue),
     # then regular waves with the baseline, then the sweep's members.
-    timeout $(left) python eval.py policy --episodes 1000 --wave-model mbzirc --no-baseline \
-      --json "$out/shipped_mbzirc.json" 2>&1 | quiet | tail -6
-    timeout $(left) python eval.py policy --episodes 1000 --wave-model regular \
-      --json "$out/shipped_regular.json" 2>&1 | quiet | tail -6
+    shipped_eval $(left) mbzirc --no-baseline
+    shipped_eval $(left) regular
     [ "$best" = none ] && exit 0
     pol="/tmp/$best/member_00 /tmp/$best/member_01 /tmp/$best/member_02"
     timeout $(left) python eval.py policy --checkpoint $pol --episodes 1000 \
@@ -85,10 +88,8 @@ PY
   shipped)
     # The shipped policy alone, 1000 episodes x sea states 0-2: mbzirc (the eval timing of the
     # results issue), then regular waves with the scripted baseline.
-    timeout ${EVAL_S:-170} python eval.py policy --episodes 1000 --wave-model mbzirc --no-baseline \
-      --json "$out/shipped_mbzirc.json" 2>&1 | quiet | tail -6
-    timeout ${EVAL2_S:-220} python eval.py policy --episodes 1000 --wave-model regular \
-      --json "$out/shipped_regular.json" 2>&1 | quiet | tail -6
+    shipped_eval ${EVAL_S:-170} mbzirc --no-baseline
+    shipped_eval ${EVAL2_S:-220} regular
     ;;
   evals)
     for wm in mbzirc regular; do

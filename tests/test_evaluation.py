@@ -151,9 +151,16 @@ def test_sea_states_in_one_rollout_match_separate_rollouts():
   assert eps[1].distance.shape == (3, cfg.horizon)
 
 
-def _shipped_policy_cube_speeds(iterations: int | None = None, n_steps: int = 45) -> np.ndarray:
-  """Max cube speed (m/s) per episode of the shipped policy over the grasp (first 4.5 s) of 64
-  static-scene episodes (those of `eval.py policy --static`)."""
+def test_grasps_do_not_launch_the_cube():
+  """Regression: with 4 constraint-solver iterations (the scenes' option before) the stiff pad
+  contacts were left unconverged while the policy closed on a slightly tilted cube, and the
+  solver kicked the 1 kg cube out of the fingers at 2-7 m/s (static success 0.90 -> 0.98 on 192
+  episodes with 8 iterations, docs/results.md). A lifted cube moves at ~0.2 m/s; with 4
+  iterations 10 of 192 grasps exceeded 1 m/s, with 8 none exceeded 0.3 m/s. Checked: with
+  `env.sim.mx.opt.iterations` set back to 4, 6 of these 64 episodes exceed 0.6 m/s.
+
+  The shipped policy's max cube speed over the grasp (first 4.5 s) of the 64 static-scene
+  episodes of `eval.py policy --static`."""
   import jax.numpy as jnp
 
   from dockgrasp_mjx import checkpoint, trainer
@@ -164,8 +171,6 @@ def _shipped_policy_cube_speeds(iterations: int | None = None, n_steps: int = 45
   nets, params, _ = checkpoint.load_policy(path, observation_size(base), ACTION_SIZE)
   policy = trainer.actor_policy(nets)
   env = DockGraspEnv(evaluation.sea_state_env(base, 0, "mbzirc", 10.0, scene="static"))
-  if iterations is not None:
-    env.sim.mx = env.sim.mx.replace(opt=env.sim.mx.opt.replace(iterations=iterations))
   dof = env.scene.cube_dof
 
   def one(key):
@@ -173,17 +178,8 @@ def _shipped_policy_cube_speeds(iterations: int | None = None, n_steps: int = 45
       state = env.step(state, policy(params, env, state))
       return state, jnp.linalg.norm(state.pipeline_state.data.qvel[dof:dof + 3])
 
-    return jax.lax.scan(body, env.reset(key), None, length=n_steps)[1].max()
+    return jax.lax.scan(body, env.reset(key), None, length=45)[1].max()
 
   keys = jax.random.split(jax.random.fold_in(jax.random.PRNGKey(0), 100), 64)
-  return np.asarray(jax.jit(jax.vmap(one))(keys))
-
-
-def test_grasps_do_not_launch_the_cube():
-  """Regression: with 4 constraint-solver iterations (the scenes' option before) the stiff pad
-  contacts were left unconverged while the policy closed on a slightly tilted cube, and the
-  solver kicked the 1 kg cube out of the fingers at 2-7 m/s (static success 0.90 -> 0.98 on 192
-  episodes with 8 iterations, docs/results.md). A lifted cube moves at ~0.2 m/s; with 4
-  iterations 10 of 192 grasps exceeded 1 m/s, with 8 none exceeded 0.3 m/s."""
-  speeds = _shipped_policy_cube_speeds()
+  speeds = np.asarray(jax.jit(jax.vmap(one))(keys))
   assert np.all(speeds < 0.6), np.sort(speeds)[-5:]
