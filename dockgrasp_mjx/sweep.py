@@ -6,7 +6,10 @@ Every member is a full SAC run with its own envs and replay; the members' states
 leading axis and one `jit(vmap(epoch))` advances them all. Writes summary.md / summary.csv (final
 deterministic success, mean +- std over seeds, per setting), members.csv (every member's curve and
 when it first reached target_success) and member_NN/policy.msgpack (each member's policy, loadable
-by `eval.py policy --checkpoint`). Members are evaluated every `eval_every` epochs and after the
+by `eval.py policy --checkpoint`) with member_NN/checkpoints/ (its SAC state, no replay), from
+which `--init-from SWEEP` starts a new sweep's members one to one (e.g. wave-aware fine-tuning of
+static seeds: `python train.py sweep --preset cpu_waves_mbzirc --seeds 0-2 --init-from
+runs/sweep_cpu`). Members are evaluated every `eval_every` epochs and after the
 last (NaN in members.csv between). Stops early once every member has reached target_success.
 """
 
@@ -52,9 +55,51 @@ def parse_floats(text: str | None) -> list[float] | None:
   return vals
 
 
+def member_sources(init_from: pathlib.Path, n: int) -> list[pathlib.Path]:
+  """Where each of n members starts from: a sweep folder gives member i its member_NN (as many
+  members as this sweep's), a run folder or checkpoints/epoch_* folder is shared by all."""
+  p = pathlib.Path(init_from)
+  srcs = sorted(q for q in p.glob("member_[0-9][0-9]") if q.is_dir())
+  if not srcs:
+    if not p.exists():
+      raise FileNotFoundError(f"--init-from {p} does not exist; pass a sweep folder (member_NN/), "
+                              "a run folder or a checkpoints/epoch_* folder")
+    return [p] * n
+  if len(srcs) != n:
+    raise ValueError(f"--init-from {p} has {len(srcs)} members, this sweep has {n}; use as many "
+                     "seeds x settings, or pass one run folder for all")
+  return srcs
+
+
+def start_members_from(init_from: pathlib.Path, ts, n: int):
+  """The stacked sweep state `ts` of n members with each member's SAC state (networks, temperature,
+  normaliser, optimiser moments) restored from its source (member_sources), keeping this sweep's
+  gamma / tau / learning rates; env steps, epochs, keys and replay stay fresh. Returns
+  (ts, source paths)."""
+  srcs = member_sources(init_from, n)
+
+  def keep_lr(opt, fresh):
+    return opt._replace(hyperparams={**opt.hyperparams,
+                                     "learning_rate": fresh.hyperparams["learning_rate"]})
+
+  sacs = []
+  for i, src in enumerate(srcs):
+    fresh = jax.tree.map(lambda a, i=i: a[i], ts)
+    got, _ = checkpoint.restore_networks(src, fresh)
+    f = fresh.sac
+    sacs.append(got.sac.replace(hyper=f.hyper, actor_opt=keep_lr(got.sac.actor_opt, f.actor_opt),
+                                critic_opt=keep_lr(got.sac.critic_opt, f.critic_opt),
+                                alpha_opt=keep_lr(got.sac.alpha_opt, f.alpha_opt)))
+  sac_state = jax.tree.map(lambda *a: jnp.stack([jnp.asarray(x) for x in a]), *sacs)
+  return ts.replace(sac=sac_state), srcs
+
+
 def run_sweep(cfg: config.TrainConfig, seeds: list[int], lrs: list[float], gammas: list[float],
               taus: list[float], out: pathlib.Path, progress: bool = True,
-              command: str = "") -> list[dict]:
+              command: str = "", init_from: pathlib.Path | None = None) -> list[dict]:
+  """Trains every member; with init_from, each starts from a trained SAC state
+  (start_members_from), e.g. wave-aware fine-tuning of a static sweep's seeds. Each member's
+  policy and full SAC state (checkpoints/, no replay: `--init-from` this sweep) go to member_NN/."""
   from tqdm import tqdm
 
   members = list(itertools.product(lrs, gammas, taus, seeds))
@@ -65,6 +110,10 @@ def run_sweep(cfg: config.TrainConfig, seeds: list[int], lrs: list[float], gamma
   hyper = ts.sac.hyper.replace(gamma=jnp.array([m[1] for m in members], jnp.float32),
                                tau=jnp.array([m[2] for m in members], jnp.float32))
   ts = ts.replace(sac=ts.sac.replace(hyper=hyper))
+  sources = None
+  if init_from is not None:
+    ts, sources = start_members_from(init_from, ts, len(members))
+    print(f"members start from {', '.join(str(p) for p in dict.fromkeys(sources))}")
   epoch = jax.jit(jax.vmap(tr._epoch), donate_argnums=0)  # pylint: disable=protected-access
   evaluate = jax.jit(jax.vmap(tr.eval_success, in_axes=(0, None)))
   curves = [[] for _ in members]
@@ -118,8 +167,10 @@ def run_sweep(cfg: config.TrainConfig, seeds: list[int], lrs: list[float], gamma
     member_cfg = dataclasses.replace(cfg, seed=seed_i, sac=dataclasses.replace(
         cfg.sac, learning_rate=lr_i, gamma=g_i, tau=tau_i))
     ts_i = jax.tree.map(lambda a, i=i: a[i], ts)
+    checkpoint.save(out / f"member_{i:02d}", ts_i, with_replay=False, keep=1)
     checkpoint.export_policy(out / f"member_{i:02d}", ts_i, member_cfg, extra={
         "command": command,
+        "init_from": None if sources is None else str(pathlib.Path(sources[i]).resolve()),
         "sweep_member": {"learning_rate": lr_i, "gamma": g_i, "tau": tau_i, "seed": seed_i},
         "target_reached": None if reached[i] is None else
         {"epoch": reached[i][0], "wall_s": reached[i][1]}, "final_eval_success": curves[i][-1]})
@@ -141,6 +192,7 @@ def run_sweep(cfg: config.TrainConfig, seeds: list[int], lrs: list[float], gamma
       {"config": dataclasses.asdict(cfg), "seeds": seeds, "wall_s": time.time() - t0,
        "epochs": n_done, "env_steps_per_member": n_done * cfg.epoch_env_steps, "status": status,
        "epoch_wall_s": epoch_wall,
+       "init_from": None if sources is None else [str(p) for p in sources],
        "device": str(jax.devices()[0])}, indent=2) + "\n")
   print("\n".join(md))
   return rows
@@ -163,6 +215,9 @@ def main(argv: list[str]) -> int:
                  help="stop once every member's deterministic success reaches this (> 1: no target)")
   p.add_argument("--out", type=pathlib.Path, default=None)
   p.add_argument("--force", action="store_true", help="overwrite an existing sweep folder")
+  p.add_argument("--init-from", type=pathlib.Path, default=None,
+                 help="start each member from a trained SAC state: a sweep folder (member i from "
+                      "its member_NN) or one run folder for all, e.g. wave-aware fine-tuning")
   a = p.parse_args(argv)
   try:
     cfg = config.train_preset(a.preset)
@@ -179,11 +234,18 @@ def main(argv: list[str]) -> int:
     taus = parse_floats(a.tau) or [cfg.sac.tau]
     for g in gammas:
       dataclasses.replace(cfg.sac, gamma=g).validate()
+    if a.init_from is not None:  # before anything compiles
+      member_sources(a.init_from, len(seeds) * len(lrs) * len(gammas) * len(taus))
     out = a.out or pathlib.Path("runs") / f"sweep_{a.preset}"
     if out.exists() and any(out.iterdir()) and not a.force:
       raise FileExistsError(f"sweep folder {out} exists; pass --force to overwrite")
-  except (ValueError, FileExistsError) as e:
+  except (ValueError, FileExistsError, FileNotFoundError) as e:
     print(f"error: {e}", file=sys.stderr)
     return 2
-  run_sweep(cfg, seeds, lrs, gammas, taus, out, command="python train.py sweep " + " ".join(argv))
+  try:
+    run_sweep(cfg, seeds, lrs, gammas, taus, out, command="python train.py sweep " + " ".join(argv),
+              init_from=a.init_from)
+  except (ValueError, FileNotFoundError) as e:
+    print(f"error: {e}", file=sys.stderr)
+    return 2
   return 0

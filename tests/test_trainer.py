@@ -433,9 +433,46 @@ def test_sweep_members_are_independent_runs_and_export_policies(tr, cfg, tmp_pat
   for i, seed in enumerate((0, 3)):
     nets, params, meta = checkpoint.load_policy(tmp_path / f"member_{i:02d}")
     assert meta["sweep_member"]["seed"] == seed and meta["epoch"] == 1
+    assert checkpoint.latest_checkpoint(tmp_path / f"member_{i:02d}").name == "epoch_000001"
     acts.append(np.asarray(sac.policy_mode(nets, params[0], params[1], obs)))
   np.testing.assert_allclose(acts[0], ref, rtol=0, atol=1e-4)  # vmapped vs plain arithmetic
   assert np.abs(acts[0] - acts[1]).max() > 1e-2
+
+
+def test_sweep_members_start_from_their_own_sources_and_keep_the_sweeps_settings(tr, tmp_path):
+  """--init-from a sweep folder: member i gets member_NN's networks, temperature and normaliser,
+  but this sweep's learning rate, gamma and its own fresh key; one run folder serves all members;
+  a member-count mismatch or a missing folder is an error naming the fix."""
+  from dockgrasp_mjx import sweep
+
+  srcs = []
+  for i, seed in enumerate((5, 6)):
+    src = tr.init(jax.random.PRNGKey(seed))
+    src = src.replace(sac=src.sac.replace(log_alpha=src.sac.log_alpha + 0.25 * (i + 1)))
+    checkpoint.save(tmp_path / "src" / f"member_{i:02d}", src, with_replay=False)
+    srcs.append(host(src))
+  keys = jnp.stack([jax.random.PRNGKey(0), jax.random.PRNGKey(1)])
+  fresh = jax.jit(jax.vmap(tr.init_state))(keys, jnp.array([1e-3, 2e-3], jnp.float32))
+  fresh = fresh.replace(sac=fresh.sac.replace(
+      hyper=fresh.sac.hyper.replace(gamma=jnp.array([0.9, 0.95], jnp.float32))))
+  ts, used = sweep.start_members_from(tmp_path / "src", fresh, 2)
+  assert [p.name for p in used] == ["member_00", "member_01"]
+  for i in range(2):
+    got = host(jax.tree.map(lambda a, i=i: a[i], ts))
+    for part in ("actor", "critic", "target", "log_alpha", "normalizer"):
+      assert_trees_equal(getattr(got.sac, part), getattr(srcs[i].sac, part))
+    assert float(got.sac.actor_opt.hyperparams["learning_rate"]) == np.float32((1e-3, 2e-3)[i])
+    assert float(got.sac.critic_opt.hyperparams["learning_rate"]) == np.float32((1e-3, 2e-3)[i])
+    assert float(got.sac.hyper.gamma) == np.float32((0.9, 0.95)[i])
+    np.testing.assert_array_equal(got.key, np.asarray(fresh.key[i]))
+  assert not np.array_equal(np.asarray(ts.sac.log_alpha[0]), np.asarray(ts.sac.log_alpha[1]))
+
+  one = tmp_path / "src" / "member_01"
+  assert sweep.member_sources(one, 3) == [one] * 3
+  with pytest.raises(ValueError, match="has 2 members, this sweep has 3"):
+    sweep.member_sources(tmp_path / "src", 3)
+  with pytest.raises(FileNotFoundError, match="does not exist"):
+    sweep.member_sources(tmp_path / "nope", 2)
 
 
 def test_ctrl_c_stops_after_the_epoch_and_nan_keeps_the_last_good_checkpoint(tr, cfg, tmp_path,
