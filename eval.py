@@ -155,10 +155,17 @@ def run_scripted(args: Scripted) -> int:
 SHIPPED_POLICY = pathlib.Path(__file__).resolve().parent / "policies" / "static_sac_cpu"
 
 
-def _agent_name(path: pathlib.Path) -> str:
-  """A table name for a checkpoint: its folder (or the msgpack's folder)."""
-  path = pathlib.Path(path)
-  return (path.parent if path.suffix == ".msgpack" else path).name
+def agent_names(paths) -> list[str]:
+  """Table names of checkpoints: each one's folder (or its msgpack's folder), with the folder
+  above it where two would otherwise share a name (static/member_00, waves/member_00)."""
+  dirs = [pathlib.Path(p).parent if pathlib.Path(p).suffix == ".msgpack" else pathlib.Path(p)
+          for p in paths]
+  names = [d.name for d in dirs]
+  if len(set(names)) < len(names):
+    names = [f"{d.parent.name}/{d.name}" for d in dirs]
+  if len(set(names)) < len(names):
+    names = [str(d) for d in dirs]
+  return names
 
 
 @dataclasses.dataclass(frozen=True)
@@ -240,10 +247,10 @@ def run_policy(args: Policy) -> int:
     return 2
   policies = {}  # one policy function per network shape: params are jit arguments, so policies
   agents = []    # of the same shape share one compiled rollout
-  for p, (nets, prm, m) in zip(paths, loaded):
+  for name, (nets, prm, m) in zip(["policy"] if len(paths) == 1 else agent_names(paths), loaded):
     shape = (tuple(m["actor_hidden"]), m["normalize_obs"])
     policies.setdefault(shape, trainer.actor_policy(nets))
-    agents.append(("policy" if len(paths) == 1 else _agent_name(p), policies[shape], prm))
+    agents.append((name, policies[shape], prm))
   policy, params, path = agents[0][1], agents[0][2], paths[0]
   if args.baseline:
     agents.append(("scripted", scripted.policy(), None))

@@ -11,6 +11,8 @@
 #   bash benchmarks/h100_session.sh OUT brax    # brax's SAC on our env, fast-preset size, 3M env steps
 #   bash benchmarks/h100_session.sh OUT trainbench  # train_throughput: env/gradient steps/s vs envs x updates
 #   bash benchmarks/h100_session.sh OUT waves   # wave-aware training (fast_waves_mbzirc), seed 0
+#   bash benchmarks/h100_session.sh OUT wavefit   # 3 static seeds, then each fine-tuned under waves
+#   bash benchmarks/h100_session.sh OUT waveeval  # their 1000-episode ablation (tgz from wavefit)
 #   bash benchmarks/h100_session.sh OUT f32     # float32 physics: scripted 1000 eps (vs the CPU's),
 #                                               # shipped-policy eval timing (mbzirc, then regular
 #                                               # with the baseline), env throughput
@@ -117,6 +119,34 @@ PY
     timeout 200 python eval.py policy --episodes 1000 --wave-model regular \
       --json "$out/policy_f32_regular.json" 2>&1 | quiet | tail -7
     timeout 170 python benchmarks/env_throughput.py --envs 4096 16384 --json "$out/results.jsonl" 2>&1 | quiet | tail -12
+    ;;
+  wavefit)
+    # Issue #7's ablation, call 1 of 2: three static seeds (seedpair's run B, stopped at its
+    # target or TRAIN_S), then each fine-tuned under mbzirc 0-2 waves and a 0-0.5 m/s drifting
+    # current for WAVE_S (`sweep --init-from`: member i from static member i). Returns
+    # static.tgz and waves.tgz (policies + SAC states); `waveeval` evaluates them.
+    sw="python train.py sweep --seeds ${SEEDS:-0-2} --num-envs 256 --updates-per-step 32 \
+        --replay-size 1000000 --max-env-steps 40000000"
+    timeout -k 30 $(( ${TRAIN_S:-170} + 120 )) $sw --preset cpu --max-wall-s ${TRAIN_S:-170} \
+      --target-success 0.98 --out /tmp/static 2>&1 | quiet | tail -4
+    tar -C /tmp/static -czf "$out/static.tgz" .
+    timeout -k 30 $(( ${WAVE_S:-300} + 200 )) $sw --preset cpu_waves_mbzirc --max-wall-s ${WAVE_S:-300} \
+      --target-success 2 --init-from /tmp/static --out /tmp/waves 2>&1 | quiet | tail -4
+    tar -C /tmp/waves -czf "$out/waves.tgz" .
+    ;;
+  waveeval)
+    # Call 2 of 2: .whl/static.tgz and .whl/waves.tgz (wavefit's, carried back) -> 1000 episodes
+    # per condition of the 3 static and 3 wave-trained seeds: mbzirc 0-2, spectral 3-4, and
+    # mbzirc 0-2 with a 0.5 m/s drifting current; each eval cut at DEADLINE_S from the start.
+    end=$(( SECONDS + ${DEADLINE_S:-560} )); left() { echo $(( end - SECONDS > 1 ? end - SECONDS : 1 )); }
+    for r in static waves; do mkdir -p /tmp/$r && tar -C /tmp/$r -xzf .whl/$r.tgz; done
+    pol="$(ls -d /tmp/static/member_0? /tmp/waves/member_0? | tr '\n' ' ')"
+    ev() { timeout $(left) python eval.py policy --checkpoint $pol --episodes 1000 --no-baseline \
+             "$@" 2>&1 | quiet | tail -8; }
+    ev --wave-model mbzirc --json "$out/ablation_mbzirc.json"
+    ev --wave-model spectral --sea-states 3 4 --json "$out/ablation_spectral34.json"
+    ev --wave-model mbzirc --current 0.5 --current-drift-rad 0.5 --current-random-direction \
+      --json "$out/ablation_current05.json"
     ;;
   waves)
     timeout -s INT -k 60 ${TRAIN_S:-420} python train.py --preset ${WAVE_PRESET:-fast_waves_mbzirc} \

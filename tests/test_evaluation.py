@@ -92,6 +92,25 @@ def test_shipped_policies_load_with_their_task():
   assert old.workspace_x == checkpoint.LEGACY_WORKSPACE["workspace_x"]
 
 
+def test_three_gpu_seeds_load_and_same_named_folders_get_distinct_columns():
+  """policies/static_sac_gpu_3seeds holds three seeds of the paper's experiment (docs/results.md);
+  folders named alike (two sweeps' member_00) become distinct table columns."""
+  sys.path.insert(0, str(ROOT))
+  import eval as eval_cli  # noqa: E402
+  from dockgrasp_mjx import checkpoint
+  from dockgrasp_mjx.env import ACTION_SIZE, OBS_SIZE
+
+  seeds = sorted((ROOT / "policies" / "static_sac_gpu_3seeds").glob("seed_0?"))
+  metas = [checkpoint.load_policy(p, OBS_SIZE, ACTION_SIZE)[2] for p in seeds]
+  assert [m["sweep_member"]["seed"] for m in metas] == [0, 1, 2]
+  assert all(m["env"]["sim"]["scene"] == "static" for m in metas)
+  assert eval_cli.agent_names(seeds) == ["seed_00", "seed_01", "seed_02"]
+  assert eval_cli.agent_names([pathlib.Path("a/static/member_00"), pathlib.Path("a/waves/member_00"),
+                               pathlib.Path("a/waves/member_01/policy.msgpack")]) == [
+                                   "static/member_00", "waves/member_00", "waves/member_01"]
+  assert eval_cli.agent_names([pathlib.Path("x/s/m"), pathlib.Path("y/s/m")]) == ["x/s/m", "y/s/m"]
+
+
 def test_sea_state_env_validates():
   base = config.EnvConfig()
   cfg = evaluation.sea_state_env(base, 2, "mbzirc", 30.0)
