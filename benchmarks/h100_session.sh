@@ -7,6 +7,7 @@
 #                                               # policy and the better sweep's members
 #   bash benchmarks/h100_session.sh OUT shipped # the shipped policy, 1000 eps x 3 sea states, mbzirc + regular
 #   bash benchmarks/h100_session.sh OUT evals   # 1000 episodes x 3 sea states x 2 wave models, 3 seeds
+#   bash benchmarks/h100_session.sh OUT evalbench  # eval_throughput: 3000 episodes, cold and compiled
 #   bash benchmarks/h100_session.sh OUT bench   # env and physics (MJX vs C MuJoCo on the host) throughput
 #   bash benchmarks/h100_session.sh OUT brax    # brax's SAC on our env, fast-preset size, 3M env steps
 #   bash benchmarks/h100_session.sh OUT trainbench  # train_throughput: env/gradient steps/s vs envs x updates
@@ -98,6 +99,11 @@ PY
       python eval.py policy --checkpoint ${POLICIES:?} --episodes 1000 --wave-model $wm \
         --json "$out/policies_$wm.json" --md "$out/policies_$wm.md" 2>&1 | quiet | tail -8
     done
+    ;;
+  evalbench)
+    # issue #5 item 6: 1000 episodes x sea states 0-2 of 30 s, cold (fresh process) and compiled
+    timeout ${EVAL_S:-200} python benchmarks/eval_throughput.py --episodes 1000 \
+      --json "$out/results.jsonl" 2>&1 | quiet | tail -3
     ;;
   bench)
     python benchmarks/env_throughput.py --envs 1024 4096 8192 16384 --json "$out/results.jsonl" 2>&1 | quiet

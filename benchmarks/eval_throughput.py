@@ -1,0 +1,96 @@
+"""Evaluation speed: the shipped policy's episodes at several sea states, cold and compiled.
+
+  python benchmarks/eval_throughput.py --episodes 1000 --seconds 30     # GPU (issue #5, item 6)
+  python benchmarks/eval_throughput.py --episodes 8 --seconds 2         # CPU, small
+
+Runs `evaluation.run_sea_states` (what `eval.py policy` runs per agent: every sea state in one
+compiled rollout) `--repeats` times on the same episodes: the first call is what a fresh
+`eval.py` pays (trace + compile + run), later ones the compiled rollout alone. Prints both and
+appends one JSON line (git sha, device, versions, config, seconds per call, episodes/s).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import pathlib
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import _common  # noqa: E402
+
+SHIPPED = _common.REPO / "policies" / "static_sac_cpu"
+
+
+def build_parser() -> argparse.ArgumentParser:
+  p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+  p.add_argument("--checkpoint", type=pathlib.Path, default=SHIPPED)
+  p.add_argument("--episodes", type=int, default=1000, help="per sea state")
+  p.add_argument("--sea-states", type=int, nargs="+", default=[0, 1, 2])
+  p.add_argument("--wave-model", default="mbzirc")
+  p.add_argument("--seconds", type=float, default=30.0)
+  p.add_argument("--batch", type=int, default=None, help="default: eval.py's")
+  p.add_argument("--repeats", type=int, default=2, help=">= 2: the first is cold")
+  p.add_argument("--json", default="benchmarks/results.jsonl")
+  return p
+
+
+def main(args) -> int:
+  if args.repeats < 2 or args.episodes < 1:
+    print("error: --repeats must be >= 2 (the first call is the cold one) and --episodes >= 1",
+          file=sys.stderr)
+    return 2
+  from dockgrasp_mjx import xla_flags
+
+  xla_flags.set_cpu_flags()
+  import jax
+
+  from dockgrasp_mjx import checkpoint, evaluation, trainer
+  from dockgrasp_mjx.env import ACTION_SIZE, OBS_SIZE
+
+  try:
+    nets, params, meta = checkpoint.load_policy(args.checkpoint, OBS_SIZE, ACTION_SIZE)
+  except (FileNotFoundError, ValueError) as e:
+    print(f"error: {e}", file=sys.stderr)
+    return 2
+  base = checkpoint.env_config_from_dict(meta["env"])
+  policy = trainer.actor_policy(nets)
+  dev = _common.device_info()
+  key = jax.random.PRNGKey(0)
+  keys = {ss: jax.random.fold_in(key, ss) for ss in args.sea_states}
+  calls, success = [], None
+  for _ in range(args.repeats):
+    t0 = time.time()
+    eps = evaluation.run_sea_states(base, policy, tuple(args.sea_states), args.wave_model,
+                                    args.episodes, args.seconds, keys, batch=args.batch,
+                                    params=params)
+    calls.append(time.time() - t0)
+    rates = [float(eps[ss].success.mean()) for ss in args.sea_states]
+    if success is not None and rates != success:
+      print("error: repeated calls on the same episodes disagree", file=sys.stderr)
+      return 1
+    success = rates
+  n = args.episodes * len(args.sea_states)
+  warm = min(calls[1:])
+  steps = n * round(args.seconds / base.ctrl_dt)
+  row = {"benchmark": "eval_throughput", "git_sha": _common.git_sha(), "time": _common.timestamp(),
+         "device": dev, "versions": _common.versions(),
+         "config": {"checkpoint": str(args.checkpoint.resolve().relative_to(_common.REPO))
+                    if args.checkpoint.resolve().is_relative_to(_common.REPO) else str(args.checkpoint),
+                    "episodes_per_sea_state": args.episodes, "sea_states": args.sea_states,
+                    "wave_model": args.wave_model, "seconds": args.seconds,
+                    "batch": evaluation.default_batch(n, args.batch)},
+         "episodes": n, "cold_s": round(calls[0], 2), "compiled_s": round(warm, 2),
+         "calls_s": [round(c, 2) for c in calls], "compile_s_estimate": round(calls[0] - warm, 2),
+         "episodes_per_s_compiled": round(n / warm, 1),
+         "control_steps_per_s_compiled": round(steps / warm, 1), "success": success}
+  print(f"{n} episodes ({args.episodes} x sea states {args.sea_states}, {args.seconds:g} s, "
+        f"{args.wave_model}): cold {calls[0]:.1f} s (trace + compile + run), compiled {warm:.1f} s "
+        f"({n / warm:,.0f} episodes/s, {steps / warm:,.0f} control steps/s); success {success}")
+  _common.finish(args.json, [row], dev)
+  return 0
+
+
+if __name__ == "__main__":
+  sys.exit(main(build_parser().parse_args()))
