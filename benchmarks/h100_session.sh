@@ -8,6 +8,7 @@
 #   bash benchmarks/h100_session.sh OUT shipped # the shipped policy, 1000 eps x 3 sea states, mbzirc + regular
 #   bash benchmarks/h100_session.sh OUT evals   # 1000 episodes x 3 sea states x 2 wave models, 3 seeds
 #   bash benchmarks/h100_session.sh OUT evalbench  # eval_throughput: 3000 episodes, cold and compiled
+#   bash benchmarks/h100_session.sh OUT breakdown  # step_breakdown: the env step's parts, 4 vs 8 iterations, TF32
 #   bash benchmarks/h100_session.sh OUT bench   # env and physics (MJX vs C MuJoCo on the host) throughput
 #   bash benchmarks/h100_session.sh OUT brax    # brax's SAC on our env, fast-preset size, 3M env steps
 #   bash benchmarks/h100_session.sh OUT trainbench  # train_throughput: env/gradient steps/s vs envs x updates
@@ -104,6 +105,14 @@ PY
     # issue #5 item 6: 1000 episodes x sea states 0-2 of 30 s, cold (fresh process) and compiled
     timeout ${EVAL_S:-200} python benchmarks/eval_throughput.py --episodes 1000 \
       --json "$out/results.jsonl" 2>&1 | quiet | tail -3
+    ;;
+  breakdown)
+    # issue #6 item 4: where the 16384-env step's time goes, and what session 3's float32
+    # products and session 6's 8 solver iterations each cost (the budget was missed by 32%)
+    p="python benchmarks/step_breakdown.py --envs ${BD_ENVS:-16384} --json $out/results.jsonl"
+    timeout 240 $p 2>&1 | quiet | tail -8
+    timeout 120 $p --parts env_step forward --iterations 4 2>&1 | quiet | tail -3
+    timeout 120 $p --parts env_step forward --precision default 2>&1 | quiet | tail -3
     ;;
   bench)
     python benchmarks/env_throughput.py --envs 1024 4096 8192 16384 --json "$out/results.jsonl" 2>&1 | quiet
