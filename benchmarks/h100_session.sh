@@ -105,6 +105,9 @@ PY
     # issue #5 item 6: 1000 episodes x sea states 0-2 of 30 s, cold (fresh process) and compiled
     timeout ${EVAL_S:-200} python benchmarks/eval_throughput.py --episodes 1000 \
       --json "$out/results.jsonl" 2>&1 | quiet | tail -3
+    # the same without XLA's GPU autotuning (shorter compile; the run may be slower)
+    XLA_FLAGS=--xla_gpu_autotune_level=0 timeout ${EVAL_S:-200} python benchmarks/eval_throughput.py \
+      --episodes 1000 --json "$out/results.jsonl" 2>&1 | quiet | tail -3
     ;;
   breakdown)
     # issue #6 item 4: where the 16384-env step's time goes, and what session 3's float32
