@@ -141,14 +141,18 @@ PY
   wavefit)
     # Issue #7's ablation, call 1 of 2: three static seeds (seedpair's run B, stopped at its
     # target or TRAIN_S), then each fine-tuned under mbzirc 0-2 waves and a 0-0.5 m/s drifting
-    # current for WAVE_S (`sweep --init-from`: member i from static member i). Returns
+    # current for the rest of DEADLINE_S (`sweep --init-from`: member i from static member i). Returns
     # static.tgz and waves.tgz (policies + SAC states); `waveeval` evaluates them.
+    # The wave sweep gets what is left of DEADLINE_S (its last epoch and export: ~40 s margin).
+    end=$(( SECONDS + ${DEADLINE_S:-560} ))
     sw="python train.py sweep --seeds ${SEEDS:-0-2} --num-envs 256 --updates-per-step 32 \
         --replay-size 1000000 --max-env-steps 40000000"
     timeout -k 30 $(( ${TRAIN_S:-170} + 120 )) $sw --preset cpu --max-wall-s ${TRAIN_S:-170} \
       --target-success 0.98 --out /tmp/static 2>&1 | quiet | tail -4
     tar -C /tmp/static -czf "$out/static.tgz" .
-    timeout -k 30 $(( ${WAVE_S:-300} + 200 )) $sw --preset cpu_waves_mbzirc --max-wall-s ${WAVE_S:-300} \
+    wave_s=$(( end - SECONDS - 40 )); [ $wave_s -gt ${WAVE_S:-400} ] && wave_s=${WAVE_S:-400}
+    echo "wave fine-tuning: --max-wall-s $wave_s"
+    timeout -s INT -k 20 $(( end - SECONDS )) $sw --preset cpu_waves_mbzirc --max-wall-s $wave_s \
       --target-success 2 --init-from /tmp/static --out /tmp/waves 2>&1 | quiet | tail -4
     tar -C /tmp/waves -czf "$out/waves.tgz" .
     ;;
