@@ -74,10 +74,11 @@ def main(args) -> int:
   n = args.episodes * len(args.sea_states)
   warm = min(calls[1:])
   steps = n * round(args.seconds / base.ctrl_dt)
+  ck = args.checkpoint.resolve()
   row = {"benchmark": "eval_throughput", "git_sha": _common.git_sha(), "time": _common.timestamp(),
          "device": dev, "versions": _common.versions(),
-         "config": {"checkpoint": str(args.checkpoint.resolve().relative_to(_common.REPO))
-                    if args.checkpoint.resolve().is_relative_to(_common.REPO) else str(args.checkpoint),
+         "config": {"checkpoint": str(ck.relative_to(_common.REPO))
+                    if ck.is_relative_to(_common.REPO) else str(args.checkpoint),
                     "episodes_per_sea_state": args.episodes, "sea_states": args.sea_states,
                     "wave_model": args.wave_model, "seconds": args.seconds,
                     "batch": evaluation.default_batch(n, args.batch)},

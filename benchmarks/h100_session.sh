@@ -24,11 +24,14 @@ mkdir -p "$out"
 export PYTHONUNBUFFERED=1
 nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee -a "$out/gpu.txt"
 quiet() { grep -v -e 'Failed to import' | tr '\r' '\n' | grep -v -E '^ *[0-9]+%\|' ; }
-# shipped_eval TIMEOUT WAVE_MODEL [FLAGS]: the shipped policy, 1000 episodes x sea states 0-2.
+# shipped_eval TIMEOUT NAME WAVE_MODEL [FLAGS]: the shipped policy, 1000 episodes x sea states
+# 0-2, table to stdout, JSON to $out/NAME_WAVE_MODEL.json.
 shipped_eval() {
-  timeout "$1" python eval.py policy --episodes 1000 --wave-model "$2" "${@:3}" \
-    --json "$out/shipped_$2.json" 2>&1 | quiet | tail -6
+  timeout "$1" python eval.py policy --episodes 1000 --wave-model "$3" "${@:4}" \
+    --json "$out/$2_$3.json" 2>&1 | quiet | tail -7
 }
+# left: seconds until $end (set by a stage), at least 1 (a timeout for the next step)
+left() { echo $(( end - SECONDS > 1 ? end - SECONDS : 1 )); }
 case "$stage" in
   train)
     # SIGINT: the run saves and exports its policy after the current epoch (train_loop.StopRequest)
@@ -77,11 +80,10 @@ print(max(m, key=m.get) if m else "none")
 PY
 )
     echo "best sweep: $best"
-    left() { echo $(( end - SECONDS > 1 ? end - SECONDS : 1 )); }
     # The shipped policy first (its 1000 x 3 mbzirc episodes alone: the timing of the results issue),
     # then regular waves with the baseline, then the sweep's members.
-    shipped_eval $(left) mbzirc --no-baseline
-    shipped_eval $(left) regular
+    shipped_eval $(left) shipped mbzirc --no-baseline
+    shipped_eval $(left) shipped regular
     [ "$best" = none ] && exit 0
     pol="/tmp/$best/member_00 /tmp/$best/member_01 /tmp/$best/member_02"
     timeout $(left) python eval.py policy --checkpoint $pol --episodes 1000 \
@@ -92,8 +94,8 @@ PY
   shipped)
     # The shipped policy alone, 1000 episodes x sea states 0-2: mbzirc (the eval timing of the
     # results issue), then regular waves with the scripted baseline.
-    shipped_eval ${EVAL_S:-170} mbzirc --no-baseline
-    shipped_eval ${EVAL2_S:-220} regular
+    shipped_eval ${EVAL_S:-170} shipped mbzirc --no-baseline
+    shipped_eval ${EVAL2_S:-220} shipped regular
     ;;
   evals)
     for wm in mbzirc regular; do
@@ -132,10 +134,8 @@ PY
   f32)
     timeout 150 python eval.py scripted --sea-states 0 1 2 --episodes 1000 --wave-model mbzirc --static \
       --json "$out/scripted_f32.json" 2>&1 | quiet | tail -9
-    timeout 170 python eval.py policy --episodes 1000 --wave-model mbzirc --no-baseline \
-      --json "$out/policy_f32_mbzirc.json" 2>&1 | quiet | tail -7
-    timeout 200 python eval.py policy --episodes 1000 --wave-model regular \
-      --json "$out/policy_f32_regular.json" 2>&1 | quiet | tail -7
+    shipped_eval 170 policy_f32 mbzirc --no-baseline
+    shipped_eval 200 policy_f32 regular
     timeout 170 python benchmarks/env_throughput.py --envs 4096 16384 --json "$out/results.jsonl" 2>&1 | quiet | tail -12
     ;;
   wavefit)
@@ -160,7 +160,7 @@ PY
     # Call 2 of 2: .whl/static.tgz and .whl/waves.tgz (wavefit's, carried back) -> 1000 episodes
     # per condition of the 3 static and 3 wave-trained seeds: mbzirc 0-2, spectral 3-4, and
     # mbzirc 0-2 with a 0.5 m/s drifting current; each eval cut at DEADLINE_S from the start.
-    end=$(( SECONDS + ${DEADLINE_S:-560} )); left() { echo $(( end - SECONDS > 1 ? end - SECONDS : 1 )); }
+    end=$(( SECONDS + ${DEADLINE_S:-560} ))
     for r in static waves; do mkdir -p /tmp/$r && tar -C /tmp/$r -xzf .whl/$r.tgz; done
     pol="$(ls -d /tmp/static/member_0? /tmp/waves/member_0? | tr '\n' ' ')"
     ev() { timeout $(left) python eval.py policy --checkpoint $pol --episodes 1000 --no-baseline \

@@ -55,6 +55,11 @@ def parse_floats(text: str | None) -> list[float] | None:
   return vals
 
 
+def member_state(ts, i: int):
+  """Member i of a stacked sweep state (every leaf's leading axis indexed)."""
+  return jax.tree.map(lambda a: a[i], ts)
+
+
 def member_sources(init_from: pathlib.Path, n: int) -> list[pathlib.Path]:
   """Where each of n members starts from: a sweep folder gives member i its member_NN (as many
   members as this sweep's), a run folder or checkpoints/epoch_* folder is shared by all."""
@@ -84,7 +89,7 @@ def start_members_from(init_from: pathlib.Path, ts, n: int):
 
   sacs = []
   for i, src in enumerate(srcs):
-    fresh = jax.tree.map(lambda a, i=i: a[i], ts)
+    fresh = member_state(ts, i)
     got, _ = checkpoint.restore_networks(src, fresh)
     f = fresh.sac
     sacs.append(got.sac.replace(hyper=f.hyper, actor_opt=keep_lr(got.sac.actor_opt, f.actor_opt),
@@ -166,7 +171,7 @@ def run_sweep(cfg: config.TrainConfig, seeds: list[int], lrs: list[float], gamma
   for i, (lr_i, g_i, tau_i, seed_i) in enumerate(members):  # each member's policy, as train.py's
     member_cfg = dataclasses.replace(cfg, seed=seed_i, sac=dataclasses.replace(
         cfg.sac, learning_rate=lr_i, gamma=g_i, tau=tau_i))
-    ts_i = jax.tree.map(lambda a, i=i: a[i], ts)
+    ts_i = member_state(ts, i)
     checkpoint.save(out / f"member_{i:02d}", ts_i, with_replay=False, keep=1)
     checkpoint.export_policy(out / f"member_{i:02d}", ts_i, member_cfg, extra={
         "command": command,
