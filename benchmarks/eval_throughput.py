@@ -7,6 +7,8 @@ Runs `evaluation.run_sea_states` (what `eval.py policy` runs per agent: every se
 compiled rollout) `--repeats` times on the same episodes: the first call is what a fresh
 `eval.py` pays (trace + compile + run), later ones the compiled rollout alone. Prints both and
 appends one JSON line (git sha, device, versions, config, seconds per call, episodes/s).
+Without --compile-cache the cold call compiles from scratch (a fresh machine); with an empty DIR
+twice, the second run's cold call is a later `eval.py` process on the same machine.
 """
 
 from __future__ import annotations
@@ -32,6 +34,10 @@ def build_parser() -> argparse.ArgumentParser:
   p.add_argument("--seconds", type=float, default=30.0)
   p.add_argument("--batch", type=int, default=None, help="default: eval.py's")
   p.add_argument("--repeats", type=int, default=2, help=">= 2: the first is cold")
+  p.add_argument("--compile-cache", default=None, metavar="DIR",
+                 help="XLA's persistent compilation cache (eval.py's default is on); run twice "
+                      "on an empty DIR: the second run's cold call is a fresh process's with a "
+                      "warm cache. Default: no cache")
   p.add_argument("--json", default="benchmarks/results.jsonl")
   return p
 
@@ -44,6 +50,12 @@ def main(args) -> int:
   from dockgrasp_mjx import xla_flags
 
   xla_flags.set_cpu_flags()
+  if args.compile_cache:
+    os.environ["JAX_COMPILATION_CACHE_DIR"] = args.compile_cache
+    cache_entries = len(list(pathlib.Path(args.compile_cache).glob("*")))
+  else:
+    os.environ["JAX_ENABLE_COMPILATION_CACHE"] = "false"
+    cache_entries = None
   import jax
 
   from dockgrasp_mjx import checkpoint, evaluation, trainer
@@ -81,13 +93,16 @@ def main(args) -> int:
                     if ck.is_relative_to(_common.REPO) else str(args.checkpoint),
                     "episodes_per_sea_state": args.episodes, "sea_states": args.sea_states,
                     "wave_model": args.wave_model, "seconds": args.seconds,
-                    "batch": evaluation.default_batch(n, args.batch)},
+                    "batch": evaluation.default_batch(n, args.batch),
+                    "compile_cache": bool(args.compile_cache),
+                    "compile_cache_entries_before": cache_entries},
          "episodes": n, "cold_s": round(calls[0], 2), "compiled_s": round(warm, 2),
          "calls_s": [round(c, 2) for c in calls], "compile_s_estimate": round(calls[0] - warm, 2),
          "episodes_per_s_compiled": round(n / warm, 1),
          "control_steps_per_s_compiled": round(steps / warm, 1), "success": success}
+  cached = f"; cache had {cache_entries} entries" if args.compile_cache else ""
   print(f"{n} episodes ({args.episodes} x sea states {args.sea_states}, {args.seconds:g} s, "
-        f"{args.wave_model}): cold {calls[0]:.1f} s (trace + compile + run), compiled {warm:.1f} s "
+        f"{args.wave_model}): cold {calls[0]:.1f} s (trace + compile + run{cached}), compiled {warm:.1f} s "
         f"({n / warm:,.0f} episodes/s, {steps / warm:,.0f} control steps/s); success {success}")
   _common.finish(args.json, [row], dev)
   return 0

@@ -9,6 +9,7 @@
 #   bash benchmarks/h100_session.sh OUT evals   # 1000 episodes x 3 sea states x 2 wave models, 3 seeds
 #   bash benchmarks/h100_session.sh OUT evalbench  # eval_throughput: 3000 episodes, cold and compiled
 #   bash benchmarks/h100_session.sh OUT breakdown  # step_breakdown: the env step's parts, 4 vs 8 iterations, TF32
+#   bash benchmarks/h100_session.sh OUT budgets # evalbench, then C MuJoCo vs MJX at 16384 envs, then the breakdown (one call)
 #   bash benchmarks/h100_session.sh OUT bench   # env and physics (MJX vs C MuJoCo on the host) throughput
 #   bash benchmarks/h100_session.sh OUT brax    # brax's SAC on our env, fast-preset size, 3M env steps
 #   bash benchmarks/h100_session.sh OUT trainbench  # train_throughput: env/gradient steps/s vs envs x updates
@@ -104,12 +105,17 @@ PY
     done
     ;;
   evalbench)
-    # issue #5 item 6: 1000 episodes x sea states 0-2 of 30 s, cold (fresh process) and compiled
-    timeout ${EVAL_S:-200} python benchmarks/eval_throughput.py --episodes 1000 \
-      --json "$out/results.jsonl" 2>&1 | quiet | tail -3
-    # the same without XLA's GPU autotuning (shorter compile; the run may be slower)
+    # issue #5 item 6: 1000 episodes x sea states 0-2 of 30 s, cold (fresh process, empty
+    # compilation cache) and compiled; then a fresh process with the cache that run left
+    # (eval.py's default: a later evaluation on the same machine)
+    rm -rf /tmp/jcache
+    for i in 1 2; do
+      timeout ${EVAL_S:-200} python benchmarks/eval_throughput.py --episodes 1000 \
+        --compile-cache /tmp/jcache --json "$out/results.jsonl" 2>&1 | quiet | tail -2
+    done
+    # the same without XLA's GPU autotuning (shorter compile; the run may be slower), no cache
     XLA_FLAGS=--xla_gpu_autotune_level=0 timeout ${EVAL_S:-200} python benchmarks/eval_throughput.py \
-      --episodes 1000 --json "$out/results.jsonl" 2>&1 | quiet | tail -3
+      --episodes 1000 --json "$out/results.jsonl" 2>&1 | quiet | tail -2
     ;;
   breakdown)
     # issue #6 item 4: where the 16384-env step's time goes, and what session 3's float32
@@ -118,6 +124,16 @@ PY
     timeout 240 $p 2>&1 | quiet | tail -8
     timeout 120 $p --parts env_step forward --iterations 4 2>&1 | quiet | tail -3
     timeout 120 $p --parts env_step forward --precision default 2>&1 | quiet | tail -3
+    ;;
+  budgets)
+    # One short call for issues #5 item 6 and #6 items 1 and 4: evalbench, then C MuJoCo on all
+    # the host's cores beside MJX at 16384 envs, then the breakdown; each cut at DEADLINE_S.
+    end=$(( SECONDS + ${DEADLINE_S:-560} ))
+    EVAL_S=130 bash "$0" "$out" evalbench
+    timeout $(left) python benchmarks/physics_throughput.py --envs 16384 \
+      --json "$out/results.jsonl" 2>&1 | quiet | tail -8
+    timeout $(left) python benchmarks/step_breakdown.py --envs 16384 --json "$out/results.jsonl" \
+      2>&1 | quiet | tail -8
     ;;
   bench)
     python benchmarks/env_throughput.py --envs 1024 4096 8192 16384 --json "$out/results.jsonl" 2>&1 | quiet

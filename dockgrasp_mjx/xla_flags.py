@@ -3,6 +3,11 @@
 jaxlib 0.10's XLA:CPU fusion emitters make MJX ~100x slower (DESIGN §7; measured 12 vs 8,734
 physics steps/s at 64 envs); `--xla_cpu_use_fusion_emitters=false` turns them off. jaxlib 0.11
 no longer knows the flag and aborts on it, so it is only set for jaxlib 0.10.
+
+The CLIs also keep XLA's compiled programs on disk (`set_compile_cache`): a later process that
+builds the same program (same env config, batch and horizon) skips XLA's compile, e.g. a second
+`eval.py policy` (jax still traces). Off with JAX_ENABLE_COMPILATION_CACHE=false, elsewhere with
+JAX_COMPILATION_CACHE_DIR=PATH.
 """
 
 from __future__ import annotations
@@ -28,6 +33,17 @@ def set_cpu_flags() -> None:
   flags = os.environ.get("XLA_FLAGS", "")
   if "xla_cpu_use_fusion_emitters" not in flags:
     os.environ["XLA_FLAGS"] = (flags + " " + CPU_FLAG).strip()
+
+
+def default_compile_cache_dir() -> str:
+  base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+  return os.path.join(base, "dockgrasp_mjx", "jax_compile")
+
+
+def set_compile_cache(path: str | None = None) -> None:
+  """JAX_COMPILATION_CACHE_DIR = `path` (default: default_compile_cache_dir()) unless set
+  (call before importing jax)."""
+  os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", path or default_compile_cache_dir())
 
 
 def set_headless_gl() -> None:

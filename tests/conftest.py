@@ -7,3 +7,6 @@ from dockgrasp_mjx import xla_flags
 xla_flags.set_cpu_flags()
 os.environ.setdefault("JAX_PLATFORMS", "cpu")
 os.environ.setdefault("MUJOCO_GL", "egl")
+# No persistent compilation cache in tests (the CLIs' default, xla_flags.set_compile_cache): it
+# gained nothing over the suite (588 vs 597 s) and would write under ~/.cache.
+os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", "")
