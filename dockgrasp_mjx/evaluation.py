@@ -83,21 +83,24 @@ def make_rollout(env: DockGraspEnv, policy: Policy, n_steps: int):
     raise ValueError(f"the episode needs >= 1 control step, got {n_steps}")
   lift_min = env.cfg.reward.lift_min_m
 
-  def one(params, k, wave):
-    state = env.reset(k)
-    if wave is not None:
-      state = state.replace(pipeline_state=state.pipeline_state.replace(wave=wave))
+  def one_step(params, state):
+    state = env.step(state, policy(params, env, state))
+    m = state.metrics
+    return state, (m["success"], m["grasped"] * (m["lift_m"] >= lift_min), m["lift_m"],
+                   m["distance"])
 
-    def body(state, _):
-      state = env.step(state, policy(params, env, state))
-      m = state.metrics
-      return state, (m["success"], m["grasped"] * (m["lift_m"] >= lift_min), m["lift_m"],
-                     m["distance"])
+  # A scan over a vmapped step, not a vmap over a scan: the same numbers (bitwise on the CPU at
+  # equal batch; tests/test_evaluation.py compares the two forms), and jax traces the step once
+  # instead of tracing it and then batching its jaxpr (CPU trace 7.2 vs 12.0 s).
+  def rollout(params, keys, waves):
+    state = jax.vmap(env.reset)(keys)
+    if waves is not None:
+      state = state.replace(pipeline_state=state.pipeline_state.replace(wave=waves))
+    step = jax.vmap(one_step, in_axes=(None, 0))
+    _, out = jax.lax.scan(lambda s, _: step(params, s), state, None, length=n_steps)
+    return tuple(jnp.swapaxes(a, 0, 1) for a in out)
 
-    _, out = jax.lax.scan(body, state, None, length=n_steps)
-    return out
-
-  return jax.jit(jax.vmap(one, in_axes=(None, 0, 0)))
+  return jax.jit(rollout)
 
 
 def default_batch(episodes: int, batch: int | None = None) -> int:

@@ -90,13 +90,11 @@ def rollout(env: DockGraspEnv, keys: jax.Array, n_steps: int,
   if record is None:
     record = lambda e, s: s.metrics
 
-  def one(key):
-    state = env.reset(key)
+  def one_step(state):
+    state = env.step(state, action(env, state, cfg))
+    return state, record(env, state)
 
-    def body(state, _):
-      state = env.step(state, action(env, state, cfg))
-      return state, record(env, state)
-
-    return jax.lax.scan(body, state, None, length=n_steps)
-
-  return jax.vmap(one)(keys)
+  # scan over the vmapped step (traced once; see evaluation.make_rollout); records (B, T, ...)
+  step = jax.vmap(one_step)
+  final, rec = jax.lax.scan(lambda s, _: step(s), jax.vmap(env.reset)(keys), None, length=n_steps)
+  return final, jax.tree.map(lambda a: jnp.swapaxes(a, 0, 1), rec)

@@ -158,16 +158,29 @@ def test_cli_bad_input(args, match):
 
 
 def test_sea_states_in_one_rollout_match_separate_rollouts():
-  """run_sea_states (waves passed in, one compiled rollout) = run_episodes per sea state."""
+  """run_sea_states (waves drawn per sea state and passed in, one compiled rollout that scans a
+  vmapped step) = each episode reset and scanned alone (vmap over a per-episode scan of env.step,
+  the waves drawn by reset: the form make_rollout replaced)."""
   base = config.EnvConfig()
   keys = {1: jax.random.PRNGKey(11), 2: jax.random.PRNGKey(12)}
-  eps = evaluation.run_sea_states(base, scripted.policy(), (1, 2), "mbzirc", 3, 1.0, keys, batch=4)
+  policy = scripted.policy()
+  eps = evaluation.run_sea_states(base, policy, (1, 2), "mbzirc", 3, 1.0, keys, batch=4)
   # Sea state 2 (the second block of the batch; one separate compile keeps the test short).
   cfg = evaluation.sea_state_env(base, 2, "mbzirc", 1.0)
-  ref = evaluation.run_episodes(DockGraspEnv(cfg), scripted.policy(), 3, cfg.horizon, keys[2])
-  np.testing.assert_allclose(eps[2].distance, ref.distance, rtol=0, atol=1e-6)
-  np.testing.assert_array_equal(eps[2].success, ref.success)
+  env = DockGraspEnv(cfg)
+
+  def one(k):
+    def body(state, _):
+      state = env.step(state, policy(None, env, state))
+      return state, (state.metrics["success"], state.metrics["distance"])
+
+    return jax.lax.scan(body, env.reset(k), None, length=cfg.horizon)[1]
+
+  succ, dist = jax.device_get(jax.jit(jax.vmap(one))(jax.random.split(keys[2], 3)))
+  np.testing.assert_allclose(eps[2].distance, dist, rtol=0, atol=1e-6)
+  np.testing.assert_array_equal(eps[2].success, succ[:, -1] > 0.5)
   assert eps[1].distance.shape == (3, cfg.horizon)
+  assert not np.allclose(eps[1].distance, eps[2].distance, atol=1e-3)
 
 
 def test_grasps_do_not_launch_the_cube():
