@@ -174,16 +174,15 @@ PY
     tar -C /tmp/waves -czf "$out/waves.tgz" .
     ;;
   waveshort)
-    # Issue #7 in one call: the shipped policy's run (.whl/cpu_ship.tgz: its config and SAC state
-    # at epoch 58) fine-tuned under mbzirc 0-2 waves and a 0-0.5 m/s drifting current, three seeds
+    # Issue #7 in one call: the shipped policy's own SAC state (policies/static_sac_cpu/
+    # checkpoints) fine-tuned under mbzirc 0-2 waves and a 0-0.5 m/s drifting current, three seeds
     # (`sweep --init-from RUN`), then 1000 episodes x mbzirc 0-2 of the three (the shipped policy's
     # own: docs/h100_session7). The sweep stops by SIGINT at WAVE_S; the eval gets the rest.
     end=$(( SECONDS + ${DEADLINE_S:-560} ))
-    mkdir -p /tmp/cpu_ship && tar -C /tmp/cpu_ship -xzf .whl/cpu_ship.tgz
     timeout -s INT -k 20 $(( ${WAVE_S:-330} + 60 )) python train.py sweep --seeds ${SEEDS:-0-2} \
       --num-envs 256 --updates-per-step 32 --replay-size 1000000 --max-env-steps 40000000 \
       --preset cpu_waves_mbzirc --max-wall-s ${WAVE_S:-330} --target-success 2 \
-      --init-from /tmp/cpu_ship --out /tmp/waves 2>&1 | quiet | tail -4
+      --init-from policies/static_sac_cpu --out /tmp/waves 2>&1 | quiet | tail -4
     tar -C /tmp/waves -czf "$out/waves.tgz" --exclude checkpoints .
     pol="$(ls -d /tmp/waves/member_0? | tr '\n' ' ')"
     timeout $(left) python eval.py policy --checkpoint $pol --episodes 1000 --no-baseline \

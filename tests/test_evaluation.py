@@ -92,6 +92,25 @@ def test_shipped_policies_load_with_their_task():
   assert old.workspace_x == checkpoint.LEGACY_WORKSPACE["workspace_x"]
 
 
+def test_shipped_cpu_policy_keeps_its_sac_state_for_init_from():
+  """policies/static_sac_cpu/checkpoints/epoch_000058 (networks, alpha, optimisers, normaliser; no
+  replay) is the state whose actor was exported: `train.py --init-from policies/static_sac_cpu`
+  fine-tunes the shipped policy itself."""
+  import dataclasses
+
+  from dockgrasp_mjx import checkpoint, train_loop, trainer
+
+  path = ROOT / "policies" / "static_sac_cpu"
+  cfg = dataclasses.replace(train_loop.load_run_config(path), replay_size=1024)
+  template = trainer.Trainer(cfg).init(jax.random.PRNGKey(0))
+  got, steps = checkpoint.restore_networks(path, template)
+  assert steps == 371_200
+  _, (actor, normalizer), _ = checkpoint.load_policy(path)
+  for a, b in zip(jax.tree.leaves((got.sac.actor, got.sac.normalizer)),
+                  jax.tree.leaves((actor, normalizer)), strict=True):
+    np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+
+
 def test_three_gpu_seeds_load_and_same_named_folders_get_distinct_columns():
   """policies/static_sac_gpu_3seeds holds three seeds of the paper's experiment (docs/results.md);
   folders named alike (two sweeps' member_00) become distinct table columns."""
