@@ -131,6 +131,12 @@ def format_table(rows: list[dict], columns: list[tuple[str, str, str]]) -> str:
   return "\n".join(out)
 
 
+def row_head(benchmark: str, dev: dict) -> dict:
+  """The first fields of every JSON line: benchmark, git sha, UTC time, device, versions."""
+  return {"benchmark": benchmark, "git_sha": git_sha(), "time": timestamp(), "device": dev,
+          "versions": versions()}
+
+
 def finish(path, rows: list[dict], dev: dict) -> None:
   """Appends the rows to the JSON-lines file and prints the device line every script ends with."""
   append_jsonl(path, rows)

@@ -67,8 +67,7 @@ def main(args) -> int:
     jax.block_until_ready(state)
     run_s = time.time() - t0
     ctrl = n * steps / run_s
-    row = {"benchmark": "env_throughput", "git_sha": _common.git_sha(), "time": _common.timestamp(),
-           "device": dev, "versions": _common.versions(),
+    row = {**_common.row_head("env_throughput", dev),
            "config": {"scene": args.scene, "wave_model": args.wave_model, "sea_state": args.sea_state,
                       "envs": n, "ctrl_dt": cfg.ctrl_dt, "sim_dt": cfg.sim.sim_dt,
                       "substeps": cfg.n_substeps, "xla_flags": os.environ.get("XLA_FLAGS", "")},

@@ -87,8 +87,7 @@ def main(args) -> int:
   warm = min(calls[1:])
   steps = n * round(args.seconds / base.ctrl_dt)
   ck = args.checkpoint.resolve()
-  row = {"benchmark": "eval_throughput", "git_sha": _common.git_sha(), "time": _common.timestamp(),
-         "device": dev, "versions": _common.versions(),
+  row = {**_common.row_head("eval_throughput", dev),
          "config": {"checkpoint": str(ck.relative_to(_common.REPO))
                     if ck.is_relative_to(_common.REPO) else str(args.checkpoint),
                     "episodes_per_sea_state": args.episodes, "sea_states": args.sea_states,

@@ -122,8 +122,7 @@ def main(args) -> int:
         out = compiled(state, act)
       jax.block_until_ready(out)
       per_call = (time.time() - t0) / calls
-      row = {"benchmark": "step_breakdown", "git_sha": _common.git_sha(),
-             "time": _common.timestamp(), "device": dev, "versions": _common.versions(),
+      row = {**_common.row_head("step_breakdown", dev),
              "config": {"scene": "dock", "wave_model": args.wave_model, "sea_state": args.sea_state,
                         "envs": n, "substeps": n_sub, "iterations": int(sim.m.opt.iterations),
                         "ls_iterations": int(sim.m.opt.ls_iterations),

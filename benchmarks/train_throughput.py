@@ -65,8 +65,7 @@ def main(args) -> int:
       run_s = time.time() - t0
       env_steps = args.epochs * cfg.epoch_env_steps
       grads = int(ts.sac.grad_steps) - g0
-      row = {"benchmark": "train_throughput", "git_sha": _common.git_sha(),
-             "time": _common.timestamp(), "device": dev, "versions": _common.versions(),
+      row = {**_common.row_head("train_throughput", dev),
              "config": {"preset": args.preset, "num_envs": n, "updates_per_step": k,
                         "batch_size": cfg.sac.batch_size, "horizon": cfg.env.horizon,
                         "substeps": cfg.env.n_substeps, "scene": cfg.env.sim.scene},
