@@ -40,10 +40,10 @@ def default_compile_cache_dir() -> str:
   return os.path.join(base, "dockgrasp_mjx", "jax_compile")
 
 
-def set_compile_cache(path: str | None = None) -> None:
-  """JAX_COMPILATION_CACHE_DIR = `path` (default: default_compile_cache_dir()) unless set
-  (call before importing jax)."""
-  os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", path or default_compile_cache_dir())
+def set_compile_cache() -> None:
+  """JAX_COMPILATION_CACHE_DIR = default_compile_cache_dir() unless set (call before importing
+  jax)."""
+  os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", default_compile_cache_dir())
 
 
 def set_headless_gl() -> None:

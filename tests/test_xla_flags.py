@@ -13,7 +13,7 @@ def test_compile_cache_defaults_under_the_user_cache_and_keeps_a_set_path(monkey
   xla_flags.set_compile_cache()
   assert os.environ["JAX_COMPILATION_CACHE_DIR"] == "/elsewhere"
   monkeypatch.setenv("JAX_COMPILATION_CACHE_DIR", "")  # conftest's: off
-  xla_flags.set_compile_cache(str(tmp_path / "x"))
+  xla_flags.set_compile_cache()
   assert os.environ["JAX_COMPILATION_CACHE_DIR"] == ""
 
 
