@@ -16,6 +16,9 @@
 #   bash benchmarks/h100_session.sh OUT waves   # wave-aware training (fast_waves_mbzirc), seed 0
 #   bash benchmarks/h100_session.sh OUT wavefit   # 3 static seeds, then each fine-tuned under waves
 #   bash benchmarks/h100_session.sh OUT waveshort # the shipped run fine-tuned under waves (3 seeds) + 1000-ep eval, one call
+#   bash benchmarks/h100_session.sh OUT evalwave  # eval_throughput cold, then waveshort (one call)
+#   bash benchmarks/h100_session.sh OUT waveablate # waveshorteval, then C MuJoCo vs MJX and the breakdown
+#   bash benchmarks/h100_session.sh OUT waveshorteval # waveshort's members beside the static ones: spectral 3-4, current
 #   bash benchmarks/h100_session.sh OUT waveeval  # their 1000-episode ablation (tgz from wavefit)
 #   bash benchmarks/h100_session.sh OUT f32     # float32 physics: scripted 1000 eps (vs the CPU's),
 #                                               # shipped-policy eval timing (mbzirc, then regular
@@ -127,14 +130,22 @@ PY
     timeout 120 $p --parts env_step forward --precision default 2>&1 | quiet | tail -3
     ;;
   budgets)
-    # One short call for issues #5 item 6 and #6 items 1 and 4: evalbench, then C MuJoCo on all
-    # the host's cores beside MJX at 16384 envs, then the breakdown; each cut at DEADLINE_S.
+    # One short call for issues #5 item 6 and #6 items 1 and 4: eval_throughput cold (empty
+    # compilation cache) and from the cache it left, then C MuJoCo on all the host's cores beside
+    # MJX at 16384 envs, then the breakdown, then eval_throughput without GPU autotuning (no
+    # cache); each cut at DEADLINE_S.
     end=$(( SECONDS + ${DEADLINE_S:-560} ))
-    EVAL_S=130 bash "$0" "$out" evalbench
+    rm -rf /tmp/jcache
+    for i in 1 2; do
+      timeout $(left) python benchmarks/eval_throughput.py --episodes 1000 \
+        --compile-cache /tmp/jcache --json "$out/results.jsonl" 2>&1 | quiet | tail -2
+    done
     timeout $(left) python benchmarks/physics_throughput.py --envs 16384 \
       --json "$out/results.jsonl" 2>&1 | quiet | tail -8
     timeout $(left) python benchmarks/step_breakdown.py --envs 16384 --json "$out/results.jsonl" \
       2>&1 | quiet | tail -8
+    XLA_FLAGS=--xla_gpu_autotune_level=0 timeout $(left) python benchmarks/eval_throughput.py \
+      --episodes 1000 --json "$out/results.jsonl" 2>&1 | quiet | tail -2
     ;;
   bench)
     python benchmarks/env_throughput.py --envs 1024 4096 8192 16384 --json "$out/results.jsonl" 2>&1 | quiet
@@ -187,6 +198,38 @@ PY
     pol="$(ls -d /tmp/waves/member_0? | tr '\n' ' ')"
     timeout $(left) python eval.py policy --checkpoint $pol --episodes 1000 --no-baseline \
       --wave-model mbzirc --json "$out/ablation_mbzirc.json" 2>&1 | quiet | tail -8
+    ;;
+  evalwave)
+    # Two issues in one call when device time is short: #5 item 6 (eval_throughput, cold, empty
+    # compilation cache), then `waveshort` in what is left of DEADLINE_S (WAVE_S of fine-tuning).
+    end=$(( SECONDS + ${DEADLINE_S:-565} ))
+    rm -rf /tmp/jcache
+    timeout 130 python benchmarks/eval_throughput.py --episodes 1000 --compile-cache /tmp/jcache \
+      --json "$out/results.jsonl" 2>&1 | quiet | tail -2
+    DEADLINE_S=$(left) WAVE_S=${WAVE_S:-280} bash "$0" "$out" waveshort
+    ;;
+  waveablate)
+    # The call after `evalwave`: `waveshorteval`, then C MuJoCo beside MJX at 16384 envs and the
+    # step breakdown (#6 items 1 and 4) in what is left of DEADLINE_S.
+    end=$(( SECONDS + ${DEADLINE_S:-565} ))
+    DEADLINE_S=$(( ${DEADLINE_S:-565} - ${BENCH_S:-150} )) bash "$0" "$out" waveshorteval
+    timeout $(left) python benchmarks/physics_throughput.py --envs 16384 \
+      --json "$out/results.jsonl" 2>&1 | quiet | tail -8
+    timeout $(left) python benchmarks/step_breakdown.py --envs 16384 --json "$out/results.jsonl" \
+      2>&1 | quiet | tail -8
+    ;;
+  waveshorteval)
+    # waveshort's call 2: .whl/waves.tgz (carried back) -> 1000 episodes per condition of the
+    # three wave-trained members, the three static GPU seeds and the shipped static policy:
+    # spectral 3-4, then mbzirc 0-2 with a 0.5 m/s drifting current; each cut at DEADLINE_S.
+    end=$(( SECONDS + ${DEADLINE_S:-560} ))
+    mkdir -p /tmp/waves && tar -C /tmp/waves -xzf .whl/waves.tgz
+    pol="$(ls -d /tmp/waves/member_0? policies/static_sac_gpu_3seeds/seed_0? | tr '\n' ' ') policies/static_sac_cpu"
+    ev() { timeout $(left) python eval.py policy --checkpoint $pol --episodes 1000 --no-baseline \
+             "$@" 2>&1 | quiet | tail -12; }
+    ev --wave-model spectral --sea-states 3 4 --json "$out/ablation_spectral34.json"
+    ev --wave-model mbzirc --current 0.5 --current-drift-rad 0.5 --current-random-direction \
+      --json "$out/ablation_current05.json"
     ;;
   waveeval)
     # Call 2 of 2: .whl/static.tgz and .whl/waves.tgz (wavefit's, carried back) -> 1000 episodes
