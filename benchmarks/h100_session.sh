@@ -187,36 +187,25 @@ PY
   waveshort)
     # Issue #7 in one call: the shipped policy's own SAC state (policies/static_sac_cpu/
     # checkpoints) fine-tuned under mbzirc 0-2 waves and a 0-0.5 m/s drifting current, three seeds
-    # (`sweep --init-from RUN`), then 1000 episodes x mbzirc 0-2 of the three (the shipped policy's
-    # own: docs/h100_session7). The sweep stops by SIGINT at WAVE_S; the eval gets the rest.
+    # (`sweep --init-from RUN`) per preset in WAVE_PRESETS, the sweeps side by side (at 256 envs
+    # the GPU is latency-bound), then 1000 episodes x mbzirc 0-2 of every member (the shipped
+    # policy's own: docs/h100_session7). The sweeps stop at WAVE_S; the eval gets the rest.
     end=$(( SECONDS + ${DEADLINE_S:-560} ))
-    timeout -s INT -k 20 $(( ${WAVE_S:-330} + 60 )) python train.py sweep --seeds ${SEEDS:-0-2} \
-      --num-envs 256 --updates-per-step 32 --replay-size 1000000 --max-env-steps 40000000 \
-      --preset cpu_waves_mbzirc --max-wall-s ${WAVE_S:-330} --target-success 2 \
-      --init-from policies/static_sac_cpu --out /tmp/waves 2>&1 | quiet | tail -4
+    presets=(${WAVE_PRESETS:-cpu_waves_mbzirc cpu_waves_mbzirc_30s})
+    export XLA_PYTHON_CLIENT_MEM_FRACTION=$(python3 -c "print(round(0.9/${#presets[@]}, 2))")
+    for p in "${presets[@]}"; do
+      timeout -s INT -k 20 $(( ${WAVE_S:-330} + 60 )) python train.py sweep --seeds ${SEEDS:-0-2} \
+        --num-envs 256 --updates-per-step 32 --replay-size 1000000 --max-env-steps 40000000 \
+        --preset $p --max-wall-s ${WAVE_S:-330} --target-success 2 \
+        --init-from policies/static_sac_cpu --out /tmp/waves/$p > /tmp/waves_$p.log 2>&1 &
+    done
+    wait
+    for p in "${presets[@]}"; do echo "== $p"; quiet < /tmp/waves_$p.log | tail -4; done
+    unset XLA_PYTHON_CLIENT_MEM_FRACTION
     tar -C /tmp/waves -czf "$out/waves.tgz" --exclude checkpoints .
-    pol="$(ls -d /tmp/waves/member_0? | tr '\n' ' ')"
+    pol="$(ls -d /tmp/waves/*/member_0? | tr '\n' ' ')"
     timeout $(left) python eval.py policy --checkpoint $pol --episodes 1000 --no-baseline \
-      --wave-model mbzirc --json "$out/ablation_mbzirc.json" 2>&1 | quiet | tail -8
-    ;;
-  evalwave)
-    # Two issues in one call when device time is short: #5 item 6 (eval_throughput, cold, empty
-    # compilation cache), then `waveshort` in what is left of DEADLINE_S (WAVE_S of fine-tuning).
-    end=$(( SECONDS + ${DEADLINE_S:-565} ))
-    rm -rf /tmp/jcache
-    timeout 130 python benchmarks/eval_throughput.py --episodes 1000 --compile-cache /tmp/jcache \
-      --json "$out/results.jsonl" 2>&1 | quiet | tail -2
-    DEADLINE_S=$(left) WAVE_S=${WAVE_S:-280} bash "$0" "$out" waveshort
-    ;;
-  waveablate)
-    # The call after `evalwave`: `waveshorteval`, then C MuJoCo beside MJX at 16384 envs and the
-    # step breakdown (#6 items 1 and 4) in what is left of DEADLINE_S.
-    end=$(( SECONDS + ${DEADLINE_S:-565} ))
-    DEADLINE_S=$(( ${DEADLINE_S:-565} - ${BENCH_S:-150} )) bash "$0" "$out" waveshorteval
-    timeout $(left) python benchmarks/physics_throughput.py --envs 16384 \
-      --json "$out/results.jsonl" 2>&1 | quiet | tail -8
-    timeout $(left) python benchmarks/step_breakdown.py --envs 16384 --json "$out/results.jsonl" \
-      2>&1 | quiet | tail -8
+      --wave-model mbzirc --json "$out/ablation_mbzirc.json" 2>&1 | quiet | tail -10
     ;;
   waveshorteval)
     # waveshort's call 2: .whl/waves.tgz (carried back) -> 1000 episodes per condition of the
@@ -224,7 +213,7 @@ PY
     # spectral 3-4, then mbzirc 0-2 with a 0.5 m/s drifting current; each cut at DEADLINE_S.
     end=$(( SECONDS + ${DEADLINE_S:-560} ))
     mkdir -p /tmp/waves && tar -C /tmp/waves -xzf .whl/waves.tgz
-    pol="$(ls -d /tmp/waves/member_0? policies/static_sac_gpu_3seeds/seed_0? | tr '\n' ' ') policies/static_sac_cpu"
+    pol="$(ls -d /tmp/waves/${WAVE_PICK:-*}/member_0? policies/static_sac_gpu_3seeds/seed_0? | tr '\n' ' ') policies/static_sac_cpu"
     ev() { timeout $(left) python eval.py policy --checkpoint $pol --episodes 1000 --no-baseline \
              "$@" 2>&1 | quiet | tail -12; }
     ev --wave-model spectral --sea-states 3 4 --json "$out/ablation_spectral34.json"

@@ -401,7 +401,7 @@ def wave_training_env(model: str = "spectral", sea_states: tuple[int, ...] = (0,
 
 def train_preset(name: str) -> TrainConfig:
   """paper (the paper's SAC), fast (wall clock on one GPU), cpu (2-core CPU, minutes), smoke
-  (seconds); fast_waves / fast_waves_mbzirc / cpu_waves_mbzirc / smoke_waves: the same with
+  (seconds); fast_waves / fast_waves_mbzirc / cpu_waves_mbzirc(_30s) / smoke_waves: the same with
   wave-aware training."""
   def fast():
     # 16 updates per batched step of 2048 envs: 93% training success at 5.7M env steps on the
@@ -444,6 +444,11 @@ def train_preset(name: str) -> TrainConfig:
       # from a static `cpu` run (`--init-from RUN`).
       "cpu_waves_mbzirc": lambda: dataclasses.replace(
           cpu(), env=wave_training_env("mbzirc", (0, 1, 2))),
+      # The same with 30 s episodes (the evaluation's length): the 10 s ones never show the
+      # policy the late part of a 30 s hold, where the wave-fine-tuned CPU run lost cubes
+      # (docs/results.md, session 7).
+      "cpu_waves_mbzirc_30s": lambda: dataclasses.replace(
+          cpu(), env=wave_training_env("mbzirc", (0, 1, 2), horizon=300)),
       # smoke sizes with fast_waves' randomisation; the curriculum spans the first two epochs.
       "smoke_waves": lambda: dataclasses.replace(smoke(), env=wave_training_env(horizon=10),
                                                  curriculum_env_steps=160),

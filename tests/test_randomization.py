@@ -177,6 +177,9 @@ def test_curriculum_config_errors_and_presets():
   cw.validate()
   assert dataclasses.replace(cw, env=cpu.env) == cpu  # cpu + the paper's seas and a current
   assert cw.env.sim.waves.model == "mbzirc" and cw.env.sim.randomize.sea_states == (0, 1, 2)
+  cw30 = config.train_preset("cpu_waves_mbzirc_30s")
+  cw30.validate()
+  assert cw30.env.horizon == 300 and dataclasses.replace(cw30.env, horizon=100) == cw.env
   assert not config.TrainConfig().env.sim.randomize.active  # off by default
 
 
