@@ -202,7 +202,8 @@ class Policy:
   static: bool = False
   """also evaluate the static training scene (100-step episodes)"""
   batch: Optional[int] = None
-  """environments stepped in parallel (default: 1000 on an accelerator, 64 on CPU)"""
+  """environments stepped in parallel (default: 16384 on an accelerator, 64 on CPU); policies of
+  one network shape run the same episodes side by side in these"""
   seed: int = 0
   json: Optional[pathlib.Path] = None
   csv: Optional[pathlib.Path] = None
@@ -260,17 +261,29 @@ def run_policy(args: Policy) -> int:
   bar = tqdm(total=args.episodes * n_cond * len(agents), desc="episodes", unit="ep")
   t0 = time.time()
   seed_key = jax.random.PRNGKey(args.seed)  # the same for each agent: same cubes and waves
+  extra = {"current_m_s": hull.current_speed, "current_drift_rad": hull.current_direction_drift_rad,
+           "current_random_direction": hull.current_random_direction,
+           "buoyancy_samples": hull.buoyancy_samples}
+  cond = dict(sea_states=args.sea_states, wave_model=args.wave_model, episodes=args.episodes,
+              seconds=args.seconds, key=seed_key, static=args.static, batch=args.batch,
+              progress=bar.update)
+  results = {}  # agent name -> (rows, Episodes per sea state)
+  groups: dict = {}  # trained agents of one network shape run side by side in one batch
   for name, pol, prm in agents:
-    agent_rows, eps = evaluation.condition_rows(
-        base, pol, args.sea_states, args.wave_model, args.episodes, args.seconds, seed_key,
-        static=args.static, batch=args.batch, progress=bar.update, params=prm,
-        extra={"agent": name, "current_m_s": hull.current_speed,
-               "current_drift_rad": hull.current_direction_drift_rad,
-               "current_random_direction": hull.current_random_direction,
-               "buoyancy_samples": hull.buoyancy_samples})
-    rows += agent_rows
-    if name == agents[0][0]:
-      curves = {f"sea state {ss}": ep.distance[:8] for ss, ep in eps.items()}
+    groups.setdefault(id(pol) if prm is not None else name, []).append((name, pol, prm))
+  for group in groups.values():
+    if len(group) == 1:
+      name, pol, prm = group[0]
+      results[name] = evaluation.condition_rows(base, pol, params=prm,
+                                                extra={"agent": name, **extra}, **cond)
+    else:
+      many = evaluation.condition_rows_many(base, group[0][1], [g[2] for g in group],
+                                            extras=[{"agent": g[0], **extra} for g in group],
+                                            **cond)
+      results.update({g[0]: r for g, r in zip(group, many)})
+  for name, _, _ in agents:
+    rows += results[name][0]
+  curves = {f"sea state {ss}": ep.distance[:8] for ss, ep in results[agents[0][0]][1].items()}
   bar.close()
   wall = time.time() - t0
   table = evaluation.comparison_table(rows)

@@ -74,11 +74,14 @@ def _first_time(flags: np.ndarray, dt: float) -> np.ndarray:
   return np.where(hit, (idx + 1) * dt, np.nan)
 
 
-def make_rollout(env: DockGraspEnv, policy: Policy, n_steps: int):
+def make_rollout(env: DockGraspEnv, policy: Policy, n_steps: int, n_policies: int = 0):
   """jit(fn(params, keys (B, 2), waves)) -> per-step (success, held-and-lifted, lift_m, distance),
   each (B, T). `waves` (a batched WaveParams or None) replaces the waves drawn at reset, so one
   compiled rollout serves every sea state of a wave model (only the parameters differ); the
-  state's info["sea_state"] then still names the config's code, not that of `waves`."""
+  state's info["sea_state"] then still names the config's code, not that of `waves`.
+
+  With n_policies = P >= 1, `params` carry a leading axis of P policies (of one network shape)
+  that all run the same B episodes in one batch of P x B environments; outputs are (P, B, T)."""
   if n_steps <= 0:
     raise ValueError(f"the episode needs >= 1 control step, got {n_steps}")
   lift_min = env.cfg.reward.lift_min_m
@@ -97,68 +100,97 @@ def make_rollout(env: DockGraspEnv, policy: Policy, n_steps: int):
     if waves is not None:
       state = state.replace(pipeline_state=state.pipeline_state.replace(wave=waves))
     step = jax.vmap(one_step, in_axes=(None, 0))
+    if n_policies:  # the same episodes for every policy: states (P, B, ...)
+      state = jax.tree.map(lambda a: jnp.broadcast_to(a, (n_policies,) + a.shape), state)
+      step = jax.vmap(step)
     _, out = jax.lax.scan(lambda s, _: step(params, s), state, None, length=n_steps)
-    return tuple(jnp.swapaxes(a, 0, 1) for a in out)
+    return tuple(jnp.moveaxis(a, 0, -1) for a in out)  # time last
 
   return jax.jit(rollout)
 
 
-def default_batch(episodes: int, batch: int | None = None) -> int:
-  """Parallel environments: all episodes on an accelerator (capped at 4096); 64 on CPU, where
-  larger batches gain nothing and XLA:CPU (jaxlib 0.10.2) was seen to hang at >= 256 envs."""
-  if batch is not None:
-    if batch <= 0:
-      raise ValueError(f"batch must be >= 1, got {batch}")
-    return min(batch, episodes)
-  cap = 64 if jax.devices()[0].platform == "cpu" else 4096
-  return min(episodes, cap)
+def default_batch(episodes: int, batch: int | None = None, policies: int = 1) -> int:
+  """Episodes per batch, for `policies` policies that each run every episode of the batch, so
+  that batch x policies environments step in parallel: `batch` of them if given, else 16384 on
+  an accelerator (the env's throughput still grows up to there, docs/benchmarks.md) and 64 on
+  CPU, where larger batches gain nothing and XLA:CPU (jaxlib 0.10.2) was seen to hang at >= 256
+  envs. At least one episode per batch; the batches as even as that allows (the last one is
+  padded to the same shape)."""
+  if batch is not None and batch <= 0:
+    raise ValueError(f"batch must be >= 1, got {batch}")
+  envs = batch if batch is not None else (64 if jax.devices()[0].platform == "cpu" else 16384)
+  most = max(1, min(episodes, envs // max(1, policies)))
+  return -(-episodes // -(-episodes // most))  # ceil(episodes / number of batches)
 
 
 def run_episodes(env: DockGraspEnv, policy: Policy, episodes: int, n_steps: int, key: jax.Array,
-                 batch: int | None = None, progress=None, params=None) -> Episodes:
-  """Runs `episodes` episodes of `n_steps` control steps in batches of `batch` environments."""
+                 batch: int | None = None, progress=None, params=None,
+                 n_policies: int = 0) -> Episodes | list[Episodes]:
+  """Runs `episodes` episodes of `n_steps` control steps in batches of `batch` environments
+  (n_policies >= 1: params stacked along a first axis, one Episodes per policy)."""
   if episodes <= 0:
     raise ValueError(f"episodes must be >= 1, got {episodes}")
   return _run_keys(env, policy, jax.random.split(key, episodes), None, n_steps, batch, progress,
-                   params)
+                   params, n_policies)
 
 
-_ROLLOUTS: dict = {}  # (env config, policy, n_steps) -> compiled rollout, shared across calls
+_ROLLOUTS: dict = {}  # (env config, policy, n_steps, n_policies) -> compiled rollout
 
 
-def _rollout_for(env: DockGraspEnv, policy: Policy, n_steps: int):
-  key = (env.cfg, policy, n_steps)
+def _rollout_for(env: DockGraspEnv, policy: Policy, n_steps: int, n_policies: int = 0):
+  key = (env.cfg, policy, n_steps, n_policies)
   if key not in _ROLLOUTS:
-    _ROLLOUTS[key] = make_rollout(env, policy, n_steps)
+    _ROLLOUTS[key] = make_rollout(env, policy, n_steps, n_policies)
   return _ROLLOUTS[key]
 
 
-def _run_keys(env, policy, keys, wave, n_steps, batch, progress, params) -> Episodes:
+def _run_keys(env, policy, keys, wave, n_steps, batch, progress, params,
+              n_policies: int = 0) -> Episodes | list[Episodes]:
   n = keys.shape[0]
-  batch = default_batch(n, batch)
-  rollout = _rollout_for(env, policy, n_steps)
+  batch = default_batch(n, batch, max(1, n_policies))
+  rollout = _rollout_for(env, policy, n_steps, n_policies)
   outs = []
   for start in range(0, n, batch):
     idx = np.arange(start, start + batch) % n  # pad the last batch to keep one compiled shape
     w = None if wave is None else jax.tree.map(lambda a: a[idx], wave)
     o = jax.device_get(rollout(params, keys[idx], w))
-    outs.append([np.asarray(a)[:min(batch, n - start)] for a in o])
+    m = min(batch, n - start)
+    outs.append([np.asarray(a)[..., :m, :] for a in o])
     if progress is not None:
-      progress(min(batch, n - start))
-  succ, grasp, lift, dist = [np.concatenate([o[i] for o in outs]) for i in range(4)]
+      progress(m * max(1, n_policies))
+  arrays = [np.concatenate([o[i] for o in outs], axis=-2) for i in range(4)]
   dt = env.cfg.ctrl_dt
+  if n_policies:
+    return [_episodes(*(a[p] for a in arrays), dt) for p in range(n_policies)]
+  return _episodes(*arrays, dt)
+
+
+def _episodes(succ, grasp, lift, dist, dt) -> Episodes:
   return Episodes(success=succ[:, -1] > 0.5, time_to_grasp_s=_first_time(grasp > 0.5, dt),
                   time_to_success_s=_first_time(succ > 0.5, dt), final_lift_m=lift[:, -1],
                   distance=dist, dt=dt)
 
 
+def _split_sea_states(ep: Episodes, sea_states, episodes: int) -> dict[int, Episodes]:
+  out = {}
+  for i, ss in enumerate(sea_states):
+    sl = slice(i * episodes, (i + 1) * episodes)
+    out[ss] = Episodes(success=ep.success[sl], time_to_grasp_s=ep.time_to_grasp_s[sl],
+                       time_to_success_s=ep.time_to_success_s[sl],
+                       final_lift_m=ep.final_lift_m[sl], distance=ep.distance[sl], dt=ep.dt)
+  return out
+
+
 def run_sea_states(base: config.EnvConfig, policy: Policy, sea_states, wave_model: str,
                    episodes: int, seconds: float, keys: dict, batch: int | None = None,
-                   progress=None, params=None) -> dict[int, Episodes]:
+                   progress=None, params=None,
+                   n_policies: int = 0) -> dict[int, Episodes] | list[dict[int, Episodes]]:
   """Dock episodes at several sea states of one wave model in one compiled rollout.
 
   `keys[ss]` is the key of sea state ss; each episode's cube and waves are those that
   `run_episodes` with that key would draw (the waves are drawn per sea state and passed in).
+  n_policies >= 1: params stacked along a first axis, all run the same episodes; one dict per
+  policy.
   """
   if episodes <= 0:
     raise ValueError(f"episodes must be >= 1, got {episodes}")
@@ -173,14 +205,10 @@ def run_sea_states(base: config.EnvConfig, policy: Policy, sea_states, wave_mode
     ep_keys.append(k)
   wave = jax.tree.map(lambda *a: jnp.concatenate(a), *wave_list)
   ep = _run_keys(env, policy, jnp.concatenate(ep_keys), wave, cfgs[sea_states[0]].horizon, batch,
-                 progress, params)
-  out = {}
-  for i, ss in enumerate(sea_states):
-    sl = slice(i * episodes, (i + 1) * episodes)
-    out[ss] = Episodes(success=ep.success[sl], time_to_grasp_s=ep.time_to_grasp_s[sl],
-                       time_to_success_s=ep.time_to_success_s[sl],
-                       final_lift_m=ep.final_lift_m[sl], distance=ep.distance[sl], dt=ep.dt)
-  return out
+                 progress, params, n_policies)
+  if n_policies:
+    return [_split_sea_states(e, sea_states, episodes) for e in ep]
+  return _split_sea_states(ep, sea_states, episodes)
 
 
 def condition_rows(base: config.EnvConfig, policy: Policy, sea_states, wave_model: str,
@@ -190,28 +218,53 @@ def condition_rows(base: config.EnvConfig, policy: Policy, sea_states, wave_mode
   """Summary rows of one agent: the static scene (training horizon; key fold_in(key, 100)) if
   `static`, then the dock at each sea state (key fold_in(key, ss)) in one compiled rollout.
   Every row gets `extra`'s items. Also returns the dock Episodes per sea state."""
-  extra = extra or {}
-  rows = []
+  return _condition_rows(base, policy, sea_states, wave_model, episodes, seconds, key, static,
+                         batch, progress, params, 0, [extra or {}])[0]
+
+
+def condition_rows_many(base: config.EnvConfig, policy: Policy, params_list: list, sea_states,
+                        wave_model: str, episodes: int, seconds: float, key: jax.Array,
+                        static: bool = False, batch: int | None = None, progress=None,
+                        extras: list[dict] | None = None) -> list[tuple[list[dict], dict]]:
+  """condition_rows of several agents of one network shape (`policy`, one params each) on the
+  same episodes, all in one batch: P policies x the episodes step together (fewer, larger
+  batches than one agent at a time; the rows' wall_s is then the batch's, shared). One (rows,
+  Episodes per sea state) per agent, in the order of `params_list`."""
+  extras = extras or [{} for _ in params_list]
+  if len(extras) != len(params_list):
+    raise ValueError(f"{len(params_list)} policies but {len(extras)} extras")
+  stacked = jax.tree.map(lambda *a: jnp.stack(a), *params_list)
+  return _condition_rows(base, policy, sea_states, wave_model, episodes, seconds, key, static,
+                         batch, progress, stacked, len(params_list), extras)
+
+
+def _condition_rows(base, policy, sea_states, wave_model, episodes, seconds, key, static, batch,
+                    progress, params, n_policies, extras):
+  many = n_policies > 0
+  rows = [[] for _ in extras]
+  shared = {"policies_in_batch": n_policies} if many else {}
   if static:
     cfg = sea_state_env(base, 0, wave_model, base.horizon * base.ctrl_dt, scene="static")
     t1 = time.time()
     ep = run_episodes(DockGraspEnv(cfg), policy, episodes, cfg.horizon,
-                      jax.random.fold_in(key, 100), batch=batch, progress=progress, params=params)
-    row = {**extra, "scene": "static", "sea_state": 0, "wave_model": "none",
-           "seconds": cfg.horizon * cfg.ctrl_dt, "wall_s": time.time() - t1}
-    row.update(summarize(ep))
-    rows.append(row)
+                      jax.random.fold_in(key, 100), batch=batch, progress=progress, params=params,
+                      n_policies=n_policies)
+    wall = time.time() - t1
+    for r, e, x in zip(rows, ep if many else [ep], extras):
+      r.append({**x, "scene": "static", "sea_state": 0, "wave_model": "none",
+                "seconds": cfg.horizon * cfg.ctrl_dt, "wall_s": wall, **shared, **summarize(e)})
   t1 = time.time()
   keys = {ss: jax.random.fold_in(key, ss) for ss in sea_states}
   eps = run_sea_states(base, policy, tuple(sea_states), wave_model, episodes, seconds, keys,
-                       batch=batch, progress=progress, params=params)
+                       batch=batch, progress=progress, params=params, n_policies=n_policies)
   wall_dock = time.time() - t1
-  for ss, ep in eps.items():
-    row = {**extra, "scene": "dock", "sea_state": ss, "wave_model": wave_model,
-           "seconds": seconds, "wall_s_all_sea_states": wall_dock}
-    row.update(summarize(ep))
-    rows.append(row)
-  return rows, eps
+  eps = eps if many else [eps]
+  for r, e, x in zip(rows, eps, extras):
+    for ss, ep in e.items():
+      r.append({**x, "scene": "dock", "sea_state": ss, "wave_model": wave_model,
+                "seconds": seconds, "wall_s_all_sea_states": wall_dock, **shared,
+                **summarize(ep)})
+  return list(zip(rows, eps))
 
 
 def summarize(ep: Episodes) -> dict:

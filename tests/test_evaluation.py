@@ -234,3 +234,44 @@ def test_grasps_do_not_launch_the_cube():
   keys = jax.random.split(jax.random.fold_in(jax.random.PRNGKey(0), 100), 64)
   speeds = np.asarray(jax.jit(jax.vmap(one))(keys))
   assert np.all(speeds < 0.6), np.sort(speeds)[-5:]
+
+
+def test_policies_side_by_side_match_one_at_a_time():
+  """condition_rows_many (two actors of one shape stacked, P x B envs per batch) = condition_rows
+  of each alone on the same episodes: the shipped actor and a copy with its weights scaled by 0.8
+  (a different policy), 2 sea states x 3 episodes, batches padded differently."""
+  from dockgrasp_mjx import checkpoint, trainer
+  from dockgrasp_mjx.env import ACTION_SIZE, observation_size
+
+  path = ROOT / "policies" / "static_sac_cpu"
+  base = checkpoint.env_config_from_dict(checkpoint.policy_meta(path)["env"])
+  nets, params, _ = checkpoint.load_policy(path, observation_size(base), ACTION_SIZE)
+  policy = trainer.actor_policy(nets)
+  actor, normalizer = params
+  both = [params, (jax.tree.map(lambda a: 0.8 * a, actor), normalizer)]
+  kw = dict(sea_states=(1, 2), wave_model="mbzirc", episodes=3, seconds=1.0,
+            key=jax.random.PRNGKey(4))
+  many = evaluation.condition_rows_many(base, policy, both, batch=4,
+                                        extras=[{"agent": "a"}, {"agent": "b"}], **kw)
+  for (rows_m, eps_m), prm, name in zip(many, both, "ab"):
+    rows_1, eps_1 = evaluation.condition_rows(base, policy, batch=4, params=prm,
+                                              extra={"agent": name}, **kw)
+    for ss in (1, 2):
+      np.testing.assert_allclose(eps_m[ss].distance, eps_1[ss].distance, rtol=0, atol=1e-5)
+      np.testing.assert_array_equal(eps_m[ss].success, eps_1[ss].success)
+      np.testing.assert_allclose(eps_m[ss].final_lift_m, eps_1[ss].final_lift_m, atol=1e-5)
+    assert [r["agent"] for r in rows_m] == [name, name]
+    assert all(r["policies_in_batch"] == 2 for r in rows_m)
+  assert not np.allclose(many[0][1][2].distance, many[1][1][2].distance, atol=1e-4)
+  with pytest.raises(ValueError, match="2 policies but 1 extras"):
+    evaluation.condition_rows_many(base, policy, both, extras=[{}], **kw)
+
+
+def test_default_batch_shares_the_envs_between_policies():
+  assert evaluation.default_batch(3000, 4096) == 3000
+  assert evaluation.default_batch(3000, 4096, policies=3) == 1000  # 3 batches, not 1365 x 3
+  assert evaluation.default_batch(3000, 16384, policies=6) == 1500
+  assert evaluation.default_batch(100, 64) == 50  # two even batches, not 64 + 36 (padded)
+  assert evaluation.default_batch(5, 4, policies=8) == 1  # at least one episode
+  with pytest.raises(ValueError, match="batch must be >= 1"):
+    evaluation.default_batch(5, 0)
