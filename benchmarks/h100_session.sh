@@ -207,6 +207,25 @@ PY
     timeout $(left) python eval.py policy --checkpoint $pol --episodes 1000 --no-baseline \
       --wave-model mbzirc --json "$out/ablation_mbzirc.json" 2>&1 | quiet | tail -10
     ;;
+  evalwave)
+    # Two issues in one call when device time is short: #5 item 6 (eval_throughput, cold, empty
+    # compilation cache), then `waveshort` in what is left of DEADLINE_S (WAVE_S of fine-tuning).
+    end=$(( SECONDS + ${DEADLINE_S:-565} ))
+    rm -rf /tmp/jcache
+    timeout 130 python benchmarks/eval_throughput.py --episodes 1000 --compile-cache /tmp/jcache \
+      --json "$out/results.jsonl" 2>&1 | quiet | tail -2
+    DEADLINE_S=$(left) WAVE_S=${WAVE_S:-240} bash "$0" "$out" waveshort
+    ;;
+  waveablate)
+    # The call after `evalwave`: `waveshorteval`, then C MuJoCo beside MJX at 16384 envs and the
+    # step breakdown (#6 items 1 and 4) in what is left of DEADLINE_S.
+    end=$(( SECONDS + ${DEADLINE_S:-565} ))
+    DEADLINE_S=$(( ${DEADLINE_S:-565} - ${BENCH_S:-150} )) bash "$0" "$out" waveshorteval
+    timeout $(left) python benchmarks/physics_throughput.py --envs 16384 \
+      --json "$out/results.jsonl" 2>&1 | quiet | tail -8
+    timeout $(left) python benchmarks/step_breakdown.py --envs 16384 --json "$out/results.jsonl" \
+      2>&1 | quiet | tail -8
+    ;;
   waveshorteval)
     # waveshort's call 2: .whl/waves.tgz (carried back) -> 1000 episodes per condition of the
     # three wave-trained members, the three static GPU seeds and the shipped static policy:
