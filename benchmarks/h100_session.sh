@@ -214,7 +214,9 @@ PY
     rm -rf /tmp/jcache
     timeout 130 python benchmarks/eval_throughput.py --episodes 1000 --compile-cache /tmp/jcache \
       --json "$out/results.jsonl" 2>&1 | quiet | tail -2
-    DEADLINE_S=$(left) WAVE_S=${WAVE_S:-240} bash "$0" "$out" waveshort
+    ws=$(( $(left) - 200 )); [ $ws -gt ${WAVE_S:-240} ] && ws=${WAVE_S:-240}  # eval: ~130 s
+    echo "wave fine-tuning: --max-wall-s $ws"
+    DEADLINE_S=$(left) WAVE_S=$ws bash "$0" "$out" waveshort
     ;;
   waveablate)
     # The call after `evalwave`: `waveshorteval`, then C MuJoCo beside MJX at 16384 envs and the
