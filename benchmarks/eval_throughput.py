@@ -71,18 +71,20 @@ def main(args) -> int:
   dev = _common.device_info()
   key = jax.random.PRNGKey(0)
   keys = {ss: jax.random.fold_in(key, ss) for ss in args.sea_states}
-  calls, success = [], None
+  calls, success = [], []
   for _ in range(args.repeats):
     t0 = time.time()
     eps = evaluation.run_sea_states(base, policy, tuple(args.sea_states), args.wave_model,
                                     args.episodes, args.seconds, keys, batch=args.batch,
                                     params=params)
     calls.append(time.time() - t0)
-    rates = [float(eps[ss].success.mean()) for ss in args.sea_states]
-    if success is not None and rates != success:
-      print("error: repeated calls on the same episodes disagree", file=sys.stderr)
-      return 1
-    success = rates
+    success.append([float(eps[ss].success.mean()) for ss in args.sea_states])
+  # Bitwise equal on the CPU; on the H100 (session 9) repeated calls on the same episodes gave
+  # different success rates: reported, not fatal (the timing is what this script measures).
+  deterministic = all(r == success[0] for r in success)
+  if not deterministic:
+    print(f"warning: repeated calls on the same episodes disagree: success {success}",
+          file=sys.stderr)
   n = args.episodes * len(args.sea_states)
   warm = min(calls[1:])
   steps = n * round(args.seconds / base.ctrl_dt)
@@ -98,11 +100,12 @@ def main(args) -> int:
          "episodes": n, "cold_s": round(calls[0], 2), "compiled_s": round(warm, 2),
          "calls_s": [round(c, 2) for c in calls], "compile_s_estimate": round(calls[0] - warm, 2),
          "episodes_per_s_compiled": round(n / warm, 1),
-         "control_steps_per_s_compiled": round(steps / warm, 1), "success": success}
+         "control_steps_per_s_compiled": round(steps / warm, 1), "success": success[0],
+         "success_per_call": success, "repeats_agree": deterministic}
   cached = f"; cache had {cache_entries} entries" if args.compile_cache else ""
   print(f"{n} episodes ({args.episodes} x sea states {args.sea_states}, {args.seconds:g} s, "
         f"{args.wave_model}): cold {calls[0]:.1f} s (trace + compile + run{cached}), compiled {warm:.1f} s "
-        f"({n / warm:,.0f} episodes/s, {steps / warm:,.0f} control steps/s); success {success}")
+        f"({n / warm:,.0f} episodes/s, {steps / warm:,.0f} control steps/s); success {success[0]}")
   _common.finish(args.json, [row], dev)
   return 0
 

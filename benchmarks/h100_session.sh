@@ -16,6 +16,7 @@
 #   bash benchmarks/h100_session.sh OUT waves   # wave-aware training (fast_waves_mbzirc), seed 0
 #   bash benchmarks/h100_session.sh OUT wavefit   # 3 static seeds, then each fine-tuned under waves
 #   bash benchmarks/h100_session.sh OUT waveshort # the shipped run fine-tuned under waves (3 seeds) + 1000-ep eval, one call
+#   bash benchmarks/h100_session.sh OUT determinism # eval_throughput x3 calls, then with deterministic GPU ops
 #   bash benchmarks/h100_session.sh OUT evalwave  # eval_throughput cold, then waveshort (one call)
 #   bash benchmarks/h100_session.sh OUT waveablate # waveshorteval, then C MuJoCo vs MJX and the breakdown
 #   bash benchmarks/h100_session.sh OUT waveshorteval # waveshort's members beside the static ones: spectral 3-4, current
@@ -206,6 +207,14 @@ PY
     pol="$(ls -d /tmp/waves/*/member_0? | tr '\n' ' ')"
     timeout $(left) python eval.py policy --checkpoint $pol --episodes 1000 --no-baseline \
       --wave-model mbzirc --json "$out/ablation_mbzirc.json" 2>&1 | quiet | tail -10
+    ;;
+  determinism)
+    # Session 9: on the H100 repeated calls of one compiled evaluation disagreed (eval_throughput's
+    # check). The same with XLA's deterministic GPU ops: do they agree, and at what cost?
+    timeout 200 python benchmarks/eval_throughput.py --episodes 1000 --repeats 3 \
+      --json "$out/results.jsonl" 2>&1 | quiet | tail -3
+    XLA_FLAGS=--xla_gpu_deterministic_ops=true timeout 200 python benchmarks/eval_throughput.py \
+      --episodes 1000 --repeats 3 --json "$out/results.jsonl" 2>&1 | quiet | tail -3
     ;;
   evalwave)
     # Two issues in one call when device time is short: #5 item 6 (eval_throughput, cold, empty
