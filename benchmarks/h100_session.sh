@@ -38,6 +38,26 @@ shipped_eval() {
 }
 # left: seconds until $end (set by a stage), at least 1 (a timeout for the next step)
 left() { echo $(( end - SECONDS > 1 ? end - SECONDS : 1 )); }
+# eval_speed TIMEOUT [FLAGS]: benchmarks/eval_throughput.py, the shipped policy's 1000 episodes x
+# sea states 0-2 of 30 s, cold and compiled (issue #5 item 6), a JSON line to $out/results.jsonl
+eval_speed() {
+  timeout "$1" python benchmarks/eval_throughput.py --episodes 1000 "${@:2}" \
+    --json "$out/results.jsonl" 2>&1 | quiet | tail -3
+}
+# policies_eval [FLAGS]: the run folders in $pol side by side, 1000 episodes per condition, no
+# baseline, cut at $end
+policies_eval() {
+  timeout $(left) python eval.py policy --checkpoint $pol --episodes 1000 --no-baseline "$@" \
+    2>&1 | quiet | tail -12
+}
+# host_vs_mjx: C MuJoCo on all the host's cores beside MJX at 16384 envs, then the 16384-env step
+# breakdown (issue #6 items 1 and 4), each cut at $end
+host_vs_mjx() {
+  timeout $(left) python benchmarks/physics_throughput.py --envs 16384 \
+    --json "$out/results.jsonl" 2>&1 | quiet | tail -8
+  timeout $(left) python benchmarks/step_breakdown.py --envs 16384 --json "$out/results.jsonl" \
+    2>&1 | quiet | tail -8
+}
 case "$stage" in
   train)
     # SIGINT: the run saves and exports its policy after the current epoch (train_loop.StopRequest)
@@ -114,13 +134,9 @@ PY
     # compilation cache) and compiled; then a fresh process with the cache that run left
     # (eval.py's default: a later evaluation on the same machine)
     rm -rf /tmp/jcache
-    for i in 1 2; do
-      timeout ${EVAL_S:-200} python benchmarks/eval_throughput.py --episodes 1000 \
-        --compile-cache /tmp/jcache --json "$out/results.jsonl" 2>&1 | quiet | tail -2
-    done
+    for i in 1 2; do eval_speed ${EVAL_S:-200} --compile-cache /tmp/jcache; done
     # the same without XLA's GPU autotuning (shorter compile; the run may be slower), no cache
-    XLA_FLAGS=--xla_gpu_autotune_level=0 timeout ${EVAL_S:-200} python benchmarks/eval_throughput.py \
-      --episodes 1000 --json "$out/results.jsonl" 2>&1 | quiet | tail -2
+    XLA_FLAGS=--xla_gpu_autotune_level=0 eval_speed ${EVAL_S:-200}
     ;;
   breakdown)
     # issue #6 item 4: where the 16384-env step's time goes, and what session 3's float32
@@ -137,16 +153,9 @@ PY
     # cache); each cut at DEADLINE_S.
     end=$(( SECONDS + ${DEADLINE_S:-560} ))
     rm -rf /tmp/jcache
-    for i in 1 2; do
-      timeout $(left) python benchmarks/eval_throughput.py --episodes 1000 \
-        --compile-cache /tmp/jcache --json "$out/results.jsonl" 2>&1 | quiet | tail -2
-    done
-    timeout $(left) python benchmarks/physics_throughput.py --envs 16384 \
-      --json "$out/results.jsonl" 2>&1 | quiet | tail -8
-    timeout $(left) python benchmarks/step_breakdown.py --envs 16384 --json "$out/results.jsonl" \
-      2>&1 | quiet | tail -8
-    XLA_FLAGS=--xla_gpu_autotune_level=0 timeout $(left) python benchmarks/eval_throughput.py \
-      --episodes 1000 --json "$out/results.jsonl" 2>&1 | quiet | tail -2
+    for i in 1 2; do eval_speed $(left) --compile-cache /tmp/jcache; done
+    host_vs_mjx
+    XLA_FLAGS=--xla_gpu_autotune_level=0 eval_speed $(left)
     ;;
   bench)
     python benchmarks/env_throughput.py --envs 1024 4096 8192 16384 --json "$out/results.jsonl" 2>&1 | quiet
@@ -205,24 +214,20 @@ PY
     unset XLA_PYTHON_CLIENT_MEM_FRACTION
     tar -C /tmp/waves -czf "$out/waves.tgz" --exclude checkpoints .
     pol="$(ls -d /tmp/waves/*/member_0? | tr '\n' ' ')"
-    timeout $(left) python eval.py policy --checkpoint $pol --episodes 1000 --no-baseline \
-      --wave-model mbzirc --json "$out/ablation_mbzirc.json" 2>&1 | quiet | tail -10
+    policies_eval --wave-model mbzirc --json "$out/ablation_mbzirc.json"
     ;;
   determinism)
     # Session 9: on the H100 repeated calls of one compiled evaluation disagreed (eval_throughput's
     # check). The same with XLA's deterministic GPU ops: do they agree, and at what cost?
-    timeout 200 python benchmarks/eval_throughput.py --episodes 1000 --repeats 3 \
-      --json "$out/results.jsonl" 2>&1 | quiet | tail -3
-    XLA_FLAGS=--xla_gpu_deterministic_ops=true timeout 200 python benchmarks/eval_throughput.py \
-      --episodes 1000 --repeats 3 --json "$out/results.jsonl" 2>&1 | quiet | tail -3
+    eval_speed 200 --repeats 3
+    XLA_FLAGS=--xla_gpu_deterministic_ops=true eval_speed 200 --repeats 3
     ;;
   evalwave)
     # Two issues in one call when device time is short: #5 item 6 (eval_throughput, cold, empty
     # compilation cache), then `waveshort` in what is left of DEADLINE_S (WAVE_S of fine-tuning).
     end=$(( SECONDS + ${DEADLINE_S:-565} ))
     rm -rf /tmp/jcache
-    timeout 130 python benchmarks/eval_throughput.py --episodes 1000 --compile-cache /tmp/jcache \
-      --json "$out/results.jsonl" 2>&1 | quiet | tail -2
+    eval_speed 130 --compile-cache /tmp/jcache
     ws=$(( $(left) - 200 )); [ $ws -gt ${WAVE_S:-240} ] && ws=${WAVE_S:-240}  # eval: ~130 s
     echo "wave fine-tuning: --max-wall-s $ws"
     DEADLINE_S=$(left) WAVE_S=$ws bash "$0" "$out" waveshort
@@ -232,10 +237,7 @@ PY
     # step breakdown (#6 items 1 and 4) in what is left of DEADLINE_S.
     end=$(( SECONDS + ${DEADLINE_S:-565} ))
     DEADLINE_S=$(( ${DEADLINE_S:-565} - ${BENCH_S:-150} )) bash "$0" "$out" waveshorteval
-    timeout $(left) python benchmarks/physics_throughput.py --envs 16384 \
-      --json "$out/results.jsonl" 2>&1 | quiet | tail -8
-    timeout $(left) python benchmarks/step_breakdown.py --envs 16384 --json "$out/results.jsonl" \
-      2>&1 | quiet | tail -8
+    host_vs_mjx
     ;;
   waveshorteval)
     # waveshort's call 2: .whl/waves.tgz (carried back) -> 1000 episodes per condition of the
@@ -244,11 +246,9 @@ PY
     end=$(( SECONDS + ${DEADLINE_S:-560} ))
     mkdir -p /tmp/waves && tar -C /tmp/waves -xzf .whl/waves.tgz
     pol="$(ls -d /tmp/waves/${WAVE_PICK:-*}/member_0? policies/static_sac_gpu_3seeds/seed_0? | tr '\n' ' ') policies/static_sac_cpu"
-    ev() { timeout $(left) python eval.py policy --checkpoint $pol --episodes 1000 --no-baseline \
-             "$@" 2>&1 | quiet | tail -12; }
-    ev --wave-model spectral --sea-states 3 4 --json "$out/ablation_spectral34.json"
-    ev --wave-model mbzirc --current 0.5 --current-drift-rad 0.5 --current-random-direction \
-      --json "$out/ablation_current05.json"
+    policies_eval --wave-model spectral --sea-states 3 4 --json "$out/ablation_spectral34.json"
+    policies_eval --wave-model mbzirc --current 0.5 --current-drift-rad 0.5 \
+      --current-random-direction --json "$out/ablation_current05.json"
     ;;
   waveeval)
     # Call 2 of 2: .whl/static.tgz and .whl/waves.tgz (wavefit's, carried back) -> 1000 episodes
@@ -257,12 +257,10 @@ PY
     end=$(( SECONDS + ${DEADLINE_S:-560} ))
     for r in static waves; do mkdir -p /tmp/$r && tar -C /tmp/$r -xzf .whl/$r.tgz; done
     pol="$(ls -d /tmp/static/member_0? /tmp/waves/member_0? | tr '\n' ' ')"
-    ev() { timeout $(left) python eval.py policy --checkpoint $pol --episodes 1000 --no-baseline \
-             "$@" 2>&1 | quiet | tail -8; }
-    ev --wave-model mbzirc --json "$out/ablation_mbzirc.json"
-    ev --wave-model spectral --sea-states 3 4 --json "$out/ablation_spectral34.json"
-    ev --wave-model mbzirc --current 0.5 --current-drift-rad 0.5 --current-random-direction \
-      --json "$out/ablation_current05.json"
+    policies_eval --wave-model mbzirc --json "$out/ablation_mbzirc.json"
+    policies_eval --wave-model spectral --sea-states 3 4 --json "$out/ablation_spectral34.json"
+    policies_eval --wave-model mbzirc --current 0.5 --current-drift-rad 0.5 \
+      --current-random-direction --json "$out/ablation_current05.json"
     ;;
   waves)
     timeout -s INT -k 60 ${TRAIN_S:-420} python train.py --preset ${WAVE_PRESET:-fast_waves_mbzirc} \
