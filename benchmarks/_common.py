@@ -146,3 +146,40 @@ def finish(path, rows: list[dict], dev: dict) -> None:
 
 def eprint(*args) -> None:
   print(*args, file=sys.stderr, flush=True)
+
+
+class CompileTimes:
+  """Seconds jax spends tracing, lowering and compiling while active (jax.monitoring's duration
+  events), summed per stage, with the number of backend compiles (one per program, the small
+  eager ops' included):
+
+    with _common.CompileTimes() as ct:
+      run()
+    ct.summary()  # {"trace_s": ..., "lower_s": ..., "backend_compile_s": ..., "compiles": n}
+  """
+
+  EVENTS = {"/jax/core/compile/jaxpr_trace_duration": "trace_s",
+            "/jax/core/compile/jaxpr_to_mlir_module_duration": "lower_s",
+            "/jax/core/compile/backend_compile_duration": "backend_compile_s"}
+
+  def __init__(self):
+    self.seconds = {v: 0.0 for v in self.EVENTS.values()}
+    self.compiles = 0
+
+  def _listen(self, event: str, duration: float, **_) -> None:
+    name = self.EVENTS.get(event)
+    if name:
+      self.seconds[name] += duration
+      self.compiles += name == "backend_compile_s"
+
+  def __enter__(self):
+    import jax.monitoring
+    jax.monitoring.register_event_duration_secs_listener(self._listen)
+    return self
+
+  def __exit__(self, *exc):
+    import jax.monitoring
+    jax.monitoring.unregister_event_duration_listener(self._listen)
+
+  def summary(self) -> dict:
+    return {**{k: round(v, 2) for k, v in self.seconds.items()}, "compiles": self.compiles}

@@ -6,7 +6,8 @@
 Runs `evaluation.run_sea_states` (what `eval.py policy` runs per agent: every sea state in one
 compiled rollout) `--repeats` times on the same episodes: the first call is what a fresh
 `eval.py` pays (trace + compile + run), later ones the compiled rollout alone. Prints both and
-appends one JSON line (git sha, device, versions, config, seconds per call, episodes/s).
+appends one JSON line (git sha, device, versions, config, seconds per call, episodes/s, and the
+cold call's seconds of tracing, lowering and XLA compilation from jax.monitoring).
 Without --compile-cache the cold call compiles from scratch (a fresh machine); with an empty DIR
 twice, the second run's cold call is a later `eval.py` process on the same machine.
 """
@@ -72,12 +73,15 @@ def main(args) -> int:
   key = jax.random.PRNGKey(0)
   keys = {ss: jax.random.fold_in(key, ss) for ss in args.sea_states}
   calls, success = [], []
-  for _ in range(args.repeats):
+  for i in range(args.repeats):
     t0 = time.time()
-    eps = evaluation.run_sea_states(base, policy, tuple(args.sea_states), args.wave_model,
-                                    args.episodes, args.seconds, keys, batch=args.batch,
-                                    params=params)
+    with _common.CompileTimes() as ct:
+      eps = evaluation.run_sea_states(base, policy, tuple(args.sea_states), args.wave_model,
+                                      args.episodes, args.seconds, keys, batch=args.batch,
+                                      params=params)
     calls.append(time.time() - t0)
+    if i == 0:
+      cold_parts = ct.summary()
     success.append([float(eps[ss].success.mean()) for ss in args.sea_states])
   # Bitwise equal on the CPU; on the H100 (session 9) repeated calls on the same episodes gave
   # different success rates: reported, not fatal (the timing is what this script measures).
@@ -101,11 +105,14 @@ def main(args) -> int:
          "calls_s": [round(c, 2) for c in calls], "compile_s_estimate": round(calls[0] - warm, 2),
          "episodes_per_s_compiled": round(n / warm, 1),
          "control_steps_per_s_compiled": round(steps / warm, 1), "success": success[0],
-         "success_per_call": success, "repeats_agree": deterministic}
+         "success_per_call": success, "repeats_agree": deterministic,
+         "cold_compile_parts": cold_parts}
   cached = f"; cache had {cache_entries} entries" if args.compile_cache else ""
   print(f"{n} episodes ({args.episodes} x sea states {args.sea_states}, {args.seconds:g} s, "
         f"{args.wave_model}): cold {calls[0]:.1f} s (trace + compile + run{cached}), compiled {warm:.1f} s "
         f"({n / warm:,.0f} episodes/s, {steps / warm:,.0f} control steps/s); success {success[0]}")
+  print("cold call: trace {trace_s} s, lowering {lower_s} s, XLA compile {backend_compile_s} s "
+        "({compiles} programs)".format(**cold_parts))
   _common.finish(args.json, [row], dev)
   return 0
 

@@ -42,7 +42,7 @@ left() { echo $(( end - SECONDS > 1 ? end - SECONDS : 1 )); }
 # sea states 0-2 of 30 s, cold and compiled (issue #5 item 6), a JSON line to $out/results.jsonl
 eval_speed() {
   timeout "$1" python benchmarks/eval_throughput.py --episodes 1000 "${@:2}" \
-    --json "$out/results.jsonl" 2>&1 | quiet | tail -3
+    --json "$out/results.jsonl" 2>&1 | quiet | tail -4
 }
 # policies_eval [FLAGS]: the run folders in $pol side by side, 1000 episodes per condition, no
 # baseline, cut at $end

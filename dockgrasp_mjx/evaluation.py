@@ -149,6 +149,7 @@ def _run_keys(env, policy, keys, wave, n_steps, batch, progress, params,
   n = keys.shape[0]
   batch = default_batch(n, batch, max(1, n_policies))
   rollout = _rollout_for(env, policy, n_steps, n_policies)
+  keys, wave = jax.device_get((keys, wave))  # batches cut on the host: no eager gathers to compile
   outs = []
   for start in range(0, n, batch):
     idx = np.arange(start, start + batch) % n  # pad the last batch to keep one compiled shape
@@ -181,6 +182,20 @@ def _split_sea_states(ep: Episodes, sea_states, episodes: int) -> dict[int, Epis
   return out
 
 
+@functools.partial(jax.jit, static_argnums=(0, 2))
+def _draw_episodes(wave_cfgs: tuple, keys: jax.Array, episodes: int):
+  """(episode keys, waves) of every sea state, concatenated: sea state i's `episodes` keys split
+  from keys[i] and the waves its reset would draw from each. One program (eager, its ~30 small
+  ops were each compiled as a program of their own)."""
+  ep_keys, wave_list = [], []
+  for w, key in zip(wave_cfgs, keys):
+    k = jax.random.split(key, episodes)
+    k_wave = jax.vmap(lambda kk: jax.random.split(kk)[1])(k)
+    wave_list.append(jax.vmap(functools.partial(sim_lib.sample_waves, w))(k_wave))
+    ep_keys.append(k)
+  return jnp.concatenate(ep_keys), jax.tree.map(lambda *a: jnp.concatenate(a), *wave_list)
+
+
 def run_sea_states(base: config.EnvConfig, policy: Policy, sea_states, wave_model: str,
                    episodes: int, seconds: float, keys: dict, batch: int | None = None,
                    progress=None, params=None,
@@ -196,16 +211,10 @@ def run_sea_states(base: config.EnvConfig, policy: Policy, sea_states, wave_mode
     raise ValueError(f"episodes must be >= 1, got {episodes}")
   cfgs = {ss: sea_state_env(base, ss, wave_model, seconds) for ss in sea_states}
   env = DockGraspEnv(cfgs[sea_states[0]])
-  ep_keys, wave_list = [], []
-  for ss in sea_states:
-    w = cfgs[ss].sim.waves
-    k = jax.random.split(keys[ss], episodes)
-    k_wave = jax.vmap(lambda kk: jax.random.split(kk)[1])(k)
-    wave_list.append(jax.vmap(functools.partial(sim_lib.sample_waves, w))(k_wave))
-    ep_keys.append(k)
-  wave = jax.tree.map(lambda *a: jnp.concatenate(a), *wave_list)
-  ep = _run_keys(env, policy, jnp.concatenate(ep_keys), wave, cfgs[sea_states[0]].horizon, batch,
-                 progress, params, n_policies)
+  ep_keys, wave = _draw_episodes(tuple(cfgs[ss].sim.waves for ss in sea_states),
+                                 jnp.stack([keys[ss] for ss in sea_states]), episodes)
+  ep = _run_keys(env, policy, ep_keys, wave, cfgs[sea_states[0]].horizon, batch, progress, params,
+                 n_policies)
   if n_policies:
     return [_split_sea_states(e, sea_states, episodes) for e in ep]
   return _split_sea_states(ep, sea_states, episodes)

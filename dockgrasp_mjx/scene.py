@@ -13,6 +13,7 @@ import dataclasses
 import functools
 import pathlib
 
+import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
@@ -89,16 +90,28 @@ class Scene:
     return self.hull_body >= 0
 
 
-def _home_q(chain: kinematics.ArmChain, base_rot_task: np.ndarray = np.eye(3)) -> np.ndarray:
+def _home_ik(chain: kinematics.ArmChain):
+  """jit(q0, target_p, target_r) -> (IK joints, their grasp position) of `chain`: one compiled
+  program for the scene's three home-pose solves (eager, each solve compiled its ~30 small ops
+  and the scan anew)."""
+
+  @jax.jit
+  def solve(q0, target_p, target_r):
+    q = kinematics.solve_ik(chain, q0, target_p, target_r, iterations=60)
+    return q, kinematics.forward(chain, q)[0]
+
+  return solve
+
+
+def _home_q(ik, base_rot_task: np.ndarray = np.eye(3)) -> np.ndarray:
   """Arm joints putting the grasp centre at HOME_GRASP_TASK pointing down in the task frame.
 
   base_rot_task: rotation of the arm base in the task frame (the hull's calm trim tilts it).
   """
-  q0 = jnp.array([0.0, 0.3, 0.0, 0.0, 0.3, 0.0])
+  q0 = np.array([0.0, 0.3, 0.0, 0.0, 0.3, 0.0], np.float32)
   target_p = base_rot_task.T @ np.array(HOME_GRASP_TASK)
-  target_r = base_rot_task.T @ np.asarray(kinematics.top_grasp_rotation(jnp.float32(HOME_YAW)))
-  q = kinematics.solve_ik(chain, q0, jnp.asarray(target_p), jnp.asarray(target_r), iterations=60)
-  p, _ = kinematics.forward(chain, q)
+  target_r = base_rot_task.T @ np.asarray(kinematics.top_grasp_rotation(np.float32(HOME_YAW)))
+  q, p = ik(q0, target_p.astype(np.float32), target_r.astype(np.float32))
   if np.linalg.norm(np.asarray(p) - target_p) > 1e-3:
     raise RuntimeError(f"home pose unreachable: IK reached {p}")
   return np.asarray(q, dtype=np.float64)
@@ -135,6 +148,13 @@ def _dock_equilibrium(home_q: np.ndarray) -> tuple[mujoco.MjModel, tuple[float, 
 
 @functools.lru_cache(maxsize=None)
 def _load(name: str) -> Scene:
+  # The scene's few jax computations (home-pose IK) run on the CPU: on a GPU each would be a GPU
+  # program compiled at startup for a result that is numpy anyway.
+  with jax.default_device(jax.devices("cpu")[0]):
+    return _build(name)
+
+
+def _build(name: str) -> Scene:
   if name not in SCENE_FILES:
     raise ValueError(f"unknown scene {name!r}; valid: {', '.join(SCENE_FILES)}")
   chain = kinematics.ArmChain.from_model(mujoco.MjModel.from_xml_path(str(ASSETS / SCENE_FILES["dock"])))
@@ -142,14 +162,15 @@ def _load(name: str) -> Scene:
   task_rot = np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1.0]])
   # The calm trim depends on the arm's COM and the home pose on the trim: two fixed-point rounds
   # (the second changes roll by ~4e-6 rad).
-  home_q = _home_q(chain)
+  ik = _home_ik(chain)
+  home_q = _home_q(ik)
   for _ in range(2):
     mdock, eq = _dock_equilibrium(home_q)
     ddock = mujoco.MjData(mdock)
     _set_arm(mdock, ddock.qpos, home_q)
     mujoco.mj_forward(mdock, ddock)
     base = mdock.body("arm_base").id
-    home_q = _home_q(chain, task_rot.T @ ddock.xmat[base].reshape(3, 3))
+    home_q = _home_q(ik, task_rot.T @ ddock.xmat[base].reshape(3, 3))
   mdock, eq = _dock_equilibrium(home_q)
   ddock = mujoco.MjData(mdock)
   _set_arm(mdock, ddock.qpos, home_q)

@@ -114,7 +114,12 @@ class Sim:
     current; `difficulty` in [0, 1] caps the randomised sea state and current (None: no cap)."""
     d = self._data0
     if qpos is not None:
-      d = mjx.forward(self.mx, d.replace(qpos=qpos))
+      # Kinematics only (positions, frames), not mjx.forward: the first step's forward recomputes
+      # everything else from qpos / qvel / ctrl / qacc_warmstart, so episodes are the same to
+      # float32 rounding (tests/test_env.py), and a rollout's program loses a whole forward
+      # (collision + solver). The contact fields stay those of the home pose, where no pad
+      # touches the cube, as at every reset pose.
+      d = mjx.kinematics(self.mx, d.replace(qpos=qpos))
     code, wave = self.sample_sea(key, difficulty)
     current = randomization.sample_current(self.cfg.hull, self.cfg.randomize,
                                            jax.random.fold_in(key, 1), difficulty)

@@ -67,6 +67,34 @@ def test_reset_observation_matches_the_state(env, reset_b):
   assert np.all(np.abs(obs[:, 9]) <= np.pi / 4 + 1e-6)   # cube yaw modulo pi/2
 
 
+def test_reset_without_a_full_forward_changes_nothing(env, reset_b, step_b, monkeypatch):
+  """sim.reset runs mjx.kinematics, not mjx.forward: the observation and the next two steps are
+  those of the same reset with a full forward, to float32 rounding (XLA fuses the two programs
+  differently: gripper z 2.5e-8 vs 2.1e-8 m)."""
+  import types
+
+  from mujoco import mjx
+
+  from dockgrasp_mjx import sim as sim_lib
+
+  keys = jax.random.split(jax.random.PRNGKey(5), 4)
+  st = reset_b(keys)
+  monkeypatch.setattr(sim_lib, "mjx", types.SimpleNamespace(**dict(vars(mjx), kinematics=mjx.forward)))
+  full = jax.jit(jax.vmap(env.reset))(keys)  # traced now: its reset runs mjx.forward
+  monkeypatch.undo()
+  assert not np.array_equal(np.asarray(st.pipeline_state.data.qacc),
+                            np.asarray(full.pipeline_state.data.qacc))  # the forward did run
+  np.testing.assert_allclose(np.asarray(st.obs), np.asarray(full.obs), rtol=1e-6, atol=1e-7)
+  a = jnp.tile(jnp.array([0.4, -0.2, -1.0, 0.3, -0.5]), (4, 1))
+  for _ in range(2):
+    st, full = step_b(st, a), step_b(full, a)
+    np.testing.assert_allclose(np.asarray(st.obs), np.asarray(full.obs), rtol=1e-5, atol=1e-6)
+    for f in ("qpos", "qvel", "ctrl"):
+      np.testing.assert_allclose(np.asarray(getattr(st.pipeline_state.data, f)),
+                                 np.asarray(getattr(full.pipeline_state.data, f)), rtol=1e-5,
+                                 atol=1e-6, err_msg=f)
+
+
 def test_reset_distribution_inside_region(env, reset_b):
   keys = jax.random.split(jax.random.PRNGKey(1), 256)
   st = reset_b(keys)
