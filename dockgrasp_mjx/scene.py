@@ -14,7 +14,6 @@ import functools
 import pathlib
 
 import jax
-import jax.numpy as jnp
 import mujoco
 import numpy as np
 
