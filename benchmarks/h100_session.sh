@@ -18,6 +18,7 @@
 #   bash benchmarks/h100_session.sh OUT waveshort # the shipped run fine-tuned under waves (3 seeds) + 1000-ep eval, one call
 #   bash benchmarks/h100_session.sh OUT determinism # eval_throughput x3 calls, then with deterministic GPU ops
 #   bash benchmarks/h100_session.sh OUT evalwave  # eval_throughput cold, then waveshort (one call)
+#   bash benchmarks/h100_session.sh OUT waveall   # waveshort, then waveshorteval on its members (one call)
 #   bash benchmarks/h100_session.sh OUT waveablate # waveshorteval, then C MuJoCo vs MJX and the breakdown
 #   bash benchmarks/h100_session.sh OUT waveshorteval # waveshort's members beside the static ones: spectral 3-4, current
 #   bash benchmarks/h100_session.sh OUT waveeval  # their 1000-episode ablation (tgz from wavefit)
@@ -232,6 +233,14 @@ PY
     echo "wave fine-tuning: --max-wall-s $ws"
     DEADLINE_S=$(left) WAVE_S=$ws bash "$0" "$out" waveshort
     ;;
+  waveall)
+    # Issue #7 in one call: `waveshort` (the shipped policy fine-tuned under waves, 3 seeds, WAVE_S
+    # of training, then their 1000 x mbzirc 0-2), then `waveshorteval` on the members it left in
+    # /tmp/waves (spectral 3-4 and the 0.5 m/s current, beside the static policies).
+    end=$(( SECONDS + ${DEADLINE_S:-560} ))
+    DEADLINE_S=$(( ${DEADLINE_S:-560} - ${ABLATE_S:-215} )) WAVE_S=${WAVE_S:-170} bash "$0" "$out" waveshort
+    DEADLINE_S=$(left) bash "$0" "$out" waveshorteval
+    ;;
   waveablate)
     # The call after `evalwave`: `waveshorteval`, then C MuJoCo beside MJX at 16384 envs and the
     # step breakdown (#6 items 1 and 4) in what is left of DEADLINE_S.
@@ -244,7 +253,7 @@ PY
     # three wave-trained members, the three static GPU seeds and the shipped static policy:
     # spectral 3-4, then mbzirc 0-2 with a 0.5 m/s drifting current; each cut at DEADLINE_S.
     end=$(( SECONDS + ${DEADLINE_S:-560} ))
-    mkdir -p /tmp/waves && tar -C /tmp/waves -xzf .whl/waves.tgz
+    [ -d /tmp/waves ] || { mkdir -p /tmp/waves && tar -C /tmp/waves -xzf .whl/waves.tgz; }
     pol="$(ls -d /tmp/waves/${WAVE_PICK:-*}/member_0? policies/static_sac_gpu_3seeds/seed_0? | tr '\n' ' ') policies/static_sac_cpu"
     policies_eval --wave-model spectral --sea-states 3 4 --json "$out/ablation_spectral34.json"
     policies_eval --wave-model mbzirc --current 0.5 --current-drift-rad 0.5 \
