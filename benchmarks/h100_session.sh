@@ -17,7 +17,7 @@
 #   bash benchmarks/h100_session.sh OUT wavefit   # 3 static seeds, then each fine-tuned under waves
 #   bash benchmarks/h100_session.sh OUT waveshort # the shipped run fine-tuned under waves (3 seeds) + 1000-ep eval, one call
 #   bash benchmarks/h100_session.sh OUT determinism # eval_throughput x3 calls, then with deterministic GPU ops
-#   bash benchmarks/h100_session.sh OUT evalwave  # eval_throughput cold, then waveshort (one call)
+#   bash benchmarks/h100_session.sh OUT evalwave  # eval_throughput cold and cached, then waveshort (one call)
 #   bash benchmarks/h100_session.sh OUT waveall   # waveshort, then waveshorteval on its members (one call)
 #   bash benchmarks/h100_session.sh OUT waveablate # waveshorteval, then C MuJoCo vs MJX and the breakdown
 #   bash benchmarks/h100_session.sh OUT waveshorteval # waveshort's members beside the static ones: spectral 3-4, current
@@ -47,8 +47,8 @@ eval_speed() {
 }
 # policies_eval [FLAGS]: the run folders in $pol side by side, 1000 episodes per condition, no
 # baseline, cut at $end
-policies_eval() {
-  timeout $(left) python eval.py policy --checkpoint $pol --episodes 1000 --no-baseline "$@" \
+policies_eval() {  # EPISODES: 1000 unless set (a CPU dry run)
+  timeout $(left) python eval.py policy --checkpoint $pol --episodes ${EPISODES:-1000} --no-baseline "$@" \
     2>&1 | quiet | tail -12
 }
 # host_vs_mjx: C MuJoCo on all the host's cores beside MJX at 16384 envs, then the 16384-env step
@@ -206,7 +206,7 @@ PY
     export XLA_PYTHON_CLIENT_MEM_FRACTION=$(python3 -c "print(round(0.9/${#presets[@]}, 2))")
     for p in "${presets[@]}"; do
       timeout -s INT -k 20 $(( ${WAVE_S:-330} + 60 )) python train.py sweep --seeds ${SEEDS:-0-2} \
-        --num-envs 256 --updates-per-step 32 --replay-size 1000000 --max-env-steps 40000000 \
+        --num-envs ${WAVE_ENVS:-256} --updates-per-step 32 --replay-size 1000000 --max-env-steps 40000000 \
         --preset $p --max-wall-s ${WAVE_S:-330} --target-success 2 \
         --init-from policies/static_sac_cpu --out /tmp/waves/$p > /tmp/waves_$p.log 2>&1 &
     done
@@ -224,11 +224,13 @@ PY
     XLA_FLAGS=--xla_gpu_deterministic_ops=true eval_speed 200 --repeats 3
     ;;
   evalwave)
-    # Two issues in one call when device time is short: #5 item 6 (eval_throughput, cold, empty
-    # compilation cache), then `waveshort` in what is left of DEADLINE_S (WAVE_S of fine-tuning).
+    # Two issues in one call when device time is short: #5 item 6 (eval_throughput, cold with an
+    # empty compilation cache, then a fresh process with the cache it left), then `waveshort` in
+    # what is left of DEADLINE_S (WAVE_S of fine-tuning).
     end=$(( SECONDS + ${DEADLINE_S:-565} ))
     rm -rf /tmp/jcache
     eval_speed 130 --compile-cache /tmp/jcache
+    eval_speed 90 --compile-cache /tmp/jcache
     ws=$(( $(left) - 200 )); [ $ws -gt ${WAVE_S:-240} ] && ws=${WAVE_S:-240}  # eval: ~130 s
     echo "wave fine-tuning: --max-wall-s $ws"
     DEADLINE_S=$(left) WAVE_S=$ws bash "$0" "$out" waveshort
