@@ -5,6 +5,7 @@
   python eval.py scripted --video scripted.mp4
   python eval.py policy --sea-states 0 1 2 --episodes 1000 --md results.md --plot plots/
   python eval.py policy --checkpoint runs/fast --wave-model regular --video policy.mp4
+  python eval.py table a.json b.json --group static='seed_*' --group waves='member_*' --md t.md
 """
 
 from __future__ import annotations
@@ -319,17 +320,62 @@ def run_policy(args: Policy) -> int:
   return 0
 
 
+@dataclasses.dataclass(frozen=True)
+class Table:
+  """Ablation table from `eval.py policy --json` files: agents grouped by name pattern, per
+  condition each group's success per agent, mean +- std over agents, pooled 95% interval."""
+
+  results: tyro.conf.Positional[tuple[pathlib.Path, ...]]
+  """JSON files written by `eval.py policy --json`"""
+  group: tyro.conf.UseAppendAction[tuple[str, ...]] = ()
+  """NAME=PATTERN, repeatable: agents (table columns of eval.py) whose name matches the fnmatch
+  PATTERN, e.g. static='seed_*' waves='member_*' (default: one group per agent)"""
+  md: Optional[pathlib.Path] = None
+  """also write the table here"""
+
+
+def run_table(args: Table) -> int:
+  import json
+
+  from dockgrasp_mjx import ablation
+
+  rows = []
+  try:
+    if not args.results:
+      raise ValueError("give at least one JSON file written by `eval.py policy --json`")
+    for path in args.results:
+      if not path.is_file():
+        raise FileNotFoundError(f"{path}: no such file (write one with `eval.py policy --json`)")
+      data = json.loads(path.read_text())
+      if not isinstance(data, dict) or "rows" not in data:
+        raise ValueError(f"{path}: not an `eval.py policy --json` file (no 'rows')")
+      rows += data["rows"]
+    groups = (ablation.parse_groups(list(args.group)) if args.group
+              else {a: a for a in dict.fromkeys(r["agent"] for r in rows)})
+    table = ablation.markdown(rows, groups)
+  except (ValueError, FileNotFoundError, KeyError) as e:
+    print(f"error: {e}", file=sys.stderr)
+    return 2
+  print(table)
+  if args.md is not None:
+    args.md.parent.mkdir(parents=True, exist_ok=True)
+    args.md.write_text(table)
+  return 0
+
+
 def main() -> int:
   if "--video" in sys.argv:
     xla_flags.set_headless_gl()
   cmd = tyro.extras.subcommand_cli_from_dict(
-      {"motion": Motion, "scripted": Scripted, "policy": Policy}, prog="eval.py")
+      {"motion": Motion, "scripted": Scripted, "policy": Policy, "table": Table}, prog="eval.py")
   if isinstance(cmd, Motion):
     return run_motion(cmd)
   if isinstance(cmd, Scripted):
     return run_scripted(cmd)
   if isinstance(cmd, Policy):
     return run_policy(cmd)
+  if isinstance(cmd, Table):
+    return run_table(cmd)
   raise AssertionError(cmd)
 
 

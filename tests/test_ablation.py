@@ -1,0 +1,70 @@
+"""Ablation tables (dockgrasp_mjx/ablation.py, `eval.py table`) against hand-worked values."""
+
+import json
+import math
+
+import pytest
+
+from dockgrasp_mjx import ablation
+
+
+def _row(agent, ss, successes, episodes=1000, **kw):
+  return {"agent": agent, "scene": "dock", "wave_model": "mbzirc", "sea_state": ss,
+          "current_m_s": 0.0, "seconds": 30.0, "successes": successes, "episodes": episodes, **kw}
+
+
+def test_group_stats_by_hand():
+  # session 7's static seeds at mbzirc 0: 888, 883, 950 of 1000 (docs/results.md: 0.907 +- 0.037)
+  rows = [_row("seed_00", 0, 888), _row("seed_01", 0, 883), _row("seed_02", 0, 950)]
+  [(label, stats)] = ablation.table_rows(rows, {"static": "seed_*"})
+  s = stats["static"]
+  assert label == "mbzirc 0"
+  assert s.rates == (0.888, 0.883, 0.950)
+  assert (s.successes, s.episodes) == (2721, 3000)
+  assert s.mean == pytest.approx(2.721 / 3)
+  dev = [0.888 - 0.907, 0.883 - 0.907, 0.950 - 0.907]
+  assert s.std == pytest.approx(math.sqrt(sum(d * d for d in dev) / 2))
+  assert s.std == pytest.approx(0.0373, abs=5e-4)
+  lo, hi = s.ci95
+  assert (round(lo, 3), round(hi, 3)) == (0.896, 0.917)
+
+
+def test_one_agent_has_no_spread_and_conditions_keep_their_order():
+  rows = [_row("policy", 2, 958), _row("policy", 0, 991),
+          _row("policy", 0, 20, 64, current_m_s=0.5)]
+  body = ablation.table_rows(rows, {"shipped": "policy"})
+  assert [b[0] for b in body] == ["mbzirc 2", "mbzirc 0", "mbzirc 0 + 0.5 m/s current"]
+  s = body[0][1]["shipped"]
+  assert s.std == 0.0 and s.mean == 0.958
+  assert s.cell() == "0.958 [0.944, 0.969]"
+
+
+def test_markdown_leaves_a_group_out_where_it_did_not_run():
+  rows = [_row("seed_00", 3, 0, wave_model="spectral"), _row("member_00", 3, 10, 100,
+                                                              wave_model="spectral"),
+          _row("seed_00", 0, 990)]
+  md = ablation.markdown(rows, {"static": "seed_*", "waves": "member_*"}).splitlines()
+  assert len(md) == 4
+  assert md[2].startswith("| spectral 3 | 0.000 [0.000, 0.004] | 0.100 [")
+  assert md[3].endswith("| - |")
+
+
+def test_bad_groups_name_the_fix():
+  with pytest.raises(ValueError, match="NAME=PATTERN"):
+    ablation.parse_groups(["static"])
+  with pytest.raises(ValueError, match="no agent matches 'wave_\\*'; agents: seed_00"):
+    ablation.table_rows([_row("seed_00", 0, 1)], {"w": "wave_*"})
+  with pytest.raises(ValueError, match="appears twice"):
+    ablation.table_rows([_row("seed_00", 0, 1), _row("seed_00", 0, 2)], {"s": "seed_*"})
+
+
+def test_cli_table(tmp_path, capsys):
+  import eval as eval_cli
+
+  path = tmp_path / "r.json"
+  path.write_text(json.dumps({"rows": [_row("seed_00", 1, 900), _row("seed_01", 1, 800)]}))
+  out = tmp_path / "t.md"
+  assert eval_cli.run_table(eval_cli.Table(results=(path,), group=("s=seed_*",), md=out)) == 0
+  assert "0.850 ± 0.071 (0.900 / 0.800; pooled 1700/2000" in out.read_text()
+  assert eval_cli.run_table(eval_cli.Table(results=(tmp_path / "none.json",))) == 2
+  assert "no such file" in capsys.readouterr().err
