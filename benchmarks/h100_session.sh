@@ -253,13 +253,16 @@ PY
   waveshorteval)
     # waveshort's call 2: .whl/waves.tgz (carried back) -> 1000 episodes per condition of the
     # three wave-trained members, the three static GPU seeds and the shipped static policy:
-    # spectral 3-4, then mbzirc 0-2 with a 0.5 m/s drifting current; each cut at DEADLINE_S.
+    # spectral 3-4, then mbzirc 0-2 with a 0.5 m/s drifting current (then 0.25 m/s if > 100 s
+    # are left); each cut at DEADLINE_S.
     end=$(( SECONDS + ${DEADLINE_S:-560} ))
     [ -d /tmp/waves ] || { mkdir -p /tmp/waves && tar -C /tmp/waves -xzf .whl/waves.tgz; }
     pol="$(ls -d /tmp/waves/${WAVE_PICK:-*}/member_0? policies/static_sac_gpu_3seeds/seed_0? | tr '\n' ' ') policies/static_sac_cpu"
     policies_eval --wave-model spectral --sea-states 3 4 --json "$out/ablation_spectral34.json"
     policies_eval --wave-model mbzirc --current 0.5 --current-drift-rad 0.5 \
       --current-random-direction --json "$out/ablation_current05.json"
+    [ $(left) -gt 100 ] && policies_eval --wave-model mbzirc --current 0.25 --current-drift-rad 0.5 \
+      --current-random-direction --json "$out/ablation_current025.json"
     ;;
   waveeval)
     # Call 2 of 2: .whl/static.tgz and .whl/waves.tgz (wavefit's, carried back) -> 1000 episodes
