@@ -19,6 +19,7 @@
 #   bash benchmarks/h100_session.sh OUT determinism # eval_throughput x3 calls, then with deterministic GPU ops
 #   bash benchmarks/h100_session.sh OUT evalwave  # eval_throughput cold and cached, then waveshort (one call)
 #   bash benchmarks/h100_session.sh OUT waveall   # waveshort, then waveshorteval on its members (one call)
+#   bash benchmarks/h100_session.sh OUT cpuwaves  # eval_throughput cold + cached, then the ablation of CPU-trained wave members
 #   bash benchmarks/h100_session.sh OUT waveablate # waveshorteval, then C MuJoCo vs MJX and the breakdown
 #   bash benchmarks/h100_session.sh OUT waveshorteval # waveshort's members beside the static ones: spectral 3-4, current
 #   bash benchmarks/h100_session.sh OUT waveeval  # their 1000-episode ablation (tgz from wavefit)
@@ -241,6 +242,20 @@ PY
     # /tmp/waves (spectral 3-4 and the 0.5 m/s current, beside the static policies).
     end=$(( SECONDS + ${DEADLINE_S:-560} ))
     DEADLINE_S=$(( ${DEADLINE_S:-560} - ${ABLATE_S:-215} )) WAVE_S=${WAVE_S:-170} bash "$0" "$out" waveshort
+    DEADLINE_S=$(left) bash "$0" "$out" waveshorteval
+    ;;
+  cpuwaves)
+    # One call when device time allows only one: #5 item 6 (eval_throughput cold with an empty
+    # compilation cache, then a fresh process with the cache it left), then issue #7's ablation of
+    # wave-trained members fine-tuned on the CPU (.whl/waves.tgz: NAME/member_0N): the members on
+    # mbzirc 0-2, then `waveshorteval` (spectral 3-4, currents, beside the static policies).
+    end=$(( SECONDS + ${DEADLINE_S:-555} ))
+    rm -rf /tmp/jcache /tmp/waves
+    eval_speed 130 --compile-cache /tmp/jcache
+    eval_speed 90 --compile-cache /tmp/jcache
+    mkdir -p /tmp/waves && tar -C /tmp/waves -xzf .whl/waves.tgz
+    pol="$(ls -d /tmp/waves/${WAVE_PICK:-*}/member_0? | tr '\n' ' ')"
+    policies_eval --wave-model mbzirc --json "$out/ablation_mbzirc.json"
     DEADLINE_S=$(left) bash "$0" "$out" waveshorteval
     ;;
   waveablate)
