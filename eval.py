@@ -15,6 +15,7 @@ import os
 from dockgrasp_mjx import xla_flags  # noqa: E402  (no jax import)
 
 xla_flags.set_cpu_flags()  # before jax is imported: MJX on XLA:CPU 0.10 is ~100x faster
+xla_flags.set_eval_flags()  # no GPU autotuning: a shorter cold compile, the same run time
 xla_flags.set_compile_cache()  # XLA programs kept on disk: a later run skips their compile
 
 import dataclasses  # noqa: E402

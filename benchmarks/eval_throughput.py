@@ -51,6 +51,7 @@ def main(args) -> int:
   from dockgrasp_mjx import xla_flags
 
   xla_flags.set_cpu_flags()
+  xla_flags.set_eval_flags()  # eval.py's: no GPU autotuning (XLA_FLAGS=--xla_gpu_autotune_level=N: other)
   if args.compile_cache:
     os.environ["JAX_COMPILATION_CACHE_DIR"] = args.compile_cache
     cache_entries = len(list(pathlib.Path(args.compile_cache).glob("*")))
@@ -100,7 +101,8 @@ def main(args) -> int:
                     "wave_model": args.wave_model, "seconds": args.seconds,
                     "batch": evaluation.default_batch(n, args.batch),
                     "compile_cache": bool(args.compile_cache),
-                    "compile_cache_entries_before": cache_entries},
+                    "compile_cache_entries_before": cache_entries,
+                    "xla_flags": os.environ.get("XLA_FLAGS", "")},
          "episodes": n, "cold_s": round(calls[0], 2), "compiled_s": round(warm, 2),
          "calls_s": [round(c, 2) for c in calls], "compile_s_estimate": round(calls[0] - warm, 2),
          "episodes_per_s_compiled": round(n / warm, 1),

@@ -137,8 +137,8 @@ PY
     # (eval.py's default: a later evaluation on the same machine)
     rm -rf /tmp/jcache
     for i in 1 2; do eval_speed ${EVAL_S:-200} --compile-cache /tmp/jcache; done
-    # the same without XLA's GPU autotuning (shorter compile; the run may be slower), no cache
-    XLA_FLAGS=--xla_gpu_autotune_level=0 eval_speed ${EVAL_S:-200}
+    # the same with XLA's default GPU autotuning (level 4; eval.py turns it off), no cache
+    XLA_FLAGS=--xla_gpu_autotune_level=4 eval_speed ${EVAL_S:-200}
     ;;
   breakdown)
     # issue #6 item 4: where the 16384-env step's time goes, and what session 3's float32
@@ -151,13 +151,13 @@ PY
   budgets)
     # One short call for issues #5 item 6 and #6 items 1 and 4: eval_throughput cold (empty
     # compilation cache) and from the cache it left, then C MuJoCo on all the host's cores beside
-    # MJX at 16384 envs, then the breakdown, then eval_throughput without GPU autotuning (no
+    # MJX at 16384 envs, then the breakdown, then eval_throughput with XLA's GPU autotuning (no
     # cache); each cut at DEADLINE_S.
     end=$(( SECONDS + ${DEADLINE_S:-560} ))
     rm -rf /tmp/jcache
     for i in 1 2; do eval_speed $(left) --compile-cache /tmp/jcache; done
     host_vs_mjx
-    XLA_FLAGS=--xla_gpu_autotune_level=0 eval_speed $(left)
+    XLA_FLAGS=--xla_gpu_autotune_level=4 eval_speed $(left)
     ;;
   bench)
     python benchmarks/env_throughput.py --envs 1024 4096 8192 16384 --json "$out/results.jsonl" 2>&1 | quiet
@@ -251,8 +251,10 @@ PY
     # mbzirc 0-2, then `waveshorteval` (spectral 3-4, currents, beside the static policies).
     end=$(( SECONDS + ${DEADLINE_S:-555} ))
     rm -rf /tmp/jcache /tmp/waves
-    eval_speed 130 --compile-cache /tmp/jcache
-    eval_speed 90 --compile-cache /tmp/jcache
+    if [ -z "${NO_SPEED:-}" ]; then  # NO_SPEED=1: the ablation alone
+      eval_speed 130 --compile-cache /tmp/jcache
+      eval_speed 90 --compile-cache /tmp/jcache
+    fi
     mkdir -p /tmp/waves && tar -C /tmp/waves -xzf .whl/waves.tgz
     pol="$(ls -d /tmp/waves/${WAVE_PICK:-*}/member_0? | tr '\n' ' ')"
     policies_eval --wave-model mbzirc --json "$out/ablation_mbzirc.json"

@@ -8,6 +8,10 @@ The CLIs also keep XLA's compiled programs on disk (`set_compile_cache`): a late
 builds the same program (same env config, batch and horizon) skips XLA's compile, e.g. a second
 `eval.py policy` (jax still traces). Off with JAX_ENABLE_COMPILATION_CACHE=false, elsewhere with
 JAX_COMPILATION_CACHE_DIR=PATH.
+
+`eval.py` also turns XLA's GPU autotuning off (`set_eval_flags`): on the H100 the shipped
+policy's cold 1000 x 3-sea-state evaluation took 55.6 s without it and 58.8 s with it, and
+23.8 vs 23.7 s once compiled (session 11, docs/benchmarks.md). Training keeps XLA's default.
 """
 
 from __future__ import annotations
@@ -33,6 +37,17 @@ def set_cpu_flags() -> None:
   flags = os.environ.get("XLA_FLAGS", "")
   if "xla_cpu_use_fusion_emitters" not in flags:
     os.environ["XLA_FLAGS"] = (flags + " " + CPU_FLAG).strip()
+
+
+GPU_EVAL_FLAG = "--xla_gpu_autotune_level=0"
+
+
+def set_eval_flags() -> None:
+  """Appends GPU_EVAL_FLAG to XLA_FLAGS unless XLA_FLAGS sets autotuning already (call before
+  importing jax; the flag is known to, and ignored by, XLA:CPU)."""
+  flags = os.environ.get("XLA_FLAGS", "")
+  if "xla_gpu_autotune_level" not in flags:
+    os.environ["XLA_FLAGS"] = (flags + " " + GPU_EVAL_FLAG).strip()
 
 
 def default_compile_cache_dir() -> str:

@@ -27,3 +27,14 @@ def test_cpu_flag_only_for_jaxlib_0_10(monkeypatch):
   assert os.environ["XLA_FLAGS"] == "--a " + xla_flags.CPU_FLAG
   xla_flags.set_cpu_flags()  # once only
   assert os.environ["XLA_FLAGS"] == "--a " + xla_flags.CPU_FLAG
+
+
+def test_eval_flags_turn_gpu_autotuning_off_once_and_keep_a_set_level(monkeypatch):
+  monkeypatch.setenv("XLA_FLAGS", "--a")
+  xla_flags.set_eval_flags()
+  assert os.environ["XLA_FLAGS"] == "--a --xla_gpu_autotune_level=0"
+  xla_flags.set_eval_flags()  # once only
+  assert os.environ["XLA_FLAGS"] == "--a --xla_gpu_autotune_level=0"
+  monkeypatch.setenv("XLA_FLAGS", "--xla_gpu_autotune_level=4")
+  xla_flags.set_eval_flags()
+  assert os.environ["XLA_FLAGS"] == "--xla_gpu_autotune_level=4"
