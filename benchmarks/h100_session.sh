@@ -256,7 +256,7 @@ PY
       eval_speed 90 --compile-cache /tmp/jcache
     fi
     mkdir -p /tmp/waves && tar -C /tmp/waves -xzf .whl/waves.tgz
-    pol="$(ls -d /tmp/waves/${WAVE_PICK:-*}/member_0? | tr '\n' ' ')"
+    pol="$(ls -d /tmp/waves/${WAVE_PICK:-*}/member_0? | tr '\n' ' ') policies/static_sac_cpu"
     policies_eval --wave-model mbzirc --json "$out/ablation_mbzirc.json"
     DEADLINE_S=$(left) bash "$0" "$out" waveshorteval
     ;;
