@@ -15,9 +15,14 @@ from dockgrasp_mjx import evaluation
 
 
 def condition_key(row: dict) -> tuple:
-  """What makes two rows the same condition: scene, waves, sea state, current, episode length."""
-  return (row.get("scene", "dock"), row["wave_model"], row["sea_state"],
-          float(row.get("current_m_s", 0.0)), float(row.get("seconds", 30.0)))
+  """What makes two rows the same condition: scene, waves, sea state, current (speed, drift,
+  random direction; without a current these mean nothing), buoyancy points per hull, episode
+  length."""
+  speed = float(row.get("current_m_s", 0.0))
+  current = ((speed, float(row.get("current_drift_rad", 0.0)),
+              bool(row.get("current_random_direction", False))) if speed else (0.0,))
+  return (row.get("scene", "dock"), row["wave_model"], row["sea_state"], *current,
+          row.get("buoyancy_samples", 2), float(row.get("seconds", 30.0)))
 
 
 def condition_label(row: dict) -> str:
@@ -26,6 +31,8 @@ def condition_label(row: dict) -> str:
     label = f"{row['scene']} scene, {label}"
   if row.get("current_m_s", 0.0):
     label += f" + {row['current_m_s']:g} m/s current"
+  if row.get("buoyancy_samples", 2) != 2:
+    label += f" ({row['buoyancy_samples']} buoyancy points per hull)"
   return label
 
 

@@ -39,6 +39,22 @@ def test_one_agent_has_no_spread_and_conditions_keep_their_order():
   assert s.cell() == "0.958 [0.944, 0.969]"
 
 
+def test_buoyancy_points_make_another_condition():
+  rows = [_row("policy", 1, 72, 100), _row("policy", 1, 95, 100, buoyancy_samples=24)]
+  body = ablation.table_rows(rows, {"p": "policy"})
+  assert [b[0] for b in body] == ["mbzirc 1", "mbzirc 1 (24 buoyancy points per hull)"]
+  assert [b[1]["p"].successes for b in body] == [72, 95]
+
+
+def test_a_current_s_drift_counts_only_where_there_is_a_current():
+  # eval.py writes the policy's training drift even at 0 m/s (wave-trained policies: 0.5 rad)
+  rows = [_row("a", 2, 90, 100, current_drift_rad=0.5), _row("b", 2, 98, 100),
+          _row("a", 2, 80, 100, current_m_s=0.5, current_drift_rad=0.5),
+          _row("b", 2, 70, 100, current_m_s=0.5)]
+  body = ablation.table_rows(rows, {"a": "a", "b": "b"})
+  assert [sorted(b[1]) for b in body] == [["a", "b"], ["a"], ["b"]]
+
+
 def test_markdown_leaves_a_group_out_where_it_did_not_run():
   rows = [_row("seed_00", 3, 0, wave_model="spectral"), _row("member_00", 3, 10, 100,
                                                               wave_model="spectral"),
