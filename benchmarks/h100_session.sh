@@ -46,9 +46,16 @@ eval_speed() {
   timeout "$1" python benchmarks/eval_throughput.py --episodes 1000 "${@:2}" \
     --json "$out/results.jsonl" 2>&1 | quiet | tail -4
 }
-# policies_eval [FLAGS]: the run folders in $pol side by side, 1000 episodes per condition, no
-# baseline, cut at $end
-policies_eval() {  # EPISODES: 1000 unless set (a CPU dry run)
+# cold_and_cached T1 T2: eval_speed in a fresh process with an empty compilation cache (timeout
+# T1), then in another with the cache the first left (T2): a fresh machine, then a later eval.py
+cold_and_cached() {
+  rm -rf /tmp/jcache
+  eval_speed "$1" --compile-cache /tmp/jcache
+  eval_speed "$2" --compile-cache /tmp/jcache
+}
+# policies_eval [FLAGS]: the run folders in $pol side by side, 1000 episodes per condition
+# (EPISODES, for a CPU dry run), no baseline, cut at $end
+policies_eval() {
   timeout $(left) python eval.py policy --checkpoint $pol --episodes ${EPISODES:-1000} --no-baseline "$@" \
     2>&1 | quiet | tail -12
 }
@@ -135,8 +142,7 @@ PY
     # issue #5 item 6: 1000 episodes x sea states 0-2 of 30 s, cold (fresh process, empty
     # compilation cache) and compiled; then a fresh process with the cache that run left
     # (eval.py's default: a later evaluation on the same machine)
-    rm -rf /tmp/jcache
-    for i in 1 2; do eval_speed ${EVAL_S:-200} --compile-cache /tmp/jcache; done
+    cold_and_cached ${EVAL_S:-200} ${EVAL_S:-200}
     # the same with XLA's default GPU autotuning (level 4; eval.py turns it off), no cache
     XLA_FLAGS=--xla_gpu_autotune_level=4 eval_speed ${EVAL_S:-200}
     ;;
@@ -229,9 +235,7 @@ PY
     # empty compilation cache, then a fresh process with the cache it left), then `waveshort` in
     # what is left of DEADLINE_S (WAVE_S of fine-tuning).
     end=$(( SECONDS + ${DEADLINE_S:-565} ))
-    rm -rf /tmp/jcache
-    eval_speed 130 --compile-cache /tmp/jcache
-    eval_speed 90 --compile-cache /tmp/jcache
+    cold_and_cached 130 90
     ws=$(( $(left) - 200 )); [ $ws -gt ${WAVE_S:-240} ] && ws=${WAVE_S:-240}  # eval: ~130 s
     echo "wave fine-tuning: --max-wall-s $ws"
     DEADLINE_S=$(left) WAVE_S=$ws bash "$0" "$out" waveshort
@@ -247,14 +251,11 @@ PY
   cpuwaves)
     # One call when device time allows only one: #5 item 6 (eval_throughput cold with an empty
     # compilation cache, then a fresh process with the cache it left), then issue #7's ablation of
-    # wave-trained members fine-tuned on the CPU (.whl/waves.tgz: NAME/member_0N): the members on
-    # mbzirc 0-2, then `waveshorteval` (spectral 3-4, currents, beside the static policies).
+    # wave-trained members fine-tuned on the CPU (.whl/waves.tgz: NAME/member_0N): the members and
+    # the shipped static policy on mbzirc 0-2, then `waveshorteval` (spectral 3-4, currents, beside the static policies).
     end=$(( SECONDS + ${DEADLINE_S:-555} ))
-    rm -rf /tmp/jcache /tmp/waves
-    if [ -z "${NO_SPEED:-}" ]; then  # NO_SPEED=1: the ablation alone
-      eval_speed 130 --compile-cache /tmp/jcache
-      eval_speed 90 --compile-cache /tmp/jcache
-    fi
+    rm -rf /tmp/waves
+    [ -z "${NO_SPEED:-}" ] && cold_and_cached 130 90  # NO_SPEED=1: the ablation alone
     mkdir -p /tmp/waves && tar -C /tmp/waves -xzf .whl/waves.tgz
     pol="$(ls -d /tmp/waves/${WAVE_PICK:-*}/member_0? | tr '\n' ' ') policies/static_sac_cpu"
     policies_eval --wave-model mbzirc --json "$out/ablation_mbzirc.json"
