@@ -40,7 +40,7 @@ class TrainArgs:
   cfg: Annotated[config.TrainConfig, tyro.conf.arg(name="")]
   preset: str = "paper"
   """paper | fast | cpu | smoke | fast_waves | fast_waves_mbzirc | cpu_waves_mbzirc |
-  cpu_waves_mbzirc_30s | smoke_waves (chosen before the other flags apply)"""
+  cpu_waves_mbzirc_30s | cpu_waves_spectral_30s | smoke_waves (chosen before the other flags apply)"""
   out: Optional[pathlib.Path] = None
   """run folder (default runs/PRESET)"""
   resume: Optional[pathlib.Path] = None

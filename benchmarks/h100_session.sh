@@ -20,6 +20,7 @@
 #   bash benchmarks/h100_session.sh OUT evalwave  # eval_throughput cold and cached, then waveshort (one call)
 #   bash benchmarks/h100_session.sh OUT waveall   # waveshort, then waveshorteval on its members (one call)
 #   bash benchmarks/h100_session.sh OUT cpuwaves  # eval_throughput cold + cached, then the ablation of CPU-trained wave members
+#   bash benchmarks/h100_session.sh OUT specwaves # cpuwaves for the spectral-trained members, then C MuJoCo vs MJX
 #   bash benchmarks/h100_session.sh OUT waveablate # waveshorteval, then C MuJoCo vs MJX and the breakdown
 #   bash benchmarks/h100_session.sh OUT waveshorteval # waveshort's members beside the static ones: spectral 3-4, current
 #   bash benchmarks/h100_session.sh OUT waveeval  # their 1000-episode ablation (tgz from wavefit)
@@ -259,7 +260,15 @@ PY
     mkdir -p /tmp/waves && tar -C /tmp/waves -xzf .whl/waves.tgz
     pol="$(ls -d /tmp/waves/${WAVE_PICK:-*}/member_0? | tr '\n' ' ') policies/static_sac_cpu"
     policies_eval --wave-model mbzirc --json "$out/ablation_mbzirc.json"
-    DEADLINE_S=$(left) bash "$0" "$out" waveshorteval
+    DEADLINE_S=$(( $(left) - ${BENCH_S:-0} )) bash "$0" "$out" waveshorteval
+    [ "${BENCH_S:-0}" -gt 0 ] && host_vs_mjx  # BENCH_S > 0: keep that much for #6's C MuJoCo vs MJX
+    ;;
+  specwaves)
+    # Issue #7, the spectral-trained members (.whl/waves.tgz: cpu_waves_spectral_30s/member_0N)
+    # beside the shipped static policy: mbzirc 0-2, spectral 1-4, the currents; then C MuJoCo vs
+    # MJX and the breakdown (#6) in the last BENCH_S (default 150) of DEADLINE_S.
+    WAVE_PICK=${WAVE_PICK:-cpu_waves_spectral_30s} SPECTRAL_SS=${SPECTRAL_SS:-1 2 3 4} STATIC_POL= \
+      NO_SPEED=1 BENCH_S=${BENCH_S:-150} bash "$0" "$out" cpuwaves
     ;;
   waveablate)
     # The call after `evalwave`: `waveshorteval`, then C MuJoCo beside MJX at 16384 envs and the
@@ -275,8 +284,10 @@ PY
     # are left); each cut at DEADLINE_S.
     end=$(( SECONDS + ${DEADLINE_S:-560} ))
     [ -d /tmp/waves ] || { mkdir -p /tmp/waves && tar -C /tmp/waves -xzf .whl/waves.tgz; }
-    pol="$(ls -d /tmp/waves/${WAVE_PICK:-*}/member_0? policies/static_sac_gpu_3seeds/seed_0? | tr '\n' ' ') policies/static_sac_cpu"
-    policies_eval --wave-model spectral --sea-states 3 4 --json "$out/ablation_spectral34.json"
+    # STATIC_POL: the static policies beside the shipped one; SPECTRAL_SS: the spectral sea states
+    ss="${SPECTRAL_SS:-3 4}"
+    pol="$(ls -d /tmp/waves/${WAVE_PICK:-*}/member_0? ${STATIC_POL-policies/static_sac_gpu_3seeds/seed_0?} | tr '\n' ' ') policies/static_sac_cpu"
+    policies_eval --wave-model spectral --sea-states $ss --json "$out/ablation_spectral${ss// /}.json"
     policies_eval --wave-model mbzirc --current 0.5 --current-drift-rad 0.5 \
       --current-random-direction --json "$out/ablation_current05.json"
     [ $(left) -gt 100 ] && policies_eval --wave-model mbzirc --current 0.25 --current-drift-rad 0.5 \

@@ -401,8 +401,8 @@ def wave_training_env(model: str = "spectral", sea_states: tuple[int, ...] = (0,
 
 def train_preset(name: str) -> TrainConfig:
   """paper (the paper's SAC), fast (wall clock on one GPU), cpu (2-core CPU, minutes), smoke
-  (seconds); fast_waves / fast_waves_mbzirc / cpu_waves_mbzirc(_30s) / smoke_waves: the same with
-  wave-aware training."""
+  (seconds); fast_waves / fast_waves_mbzirc / cpu_waves_mbzirc(_30s) / cpu_waves_spectral_30s /
+  smoke_waves: the same with wave-aware training."""
   def fast():
     # 16 updates per batched step of 2048 envs: 93% training success at 5.7M env steps on the
     # H100 (session 1). 64 (tried in session 3 on an H200: epochs 6.75 s, the epoch being
@@ -449,6 +449,10 @@ def train_preset(name: str) -> TrainConfig:
       # (docs/results.md, session 7).
       "cpu_waves_mbzirc_30s": lambda: dataclasses.replace(
           cpu(), env=wave_training_env("mbzirc", (0, 1, 2), horizon=300)),
+      # The same 30 s episodes in fast_waves' spectral sea states 0-4 (where the static policy
+      # loses most cubes after the grasp: docs/results.md, session 6) and the same current.
+      "cpu_waves_spectral_30s": lambda: dataclasses.replace(
+          cpu(), env=wave_training_env("spectral", (0, 1, 2, 3, 4), horizon=300)),
       # smoke sizes with fast_waves' randomisation; the curriculum spans the first two epochs.
       "smoke_waves": lambda: dataclasses.replace(smoke(), env=wave_training_env(horizon=10),
                                                  curriculum_env_steps=160),

@@ -180,6 +180,10 @@ def test_curriculum_config_errors_and_presets():
   cw30 = config.train_preset("cpu_waves_mbzirc_30s")
   cw30.validate()
   assert cw30.env.horizon == 300 and dataclasses.replace(cw30.env, horizon=100) == cw.env
+  cs30 = config.train_preset("cpu_waves_spectral_30s")
+  cs30.validate()
+  assert dataclasses.replace(cs30.env, horizon=100) == fw.env and cs30.env.horizon == 300
+  assert dataclasses.replace(cs30, env=cpu.env) == cpu  # cpu + fast_waves' seas, 30 s
   assert not config.TrainConfig().env.sim.randomize.active  # off by default
 
 
