@@ -130,20 +130,24 @@ def test_three_gpu_seeds_load_and_same_named_folders_get_distinct_columns():
   assert eval_cli.agent_names([pathlib.Path("x/s/m"), pathlib.Path("y/s/m")]) == ["x/s/m", "y/s/m"]
 
 
-def test_three_wave_seeds_load_and_are_fine_tunes_of_the_shipped_policy():
-  """policies/wave_sac_cpu_3seeds: the shipped static policy fine-tuned under mbzirc waves and
-  currents with three seeds (issue #7's ablation, docs/results.md)."""
+@pytest.mark.parametrize("folder, preset, sea_states", [
+    ("wave_sac_cpu_3seeds", "cpu_waves_mbzirc_30s", [0, 1, 2]),
+    ("wave_sac_spectral_cpu_3seeds", "cpu_waves_spectral_30s", [0, 1, 2, 3, 4])])
+def test_three_wave_seeds_load_and_are_fine_tunes_of_the_shipped_policy(folder, preset, sea_states):
+  """policies/wave_sac_*cpu_3seeds: the shipped static policy fine-tuned under waves and currents
+  with three seeds (issue #7's ablation, docs/results.md)."""
   from dockgrasp_mjx import checkpoint
   from dockgrasp_mjx.env import ACTION_SIZE, OBS_SIZE
 
-  seeds = sorted((ROOT / "policies" / "wave_sac_cpu_3seeds").glob("seed_0?"))
+  seeds = sorted((ROOT / "policies" / folder).glob("seed_0?"))
   loaded = [checkpoint.load_policy(p, OBS_SIZE, ACTION_SIZE) for p in seeds]
   metas = [m for _, _, m in loaded]
   assert len(metas) == 3
   for i, m in enumerate(metas):
-    assert f"--seed {i} --init-from policies/static_sac_cpu" in m["command"]
+    assert f"--preset {preset} --seed {i} --init-from policies/static_sac_cpu" in m["command"]
     assert m["env"]["sim"]["scene"] == "dock" and m["env"]["horizon"] == 300
-    assert m["env"]["sim"]["randomize"]["sea_states"] == [0, 1, 2]
+    assert m["env"]["sim"]["randomize"]["sea_states"] == sea_states
+    assert m["env"]["sim"]["waves"]["model"] in preset  # mbzirc / spectral
   first = [np.asarray(x) for x in jax.tree.leaves(loaded[0][1])]
   second = [np.asarray(x) for x in jax.tree.leaves(loaded[1][1])]
   assert any(not np.array_equal(a, b) for a, b in zip(first, second))  # distinct seeds
