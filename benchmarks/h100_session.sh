@@ -261,7 +261,8 @@ PY
     pol="$(ls -d /tmp/waves/${WAVE_PICK:-*}/member_0? | tr '\n' ' ') policies/static_sac_cpu"
     policies_eval --wave-model mbzirc --json "$out/ablation_mbzirc.json"
     DEADLINE_S=$(( $(left) - ${BENCH_S:-0} )) bash "$0" "$out" waveshorteval
-    [ "${BENCH_S:-0}" -gt 0 ] && host_vs_mjx  # BENCH_S > 0: keep that much for #6's C MuJoCo vs MJX
+    # BENCH_S > 0: keep that much for #6's C MuJoCo vs MJX (an `if`, so BENCH_S=0 exits 0)
+    if [ "${BENCH_S:-0}" -gt 0 ]; then host_vs_mjx; fi
     ;;
   specwaves)
     # Issue #7, the spectral-trained members (.whl/waves.tgz: cpu_waves_spectral_30s/member_0N)
