@@ -20,6 +20,7 @@
 #   bash benchmarks/h100_session.sh OUT evalwave  # eval_throughput cold and cached, then waveshort (one call)
 #   bash benchmarks/h100_session.sh OUT waveall   # waveshort, then waveshorteval on its members (one call)
 #   bash benchmarks/h100_session.sh OUT cpuwaves  # eval_throughput cold + cached, then the ablation of CPU-trained wave members
+#   bash benchmarks/h100_session.sh OUT ablate1000 # issue #7: spectral-trained vs static, 1000 eps per condition (CONDS)
 #   bash benchmarks/h100_session.sh OUT specwaves # cpuwaves for the spectral-trained members, then C MuJoCo vs MJX
 #   bash benchmarks/h100_session.sh OUT waveablate # waveshorteval, then C MuJoCo vs MJX and the breakdown
 #   bash benchmarks/h100_session.sh OUT waveshorteval # waveshort's members beside the static ones: spectral 3-4, current
@@ -262,6 +263,32 @@ PY
     policies_eval --wave-model mbzirc --json "$out/ablation_mbzirc.json"
     DEADLINE_S=$(( $(left) - ${BENCH_S:-0} )) bash "$0" "$out" waveshorteval
     # BENCH_S > 0: keep that much for #6's C MuJoCo vs MJX (an `if`, so BENCH_S=0 exits 0)
+    if [ "${BENCH_S:-0}" -gt 0 ]; then host_vs_mjx; fi
+    ;;
+  ablate1000)
+    # Issue #7's ablation, 1000 episodes per condition, in the order CONDS names (default
+    # "spectral mbzirc cur05 cur025"; two calls: the second passes what the first did not reach):
+    # the spectral-trained members (.whl/waves.tgz), the three static GPU seeds and the shipped
+    # static policy. A condition starts only if more than MIN_S (default 150) s of DEADLINE_S
+    # are left, so none is cut mid-way (its JSON would be lost); then C MuJoCo vs MJX if
+    # BENCH_S (default 0) > 0.
+    end=$(( SECONDS + ${DEADLINE_S:-560} - ${BENCH_S:-0} ))
+    [ -d /tmp/waves ] || { mkdir -p /tmp/waves && tar -C /tmp/waves -xzf .whl/waves.tgz; }
+    pol="$(ls -d /tmp/waves/${WAVE_PICK:-cpu_waves_spectral_30s}/member_0? ${STATIC_POL-policies/static_sac_gpu_3seeds/seed_0?} | tr '\n' ' ') policies/static_sac_cpu"
+    cur="--current-drift-rad 0.5 --current-random-direction"
+    for c in ${CONDS:-spectral mbzirc cur05 cur025}; do
+      [ $(left) -gt ${MIN_S:-150} ] || { echo "skip $c: $(left) s left"; continue; }
+      t0=$SECONDS
+      case $c in
+        spectral) policies_eval --wave-model spectral --sea-states ${SPECTRAL_SS:-1 2 3 4} --json "$out/ablation_spectral.json" ;;
+        mbzirc) policies_eval --wave-model mbzirc --json "$out/ablation_mbzirc.json" ;;
+        cur05) policies_eval --wave-model mbzirc --current 0.5 $cur --json "$out/ablation_current05.json" ;;
+        cur025) policies_eval --wave-model mbzirc --current 0.25 $cur --json "$out/ablation_current025.json" ;;
+        *) echo "unknown condition $c (spectral|mbzirc|cur05|cur025)"; exit 2 ;;
+      esac
+      echo "$c took $(( SECONDS - t0 )) s"
+    done
+    end=$(( end + ${BENCH_S:-0} ))
     if [ "${BENCH_S:-0}" -gt 0 ]; then host_vs_mjx; fi
     ;;
   specwaves)
