@@ -350,7 +350,10 @@ def run_table(args: Table) -> int:
       data = json.loads(path.read_text())
       if not isinstance(data, dict) or "rows" not in data:
         raise ValueError(f"{path}: not an `eval.py policy --json` file (no 'rows')")
-      rows += data["rows"]
+      # Name each agent by its checkpoint's path where the file records it, so that two files'
+      # agents from folders named alike (two sets' seed_00) stay apart in one condition.
+      paths = {a: str(p.get("path", a)) for a, p in (data.get("policies") or {}).items()}
+      rows += [{**r, "agent": paths.get(r["agent"], r["agent"])} for r in data["rows"]]
     groups = (ablation.parse_groups(list(args.group)) if args.group
               else {a: a for a in dict.fromkeys(r["agent"] for r in rows)})
     table = ablation.markdown(rows, groups)

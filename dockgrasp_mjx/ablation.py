@@ -81,10 +81,14 @@ def parse_groups(specs: list[str]) -> dict[str, str]:
 
 
 def group_agents(agents: list[str], groups: dict[str, str]) -> dict[str, list[str]]:
-  """Agent names of each group, in the order they first appear; every group must match one."""
+  """Agent names of each group, in the order they first appear; every group must match one. An
+  agent named by a path (`eval.py table` names agents by their checkpoint's path) matches a
+  pattern on the whole path or on its last folder: 'seed_*' and '*spectral*/seed_*' both match
+  policies/wave_sac_spectral_cpu_3seeds/seed_00."""
   out = {}
   for name, pattern in groups.items():
-    hits = [a for a in agents if fnmatch.fnmatchcase(a, pattern)]
+    hits = [a for a in agents if fnmatch.fnmatchcase(a, pattern)
+            or fnmatch.fnmatchcase(a.rstrip("/").rsplit("/", 1)[-1], pattern)]
     if not hits:
       raise ValueError(f"group {name!r}: no agent matches {pattern!r}; agents: "
                        f"{', '.join(agents)}")

@@ -84,3 +84,26 @@ def test_cli_table(tmp_path, capsys):
   assert "0.850 ± 0.071 (0.900 / 0.800; pooled 1700/2000" in out.read_text()
   assert eval_cli.run_table(eval_cli.Table(results=(tmp_path / "none.json",))) == 2
   assert "no such file" in capsys.readouterr().err
+
+
+def test_cli_table_keeps_alike_folders_of_two_files_apart(tmp_path):
+  """Two files whose agents share a folder name (a wave set's seed_00 and a static set's seed_00)
+  on the same condition: `eval.py table` names them by the paths the files record, and groups
+  pick them by path."""
+  import eval as eval_cli
+
+  def write(name, set_name, successes):
+    rows = [_row(f"seed_0{i}", 2, s, episodes=100) for i, s in enumerate(successes)]
+    pols = {f"seed_0{i}": {"path": f"policies/{set_name}/seed_0{i}"} for i in range(len(successes))}
+    (tmp_path / name).write_text(json.dumps({"rows": rows, "policies": pols}))
+    return tmp_path / name
+
+  files = (write("w.json", "wave_set", [90, 80]), write("s.json", "static_set", [50, 30]))
+  out = tmp_path / "t.md"
+  groups = ("waves=*wave_set/seed_*", "static=*static_set/*")
+  assert eval_cli.run_table(eval_cli.Table(results=files, group=groups, md=out)) == 0
+  line = out.read_text().splitlines()[2]
+  assert "pooled 170/200" in line and "pooled 80/200" in line
+  # a pattern on the last folder alone takes both sets' seeds
+  assert eval_cli.run_table(eval_cli.Table(results=files, group=("all=seed_*",), md=out)) == 0
+  assert "pooled 250/400" in out.read_text()
