@@ -333,6 +333,8 @@ class Table:
   PATTERN, e.g. static='seed_*' waves='member_*' (default: one group per agent)"""
   md: Optional[pathlib.Path] = None
   """also write the table here"""
+  plot: Optional[pathlib.Path] = None
+  """also plot it here (.png): each group's pooled success and interval per condition"""
 
 
 def run_table(args: Table) -> int:
@@ -364,6 +366,10 @@ def run_table(args: Table) -> int:
   if args.md is not None:
     args.md.parent.mkdir(parents=True, exist_ok=True)
     args.md.write_text(table)
+  if args.plot is not None:
+    from dockgrasp_mjx import reporting
+
+    print(f"plot: {reporting.plot_ablation(ablation.table_rows(rows, groups), args.plot)}")
   return 0
 
 

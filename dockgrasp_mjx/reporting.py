@@ -171,3 +171,33 @@ def plot_success_vs_sea_state(series: dict, out: pathlib.Path, paper: dict | Non
   ax.set_title(title)
   fig.tight_layout()
   return _save(plt, fig, out)
+
+
+def plot_ablation(body: list, out: pathlib.Path, title: str = "ablation") -> pathlib.Path:
+  """Each group's pooled success with its 95% interval per condition (x axis, in table order),
+  each agent's own rate as a small dot beside it; body: `ablation.table_rows` output."""
+  plt = _pyplot()
+
+  names = list(dict.fromkeys(n for _, stats in body for n in stats))
+  fig, ax = plt.subplots(figsize=(max(6.0, 0.8 * len(body) + 2), 4.5))
+  width = 0.6 / max(len(names), 1)
+  for i, name in enumerate(names):
+    off = width * (i - (len(names) - 1) / 2)
+    xs, ys, lo, hi = [], [], [], []
+    for k, (_, stats) in enumerate(body):
+      if name not in stats:
+        continue
+      g = stats[name]
+      p = g.successes / g.episodes
+      a, b = g.ci95
+      xs.append(k + off), ys.append(p), lo.append(p - a), hi.append(b - p)
+      ax.plot([k + off + width / 4] * len(g.rates), g.rates, ".", color="0.5", ms=3)
+    ax.errorbar(xs, ys, yerr=[lo, hi], fmt="o", capsize=3, label=name)
+  ax.set_xticks(range(len(body)), [label for label, _ in body], rotation=30, ha="right")
+  ax.set_ylabel("success rate (pooled, 95% CI; dots: agents)")
+  ax.set_ylim(-0.02, 1.05)
+  ax.grid(alpha=0.3)
+  ax.legend(loc="best")
+  ax.set_title(title)
+  fig.tight_layout()
+  return _save(plt, fig, out)

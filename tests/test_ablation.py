@@ -80,8 +80,11 @@ def test_cli_table(tmp_path, capsys):
   path = tmp_path / "r.json"
   path.write_text(json.dumps({"rows": [_row("seed_00", 1, 900), _row("seed_01", 1, 800)]}))
   out = tmp_path / "t.md"
-  assert eval_cli.run_table(eval_cli.Table(results=(path,), group=("s=seed_*",), md=out)) == 0
+  png = tmp_path / "t.png"
+  assert eval_cli.run_table(eval_cli.Table(results=(path,), group=("s=seed_*",), md=out,
+                                           plot=png)) == 0
   assert "0.850 ± 0.071 (0.900 / 0.800; pooled 1700/2000" in out.read_text()
+  assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
   assert eval_cli.run_table(eval_cli.Table(results=(tmp_path / "none.json",))) == 2
   assert "no such file" in capsys.readouterr().err
 
