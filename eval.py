@@ -369,7 +369,8 @@ def run_table(args: Table) -> int:
   if args.plot is not None:
     from dockgrasp_mjx import reporting
 
-    print(f"plot: {reporting.plot_ablation(ablation.table_rows(rows, groups), args.plot)}")
+    png = reporting.plot_ablation(ablation.table_rows(rows, groups), args.plot, names=list(groups))
+    print(f"plot: {png}")
   return 0
 
 

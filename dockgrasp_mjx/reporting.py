@@ -173,12 +173,14 @@ def plot_success_vs_sea_state(series: dict, out: pathlib.Path, paper: dict | Non
   return _save(plt, fig, out)
 
 
-def plot_ablation(body: list, out: pathlib.Path, title: str = "ablation") -> pathlib.Path:
+def plot_ablation(body: list, out: pathlib.Path, title: str = "ablation",
+                  names: list[str] | None = None) -> pathlib.Path:
   """Each group's pooled success with its 95% interval per condition (x axis, in table order),
-  each agent's own rate as a small dot beside it; body: `ablation.table_rows` output."""
+  each agent's own rate as a small dot beside it; body: `ablation.table_rows` output; names:
+  the groups in legend order (default: as they first appear)."""
   plt = _pyplot()
 
-  names = list(dict.fromkeys(n for _, stats in body for n in stats))
+  names = names or list(dict.fromkeys(n for _, stats in body for n in stats))
   fig, ax = plt.subplots(figsize=(max(6.0, 0.8 * len(body) + 2), 4.5))
   width = 0.6 / max(len(names), 1)
   for i, name in enumerate(names):
