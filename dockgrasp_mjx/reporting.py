@@ -164,10 +164,16 @@ def plot_success_vs_sea_state(series: dict, out: pathlib.Path, paper: dict | Non
     ks = sorted(paper)
     ax.plot(ks, [paper[k] for k in ks], "k^--", label="paper (15 trials)")
   ax.set_xlabel("WMO sea state")
-  ax.set_ylabel("success rate")
+  return _finish_success_plot(plt, fig, ax, "success rate", "lower left", title, out)
+
+
+def _finish_success_plot(plt, fig, ax, ylabel: str, legend_loc: str, title: str,
+                         out: pathlib.Path) -> pathlib.Path:
+  """The success-rate axes' common end: label, 0-1 range, grid, legend, title; saved to out."""
+  ax.set_ylabel(ylabel)
   ax.set_ylim(-0.02, 1.05)
   ax.grid(alpha=0.3)
-  ax.legend(loc="lower left")
+  ax.legend(loc=legend_loc)
   ax.set_title(title)
   fig.tight_layout()
   return _save(plt, fig, out)
@@ -196,10 +202,5 @@ def plot_ablation(body: list, out: pathlib.Path, title: str = "ablation",
       ax.plot([k + off + width / 4] * len(g.rates), g.rates, ".", color="0.5", ms=3)
     ax.errorbar(xs, ys, yerr=[lo, hi], fmt="o", capsize=3, label=name)
   ax.set_xticks(range(len(body)), [label for label, _ in body], rotation=30, ha="right")
-  ax.set_ylabel("success rate (pooled, 95% CI; dots: agents)")
-  ax.set_ylim(-0.02, 1.05)
-  ax.grid(alpha=0.3)
-  ax.legend(loc="best")
-  ax.set_title(title)
-  fig.tight_layout()
-  return _save(plt, fig, out)
+  return _finish_success_plot(plt, fig, ax, "success rate (pooled, 95% CI; dots: agents)", "best",
+                              title, out)
