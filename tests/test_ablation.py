@@ -110,3 +110,16 @@ def test_cli_table_keeps_alike_folders_of_two_files_apart(tmp_path):
   # a pattern on the last folder alone takes both sets' seeds
   assert eval_cli.run_table(eval_cli.Table(results=files, group=("all=seed_*",), md=out)) == 0
   assert "pooled 250/400" in out.read_text()
+
+
+def test_success_plots_write_pngs(tmp_path):
+  """Both success figures (per sea state; per ablation condition) write PNG files."""
+  from dockgrasp_mjx import reporting
+
+  rows = [{"sea_state": s, "success_rate": 0.9, "success_ci95": [0.8, 0.95]} for s in (0, 1, 2)]
+  a = reporting.plot_success_vs_sea_state({"policy": rows}, tmp_path / "s.png",
+                                          paper={0: 0.933, 1: 0.87, 2: 0.80})
+  body = ablation.table_rows([_row("seed_00", 2, 900), _row("seed_01", 2, 800)], {"s": "seed_*"})
+  b = reporting.plot_ablation(body, tmp_path / "a.png", names=["s"])
+  for png in (a, b):
+    assert png.read_bytes()[:4] == b"\x89PNG"
