@@ -358,7 +358,8 @@ def run_table(args: Table) -> int:
       rows += [{**r, "agent": paths.get(r["agent"], r["agent"])} for r in data["rows"]]
     groups = (ablation.parse_groups(list(args.group)) if args.group
               else {a: a for a in dict.fromkeys(r["agent"] for r in rows)})
-    table = ablation.markdown(rows, groups)
+    body = ablation.table_rows(rows, groups)
+    table = ablation.markdown_table(body, list(groups))
   except (ValueError, FileNotFoundError, KeyError) as e:
     print(f"error: {e}", file=sys.stderr)
     return 2
@@ -369,7 +370,7 @@ def run_table(args: Table) -> int:
   if args.plot is not None:
     from dockgrasp_mjx import reporting
 
-    png = reporting.plot_ablation(ablation.table_rows(rows, groups), args.plot, names=list(groups))
+    png = reporting.plot_ablation(body, args.plot, names=list(groups))
     print(f"plot: {png}")
   return 0
 

@@ -57,6 +57,11 @@ class GroupStats:
     return math.sqrt(sum((r - m) ** 2 for r in self.rates) / (len(self.rates) - 1))
 
   @property
+  def pooled(self) -> float:
+    """Success rate of all the group's episodes together (the centre of ci95's data)."""
+    return self.successes / self.episodes
+
+  @property
   def ci95(self) -> tuple[float, float]:
     return evaluation.wilson_interval(self.successes, self.episodes)
 
@@ -127,8 +132,11 @@ def table_rows(rows: list[dict], groups: dict[str, str]) -> list[tuple[str, dict
 
 def markdown(rows: list[dict], groups: dict[str, str]) -> str:
   """The ablation as a markdown table: one row per condition, one column per group."""
-  body = table_rows(rows, groups)
-  names = list(groups)
+  return markdown_table(table_rows(rows, groups), list(groups))
+
+
+def markdown_table(body: list[tuple[str, dict[str, GroupStats]]], names: list[str]) -> str:
+  """`table_rows` output as a markdown table, one column per group in names' order."""
   lines = ["| condition | " + " | ".join(
                f"{n}: success at the end, mean ± std over agents (each; pooled [95% CI])"
                for n in names) + " |",

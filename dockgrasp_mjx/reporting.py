@@ -196,7 +196,7 @@ def plot_ablation(body: list, out: pathlib.Path, title: str = "ablation",
       if name not in stats:
         continue
       g = stats[name]
-      p = g.successes / g.episodes
+      p = g.pooled
       a, b = g.ci95
       xs.append(k + off), ys.append(p), lo.append(p - a), hi.append(b - p)
       ax.plot([k + off + width / 4] * len(g.rates), g.rates, ".", color="0.5", ms=3)
