@@ -110,10 +110,14 @@ class RandomizationConfig:
   current_max_m_s: float = 0.0
   """> 0: current speed uniform in [0, current_max_m_s] m/s per episode with a uniform random base
   direction (drift: hull.current_direction_drift_rad / _period_s); 0: hull.current_speed applies"""
+  mbzirc_fraction: float = 0.0
+  """in [0, 1], wave model spectral only: this share of episodes has the paper's mbzirc waves
+  instead, at a code drawn uniformly from mbzirc's 0-2 (not capped by a curriculum), padded to
+  the spectral model's components (waves.pad); info["sea_state"] is then the mbzirc code"""
 
   @property
   def active(self) -> bool:
-    return bool(self.sea_states) or self.current_max_m_s > 0
+    return bool(self.sea_states) or self.current_max_m_s > 0 or self.mbzirc_fraction > 0
 
   def validate(self, wave_model: str) -> None:
     codes = self.sea_states
@@ -137,6 +141,12 @@ class RandomizationConfig:
     m = self.current_max_m_s
     if not (math.isfinite(m) and m >= 0):
       raise ValueError(f"randomize.current_max_m_s must be a finite speed >= 0 m/s, got {m}")
+    f = self.mbzirc_fraction
+    if not (math.isfinite(f) and 0 <= f <= 1):
+      raise ValueError(f"randomize.mbzirc_fraction must be a share in [0, 1], got {f}")
+    if f > 0 and wave_model != "spectral":
+      raise ValueError(f"randomize.mbzirc_fraction mixes mbzirc waves into spectral seas; set "
+                       f"waves.model='spectral' (got {wave_model!r}) or mbzirc_fraction=0")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -390,19 +400,22 @@ class TrainConfig:
 
 
 def wave_training_env(model: str = "spectral", sea_states: tuple[int, ...] = (0, 1, 2, 3, 4),
-                      current_max_m_s: float = 0.5, horizon: int = 100) -> EnvConfig:
-  """The dock scene with a sea state drawn per episode (uniform over `sea_states` of `model`) and
-  a current of uniform speed in [0, current_max_m_s] m/s, uniform base direction, drifting
-  +-0.5 rad over 120 s (issue #7's wave-aware training)."""
+                      current_max_m_s: float = 0.5, horizon: int = 100,
+                      mbzirc_fraction: float = 0.0) -> EnvConfig:
+  """The dock scene with a sea state drawn per episode (uniform over `sea_states` of `model`;
+  `mbzirc_fraction` of the episodes mbzirc 0-2 instead) and a current of uniform speed in
+  [0, current_max_m_s] m/s, uniform base direction, drifting +-0.5 rad over 120 s (issue #7's
+  wave-aware training)."""
   return EnvConfig(horizon=horizon, sim=SimConfig(
       scene="dock", waves=WaveConfig(model=model), hull=HullConfig(current_direction_drift_rad=0.5),
-      randomize=RandomizationConfig(sea_states=sea_states, current_max_m_s=current_max_m_s)))
+      randomize=RandomizationConfig(sea_states=sea_states, current_max_m_s=current_max_m_s,
+                                    mbzirc_fraction=mbzirc_fraction)))
 
 
 def train_preset(name: str) -> TrainConfig:
   """paper (the paper's SAC), fast (wall clock on one GPU), cpu (2-core CPU, minutes), smoke
   (seconds); fast_waves / fast_waves_mbzirc / cpu_waves_mbzirc(_30s) / cpu_waves_spectral_30s /
-  smoke_waves: the same with wave-aware training."""
+  cpu_waves_mixed_30s / smoke_waves: the same with wave-aware training."""
   def fast():
     # 16 updates per batched step of 2048 envs: 93% training success at 5.7M env steps on the
     # H100 (session 1). 64 (tried in session 3 on an H200: epochs 6.75 s, the epoch being
@@ -453,6 +466,10 @@ def train_preset(name: str) -> TrainConfig:
       # loses most cubes after the grasp: docs/results.md, session 6) and the same current.
       "cpu_waves_spectral_30s": lambda: dataclasses.replace(
           cpu(), env=wave_training_env("spectral", (0, 1, 2, 3, 4), horizon=300)),
+      # half the episodes the paper's mbzirc seas 0-2, half spectral 0-4 (issue #7, session 14)
+      "cpu_waves_mixed_30s": lambda: dataclasses.replace(
+          cpu(), env=wave_training_env("spectral", (0, 1, 2, 3, 4), horizon=300,
+                                       mbzirc_fraction=0.5)),
       # smoke sizes with fast_waves' randomisation; the curriculum spans the first two epochs.
       "smoke_waves": lambda: dataclasses.replace(smoke(), env=wave_training_env(horizon=10),
                                                  curriculum_env_steps=160),

@@ -100,12 +100,25 @@ class Sim:
     randomize.sea_states (capped by `difficulty`)."""
     w, r = self.cfg.waves, self.cfg.randomize
     if not r.sea_states:
-      return jnp.asarray(w.sea_state, jnp.int32), self.sample_waves(key)
-    idx = randomization.sea_state_index(r, jax.random.fold_in(key, 2), difficulty)
-    wave = waves.sample_among(key, w.model, r.sea_states, idx, n_spectral=w.n_spectral,
-                              spectrum=w.spectrum, random_direction=w.random_direction,
-                              ramp_tau_s=w.ramp_tau_s)
-    return jnp.asarray(r.sea_states, jnp.int32)[idx], wave
+      code, wave = jnp.asarray(w.sea_state, jnp.int32), self.sample_waves(key)
+    else:
+      idx = randomization.sea_state_index(r, jax.random.fold_in(key, 2), difficulty)
+      wave = waves.sample_among(key, w.model, r.sea_states, idx, n_spectral=w.n_spectral,
+                                spectrum=w.spectrum, random_direction=w.random_direction,
+                                ramp_tau_s=w.ramp_tau_s)
+      code = jnp.asarray(r.sea_states, jnp.int32)[idx]
+    if r.mbzirc_fraction <= 0:
+      return code, wave
+    # The paper's seas for a share of the episodes: mbzirc code and waves from fold_in(key, 3).
+    k_use, k_code, k_wave = jax.random.split(jax.random.fold_in(key, 3), 3)
+    codes = waves.valid_codes("mbzirc")
+    m_idx = jax.random.randint(k_code, (), 0, len(codes))
+    m_wave = waves.pad(waves.sample_among(k_wave, "mbzirc", codes, m_idx,
+                                          random_direction=w.random_direction,
+                                          ramp_tau_s=w.ramp_tau_s), w.n_spectral)
+    use = jax.random.bernoulli(k_use, r.mbzirc_fraction)
+    wave = jax.tree.map(lambda a, b: jnp.where(use, a, b), m_wave, wave)
+    return jnp.where(use, jnp.asarray(codes, jnp.int32)[m_idx], code), wave
 
   @precision.physics
   def reset(self, key: jax.Array, qpos: jax.Array | None = None,

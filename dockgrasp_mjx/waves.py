@@ -64,6 +64,7 @@ __all__ = [
     "pm_peak_omega",
     "sample",
     "sample_among",
+    "pad",
     "elevation",
     "significant_height",
 ]
@@ -584,6 +585,33 @@ def sample_among(
         (lambda k, c=c: sample(k, model, c, **options)) for c in codes
     ]
     return jax.lax.switch(jnp.asarray(index, jnp.int32), branches, key)
+
+
+def pad(params: WaveParams, n: int) -> WaveParams:
+    """``params`` with zero-amplitude components appended up to ``n`` components.
+
+    The elevation is unchanged (the added terms are ``0 * cos(...)``), so waves of
+    two models can share one shape, e.g. the 3 ``"mbzirc"`` components beside
+    ``"spectral"``'s 32 in one batch (config.RandomizationConfig.mbzirc_fraction).
+
+    Raises:
+        ValueError: if ``params`` already has more than ``n`` components.
+    """
+    have = params.amplitude.shape[-1]
+    if have > n:
+        raise ValueError(f"cannot pad {have} wave components to {n}; n must be >= {have}")
+    extra = n - have
+
+    def grow(x, fill):
+        return jnp.concatenate([x, jnp.full(x.shape[:-1] + (extra,), fill, x.dtype)], axis=-1)
+
+    return params.replace(
+        amplitude=grow(params.amplitude, 0.0),
+        omega=grow(params.omega, 1.0),
+        wavenumber=grow(params.wavenumber, 0.0),
+        direction=grow(params.direction, 0.0),
+        phase=grow(params.phase, 0.0),
+    )
 
 
 # --------------------------------------------------------------------------

@@ -150,6 +150,8 @@ def rnd(**kw):
     (lambda: rnd(sea_state_weights=(1.0, 2.0)), "needs randomize.sea_states"),
     (lambda: rnd(sea_states=(0, 1), sea_state_weights=(1.0, 0.0)), "leave a code out"),
     (lambda: rnd(current_max_m_s=-0.1), "current_max_m_s must be a finite speed >= 0"),
+    (lambda: rnd(mbzirc_fraction=1.5), r"mbzirc_fraction must be a share in \[0, 1\]"),
+    (lambda: rnd(mbzirc_fraction=0.5), "set waves.model='spectral' \\(got 'mbzirc'\\)"),
     (lambda: dataclasses.replace(rnd(sea_states=(0, 1)), scene="static"), "needs scene='dock'"),
     (lambda: dataclasses.replace(DOCK, hull=config.HullConfig(current_direction_drift_rad=-1.0)),
      "current_direction_drift_rad must be a finite number >= 0"),
@@ -184,7 +186,43 @@ def test_curriculum_config_errors_and_presets():
   cs30.validate()
   assert dataclasses.replace(cs30.env, horizon=100) == fw.env and cs30.env.horizon == 300
   assert dataclasses.replace(cs30, env=cpu.env) == cpu  # cpu + fast_waves' seas, 30 s
+  mixed = config.train_preset("cpu_waves_mixed_30s")
+  mixed.validate()
+  assert mixed.env.sim.randomize.mbzirc_fraction == 0.5
+  assert dataclasses.replace(mixed.env.sim.randomize, mbzirc_fraction=0.0) == cs30.env.sim.randomize
+  assert dataclasses.replace(mixed, env=cs30.env) == cs30  # cpu_waves_spectral_30s + mbzirc seas
   assert not config.TrainConfig().env.sim.randomize.active  # off by default
+
+
+def test_mbzirc_fraction_mixes_the_papers_seas_into_spectral_ones():
+  """Spectral sea state 3 with mbzirc_fraction 0.5: about half the episodes get mbzirc codes 0-2
+  (uniform), each with exactly the padded mbzirc waves of its key; the rest keep their spectral
+  waves. Fraction 1: all mbzirc; fraction 0: the spectral draw alone."""
+  base = config.SimConfig(scene="dock", waves=config.WaveConfig(model="spectral", n_spectral=16))
+  keys = jax.random.split(jax.random.PRNGKey(8), 2048)
+
+  def draw(fraction):
+    cfg = dataclasses.replace(base, randomize=config.RandomizationConfig(
+        sea_states=(3,), mbzirc_fraction=fraction))
+    return jax.jit(jax.vmap(sim_lib.Sim(cfg).sample_sea))(keys)
+
+  code, w = draw(0.5)
+  code = np.asarray(code)
+  m = code != 3
+  assert set(np.unique(code)) == {0, 1, 2, 3} and abs(m.mean() - 0.5) < TOL_SHARE * 1.5
+  np.testing.assert_allclose(np.bincount(code[m], minlength=3) / m.sum(), 1 / 3, atol=0.05)
+  np.testing.assert_array_equal(np.asarray(w.amplitude)[m][:, 3:], 0.0)
+  code0, w0 = draw(0.0)
+  assert np.all(np.asarray(code0) == 3)
+  for x, y in zip(jax.tree.leaves(w), jax.tree.leaves(w0)):  # spectral episodes unchanged
+    np.testing.assert_array_equal(np.asarray(x)[~m], np.asarray(y)[~m])
+  for b in np.nonzero(m)[0][:6]:
+    k_wave = jax.random.split(jax.random.fold_in(keys[b], 3), 3)[2]
+    ref = waves.pad(waves.sample(k_wave, "mbzirc", int(code[b])), 16)
+    for x, y in zip(jax.tree.leaves(w), jax.tree.leaves(ref)):
+      np.testing.assert_allclose(np.asarray(x)[b], np.asarray(y), rtol=1e-6, atol=1e-7)
+  code1, _ = draw(1.0)
+  assert set(np.unique(np.asarray(code1))) == {0, 1, 2}
 
 
 # ------------------------------------------------------------------------------------------------

@@ -311,6 +311,23 @@ def test_sample_among_equals_sample_of_the_indexed_code(model, codes):
         waves.sample_among(keys[0], "spectral", (), 0)
 
 
+def test_pad_keeps_the_elevation_and_the_shape_of_the_other_model():
+    """mbzirc's 3 components padded to spectral's 32: the same eta, numpy reference, x64."""
+    with jax.enable_x64(True):
+        p = waves.sample(jax.random.PRNGKey(4), "mbzirc", 2)
+        q = waves.pad(p, 32)
+        assert q.amplitude.shape == (32,) and q.amplitude.dtype == p.amplitude.dtype
+        np.testing.assert_array_equal(np.asarray(q.amplitude[3:]), 0.0)
+        xy = np.array([[0.3, -1.2], [5.0, 2.0], [-7.0, 0.4]])
+        t = np.array([0.5, 3.0, 12.0])
+        ref = np_elevation(*np_fields(p), xy, t)
+        np.testing.assert_allclose(np.asarray(waves.elevation(q, xy, t)), ref, rtol=1e-12, atol=1e-12)
+        assert np.abs(ref).max() > 0.01  # a sea state with waves
+        assert waves.pad(p, 3).amplitude.shape == (3,)
+        with pytest.raises(ValueError, match="cannot pad 3 wave components to 2"):
+            waves.pad(p, 2)
+
+
 def test_ramp_tau_option():
     p = waves.sample(jax.random.PRNGKey(0), "regular", 2, ramp_tau_s=0.0)
     assert float(p.ramp_tau_s) == 0.0
