@@ -141,7 +141,7 @@ def run_scripted(args: Scripted) -> int:
     print(evaluation.format_table(rows))
     print(f"({time.time() - t0:.1f} s wall on {jax.devices()[0].platform})")
     if args.json is not None:
-      write_json(args.json, {"rows": rows, "device": str(jax.devices()[0])})
+      write_json(args.json, {"rows": rows, "device": str(jax.devices()[0]), "eval_seed": args.seed})
       print(f"wrote {args.json}")
   if args.video is not None:
     from dockgrasp_mjx import rendering
@@ -295,7 +295,7 @@ def run_policy(args: Policy) -> int:
   outputs = {"rows": rows, "policy": str(path), "policy_meta": {k: meta.get(k) for k in keep},
              "policies": {name: {"path": str(p), **{k: m.get(k) for k in keep}}
                           for (name, _, _), p, (_, _, m) in zip(agents, paths, loaded)},
-             "device": str(jax.devices()[0]), "wall_s": wall}
+             "device": str(jax.devices()[0]), "wall_s": wall, "eval_seed": args.seed}
   if args.json is not None:
     write_json(args.json, outputs)
   if args.md is not None:
