@@ -177,8 +177,9 @@ class Policy:
   beside the scripted baseline and the paper's numbers."""
 
   checkpoint: tuple[pathlib.Path, ...] = ()
-  """run folders or policy.msgpack files written by train.py (default: the shipped policy); with
-  several, each is a column of the table (named by its folder) on the same episodes"""
+  """run folders or policy.msgpack files written by train.py (default: the shipped static policy,
+  policies/static_sac_cpu; the shipped wave-trained one is policies/wave_sac_spectral_cpu_3seeds/
+  seed_00); with several, each is a column of the table (named by its folder) on the same episodes"""
   sea_states: tuple[int, ...] = (0, 1, 2)
   """WMO sea-state codes"""
   wave_model: str = "mbzirc"

@@ -6,8 +6,9 @@ work for one environment; `jax.vmap` them for a batch. Before every physics subs
 inside one `lax.scan` over substeps.
 
 Reset draws the episode's waves from `key` (and, with SimConfig.randomize, first its sea state
-from fold_in(key, 2)) and its current from fold_in(key, 1), so the waves of a fixed sea state are
-those of the key alone. A current that varies (HullConfig.current_varies or randomize) is
+from fold_in(key, 2); with randomize.mbzirc_fraction, whether the episode has mbzirc waves instead,
+and which, from fold_in(key, 3)) and its current from fold_in(key, 1), so the waves of a fixed sea
+state are those of the key alone. A current that varies (HullConfig.current_varies or randomize) is
 evaluated at `data.time` before every substep; a fixed one is the constant HullParams field.
 """
 
