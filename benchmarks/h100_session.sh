@@ -10,6 +10,8 @@
 #   bash benchmarks/h100_session.sh OUT evalbench  # eval_throughput: 3000 episodes, cold and compiled
 #   bash benchmarks/h100_session.sh OUT breakdown  # step_breakdown: the env step's parts, 4 vs 8 iterations, TF32
 #   bash benchmarks/h100_session.sh OUT budgets # evalbench, then C MuJoCo vs MJX at 16384 envs, then the breakdown (one call)
+#   bash benchmarks/h100_session.sh OUT profile6  # issue #6 in one call: C MuJoCo vs MJX at 16384 envs, the
+#                                               # step's parts, solver variants, one training epoch
 #   bash benchmarks/h100_session.sh OUT bench   # env and physics (MJX vs C MuJoCo on the host) throughput
 #   bash benchmarks/h100_session.sh OUT brax    # brax's SAC on our env, fast-preset size, 3M env steps
 #   bash benchmarks/h100_session.sh OUT trainbench  # train_throughput: env/gradient steps/s vs envs x updates
@@ -166,6 +168,27 @@ PY
     for i in 1 2; do eval_speed $(left) --compile-cache /tmp/jcache; done
     host_vs_mjx
     XLA_FLAGS=--xla_gpu_autotune_level=4 eval_speed $(left)
+    ;;
+  profile6)
+    # Issue #6 items 1, 2 and 4 in one call, each part cut at DEADLINE_S: C MuJoCo on all the
+    # host's cores beside MJX at 16384 envs; where the env step's time goes (solver = forward -
+    # smooth; collision and constraint rows = position); the env step with other solver caps
+    # (session 15's ls_iterations 8 -> 4 before/after; cheaper ones whose physics is unchecked);
+    # one `fast`-preset training epoch.
+    end=$(( SECONDS + ${DEADLINE_S:-570} ))
+    timeout $(left) python benchmarks/physics_throughput.py --envs 16384 \
+      --json "$out/results.jsonl" 2>&1 | quiet | tail -8
+    bd="python benchmarks/step_breakdown.py --envs 16384 --target-s 2 --json $out/results.jsonl"
+    timeout $(left) $bd --parts env_step forward smooth position collision control hull_xfrc \
+      2>&1 | quiet | tail -8
+    # --ls-iterations 8: the MJCF's line-search cap before session 15 (the before of its fix)
+    for v in "--ls-iterations 8" "--tolerance 1e-6" "--iterations 4" "--ls-iterations 2"; do
+      echo "variant: $v"; timeout $(left) $bd --parts env_step forward $v 2>&1 | quiet | tail -3
+    done
+    timeout $(left) python benchmarks/train_throughput.py --preset fast --envs 2048 --updates 16 \
+      --epochs 1 --json "$out/results.jsonl" 2>&1 | quiet | tail -6
+    echo "triton gemm:"; XLA_FLAGS=--xla_gpu_triton_gemm_any=true timeout $(left) $bd --parts env_step \
+      2>&1 | quiet | tail -3
     ;;
   bench)
     python benchmarks/env_throughput.py --envs 1024 4096 8192 16384 --json "$out/results.jsonl" 2>&1 | quiet

@@ -10,6 +10,8 @@ steps, so arms are away from home), timed after its compile:
   sim_step     Sim.step: the 20 substeps with hull forcing (what env_step adds to it is IK + obs)
   mjx_steps    20 x mjx.step without hull forcing
   forward      20 x mjx.forward (collision, constraints and solver, no integration)
+  smooth       20 x mjx.forward's stages before the constraint solver (so solver = forward - smooth)
+  position     20 x mjx.fwd_position (kinematics, inertia, collision, constraint rows)
   collision    20 x mjx.collision after kinematics (contact detection alone)
   control      DockGraspEnv.control: top-grasp IK + rate limits
   hull_xfrc    20 x Sim.hull_xfrc (buoyancy, drag, station keeping) on a fixed state
@@ -29,7 +31,8 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import _common  # noqa: E402
 
-PARTS = ("env_step", "sim_step", "mjx_steps", "forward", "collision", "control", "hull_xfrc")
+PARTS = ("env_step", "sim_step", "mjx_steps", "forward", "smooth", "position", "collision", "control",
+         "hull_xfrc")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -40,6 +43,7 @@ def build_parser() -> argparse.ArgumentParser:
   p.add_argument("--sea-state", type=int, default=2)
   p.add_argument("--iterations", type=int, default=None, help="solver iterations (default: MJCF's)")
   p.add_argument("--ls-iterations", type=int, default=None, help="line-search iterations")
+  p.add_argument("--tolerance", type=float, default=None, help="solver tolerance (MJCF: MuJoCo's 1e-8)")
   p.add_argument("--precision", default=None, choices=("highest", "high", "default"),
                  help="physics matmul precision (default: precision.PHYSICS_PRECISION)")
   p.add_argument("--target-s", type=float, default=3.0, help="timed wall per part")
@@ -67,11 +71,12 @@ def main(args) -> int:
       scene="dock", waves=config.WaveConfig(model=args.wave_model, sea_state=args.sea_state)))
   env = DockGraspEnv(cfg)
   sim = env.sim
-  if args.iterations is not None or args.ls_iterations is not None:
-    if args.iterations is not None:
-      sim.m.opt.iterations = args.iterations
-    if args.ls_iterations is not None:
-      sim.m.opt.ls_iterations = args.ls_iterations
+  opts = {"iterations": args.iterations, "ls_iterations": args.ls_iterations,
+          "tolerance": args.tolerance}
+  if any(v is not None for v in opts.values()):
+    for name, value in opts.items():
+      if value is not None:
+        setattr(sim.m.opt, name, value)
     sim.mx = mjx.put_model(sim.m, device=jax.local_devices()[0], impl="jax")
   n_sub = cfg.n_substeps
   phys = precision.physics
@@ -80,6 +85,11 @@ def main(args) -> int:
     def run(d):
       return jax.lax.scan(lambda d, _: (fn(d), None), d, None, length=n_sub)[0]
     return run
+
+  def smooth(d):
+    for stage in (mjx.fwd_position, mjx.fwd_velocity, mjx.fwd_actuation, mjx.fwd_acceleration):
+      d = stage(sim.mx, d)
+    return d
 
   def hull_only(d, wave, current):
     def body(acc, _):
@@ -92,6 +102,8 @@ def main(args) -> int:
                                         n_sub),
       "mjx_steps": lambda s, a: repeat(lambda d: mjx.step(sim.mx, d))(s.pipeline_state.data),
       "forward": lambda s, a: repeat(lambda d: mjx.forward(sim.mx, d))(s.pipeline_state.data),
+      "smooth": lambda s, a: repeat(smooth)(s.pipeline_state.data),
+      "position": lambda s, a: repeat(lambda d: mjx.fwd_position(sim.mx, d))(s.pipeline_state.data),
       "collision": lambda s, a: repeat(lambda d: mjx.collision(sim.mx, mjx.kinematics(sim.mx, d)))(
           s.pipeline_state.data),
       "control": lambda s, a: env.control(s.pipeline_state.data, a),
@@ -126,6 +138,7 @@ def main(args) -> int:
              "config": {"scene": "dock", "wave_model": args.wave_model, "sea_state": args.sea_state,
                         "envs": n, "substeps": n_sub, "iterations": int(sim.m.opt.iterations),
                         "ls_iterations": int(sim.m.opt.ls_iterations),
+                        "tolerance": float(sim.m.opt.tolerance),
                         "precision": precision.PHYSICS_PRECISION,
                         "xla_flags": os.environ.get("XLA_FLAGS", "")},
              "part": part, "envs": n, "calls": calls, "compile_s": round(compile_s, 2),
