@@ -176,16 +176,17 @@ PY
     # (session 15's ls_iterations 8 -> 4 before/after; cheaper ones whose physics is unchecked);
     # one `fast`-preset training epoch.
     end=$(( SECONDS + ${DEADLINE_S:-570} ))
-    timeout $(left) python benchmarks/physics_throughput.py --envs 16384 \
+    # P6_ENVS / P6_TRAIN_ENVS: smaller sizes for a CPU dry run
+    timeout $(left) python benchmarks/physics_throughput.py --envs ${P6_ENVS:-16384} \
       --json "$out/results.jsonl" 2>&1 | quiet | tail -8
-    bd="python benchmarks/step_breakdown.py --envs 16384 --target-s 2 --json $out/results.jsonl"
+    bd="python benchmarks/step_breakdown.py --envs ${P6_ENVS:-16384} --target-s 2 --json $out/results.jsonl"
     timeout $(left) $bd --parts env_step forward smooth position collision control hull_xfrc \
       2>&1 | quiet | tail -8
     # --ls-iterations 8: the MJCF's line-search cap before session 15 (the before of its fix)
     for v in "--ls-iterations 8" "--tolerance 1e-6" "--iterations 4" "--ls-iterations 2"; do
       echo "variant: $v"; timeout $(left) $bd --parts env_step forward $v 2>&1 | quiet | tail -3
     done
-    timeout $(left) python benchmarks/train_throughput.py --preset fast --envs 2048 --updates 16 \
+    timeout $(left) python benchmarks/train_throughput.py --preset fast --envs ${P6_TRAIN_ENVS:-2048} --updates 16 \
       --epochs 1 --json "$out/results.jsonl" 2>&1 | quiet | tail -6
     echo "triton gemm:"; XLA_FLAGS=--xla_gpu_triton_gemm_any=true timeout $(left) $bd --parts env_step \
       2>&1 | quiet | tail -3
