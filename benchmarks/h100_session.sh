@@ -180,10 +180,13 @@ PY
     timeout $(left) python benchmarks/physics_throughput.py --envs ${P6_ENVS:-16384} \
       --json "$out/results.jsonl" 2>&1 | quiet | tail -8
     bd="python benchmarks/step_breakdown.py --envs ${P6_ENVS:-16384} --target-s 2 --json $out/results.jsonl"
+    # --ls-iterations 8: the MJCF's line-search cap before session 15 (the before of its fix; the
+    # after is the breakdown's env_step and forward)
+    echo "variant: --ls-iterations 8"; timeout $(left) $bd --parts env_step forward --ls-iterations 8 \
+      2>&1 | quiet | tail -3
     timeout $(left) $bd --parts env_step forward smooth position collision control hull_xfrc \
       2>&1 | quiet | tail -8
-    # --ls-iterations 8: the MJCF's line-search cap before session 15 (the before of its fix)
-    for v in "--ls-iterations 8" "--tolerance 1e-6" "--iterations 4" "--ls-iterations 2"; do
+    for v in "--tolerance 1e-6" "--iterations 4" "--ls-iterations 2"; do
       echo "variant: $v"; timeout $(left) $bd --parts env_step forward $v 2>&1 | quiet | tail -3
     done
     timeout $(left) python benchmarks/train_throughput.py --preset fast --envs ${P6_TRAIN_ENVS:-2048} --updates 16 \
