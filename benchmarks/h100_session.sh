@@ -333,20 +333,12 @@ PY
     host_vs_mjx
     ;;
   waveshorteval)
-    # waveshort's call 2: .whl/waves.tgz (carried back) -> 1000 episodes per condition of the
-    # three wave-trained members, the three static GPU seeds and the shipped static policy:
-    # spectral 3-4, then mbzirc 0-2 with a 0.5 m/s drifting current (then 0.25 m/s if > 100 s
-    # are left); each cut at DEADLINE_S.
-    end=$(( SECONDS + ${DEADLINE_S:-560} ))
-    [ -d /tmp/waves ] || { mkdir -p /tmp/waves && tar -C /tmp/waves -xzf .whl/waves.tgz; }
-    # STATIC_POL: the static policies beside the shipped one; SPECTRAL_SS: the spectral sea states
-    ss="${SPECTRAL_SS:-3 4}"
-    pol="$(ls -d /tmp/waves/${WAVE_PICK:-*}/member_0? ${STATIC_POL-policies/static_sac_gpu_3seeds/seed_0?} | tr '\n' ' ') policies/static_sac_cpu"
-    policies_eval --wave-model spectral --sea-states $ss --json "$out/ablation_spectral${ss// /}.json"
-    policies_eval --wave-model mbzirc --current 0.5 --current-drift-rad 0.5 \
-      --current-random-direction --json "$out/ablation_current05.json"
-    [ $(left) -gt 100 ] && policies_eval --wave-model mbzirc --current 0.25 --current-drift-rad 0.5 \
-      --current-random-direction --json "$out/ablation_current025.json"
+    # waveshort's call 2: `ablate1000` for the members in .whl/waves.tgz (carried back; all of
+    # them unless WAVE_PICK), the three static GPU seeds and the shipped static policy, 1000
+    # episodes per condition: spectral 3-4, then mbzirc 0-2 with a 0.5 m/s drifting current, then
+    # 0.25 m/s if > 100 s are left; cut at DEADLINE_S.
+    WAVE_PICK="${WAVE_PICK:-*}" SPECTRAL_SS="${SPECTRAL_SS:-3 4}" CONDS="${CONDS:-spectral cur05 cur025}" \
+      MIN_S=${MIN_S:-100} BENCH_S=0 bash "$0" "$out" ablate1000
     ;;
   waveeval)
     # Call 2 of 2: .whl/static.tgz and .whl/waves.tgz (wavefit's, carried back) -> 1000 episodes
