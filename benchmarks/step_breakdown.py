@@ -2,7 +2,8 @@
 
   python benchmarks/step_breakdown.py --envs 64                          # CPU
   python benchmarks/step_breakdown.py --envs 16384                       # GPU
-  python benchmarks/step_breakdown.py --envs 16384 --iterations 4 --precision default  # session 1's
+  python benchmarks/step_breakdown.py --envs 16384 --iterations 4 --ls-iterations 8 --precision default  # session 1's
+  python benchmarks/step_breakdown.py --envs 16384 --parts env_step --ls-iterations 8  # before session 15
 
 Each part is its own jit(vmap(...)) on the same batch of states (reset, then a few random-action
 steps, so arms are away from home), timed after its compile:
