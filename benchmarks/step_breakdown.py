@@ -74,10 +74,10 @@ def main(args) -> int:
   sim = env.sim
   opts = {"iterations": args.iterations, "ls_iterations": args.ls_iterations,
           "tolerance": args.tolerance}
-  if any(v is not None for v in opts.values()):
-    for name, value in opts.items():
-      if value is not None:
-        setattr(sim.m.opt, name, value)
+  opts = {name: value for name, value in opts.items() if value is not None}
+  for name, value in opts.items():
+    setattr(sim.m.opt, name, value)
+  if opts:
     sim.mx = mjx.put_model(sim.m, device=jax.local_devices()[0], impl="jax")
   n_sub = cfg.n_substeps
   phys = precision.physics

@@ -5,8 +5,9 @@
      out of the fingers at 2-7 m/s; 8 removed that (tests/test_evaluation.py, docs/results.md).
      ls_iterations="4" (8 before session 15): batched (vmapped) in MJX, the line search runs all
      ls_iterations every Newton iteration, converged or not; with 4 the same 512 evaluation
-     episodes (static scene, mbzirc 0-2; two policies and the scripted baseline) ended identically and the CPU evaluation took 8-12% less time,
-     and ls_iterations 2 with 4 iterations dropped grasps (docs/benchmarks.md, session 15). -->
+     episodes (static scene, mbzirc 0-2; two policies and the scripted baseline) ended
+     identically and the CPU evaluation took 8-12% less time, and ls_iterations 2 with 4
+     iterations dropped grasps (docs/benchmarks.md, session 15). -->
 <mujoco>
   <compiler angle="radian" eulerseq="XYZ" autolimits="true" inertiafromgeom="false"/>
   <option timestep="0.005" integrator="implicitfast" cone="pyramidal" iterations="8" ls_iterations="4">
