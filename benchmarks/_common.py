@@ -21,15 +21,27 @@ REPO = pathlib.Path(__file__).resolve().parents[1]
 def git_sha() -> str:
   """Short commit hash of the repository, with "-dirty" if tracked files differ; "unknown" on failure."""
   try:
-    sha = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True,
-                         text=True, timeout=10, check=True).stdout.strip()
+    sha = subprocess.run(
+      ["git", "rev-parse", "--short", "HEAD"],
+      cwd=REPO,
+      capture_output=True,
+      text=True,
+      timeout=10,
+      check=True,
+    ).stdout.strip()
   except (OSError, subprocess.SubprocessError):
     return "unknown"
   if not sha:
     return "unknown"
   try:
-    dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=REPO,
-                           capture_output=True, text=True, timeout=10, check=True).stdout.strip()
+    dirty = subprocess.run(
+      ["git", "status", "--porcelain", "--untracked-files=no"],
+      cwd=REPO,
+      capture_output=True,
+      text=True,
+      timeout=10,
+      check=True,
+    ).stdout.strip()
   except (OSError, subprocess.SubprocessError):
     dirty = ""
   return sha + ("-dirty" if dirty else "")
@@ -37,7 +49,7 @@ def git_sha() -> str:
 
 def timestamp() -> str:
   """Current UTC time, ISO 8601 with seconds."""
-  return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+  return datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
 
 
 def cpu_model() -> str:
@@ -86,13 +98,13 @@ def device_info() -> dict:
 
   dev = jax.devices()[0]
   return {
-      "platform": dev.platform,
-      "device_kind": dev.device_kind,
-      "device_count": jax.device_count(),
-      "cpu_model": cpu_model(),
-      "cpu_count": cpu_count(),
-      "hostname": platform.node(),
-      "loadavg_1min": _loadavg(),  # other load on the host at the start (shared machines)
+    "platform": dev.platform,
+    "device_kind": dev.device_kind,
+    "device_count": jax.device_count(),
+    "cpu_model": cpu_model(),
+    "cpu_count": cpu_count(),
+    "hostname": platform.node(),
+    "loadavg_1min": _loadavg(),  # other load on the host at the start (shared machines)
   }
 
 
@@ -124,8 +136,9 @@ def format_table(rows: list[dict], columns: list[tuple[str, str, str]]) -> str:
   widths = [max(len(c[i]) for c in cells) for i in range(len(columns))]
   out = []
   for k, line in enumerate(cells):
-    out.append("  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in
-                         enumerate(zip(line, widths))))
+    out.append(
+      "  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(line, widths)))
+    )
     if k == 0:
       out.append("  ".join("-" * w for w in widths))
   return "\n".join(out)
@@ -133,15 +146,22 @@ def format_table(rows: list[dict], columns: list[tuple[str, str, str]]) -> str:
 
 def row_head(benchmark: str, dev: dict) -> dict:
   """The first fields of every JSON line: benchmark, git sha, UTC time, device, versions."""
-  return {"benchmark": benchmark, "git_sha": git_sha(), "time": timestamp(), "device": dev,
-          "versions": versions()}
+  return {
+    "benchmark": benchmark,
+    "git_sha": git_sha(),
+    "time": timestamp(),
+    "device": dev,
+    "versions": versions(),
+  }
 
 
 def finish(path, rows: list[dict], dev: dict) -> None:
   """Appends the rows to the JSON-lines file and prints the device line every script ends with."""
   append_jsonl(path, rows)
-  print(f"device: {dev['platform']} {dev['device_kind']} ({dev['cpu_model']}, {dev['cpu_count']} "
-        f"cores); appended {len(rows)} lines to {path}")
+  print(
+    f"device: {dev['platform']} {dev['device_kind']} ({dev['cpu_model']}, {dev['cpu_count']} "
+    f"cores); appended {len(rows)} lines to {path}"
+  )
 
 
 def eprint(*args) -> None:
@@ -158,9 +178,11 @@ class CompileTimes:
     ct.summary()  # {"trace_s": ..., "lower_s": ..., "backend_compile_s": ..., "compiles": n}
   """
 
-  EVENTS = {"/jax/core/compile/jaxpr_trace_duration": "trace_s",
-            "/jax/core/compile/jaxpr_to_mlir_module_duration": "lower_s",
-            "/jax/core/compile/backend_compile_duration": "backend_compile_s"}
+  EVENTS = {
+    "/jax/core/compile/jaxpr_trace_duration": "trace_s",
+    "/jax/core/compile/jaxpr_to_mlir_module_duration": "lower_s",
+    "/jax/core/compile/backend_compile_duration": "backend_compile_s",
+  }
 
   def __init__(self):
     self.seconds = {v: 0.0 for v in self.EVENTS.values()}
@@ -174,11 +196,13 @@ class CompileTimes:
 
   def __enter__(self):
     import jax.monitoring
+
     jax.monitoring.register_event_duration_secs_listener(self._listen)
     return self
 
   def __exit__(self, *exc):
     import jax.monitoring
+
     jax.monitoring.unregister_event_duration_listener(self._listen)
 
   def summary(self) -> dict:

@@ -107,13 +107,15 @@ import numpy as np  # noqa: E402
 from brax.envs import base as brax_base  # noqa: E402
 
 from dockgrasp_mjx import config  # noqa: E402
-from dockgrasp_mjx.env import DockGraspEnv  # noqa: E402
+from dockgrasp_mjx.task.env import DockGraspEnv  # noqa: E402
 
 THRESHOLDS = (0.5, 0.8, 0.93)
 BRAX_PMAP_AXIS = "i"  # brax.training.agents.sac.train._PMAP_AXIS_NAME
-COMPILE_EVENTS = ("/jax/core/compile/jaxpr_trace_duration",
-                  "/jax/core/compile/jaxpr_to_mlir_module_duration",
-                  "/jax/core/compile/backend_compile_duration")
+COMPILE_EVENTS = (
+  "/jax/core/compile/jaxpr_trace_duration",
+  "/jax/core/compile/jaxpr_to_mlir_module_duration",
+  "/jax/core/compile/backend_compile_duration",
+)
 
 
 def install_jax_shims() -> list[str]:
@@ -196,23 +198,44 @@ def build_parser() -> argparse.ArgumentParser:
   p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
   p.add_argument("--preset", default="fast", help="train preset the defaults come from")
   p.add_argument("--num-envs", type=int, default=None, help="parallel envs (default: preset)")
-  p.add_argument("--env-steps", type=int, default=3_000_000,
-                 help="env-step budget of each side, rounded up to whole epochs")
-  p.add_argument("--updates-per-step", type=int, default=None,
-                 help="gradient steps per batched env step (brax: grad_updates_per_step)")
+  p.add_argument(
+    "--env-steps",
+    type=int,
+    default=3_000_000,
+    help="env-step budget of each side, rounded up to whole epochs",
+  )
+  p.add_argument(
+    "--updates-per-step",
+    type=int,
+    default=None,
+    help="gradient steps per batched env step (brax: grad_updates_per_step)",
+  )
   p.add_argument("--batch-size", type=int, default=None)
   p.add_argument("--learning-rate", type=float, default=None)
   p.add_argument("--replay-size", type=int, default=None, help="replay capacity (both sides)")
   p.add_argument("--eval-envs", type=int, default=None, help="episodes per evaluation")
-  p.add_argument("--num-evals", type=int, default=None,
-                 help="brax's num_evals (default: epochs + 1, i.e. our evaluation cadence)")
-  p.add_argument("--stop-at", type=float, default=None,
-                 help="stop a side once its eval success reaches this (default: full budget)")
+  p.add_argument(
+    "--num-evals",
+    type=int,
+    default=None,
+    help="brax's num_evals (default: epochs + 1, i.e. our evaluation cadence)",
+  )
+  p.add_argument(
+    "--stop-at",
+    type=float,
+    default=None,
+    help="stop a side once its eval success reaches this (default: full budget)",
+  )
   p.add_argument("--seed", type=int, default=0)
-  p.add_argument("--brax", action=argparse.BooleanOptionalAction, default=True,
-                 help="run brax's SAC")
-  p.add_argument("--ours", action=argparse.BooleanOptionalAction, default=True,
-                 help="run our SAC (--no-ours: brax only)")
+  p.add_argument(
+    "--brax", action=argparse.BooleanOptionalAction, default=True, help="run brax's SAC"
+  )
+  p.add_argument(
+    "--ours",
+    action=argparse.BooleanOptionalAction,
+    default=True,
+    help="run our SAC (--no-ours: brax only)",
+  )
   p.add_argument("--json", default="benchmarks/results.jsonl", help="JSON-lines file ('': none)")
   return p
 
@@ -221,21 +244,31 @@ def train_config(args) -> config.TrainConfig:
   """The preset with the CLI overrides; max_env_steps = the budget in whole epochs."""
   base = config.train_preset(args.preset)
   pick = lambda v, d: d if v is None else v  # noqa: E731
-  sac = dataclasses.replace(base.sac, batch_size=pick(args.batch_size, base.sac.batch_size),
-                            learning_rate=pick(args.learning_rate, base.sac.learning_rate))
+  sac = dataclasses.replace(
+    base.sac,
+    batch_size=pick(args.batch_size, base.sac.batch_size),
+    learning_rate=pick(args.learning_rate, base.sac.learning_rate),
+  )
   cfg = dataclasses.replace(
-      base, sac=sac, num_envs=pick(args.num_envs, base.num_envs),
-      updates_per_step=pick(args.updates_per_step, base.updates_per_step),
-      replay_size=pick(args.replay_size, base.replay_size),
-      eval_envs=pick(args.eval_envs, base.eval_envs), seed=args.seed, target_success=2.0)
+    base,
+    sac=sac,
+    num_envs=pick(args.num_envs, base.num_envs),
+    updates_per_step=pick(args.updates_per_step, base.updates_per_step),
+    replay_size=pick(args.replay_size, base.replay_size),
+    eval_envs=pick(args.eval_envs, base.eval_envs),
+    seed=args.seed,
+    target_success=2.0,
+  )
   epochs = max(1, -(-args.env_steps // cfg.epoch_env_steps))
   cfg = dataclasses.replace(cfg, max_env_steps=epochs * cfg.epoch_env_steps)
   cfg.validate(len(jax.local_devices()))
   if cfg.updates_per_step < 1:
     raise SystemExit("--updates-per-step must be >= 1 (brax reshapes its batch by it)")
   if getattr(cfg, "curriculum_env_steps", 0):
-    raise SystemExit(f"preset {args.preset!r} has a curriculum: brax's reset cannot take its "
-                     "difficulty; use a preset without one (e.g. fast)")
+    raise SystemExit(
+      f"preset {args.preset!r} has a curriculum: brax's reset cannot take its "
+      "difficulty; use a preset without one (e.g. fast)"
+    )
   if tuple(cfg.sac.actor_hidden) != tuple(cfg.sac.critic_hidden):
     raise SystemExit("brax's make_sac_networks has one hidden_layer_sizes for actor and critic")
   return cfg
@@ -244,22 +277,30 @@ def train_config(args) -> config.TrainConfig:
 def run_brax(cfg: config.TrainConfig, num_evals: int, stop_at, clock: CompileClock) -> dict:
   import functools  # noqa: PLC0415
 
-  from brax.training.agents.sac import networks as sac_networks  # noqa: PLC0415
-  from brax.training.agents.sac import train as sac_train  # noqa: PLC0415
+  from brax.training.agents.sac import (
+    networks as sac_networks,  # noqa: PLC0415
+    train as sac_train,  # noqa: PLC0415
+  )
 
   curve = []
   t0 = time.time()
   clock.side = "brax"
 
   def progress(step, metrics):
-    row = {"wall_s": round(time.time() - t0, 2), "env_steps": int(step),
-           "eval_success": float(metrics["eval/episode_success_end"]),
-           "eval_s": round(float(metrics["eval/epoch_eval_time"]), 2)}
+    row = {
+      "wall_s": round(time.time() - t0, 2),
+      "env_steps": int(step),
+      "eval_success": float(metrics["eval/episode_success_end"]),
+      "eval_s": round(float(metrics["eval/epoch_eval_time"]), 2),
+    }
     if "training/sps" in metrics:
       row["train_sps"] = round(float(metrics["training/sps"]), 1)
     curve.append(row)
-    print(f"brax  {row['env_steps']:>11,} env steps  {row['wall_s']:8.1f} s  "
-          f"eval success {row['eval_success']:.3f}", flush=True)
+    print(
+      f"brax  {row['env_steps']:>11,} env steps  {row['wall_s']:8.1f} s  "
+      f"eval success {row['eval_success']:.3f}",
+      flush=True,
+    )
     if stop_at is not None and row["eval_success"] >= stop_at:
       raise StopTraining
 
@@ -268,16 +309,29 @@ def run_brax(cfg: config.TrainConfig, num_evals: int, stop_at, clock: CompileClo
   status = "budget"
   try:
     sac_train.train(
-        environment=env, num_timesteps=cfg.max_env_steps, episode_length=cfg.env.horizon,
-        action_repeat=1, num_envs=cfg.num_envs, num_eval_envs=cfg.eval_envs,
-        learning_rate=s.learning_rate, discounting=s.gamma, seed=cfg.seed,
-        batch_size=s.batch_size, num_evals=num_evals, normalize_observations=s.normalize_obs,
-        reward_scaling=s.reward_scale, tau=s.tau, min_replay_size=cfg.warmup_steps * cfg.num_envs,
-        max_replay_size=cfg.replay_size, grad_updates_per_step=cfg.updates_per_step,
-        deterministic_eval=True,
-        network_factory=functools.partial(sac_networks.make_sac_networks,
-                                          hidden_layer_sizes=tuple(s.actor_hidden)),
-        progress_fn=progress)
+      environment=env,
+      num_timesteps=cfg.max_env_steps,
+      episode_length=cfg.env.horizon,
+      action_repeat=1,
+      num_envs=cfg.num_envs,
+      num_eval_envs=cfg.eval_envs,
+      learning_rate=s.learning_rate,
+      discounting=s.gamma,
+      seed=cfg.seed,
+      batch_size=s.batch_size,
+      num_evals=num_evals,
+      normalize_observations=s.normalize_obs,
+      reward_scaling=s.reward_scale,
+      tau=s.tau,
+      min_replay_size=cfg.warmup_steps * cfg.num_envs,
+      max_replay_size=cfg.replay_size,
+      grad_updates_per_step=cfg.updates_per_step,
+      deterministic_eval=True,
+      network_factory=functools.partial(
+        sac_networks.make_sac_networks, hidden_layer_sizes=tuple(s.actor_hidden)
+      ),
+      progress_fn=progress,
+    )
   except StopTraining:
     status = "target"
   clock.side = None
@@ -285,7 +339,7 @@ def run_brax(cfg: config.TrainConfig, num_evals: int, stop_at, clock: CompileClo
 
 
 def run_ours(cfg: config.TrainConfig, stop_at, clock: CompileClock) -> dict:
-  from dockgrasp_mjx import trainer as trainer_lib  # noqa: PLC0415
+  from dockgrasp_mjx.run import trainer as trainer_lib  # noqa: PLC0415
 
   curve = []
   t0 = time.time()
@@ -301,13 +355,20 @@ def run_ours(cfg: config.TrainConfig, stop_at, clock: CompileClock) -> dict:
     epoch_s = time.time() - t_epoch
     t_eval = time.time()
     success = tr.evaluate(ts, tr.eval_key(ts))
-    row = {"wall_s": round(time.time() - t0, 2), "env_steps": int(ts.env_steps),
-           "eval_success": success, "eval_s": round(time.time() - t_eval, 2),
-           "train_sps": round(cfg.epoch_env_steps / epoch_s, 1),
-           "train_success": float(m["train_success"])}
+    row = {
+      "wall_s": round(time.time() - t0, 2),
+      "env_steps": int(ts.env_steps),
+      "eval_success": success,
+      "eval_s": round(time.time() - t_eval, 2),
+      "train_sps": round(cfg.epoch_env_steps / epoch_s, 1),
+      "train_success": float(m["train_success"]),
+    }
     curve.append(row)
-    print(f"ours  {row['env_steps']:>11,} env steps  {row['wall_s']:8.1f} s  "
-          f"eval success {success:.3f}", flush=True)
+    print(
+      f"ours  {row['env_steps']:>11,} env steps  {row['wall_s']:8.1f} s  "
+      f"eval success {success:.3f}",
+      flush=True,
+    )
     if stop_at is not None and success >= stop_at:
       status = "target"
       break
@@ -327,8 +388,9 @@ def summarize(result: dict, clock: CompileClock, side: str) -> dict:
   out["thresholds"] = {}
   for thr in THRESHOLDS:
     hit = next((r for r in curve if r["eval_success"] >= thr), None)
-    out["thresholds"][f"{thr:g}"] = (None if hit is None else
-                                    {"env_steps": hit["env_steps"], "wall_s": hit["wall_s"]})
+    out["thresholds"][f"{thr:g}"] = (
+      None if hit is None else {"env_steps": hit["env_steps"], "wall_s": hit["wall_s"]}
+    )
   out["curve"] = curve  # every evaluation: wall_s, env_steps, eval_success, eval_s, train_sps
   return out
 
@@ -351,11 +413,14 @@ def main(args) -> int:
   epochs = cfg.max_env_steps // cfg.epoch_env_steps
   num_evals = args.num_evals or epochs + 1
   dev = _common.device_info()
-  print(f"{args.preset} preset: {cfg.num_envs} envs x {cfg.env.horizon} steps per epoch, "
-        f"{epochs} epochs = {cfg.max_env_steps:,} env steps; {cfg.updates_per_step} updates/step, "
-        f"batch {cfg.sac.batch_size}, lr {cfg.sac.learning_rate:g}, replay {cfg.replay_size:,}, "
-        f"{cfg.eval_envs} eval episodes; brax num_evals {num_evals}; jax shims: "
-        f"{', '.join(shims) or 'none'}", flush=True)
+  print(
+    f"{args.preset} preset: {cfg.num_envs} envs x {cfg.env.horizon} steps per epoch, "
+    f"{epochs} epochs = {cfg.max_env_steps:,} env steps; {cfg.updates_per_step} updates/step, "
+    f"batch {cfg.sac.batch_size}, lr {cfg.sac.learning_rate:g}, replay {cfg.replay_size:,}, "
+    f"{cfg.eval_envs} eval episodes; brax num_evals {num_evals}; jax shims: "
+    f"{', '.join(shims) or 'none'}",
+    flush=True,
+  )
   clock = CompileClock()
   results = {}
   if args.brax:
@@ -368,33 +433,67 @@ def main(args) -> int:
 def report(args, cfg, num_evals, shims, dev, results) -> int:
   table = []
   for side, r in results.items():
-    row = {"impl": side, "env_steps": r["env_steps"], "wall_s": r["wall_s"],
-           "compile_s": r["compile_s"], "final": r["final_success"], "best": r["best_success"]}
+    row = {
+      "impl": side,
+      "env_steps": r["env_steps"],
+      "wall_s": r["wall_s"],
+      "compile_s": r["compile_s"],
+      "final": r["final_success"],
+      "best": r["best_success"],
+    }
     for thr, hit in r["thresholds"].items():
       row[f"t{thr}"] = None if hit is None else hit["wall_s"]
       row[f"s{thr}"] = None if hit is None else hit["env_steps"] / 1e6
     table.append(row)
-  cols = [("impl", "impl", "s"), ("env_steps", "env steps", ",d"), ("wall_s", "wall s", ".1f"),
-          ("compile_s", "compile s", ".1f")]
+  cols = [
+    ("impl", "impl", "s"),
+    ("env_steps", "env steps", ",d"),
+    ("wall_s", "wall s", ".1f"),
+    ("compile_s", "compile s", ".1f"),
+  ]
   for thr in THRESHOLDS:
     cols += [(f"t{thr:g}", f"s to {thr:.0%}", ".1f"), (f"s{thr:g}", f"Msteps to {thr:.0%}", ".2f")]
   cols += [("final", "final success", ".3f"), ("best", "best", ".3f")]
   print(_common.format_table(table, cols))
   if not args.json:
     return 0
-  conf = {"preset": args.preset, "scene": cfg.env.sim.scene, "horizon": cfg.env.horizon,
-          "substeps": cfg.env.n_substeps, "num_envs": cfg.num_envs,
-          "env_steps_budget": cfg.max_env_steps, "updates_per_step": cfg.updates_per_step,
-          "batch_size": cfg.sac.batch_size, "learning_rate": cfg.sac.learning_rate,
-          "gamma": cfg.sac.gamma, "tau": cfg.sac.tau, "reward_scale": cfg.sac.reward_scale,
-          "hidden": list(cfg.sac.actor_hidden), "replay_size": cfg.replay_size,
-          "warmup_env_steps": cfg.warmup_steps * cfg.num_envs, "eval_envs": cfg.eval_envs,
-          "brax_num_evals": num_evals, "stop_at": args.stop_at, "seed": cfg.seed,
-          "jax_shims": shims, "xla_flags": os.environ.get("XLA_FLAGS")}
+  conf = {
+    "preset": args.preset,
+    "scene": cfg.env.sim.scene,
+    "horizon": cfg.env.horizon,
+    "substeps": cfg.env.n_substeps,
+    "num_envs": cfg.num_envs,
+    "env_steps_budget": cfg.max_env_steps,
+    "updates_per_step": cfg.updates_per_step,
+    "batch_size": cfg.sac.batch_size,
+    "learning_rate": cfg.sac.learning_rate,
+    "gamma": cfg.sac.gamma,
+    "tau": cfg.sac.tau,
+    "reward_scale": cfg.sac.reward_scale,
+    "hidden": list(cfg.sac.actor_hidden),
+    "replay_size": cfg.replay_size,
+    "warmup_env_steps": cfg.warmup_steps * cfg.num_envs,
+    "eval_envs": cfg.eval_envs,
+    "brax_num_evals": num_evals,
+    "stop_at": args.stop_at,
+    "seed": cfg.seed,
+    "jax_shims": shims,
+    "xla_flags": os.environ.get("XLA_FLAGS"),
+  }
   rows = []
   for side, r in results.items():
-    rows.append({"benchmark": "brax_sac", "git_sha": _common.git_sha(), "time": _common.timestamp(),
-                 "impl": side, "device": dev, "versions": versions(), "config": conf, **r})
+    rows.append(
+      {
+        "benchmark": "brax_sac",
+        "git_sha": _common.git_sha(),
+        "time": _common.timestamp(),
+        "impl": side,
+        "device": dev,
+        "versions": versions(),
+        "config": conf,
+        **r,
+      }
+    )
   _common.finish(args.json, rows, dev)
   return 0
 

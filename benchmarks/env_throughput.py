@@ -24,7 +24,9 @@ def build_parser() -> argparse.ArgumentParser:
   p.add_argument("--scene", choices=("dock", "static"), default="dock")
   p.add_argument("--wave-model", default="mbzirc")
   p.add_argument("--sea-state", type=int, default=2)
-  p.add_argument("--steps", type=int, default=None, help="timed calls per size (default: ~target-s)")
+  p.add_argument(
+    "--steps", type=int, default=None, help="timed calls per size (default: ~target-s)"
+  )
   p.add_argument("--target-s", type=float, default=5.0)
   p.add_argument("--json", default="benchmarks/results.jsonl")
   return p
@@ -35,14 +37,18 @@ def main(args) -> int:
 
   xla_flags.set_cpu_flags()
   import jax
-  import jax.numpy as jnp
 
   from dockgrasp_mjx import config
-  from dockgrasp_mjx.env import DockGraspEnv
+  from dockgrasp_mjx.task.env import DockGraspEnv
 
-  cfg = config.EnvConfig(sim=config.SimConfig(
-      scene=args.scene, waves=config.WaveConfig(model=args.wave_model,
-                                                sea_state=args.sea_state if args.scene == "dock" else 0)))
+  cfg = config.EnvConfig(
+    sim=config.SimConfig(
+      scene=args.scene,
+      waves=config.WaveConfig(
+        model=args.wave_model, sea_state=args.sea_state if args.scene == "dock" else 0
+      ),
+    )
+  )
   env = DockGraspEnv(cfg)
   dev = _common.device_info()
   rows = []
@@ -67,16 +73,31 @@ def main(args) -> int:
     jax.block_until_ready(state)
     run_s = time.time() - t0
     ctrl = n * steps / run_s
-    row = {**_common.row_head("env_throughput", dev),
-           "config": {"scene": args.scene, "wave_model": args.wave_model, "sea_state": args.sea_state,
-                      "envs": n, "ctrl_dt": cfg.ctrl_dt, "sim_dt": cfg.sim.sim_dt,
-                      "substeps": cfg.n_substeps, "xla_flags": os.environ.get("XLA_FLAGS", "")},
-           "envs": n, "steps": steps, "compile_s": round(compile_s, 2), "run_s": round(run_s, 3),
-           "control_steps_per_s": round(ctrl, 1),
-           "physics_steps_per_s": round(ctrl * cfg.n_substeps, 1)}
+    row = {
+      **_common.row_head("env_throughput", dev),
+      "config": {
+        "scene": args.scene,
+        "wave_model": args.wave_model,
+        "sea_state": args.sea_state,
+        "envs": n,
+        "ctrl_dt": cfg.ctrl_dt,
+        "sim_dt": cfg.sim.sim_dt,
+        "substeps": cfg.n_substeps,
+        "xla_flags": os.environ.get("XLA_FLAGS", ""),
+      },
+      "envs": n,
+      "steps": steps,
+      "compile_s": round(compile_s, 2),
+      "run_s": round(run_s, 3),
+      "control_steps_per_s": round(ctrl, 1),
+      "physics_steps_per_s": round(ctrl * cfg.n_substeps, 1),
+    }
     rows.append(row)
-    print(f"envs {n:6d}: compile {compile_s:6.1f} s, {ctrl:12,.0f} control steps/s, "
-          f"{ctrl * cfg.n_substeps:14,.0f} physics steps/s ({steps} calls, {run_s:.2f} s)", flush=True)
+    print(
+      f"envs {n:6d}: compile {compile_s:6.1f} s, {ctrl:12,.0f} control steps/s, "
+      f"{ctrl * cfg.n_substeps:14,.0f} physics steps/s ({steps} calls, {run_s:.2f} s)",
+      flush=True,
+    )
   _common.finish(args.json, rows, dev)
   return 0
 

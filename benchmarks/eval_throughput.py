@@ -3,7 +3,7 @@
   python benchmarks/eval_throughput.py --episodes 1000 --seconds 30     # GPU (issue #5, item 6)
   python benchmarks/eval_throughput.py --episodes 8 --seconds 2         # CPU, small
 
-Runs `evaluation.run_sea_states` (what `eval.py policy` runs per agent: every sea state in one
+Runs `rollouts.run_sea_states` (what `eval.py policy` runs per agent: every sea state in one
 compiled rollout) `--repeats` times on the same episodes: the first call is what a fresh
 `eval.py` pays (trace + compile + run), later ones the compiled rollout alone. Prints both and
 appends one JSON line (git sha, device, versions, config, seconds per call, episodes/s, and the
@@ -35,18 +35,24 @@ def build_parser() -> argparse.ArgumentParser:
   p.add_argument("--seconds", type=float, default=30.0)
   p.add_argument("--batch", type=int, default=None, help="default: eval.py's")
   p.add_argument("--repeats", type=int, default=2, help=">= 2: the first is cold")
-  p.add_argument("--compile-cache", default=None, metavar="DIR",
-                 help="XLA's persistent compilation cache (eval.py's default is on); run twice "
-                      "on an empty DIR: the second run's cold call is a fresh process's with a "
-                      "warm cache. Default: no cache")
+  p.add_argument(
+    "--compile-cache",
+    default=None,
+    metavar="DIR",
+    help="XLA's persistent compilation cache (eval.py's default is on); run twice "
+    "on an empty DIR: the second run's cold call is a fresh process's with a "
+    "warm cache. Default: no cache",
+  )
   p.add_argument("--json", default="benchmarks/results.jsonl")
   return p
 
 
 def main(args) -> int:
   if args.repeats < 2 or args.episodes < 1:
-    print("error: --repeats must be >= 2 (the first call is the cold one) and --episodes >= 1",
-          file=sys.stderr)
+    print(
+      "error: --repeats must be >= 2 (the first call is the cold one) and --episodes >= 1",
+      file=sys.stderr,
+    )
     return 2
   from dockgrasp_mjx import xla_flags
 
@@ -60,15 +66,16 @@ def main(args) -> int:
     cache_entries = None
   import jax
 
-  from dockgrasp_mjx import checkpoint, evaluation, trainer
-  from dockgrasp_mjx.env import ACTION_SIZE, OBS_SIZE
+  from dockgrasp_mjx.evaluation import rollouts
+  from dockgrasp_mjx.run import checkpoints, trainer
+  from dockgrasp_mjx.task.env import ACTION_SIZE, OBS_SIZE
 
   try:
-    nets, params, meta = checkpoint.load_policy(args.checkpoint, OBS_SIZE, ACTION_SIZE)
+    nets, params, meta = checkpoints.load_policy(args.checkpoint, OBS_SIZE, ACTION_SIZE)
   except (FileNotFoundError, ValueError) as e:
     print(f"error: {e}", file=sys.stderr)
     return 2
-  base = checkpoint.env_config_from_dict(meta["env"])
+  base = checkpoints.env_config_from_dict(meta["env"])
   policy = trainer.actor_policy(nets)
   dev = _common.device_info()
   key = jax.random.PRNGKey(0)
@@ -77,9 +84,17 @@ def main(args) -> int:
   for i in range(args.repeats):
     t0 = time.time()
     with _common.CompileTimes() as ct:
-      eps = evaluation.run_sea_states(base, policy, tuple(args.sea_states), args.wave_model,
-                                      args.episodes, args.seconds, keys, batch=args.batch,
-                                      params=params)
+      eps = rollouts.run_sea_states(
+        base,
+        policy,
+        tuple(args.sea_states),
+        args.wave_model,
+        args.episodes,
+        args.seconds,
+        keys,
+        batch=args.batch,
+        params=params,
+      )
     calls.append(time.time() - t0)
     if i == 0:
       cold_parts = ct.summary()
@@ -88,33 +103,50 @@ def main(args) -> int:
   # different success rates: reported, not fatal (the timing is what this script measures).
   deterministic = all(r == success[0] for r in success)
   if not deterministic:
-    print(f"warning: repeated calls on the same episodes disagree: success {success}",
-          file=sys.stderr)
+    print(
+      f"warning: repeated calls on the same episodes disagree: success {success}", file=sys.stderr
+    )
   n = args.episodes * len(args.sea_states)
   warm = min(calls[1:])
   steps = n * round(args.seconds / base.ctrl_dt)
   ck = args.checkpoint.resolve()
-  row = {**_common.row_head("eval_throughput", dev),
-         "config": {"checkpoint": str(ck.relative_to(_common.REPO))
-                    if ck.is_relative_to(_common.REPO) else str(args.checkpoint),
-                    "episodes_per_sea_state": args.episodes, "sea_states": args.sea_states,
-                    "wave_model": args.wave_model, "seconds": args.seconds,
-                    "batch": evaluation.default_batch(n, args.batch),
-                    "compile_cache": bool(args.compile_cache),
-                    "compile_cache_entries_before": cache_entries,
-                    "xla_flags": os.environ.get("XLA_FLAGS", "")},
-         "episodes": n, "cold_s": round(calls[0], 2), "compiled_s": round(warm, 2),
-         "calls_s": [round(c, 2) for c in calls], "compile_s_estimate": round(calls[0] - warm, 2),
-         "episodes_per_s_compiled": round(n / warm, 1),
-         "control_steps_per_s_compiled": round(steps / warm, 1), "success": success[0],
-         "success_per_call": success, "repeats_agree": deterministic,
-         "cold_compile_parts": cold_parts}
+  row = {
+    **_common.row_head("eval_throughput", dev),
+    "config": {
+      "checkpoint": str(ck.relative_to(_common.REPO))
+      if ck.is_relative_to(_common.REPO)
+      else str(args.checkpoint),
+      "episodes_per_sea_state": args.episodes,
+      "sea_states": args.sea_states,
+      "wave_model": args.wave_model,
+      "seconds": args.seconds,
+      "batch": rollouts.default_batch(n, args.batch),
+      "compile_cache": bool(args.compile_cache),
+      "compile_cache_entries_before": cache_entries,
+      "xla_flags": os.environ.get("XLA_FLAGS", ""),
+    },
+    "episodes": n,
+    "cold_s": round(calls[0], 2),
+    "compiled_s": round(warm, 2),
+    "calls_s": [round(c, 2) for c in calls],
+    "compile_s_estimate": round(calls[0] - warm, 2),
+    "episodes_per_s_compiled": round(n / warm, 1),
+    "control_steps_per_s_compiled": round(steps / warm, 1),
+    "success": success[0],
+    "success_per_call": success,
+    "repeats_agree": deterministic,
+    "cold_compile_parts": cold_parts,
+  }
   cached = f"; cache had {cache_entries} entries" if args.compile_cache else ""
-  print(f"{n} episodes ({args.episodes} x sea states {args.sea_states}, {args.seconds:g} s, "
-        f"{args.wave_model}): cold {calls[0]:.1f} s (trace + compile + run{cached}), compiled {warm:.1f} s "
-        f"({n / warm:,.0f} episodes/s, {steps / warm:,.0f} control steps/s); success {success[0]}")
-  print("cold call: trace {trace_s} s, lowering {lower_s} s, XLA compile {backend_compile_s} s "
-        "({compiles} programs)".format(**cold_parts))
+  print(
+    f"{n} episodes ({args.episodes} x sea states {args.sea_states}, {args.seconds:g} s, "
+    f"{args.wave_model}): cold {calls[0]:.1f} s (trace + compile + run{cached}), compiled {warm:.1f} s "
+    f"({n / warm:,.0f} episodes/s, {steps / warm:,.0f} control steps/s); success {success[0]}"
+  )
+  print(
+    "cold call: trace {trace_s} s, lowering {lower_s} s, XLA compile {backend_compile_s} s "
+    "({compiles} programs)".format(**cold_parts)
+  )
   _common.finish(args.json, [row], dev)
   return 0
 

@@ -36,41 +36,86 @@ _FLAG_NAME = "xla_cpu_use_fusion_emitters"
 
 
 def build_parser() -> argparse.ArgumentParser:
-  p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
-                              formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-  p.add_argument("--envs", type=int, nargs="+", default=[1, 64, 512],
-                 help="batch sizes (number of parallel environments)")
-  p.add_argument("--substeps", type=int, default=20,
-                 help="physics substeps per jitted call (one control step)")
-  p.add_argument("--steps", type=int, default=None,
-                 help="timed MJX calls per batch size (default: enough for about --target-s)")
-  p.add_argument("--target-s", type=float, default=6.0,
-                 help="wall time aimed at per batch size and backend when the step count is automatic")
+  p = argparse.ArgumentParser(
+    description=__doc__.split("\n\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+  )
+  p.add_argument(
+    "--envs",
+    type=int,
+    nargs="+",
+    default=[1, 64, 512],
+    help="batch sizes (number of parallel environments)",
+  )
+  p.add_argument(
+    "--substeps", type=int, default=20, help="physics substeps per jitted call (one control step)"
+  )
+  p.add_argument(
+    "--steps",
+    type=int,
+    default=None,
+    help="timed MJX calls per batch size (default: enough for about --target-s)",
+  )
+  p.add_argument(
+    "--target-s",
+    type=float,
+    default=6.0,
+    help="wall time aimed at per batch size and backend when the step count is automatic",
+  )
   p.add_argument("--scene", choices=("dock", "static"), default="dock")
   p.add_argument("--wave-model", default="mbzirc", help="wave model (mbzirc, regular, spectral)")
   p.add_argument("--sea-state", type=int, default=2, help="WMO sea-state code")
   p.add_argument("--seed", type=int, default=0, help="PRNG seed of the resets")
-  p.add_argument("--cpu-mujoco", action=argparse.BooleanOptionalAction, default=True,
-                 help="also measure C MuJoCo (mj_step on the host CPU)")
-  p.add_argument("--cpu-steps", type=int, default=None,
-                 help="timed C MuJoCo control steps per batch size (default: enough for about --target-s)")
-  p.add_argument("--threads", type=int, default=_common.cpu_count(),
-                 help="C MuJoCo worker threads (default: the cores this process may use)")
-  p.add_argument("--c-forcing", choices=("numpy", "jax"), default="numpy",
-                 help="C MuJoCo hull forcing: vectorised numpy mirror, or jit(vmap(Sim.hull_xfrc)) on "
-                      "the CPU, once per substep and thread chunk")
-  p.add_argument("--check-substeps", type=int, default=50,
-                 help="substeps of the MJX-vs-C trajectory check of env 0 (0: skip)")
-  p.add_argument("--json", default="benchmarks/results.jsonl",
-                 help="JSON-lines file to append one record per (backend, envs) to ('' : none)")
-  p.add_argument("--pin-xla-cpu", choices=("auto", "on", "off"), default="auto",
-                 help="run the MJX part on one core (CPU affinity set before jax starts, so XLA:CPU "
-                      "makes one worker thread; C MuJoCo then gets all cores again). With jaxlib 0.10.2 "
-                      "on a 2-core VM, MJX calls at >= 256 envs otherwise hung in XLA:CPU. auto: on "
-                      "unless an accelerator plugin for jax is installed and JAX_PLATFORMS allows it")
-  p.add_argument("--no-xla-flag", action="store_true",
-                 help=f"do not set XLA_FLAGS={XLA_CPU_FLAG} (and strip it from XLA_FLAGS): "
-                      "measures XLA:CPU with its fusion emitters on")
+  p.add_argument(
+    "--cpu-mujoco",
+    action=argparse.BooleanOptionalAction,
+    default=True,
+    help="also measure C MuJoCo (mj_step on the host CPU)",
+  )
+  p.add_argument(
+    "--cpu-steps",
+    type=int,
+    default=None,
+    help="timed C MuJoCo control steps per batch size (default: enough for about --target-s)",
+  )
+  p.add_argument(
+    "--threads",
+    type=int,
+    default=_common.cpu_count(),
+    help="C MuJoCo worker threads (default: the cores this process may use)",
+  )
+  p.add_argument(
+    "--c-forcing",
+    choices=("numpy", "jax"),
+    default="numpy",
+    help="C MuJoCo hull forcing: vectorised numpy mirror, or jit(vmap(Sim.hull_xfrc)) on "
+    "the CPU, once per substep and thread chunk",
+  )
+  p.add_argument(
+    "--check-substeps",
+    type=int,
+    default=50,
+    help="substeps of the MJX-vs-C trajectory check of env 0 (0: skip)",
+  )
+  p.add_argument(
+    "--json",
+    default="benchmarks/results.jsonl",
+    help="JSON-lines file to append one record per (backend, envs) to ('' : none)",
+  )
+  p.add_argument(
+    "--pin-xla-cpu",
+    choices=("auto", "on", "off"),
+    default="auto",
+    help="run the MJX part on one core (CPU affinity set before jax starts, so XLA:CPU "
+    "makes one worker thread; C MuJoCo then gets all cores again). With jaxlib 0.10.2 "
+    "on a 2-core VM, MJX calls at >= 256 envs otherwise hung in XLA:CPU. auto: on "
+    "unless an accelerator plugin for jax is installed and JAX_PLATFORMS allows it",
+  )
+  p.add_argument(
+    "--no-xla-flag",
+    action="store_true",
+    help=f"do not set XLA_FLAGS={XLA_CPU_FLAG} (and strip it from XLA_FLAGS): "
+    "measures XLA:CPU with its fusion emitters on",
+  )
   return p
 
 
@@ -78,6 +123,7 @@ def setup_xla_flags(use_flag: bool) -> None:
   """Must run before jax is imported. The flag only affects XLA:CPU; on GPU it is inert."""
   flags = os.environ.get("XLA_FLAGS", "")
   from dockgrasp_mjx import xla_flags  # noqa: PLC0415 (does not import jax)
+
   if use_flag and not xla_flags.cpu_flag_supported():
     return  # jaxlib >= 0.11 aborts on the unknown flag
   if use_flag:
@@ -97,8 +143,11 @@ def _accelerator_plugin_installed() -> bool:
   if platforms and set(platforms.lower().split(",")) <= {"cpu"}:
     return False
   import importlib.metadata  # noqa: PLC0415
+
   names = ((d.metadata["Name"] or "").lower() for d in importlib.metadata.distributions())
-  return any(n.startswith(("jax-cuda", "jax_cuda", "jax-rocm", "jax_rocm", "libtpu")) for n in names)
+  return any(
+    n.startswith(("jax-cuda", "jax_cuda", "jax-rocm", "jax_rocm", "libtpu")) for n in names
+  )
 
 
 FULL_AFFINITY = None  # the CPU set to restore for C MuJoCo when pinned
@@ -133,8 +182,8 @@ import jax.numpy as jnp  # noqa: E402
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
-from dockgrasp_mjx import config, hydro, scene as scene_lib, sim as sim_lib  # noqa: E402
-
+from dockgrasp_mjx import config  # noqa: E402
+from dockgrasp_mjx.physics import hydro, scene as scene_lib, sim as sim_lib
 
 # -------------------------------------------------------------------------------------------------
 # Hull forcing for C MuJoCo.
@@ -156,7 +205,11 @@ class NumpyHullForcing:
     self.radius = float(p.hull_radius_m)
     self.seg = float(p.length_m) / p.n_samples * float(p.density) * float(p.gravity)
     self.drag_lin, self.drag_quad = f64(p.drag_linear), f64(p.drag_quadratic)
-    self.keep_k, self.keep_c, self.target = f64(p.keep_stiffness), f64(p.keep_damping), f64(p.keep_target)
+    self.keep_k, self.keep_c, self.target = (
+      f64(p.keep_stiffness),
+      f64(p.keep_damping),
+      f64(p.keep_target),
+    )
     cur = f64(p.current_velocity)
     self.current = np.array([cur[0], cur[1], 0.0])
     self.hq, self.hd, self.hb = s.hull_qpos, s.hull_dof, s.hull_body
@@ -183,8 +236,10 @@ class NumpyHullForcing:
     self.gc_torque = mt.reshape(3 * m.nbody, 3)
 
   def prepare(self, wave) -> dict:
-    w = {k: np.asarray(getattr(wave, k), dtype=np.float64)
-         for k in ("amplitude", "omega", "wavenumber", "direction", "phase", "ramp_tau_s")}
+    w = {
+      k: np.asarray(getattr(wave, k), dtype=np.float64)
+      for k in ("amplitude", "omega", "wavenumber", "direction", "phase", "ramp_tau_s")
+    }
     w["kx"] = (w["wavenumber"] * np.cos(w["direction"]))[:, None, :]
     w["ky"] = (w["wavenumber"] * np.sin(w["direction"]))[:, None, :]
     w["amp"] = w["amplitude"][:, None, :]
@@ -195,16 +250,20 @@ class NumpyHullForcing:
 
   def __call__(self, qpos, qvel, xipos, t, w) -> np.ndarray:
     k = qpos.shape[0]
-    q = qpos[:, self.hq:self.hq + 7]
+    q = qpos[:, self.hq : self.hq + 7]
     pos, quat = q[:, :3], q[:, 3:]
     rot = ((quat[:, :, None] * quat[:, None, :]).reshape(k, 16) @ self.quat_to_rot).reshape(k, 3, 3)
-    v = qvel[:, self.hd:self.hd + 6]
+    v = qvel[:, self.hd : self.hd + 6]
     lin, ang = v[:, :3], v[:, 3:]
 
     # Buoyancy against the wave elevation at the sample points.
     arm = self.pts @ rot.transpose(0, 2, 1)  # (k, P, 3) world lever arms
     pts = pos[:, None, :] + arm
-    arg = pts[..., 0, None] * w["kx"] + pts[..., 1, None] * w["ky"] + (w["phase"] - w["omega"] * t)[:, None, :]
+    arg = (
+      pts[..., 0, None] * w["kx"]
+      + pts[..., 1, None] * w["ky"]
+      + (w["phase"] - w["omega"] * t)[:, None, :]
+    )
     ramp = 1.0 - w["ramp_on"] * np.exp(-max(t, 0.0) * w["inv_tau"])
     eta = ramp[:, None] * (w["amp"] * np.cos(arg)).sum(-1)  # (k, P)
     r = self.radius
@@ -323,10 +382,18 @@ class CMujocoBatch:
       forcing = NumpyHullForcing(sim) if forcing_kind == "numpy" else JaxHullForcing(sim)
     parts = [idx for idx in np.array_split(np.arange(n), max(1, min(threads, n))) if len(idx)]
     self.chunks = [
-        _Chunk(m, [self.datas[i] for i in idx], jax.tree.map(lambda a, idx=idx: a[idx], wave_np),
-               forcing, sim.scene.hull_body) for idx in parts
+      _Chunk(
+        m,
+        [self.datas[i] for i in idx],
+        jax.tree.map(lambda a, idx=idx: a[idx], wave_np),
+        forcing,
+        sim.scene.hull_body,
+      )
+      for idx in parts
     ]
-    self.pool = concurrent.futures.ThreadPoolExecutor(len(self.chunks)) if len(self.chunks) > 1 else None
+    self.pool = (
+      concurrent.futures.ThreadPoolExecutor(len(self.chunks)) if len(self.chunks) > 1 else None
+    )
 
   def step(self, n_substeps: int) -> None:
     """One control step: home ctrl, n_substeps physics steps of every environment."""
@@ -386,9 +453,17 @@ def bench_mjx(sim: sim_lib.Sim, n: int, args) -> dict:
   jax.block_until_ready(states)
   run_s = time.perf_counter() - t0
   finite = bool(jnp.all(jnp.isfinite(states.data.qpos)) & jnp.all(jnp.isfinite(states.data.qvel)))
-  return dict(backend="mjx", envs=n, steps=steps, compile_s=compile_s, run_s=run_s,
-              control_steps_per_s=n * steps / run_s, physics_steps_per_s=n * substeps * steps / run_s,
-              finite=finite, sim_time_s=float(states.data.time[0]))
+  return dict(
+    backend="mjx",
+    envs=n,
+    steps=steps,
+    compile_s=compile_s,
+    run_s=run_s,
+    control_steps_per_s=n * steps / run_s,
+    physics_steps_per_s=n * substeps * steps / run_s,
+    finite=finite,
+    sim_time_s=float(states.data.time[0]),
+  )
 
 
 def bench_c(sim: sim_lib.Sim, n: int, args) -> dict:
@@ -398,7 +473,9 @@ def bench_c(sim: sim_lib.Sim, n: int, args) -> dict:
   setup_s = time.perf_counter() - t0
   try:
     batch.step(args.substeps)  # warm-up (and jit of the jax forcing)
-    steps = args.cpu_steps or _auto_steps(lambda: batch.step(args.substeps), args.target_s, minimum=2)
+    steps = args.cpu_steps or _auto_steps(
+      lambda: batch.step(args.substeps), args.target_s, minimum=2
+    )
     for c in batch.chunks:
       c.forcing_s = 0.0
     t0 = time.perf_counter()
@@ -409,11 +486,21 @@ def bench_c(sim: sim_lib.Sim, n: int, args) -> dict:
     batch.close()
   finite = all(np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all() for d in batch.datas)
   forcing_frac = float(np.mean([c.forcing_s for c in batch.chunks])) / run_s
-  return dict(backend="mujoco-c", envs=n, steps=steps, compile_s=None, setup_s=setup_s, run_s=run_s,
-              control_steps_per_s=n * steps / run_s,
-              physics_steps_per_s=n * args.substeps * steps / run_s, finite=bool(finite),
-              threads=len(batch.chunks), c_forcing=args.c_forcing if sim.scene.floating else None,
-              sim_time_s=float(batch.datas[0].time), forcing_frac=forcing_frac)
+  return dict(
+    backend="mujoco-c",
+    envs=n,
+    steps=steps,
+    compile_s=None,
+    setup_s=setup_s,
+    run_s=run_s,
+    control_steps_per_s=n * steps / run_s,
+    physics_steps_per_s=n * args.substeps * steps / run_s,
+    finite=bool(finite),
+    threads=len(batch.chunks),
+    c_forcing=args.c_forcing if sim.scene.floating else None,
+    sim_time_s=float(batch.datas[0].time),
+    forcing_frac=forcing_frac,
+  )
 
 
 def check_same_work(sim: sim_lib.Sim, n_sub: int, seed: int) -> dict:
@@ -433,15 +520,20 @@ def _check_same_work(sim: sim_lib.Sim, n_sub: int, seed: int) -> dict:
   one = jax.jit(lambda s, c: sim.step(s, c, 1))
   batch = CMujocoBatch(sim, jax.tree.map(lambda a: np.asarray(a)[None], state.wave), 1, 1, "numpy")
   chunk, d = batch.chunks[0], batch.datas[0]
-  xfrc_ref = jax.jit(lambda q, v, xi, t, w: sim.hull_xfrc(
-      types.SimpleNamespace(qpos=q, qvel=v, xipos=xi, time=t), w)[sim.scene.hull_body])
+  xfrc_ref = jax.jit(
+    lambda q, v, xi, t, w: sim.hull_xfrc(
+      types.SimpleNamespace(qpos=q, qvel=v, xipos=xi, time=t), w
+    )[sim.scene.hull_body]
+  )
   qpos_err = qvel_err = force_rel_err = 0.0
   qpos_scale = 0.0
   for _ in range(n_sub):
     if chunk.floating:  # forcing the C side is about to apply vs Sim.hull_xfrc on the same state
       x_np = chunk.forcing(chunk.qpos, chunk.qvel, chunk.xipos, d.time, chunk.wave)[0]
       x_jx = np.asarray(xfrc_ref(d.qpos, d.qvel, d.xipos, d.time, state.wave), dtype=np.float64)
-      force_rel_err = max(force_rel_err, float(np.abs(x_np - x_jx).max() / max(np.abs(x_jx).max(), 1.0)))
+      force_rel_err = max(
+        force_rel_err, float(np.abs(x_np - x_jx).max() / max(np.abs(x_jx).max(), 1.0))
+      )
     batch.step(1)
     state = one(state, ctrl)
     dq = np.abs(np.asarray(state.data.qpos, np.float64) - d.qpos).max()
@@ -449,10 +541,18 @@ def _check_same_work(sim: sim_lib.Sim, n_sub: int, seed: int) -> dict:
     qpos_err, qvel_err = max(qpos_err, float(dq)), max(qvel_err, float(dv))
     qpos_scale = max(qpos_scale, float(np.abs(d.qpos - sim.scene.home_qpos).max()))
   batch.close()
-  res = dict(substeps=n_sub, matmul_precision="highest", max_qpos_err=qpos_err, max_qvel_err=qvel_err,
-             max_qpos_motion=qpos_scale, max_force_rel_err=force_rel_err)
+  res = dict(
+    substeps=n_sub,
+    matmul_precision="highest",
+    max_qpos_err=qpos_err,
+    max_qvel_err=qvel_err,
+    max_qpos_motion=qpos_scale,
+    max_force_rel_err=force_rel_err,
+  )
   assert force_rel_err < 1e-4, f"numpy hull forcing differs from Sim.hull_xfrc: {res}"
-  assert qpos_err < 1e-3 and qvel_err < 2e-2, f"MJX and C MuJoCo trajectories of env 0 diverge: {res}"
+  assert qpos_err < 1e-3 and qvel_err < 2e-2, (
+    f"MJX and C MuJoCo trajectories of env 0 diverge: {res}"
+  )
   return res
 
 
@@ -469,41 +569,61 @@ def main(args) -> int:
   sha = _common.git_sha()
   xla_flags = os.environ.get("XLA_FLAGS")
   fusion = "off (flag set)" if xla_flags and f"{XLA_CPU_FLAG}" in xla_flags else "on (XLA default)"
-  cfg = config.SimConfig(scene=args.scene, waves=config.WaveConfig(model=args.wave_model,
-                                                                   sea_state=args.sea_state))
+  cfg = config.SimConfig(
+    scene=args.scene, waves=config.WaveConfig(model=args.wave_model, sea_state=args.sea_state)
+  )
   t0 = time.perf_counter()
   sim = sim_lib.Sim(cfg)
   _common.eprint(f"Sim built in {time.perf_counter() - t0:.1f} s")
 
   print(f"physics_throughput  git {sha}  {_common.timestamp()}")
-  print(f"device: {dev['platform']} / {dev['device_kind']} (x{dev['device_count']});  host CPU: "
-        f"{dev['cpu_model']}, {dev['cpu_count']} cores, load average {dev['loadavg_1min']}")
+  print(
+    f"device: {dev['platform']} / {dev['device_kind']} (x{dev['device_count']});  host CPU: "
+    f"{dev['cpu_model']}, {dev['cpu_count']} cores, load average {dev['loadavg_1min']}"
+  )
   print("versions: " + ", ".join(f"{k} {v}" for k, v in vers.items()))
   where = "" if dev["platform"] == "cpu" else f"; irrelevant to MJX on {dev['platform']}"
-  print(f"scene {args.scene}, waves {args.wave_model} sea state {args.sea_state}, sim_dt "
-        f"{sim.m.opt.timestep} s, {args.substeps} substeps per control step;  XLA_FLAGS="
-        f"{xla_flags!r} (XLA:CPU fusion emitters {fusion}{where})")
+  print(
+    f"scene {args.scene}, waves {args.wave_model} sea state {args.sea_state}, sim_dt "
+    f"{sim.m.opt.timestep} s, {args.substeps} substeps per control step;  XLA_FLAGS="
+    f"{xla_flags!r} (XLA:CPU fusion emitters {fusion}{where})"
+  )
   if PINNED:
-    print(f"MJX part pinned to one core (--pin-xla-cpu {args.pin_xla_cpu}); C MuJoCo gets "
-          f"{len(FULL_AFFINITY)} cores")
+    print(
+      f"MJX part pinned to one core (--pin-xla-cpu {args.pin_xla_cpu}); C MuJoCo gets "
+      f"{len(FULL_AFFINITY)} cores"
+    )
   sys.stdout.flush()
 
   check = None
   if args.check_substeps > 0:
     t0 = time.perf_counter()
     check = check_same_work(sim, args.check_substeps, args.seed)
-    print(f"check (env 0, {check['substeps']} substeps, MJX vs C MuJoCo): max |dqpos| "
-          f"{check['max_qpos_err']:.2e} (motion {check['max_qpos_motion']:.2e}), max |dqvel| "
-          f"{check['max_qvel_err']:.2e}, numpy-vs-JAX hull forcing rel. err "
-          f"{check['max_force_rel_err']:.1e}  [ok, {time.perf_counter() - t0:.1f} s]", flush=True)
+    print(
+      f"check (env 0, {check['substeps']} substeps, MJX vs C MuJoCo): max |dqpos| "
+      f"{check['max_qpos_err']:.2e} (motion {check['max_qpos_motion']:.2e}), max |dqvel| "
+      f"{check['max_qvel_err']:.2e}, numpy-vs-JAX hull forcing rel. err "
+      f"{check['max_force_rel_err']:.1e}  [ok, {time.perf_counter() - t0:.1f} s]",
+      flush=True,
+    )
 
   base = dict(benchmark="physics_throughput", git_sha=sha, device=dev, versions=vers)
-  conf = dict(scene=args.scene, wave_model=args.wave_model, sea_state=args.sea_state,
-              substeps=args.substeps, sim_dt=float(sim.m.opt.timestep), xla_flags=xla_flags,
-              xla_cpu_fusion_emitters=fusion.split()[0], x64=bool(jax.config.jax_enable_x64),
-              matmul_precision=jax.config.jax_default_matmul_precision or "default",
-              donate=True, mjx_pinned_one_core=PINNED,
-              seed=args.seed, nq=int(sim.m.nq), nv=int(sim.m.nv))
+  conf = dict(
+    scene=args.scene,
+    wave_model=args.wave_model,
+    sea_state=args.sea_state,
+    substeps=args.substeps,
+    sim_dt=float(sim.m.opt.timestep),
+    xla_flags=xla_flags,
+    xla_cpu_fusion_emitters=fusion.split()[0],
+    x64=bool(jax.config.jax_enable_x64),
+    matmul_precision=jax.config.jax_default_matmul_precision or "default",
+    donate=True,
+    mjx_pinned_one_core=PINNED,
+    seed=args.seed,
+    nq=int(sim.m.nq),
+    nv=int(sim.m.nv),
+  )
   rows = []
 
   def record(r: dict) -> None:
@@ -511,18 +631,28 @@ def main(args) -> int:
     c = dict(conf, envs=r["envs"], steps=r["steps"])
     if r["backend"] == "mujoco-c":
       c.update(threads=r["threads"], c_forcing=r["c_forcing"])
-    rec = dict(base, timestamp=_common.timestamp(), backend=r["backend"], config=c,
-               compile_s=r["compile_s"], run_s=r["run_s"],
-               control_steps_per_s=r["control_steps_per_s"],
-               physics_steps_per_s=r["physics_steps_per_s"], finite=r["finite"],
-               sim_time_s=r["sim_time_s"], check=check)
+    rec = dict(
+      base,
+      timestamp=_common.timestamp(),
+      backend=r["backend"],
+      config=c,
+      compile_s=r["compile_s"],
+      run_s=r["run_s"],
+      control_steps_per_s=r["control_steps_per_s"],
+      physics_steps_per_s=r["physics_steps_per_s"],
+      finite=r["finite"],
+      sim_time_s=r["sim_time_s"],
+      check=check,
+    )
     for key in ("setup_s", "forcing_frac"):
       if key in r:
         rec[key] = r[key]
     if args.json:
       _common.append_jsonl(args.json, [rec])
-    _common.eprint(f"  {r['backend']:8s} envs {r['envs']:6d}: {r['steps']} steps in {r['run_s']:.2f} s, "
-                   f"{r['physics_steps_per_s']:,.0f} physics steps/s")
+    _common.eprint(
+      f"  {r['backend']:8s} envs {r['envs']:6d}: {r['steps']} steps in {r['run_s']:.2f} s, "
+      f"{r['physics_steps_per_s']:,.0f} physics steps/s"
+    )
 
   for n in args.envs:
     record(bench_mjx(sim, n, args))
@@ -531,18 +661,26 @@ def main(args) -> int:
     for n in args.envs:
       record(bench_c(sim, n, args))
 
-  cols = [("backend", "backend", "s"), ("envs", "envs", "d"), ("steps", "steps", "d"),
-          ("threads", "threads", "d"), ("compile_s", "compile_s", ".2f"), ("run_s", "run_s", ".2f"),
-          ("control_steps_per_s", "control_steps/s", ",.1f"),
-          ("physics_steps_per_s", "physics_steps/s", ",.0f"), ("forcing_pct", "forcing%", ".0f")]
+  cols = [
+    ("backend", "backend", "s"),
+    ("envs", "envs", "d"),
+    ("steps", "steps", "d"),
+    ("threads", "threads", "d"),
+    ("compile_s", "compile_s", ".2f"),
+    ("run_s", "run_s", ".2f"),
+    ("control_steps_per_s", "control_steps/s", ",.1f"),
+    ("physics_steps_per_s", "physics_steps/s", ",.0f"),
+    ("forcing_pct", "forcing%", ".0f"),
+  ]
   for r in rows:
     if r.get("forcing_frac") is not None:
       r["forcing_pct"] = 100 * r["forcing_frac"]
   print()
   print(_common.format_table(rows, cols))
   by = {(r["backend"], r["envs"]): r["physics_steps_per_s"] for r in rows}
-  ratios = [f"{n}: {by[('mjx', n)] / by[('mujoco-c', n)]:.2f}x" for n in args.envs
-            if ("mujoco-c", n) in by]
+  ratios = [
+    f"{n}: {by[('mjx', n)] / by[('mujoco-c', n)]:.2f}x" for n in args.envs if ("mujoco-c", n) in by
+  ]
   if ratios:
     print("MJX / C MuJoCo physics steps/s at equal envs: " + ", ".join(ratios))
   bad = [f"{r['backend']}@{r['envs']}" for r in rows if not r["finite"]]

@@ -32,8 +32,17 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import _common  # noqa: E402
 
-PARTS = ("env_step", "sim_step", "mjx_steps", "forward", "smooth", "position", "collision", "control",
-         "hull_xfrc")
+PARTS = (
+  "env_step",
+  "sim_step",
+  "mjx_steps",
+  "forward",
+  "smooth",
+  "position",
+  "collision",
+  "control",
+  "hull_xfrc",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -44,9 +53,15 @@ def build_parser() -> argparse.ArgumentParser:
   p.add_argument("--sea-state", type=int, default=2)
   p.add_argument("--iterations", type=int, default=None, help="solver iterations (default: MJCF's)")
   p.add_argument("--ls-iterations", type=int, default=None, help="line-search iterations")
-  p.add_argument("--tolerance", type=float, default=None, help="solver tolerance (MJCF: MuJoCo's 1e-8)")
-  p.add_argument("--precision", default=None, choices=("highest", "high", "default"),
-                 help="physics matmul precision (default: precision.PHYSICS_PRECISION)")
+  p.add_argument(
+    "--tolerance", type=float, default=None, help="solver tolerance (MJCF: MuJoCo's 1e-8)"
+  )
+  p.add_argument(
+    "--precision",
+    default=None,
+    choices=("highest", "high", "default"),
+    help="physics matmul precision (default: precision.PHYSICS_PRECISION)",
+  )
   p.add_argument("--target-s", type=float, default=3.0, help="timed wall per part")
   p.add_argument("--json", default="benchmarks/results.jsonl")
   return p
@@ -61,19 +76,26 @@ def main(args) -> int:
   xla_flags.set_cpu_flags()
   import jax
   import jax.numpy as jnp
-  from mujoco import mjx
 
-  from dockgrasp_mjx import config, precision
-  from dockgrasp_mjx.env import DockGraspEnv
+  from dockgrasp_mjx import config
+  from dockgrasp_mjx.physics import precision
+  from dockgrasp_mjx.physics.mjx_import import mjx
+  from dockgrasp_mjx.task.env import DockGraspEnv
 
   if args.precision is not None:
     precision.PHYSICS_PRECISION = args.precision  # read at trace time by precision.physics
-  cfg = config.EnvConfig(sim=config.SimConfig(
-      scene="dock", waves=config.WaveConfig(model=args.wave_model, sea_state=args.sea_state)))
+  cfg = config.EnvConfig(
+    sim=config.SimConfig(
+      scene="dock", waves=config.WaveConfig(model=args.wave_model, sea_state=args.sea_state)
+    )
+  )
   env = DockGraspEnv(cfg)
   sim = env.sim
-  opts = {"iterations": args.iterations, "ls_iterations": args.ls_iterations,
-          "tolerance": args.tolerance}
+  opts = {
+    "iterations": args.iterations,
+    "ls_iterations": args.ls_iterations,
+    "tolerance": args.tolerance,
+  }
   opts = {name: value for name, value in opts.items() if value is not None}
   for name, value in opts.items():
     setattr(sim.m.opt, name, value)
@@ -85,6 +107,7 @@ def main(args) -> int:
   def repeat(fn):
     def run(d):
       return jax.lax.scan(lambda d, _: (fn(d), None), d, None, length=n_sub)[0]
+
     return run
 
   def smooth(d):
@@ -95,21 +118,25 @@ def main(args) -> int:
   def hull_only(d, wave, current):
     def body(acc, _):
       return acc + sim.hull_xfrc(d, wave, current), None
+
     return jax.lax.scan(body, jnp.zeros((sim.m.nbody, 6)), None, length=n_sub)[0]
 
   fns = {
-      "env_step": lambda s, a: env.step(s, a),
-      "sim_step": lambda s, a: sim.step(s.pipeline_state, env.control(s.pipeline_state.data, a),
-                                        n_sub),
-      "mjx_steps": lambda s, a: repeat(lambda d: mjx.step(sim.mx, d))(s.pipeline_state.data),
-      "forward": lambda s, a: repeat(lambda d: mjx.forward(sim.mx, d))(s.pipeline_state.data),
-      "smooth": lambda s, a: repeat(smooth)(s.pipeline_state.data),
-      "position": lambda s, a: repeat(lambda d: mjx.fwd_position(sim.mx, d))(s.pipeline_state.data),
-      "collision": lambda s, a: repeat(lambda d: mjx.collision(sim.mx, mjx.kinematics(sim.mx, d)))(
-          s.pipeline_state.data),
-      "control": lambda s, a: env.control(s.pipeline_state.data, a),
-      "hull_xfrc": lambda s, a: hull_only(s.pipeline_state.data, s.pipeline_state.wave,
-                                          s.pipeline_state.current),
+    "env_step": lambda s, a: env.step(s, a),
+    "sim_step": lambda s, a: sim.step(
+      s.pipeline_state, env.control(s.pipeline_state.data, a), n_sub
+    ),
+    "mjx_steps": lambda s, a: repeat(lambda d: mjx.step(sim.mx, d))(s.pipeline_state.data),
+    "forward": lambda s, a: repeat(lambda d: mjx.forward(sim.mx, d))(s.pipeline_state.data),
+    "smooth": lambda s, a: repeat(smooth)(s.pipeline_state.data),
+    "position": lambda s, a: repeat(lambda d: mjx.fwd_position(sim.mx, d))(s.pipeline_state.data),
+    "collision": lambda s, a: repeat(lambda d: mjx.collision(sim.mx, mjx.kinematics(sim.mx, d)))(
+      s.pipeline_state.data
+    ),
+    "control": lambda s, a: env.control(s.pipeline_state.data, a),
+    "hull_xfrc": lambda s, a: hull_only(
+      s.pipeline_state.data, s.pipeline_state.wave, s.pipeline_state.current
+    ),
   }
   dev = _common.device_info()
   rows = []
@@ -135,19 +162,33 @@ def main(args) -> int:
         out = compiled(state, act)
       jax.block_until_ready(out)
       per_call = (time.time() - t0) / calls
-      row = {**_common.row_head("step_breakdown", dev),
-             "config": {"scene": "dock", "wave_model": args.wave_model, "sea_state": args.sea_state,
-                        "envs": n, "substeps": n_sub, "iterations": int(sim.m.opt.iterations),
-                        "ls_iterations": int(sim.m.opt.ls_iterations),
-                        "tolerance": float(sim.m.opt.tolerance),
-                        "precision": precision.PHYSICS_PRECISION,
-                        "xla_flags": os.environ.get("XLA_FLAGS", "")},
-             "part": part, "envs": n, "calls": calls, "compile_s": round(compile_s, 2),
-             "ms_per_call": round(1e3 * per_call, 3),
-             "env_calls_per_s": round(n / per_call, 1)}
+      row = {
+        **_common.row_head("step_breakdown", dev),
+        "config": {
+          "scene": "dock",
+          "wave_model": args.wave_model,
+          "sea_state": args.sea_state,
+          "envs": n,
+          "substeps": n_sub,
+          "iterations": int(sim.m.opt.iterations),
+          "ls_iterations": int(sim.m.opt.ls_iterations),
+          "tolerance": float(sim.m.opt.tolerance),
+          "precision": precision.PHYSICS_PRECISION,
+          "xla_flags": os.environ.get("XLA_FLAGS", ""),
+        },
+        "part": part,
+        "envs": n,
+        "calls": calls,
+        "compile_s": round(compile_s, 2),
+        "ms_per_call": round(1e3 * per_call, 3),
+        "env_calls_per_s": round(n / per_call, 1),
+      }
       rows.append(row)
-      print(f"envs {n:6d} {part:10s}: {1e3 * per_call:9.2f} ms per batched call "
-            f"({n / per_call:12,.0f} env calls/s; compile {compile_s:5.1f} s)", flush=True)
+      print(
+        f"envs {n:6d} {part:10s}: {1e3 * per_call:9.2f} ms per batched call "
+        f"({n / per_call:12,.0f} env calls/s; compile {compile_s:5.1f} s)",
+        flush=True,
+      )
   _common.finish(args.json, rows, dev)
   return 0
 

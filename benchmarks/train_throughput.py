@@ -38,7 +38,8 @@ def main(args) -> int:
   xla_flags.set_cpu_flags()
   import jax
 
-  from dockgrasp_mjx import config, trainer as trainer_lib
+  from dockgrasp_mjx import config
+  from dockgrasp_mjx.run import trainer as trainer_lib
 
   if args.epochs < 1:
     raise SystemExit("--epochs must be >= 1")
@@ -47,8 +48,13 @@ def main(args) -> int:
   rows = []
   for n in args.envs:
     for k in args.updates:
-      cfg = dataclasses.replace(base, num_envs=n, updates_per_step=k, warmup_steps=0,
-                                replay_size=max(base.replay_size, n * base.env.horizon))
+      cfg = dataclasses.replace(
+        base,
+        num_envs=n,
+        updates_per_step=k,
+        warmup_steps=0,
+        replay_size=max(base.replay_size, n * base.env.horizon),
+      )
       cfg.validate(len(jax.local_devices()))
       tr = trainer_lib.Trainer(cfg)
       ts = tr.init(jax.random.PRNGKey(0))
@@ -65,18 +71,31 @@ def main(args) -> int:
       run_s = time.time() - t0
       env_steps = args.epochs * cfg.epoch_env_steps
       grads = int(ts.sac.grad_steps) - g0
-      row = {**_common.row_head("train_throughput", dev),
-             "config": {"preset": args.preset, "num_envs": n, "updates_per_step": k,
-                        "batch_size": cfg.sac.batch_size, "horizon": cfg.env.horizon,
-                        "substeps": cfg.env.n_substeps, "scene": cfg.env.sim.scene},
-             "epochs": args.epochs, "compile_s": round(compile_s, 2), "run_s": round(run_s, 3),
-             "env_steps_per_s": round(env_steps / run_s, 1),
-             "grad_steps_per_s": round(grads / run_s, 1),
-             "physics_steps_per_s": round(env_steps * cfg.env.n_substeps / run_s, 1)}
+      row = {
+        **_common.row_head("train_throughput", dev),
+        "config": {
+          "preset": args.preset,
+          "num_envs": n,
+          "updates_per_step": k,
+          "batch_size": cfg.sac.batch_size,
+          "horizon": cfg.env.horizon,
+          "substeps": cfg.env.n_substeps,
+          "scene": cfg.env.sim.scene,
+        },
+        "epochs": args.epochs,
+        "compile_s": round(compile_s, 2),
+        "run_s": round(run_s, 3),
+        "env_steps_per_s": round(env_steps / run_s, 1),
+        "grad_steps_per_s": round(grads / run_s, 1),
+        "physics_steps_per_s": round(env_steps * cfg.env.n_substeps / run_s, 1),
+      }
       rows.append(row)
-      print(f"envs {n:6d}, {k:4d} updates/step: compile {compile_s:6.1f} s, "
-            f"{row['env_steps_per_s']:12,.0f} env steps/s, {row['grad_steps_per_s']:10,.0f} "
-            f"gradient steps/s ({args.epochs} epochs, {run_s:.2f} s)", flush=True)
+      print(
+        f"envs {n:6d}, {k:4d} updates/step: compile {compile_s:6.1f} s, "
+        f"{row['env_steps_per_s']:12,.0f} env steps/s, {row['grad_steps_per_s']:10,.0f} "
+        f"gradient steps/s ({args.epochs} epochs, {run_s:.2f} s)",
+        flush=True,
+      )
   _common.finish(args.json, rows, dev)
   return 0
 

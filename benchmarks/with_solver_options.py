@@ -36,12 +36,15 @@ def main(argv: list[str]) -> None:
 
   xla_flags.set_cpu_flags()  # mjx imports jax: set the CPU flag first, as the CLIs do
   import mujoco
-  from mujoco import mjx
+
+  from dockgrasp_mjx.physics.mjx_import import mjx
 
   fields = set(dir(mujoco.MjModel.from_xml_string("<mujoco/>").opt))
   unknown = sorted(set(opts) - fields)
   if unknown:
-    raise SystemExit(f"error: unknown mjOption field(s) {unknown}; e.g. iterations, ls_iterations, tolerance")
+    raise SystemExit(
+      f"error: unknown mjOption field(s) {unknown}; e.g. iterations, ls_iterations, tolerance"
+    )
   put_model = mjx.put_model
 
   def put_model_with_options(m, *args, **kwargs):

@@ -7,9 +7,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Literal, Optional
+from typing import Literal
 
-from dockgrasp_mjx import waves
+from dockgrasp_mjx.physics import waves
 
 SCENES = ("static", "dock")
 
@@ -78,20 +78,32 @@ class HullConfig:
     return self.current_random_direction or self.current_direction_drift_rad > 0
 
   def validate(self) -> None:
-    for name in ("keep_stiffness_xy", "keep_damping_xy", "keep_stiffness_yaw", "keep_damping_yaw",
-                 "roll_pitch_damping", "current_speed", "current_direction_drift_rad"):
+    for name in (
+      "keep_stiffness_xy",
+      "keep_damping_xy",
+      "keep_stiffness_yaw",
+      "keep_damping_yaw",
+      "roll_pitch_damping",
+      "current_speed",
+      "current_direction_drift_rad",
+    ):
       v = getattr(self, name)
       if not (math.isfinite(v) and v >= 0):
         raise ValueError(f"hull.{name} must be a finite number >= 0, got {v}")
     if not math.isfinite(self.current_direction_rad):
-      raise ValueError(f"hull.current_direction_rad must be finite, got {self.current_direction_rad}")
+      raise ValueError(
+        f"hull.current_direction_rad must be finite, got {self.current_direction_rad}"
+      )
     if not (isinstance(self.buoyancy_samples, int) and self.buoyancy_samples >= 1):
-      raise ValueError(f"hull.buoyancy_samples must be an integer >= 1, got "
-                       f"{self.buoyancy_samples!r}; the simulator uses 2")
+      raise ValueError(
+        f"hull.buoyancy_samples must be an integer >= 1, got "
+        f"{self.buoyancy_samples!r}; the simulator uses 2"
+      )
     p = self.current_direction_period_s
     if not (math.isfinite(p) and p > 0):
-      raise ValueError(f"hull.current_direction_period_s must be a finite number > 0 s, got {p}; "
-                       "e.g. 120")
+      raise ValueError(
+        f"hull.current_direction_period_s must be a finite number > 0 s, got {p}; e.g. 120"
+      )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -127,17 +139,25 @@ class RandomizationConfig:
       except ValueError as e:
         raise ValueError(f"randomize.sea_states: {e}") from None
     if len(set(codes)) != len(codes):
-      raise ValueError(f"randomize.sea_states has repeated codes {codes}; list each code once and "
-                       "use sea_state_weights to draw some more often")
+      raise ValueError(
+        f"randomize.sea_states has repeated codes {codes}; list each code once and "
+        "use sea_state_weights to draw some more often"
+      )
     w = self.sea_state_weights
     if w and not codes:
-      raise ValueError("randomize.sea_state_weights needs randomize.sea_states (one weight per code)")
+      raise ValueError(
+        "randomize.sea_state_weights needs randomize.sea_states (one weight per code)"
+      )
     if w and len(w) != len(codes):
-      raise ValueError(f"randomize.sea_state_weights has {len(w)} weights for {len(codes)} sea "
-                       f"states {codes}; give one weight per code or none (uniform)")
+      raise ValueError(
+        f"randomize.sea_state_weights has {len(w)} weights for {len(codes)} sea "
+        f"states {codes}; give one weight per code or none (uniform)"
+      )
     if any(not (math.isfinite(x) and x > 0) for x in w):
-      raise ValueError(f"randomize.sea_state_weights must all be finite and > 0, got {w}; leave a "
-                       "code out of sea_states instead of giving it weight 0")
+      raise ValueError(
+        f"randomize.sea_state_weights must all be finite and > 0, got {w}; leave a "
+        "code out of sea_states instead of giving it weight 0"
+      )
     m = self.current_max_m_s
     if not (math.isfinite(m) and m >= 0):
       raise ValueError(f"randomize.current_max_m_s must be a finite speed >= 0 m/s, got {m}")
@@ -145,8 +165,10 @@ class RandomizationConfig:
     if not (math.isfinite(f) and 0 <= f <= 1):
       raise ValueError(f"randomize.mbzirc_fraction must be a share in [0, 1], got {f}")
     if f > 0 and wave_model != "spectral":
-      raise ValueError(f"randomize.mbzirc_fraction mixes mbzirc waves into spectral seas; set "
-                       f"waves.model='spectral' (got {wave_model!r}) or mbzirc_fraction=0")
+      raise ValueError(
+        f"randomize.mbzirc_fraction mixes mbzirc waves into spectral seas; set "
+        f"waves.model='spectral' (got {wave_model!r}) or mbzirc_fraction=0"
+      )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -165,13 +187,17 @@ class SimConfig:
     if self.scene not in SCENES:
       raise ValueError(f"unknown scene {self.scene!r}; valid: {', '.join(SCENES)}")
     if not (0 < self.sim_dt <= 0.005):
-      raise ValueError(f"sim_dt must be in (0, 0.005] s, got {self.sim_dt}; use e.g. 0.005 or 0.004")
+      raise ValueError(
+        f"sim_dt must be in (0, 0.005] s, got {self.sim_dt}; use e.g. 0.005 or 0.004"
+      )
     self.waves.validate()
     self.hull.validate()
     self.randomize.validate(self.waves.model)
     if self.randomize.active and self.scene != "dock":
-      raise ValueError(f"randomize (sea states / current) needs scene='dock'; the {self.scene} "
-                       "scene has no waves or hull")
+      raise ValueError(
+        f"randomize (sea states / current) needs scene='dock'; the {self.scene} "
+        "scene has no waves or hull"
+      )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -247,21 +273,29 @@ class EnvConfig:
     self.sim.validate()
     self.reward.validate()
     if not (isinstance(self.horizon, int) and self.horizon > 0):
-      raise ValueError(f"horizon must be a positive number of control steps, got {self.horizon}; "
-                       "the paper trains with 100")
+      raise ValueError(
+        f"horizon must be a positive number of control steps, got {self.horizon}; "
+        "the paper trains with 100"
+      )
     if self.ctrl_dt <= 0 or abs(self.n_substeps * self.sim.sim_dt - self.ctrl_dt) > 1e-9:
-      raise ValueError(f"ctrl_dt ({self.ctrl_dt} s) must be a positive multiple of sim_dt "
-                       f"({self.sim.sim_dt} s), e.g. 0.1")
+      raise ValueError(
+        f"ctrl_dt ({self.ctrl_dt} s) must be a positive multiple of sim_dt "
+        f"({self.sim.sim_dt} s), e.g. 0.1"
+      )
     if self.step_unit_m <= 0 or self.step_unit_rad <= 0:
-      raise ValueError("step_unit_m and step_unit_rad must be > 0 (metres / radians per action "
-                       "unit); defaults 0.04 m and 0.1 rad")
+      raise ValueError(
+        "step_unit_m and step_unit_rad must be > 0 (metres / radians per action "
+        "unit); defaults 0.04 m and 0.1 rad"
+      )
     if not (0 < self.beta <= 1):
       raise ValueError(f"beta must be in (0, 1], got {self.beta}; the paper uses 0.5")
     if self.speed_scale <= 0:
       raise ValueError(f"speed_scale must be > 0, got {self.speed_scale}; 1 = the real arm's speed")
     if self.workspace_z_top_m < self.reward.success_lift_m + 0.05:
-      raise ValueError(f"workspace_z_top_m ({self.workspace_z_top_m} m) must leave room for the "
-                       f"success lift ({self.reward.success_lift_m} m) + 0.05 m")
+      raise ValueError(
+        f"workspace_z_top_m ({self.workspace_z_top_m} m) must leave room for the "
+        f"success lift ({self.reward.success_lift_m} m) + 0.05 m"
+      )
     for name in ("cube_region_x", "cube_region_y", "workspace_x", "workspace_y"):
       lo, hi = getattr(self, name)
       if not lo <= hi:
@@ -271,9 +305,9 @@ class EnvConfig:
 def env_preset(name: str) -> EnvConfig:
   """Named task configurations: train_static (the paper's training), eval_dock (30 s on the USV)."""
   presets = {
-      "train_static": lambda: EnvConfig(),
-      "eval_static": lambda: EnvConfig(horizon=300),
-      "eval_dock": lambda: EnvConfig(sim=SimConfig(scene="dock"), horizon=300),
+    "train_static": lambda: EnvConfig(),
+    "eval_static": lambda: EnvConfig(horizon=300),
+    "eval_dock": lambda: EnvConfig(sim=SimConfig(scene="dock"), horizon=300),
   }
   if name not in presets:
     raise ValueError(f"unknown env preset {name!r}; valid: {', '.join(presets)}")
@@ -294,7 +328,7 @@ class SACConfig:
   """Adam learning rate of actor, critics and temperature"""
   init_alpha: float = 0.5
   """initial entropy temperature (tuned automatically)"""
-  target_entropy: Optional[float] = None
+  target_entropy: float | None = None
   """target policy entropy; None = -|A| = -5"""
   tau: float = 0.005
   """Polyak factor of the target critics"""
@@ -314,7 +348,11 @@ class SACConfig:
       raise ValueError(f"tau must be in (0, 1], got {self.tau}")
     if self.batch_size <= 0:
       raise ValueError(f"batch_size must be >= 1, got {self.batch_size}")
-    if not self.actor_hidden or not self.critic_hidden or min(self.actor_hidden + self.critic_hidden) <= 0:
+    if (
+      not self.actor_hidden
+      or not self.critic_hidden
+      or min(self.actor_hidden + self.critic_hidden) <= 0
+    ):
       raise ValueError("actor_hidden and critic_hidden need at least one layer, all sizes >= 1")
 
 
@@ -326,7 +364,7 @@ class TrainConfig:
   sac: SACConfig = SACConfig()
   num_envs: int = 4096
   """parallel environments (global, over all devices)"""
-  num_groups: Optional[int] = None
+  num_groups: int | None = None
   """env/replay shards; None = the number of local devices. Results depend on it, not on devices"""
   replay_size: int = 1_000_000
   """replay capacity in transitions (global)"""
@@ -371,108 +409,159 @@ class TrainConfig:
     self.sac.validate()
     g = self.num_groups or n_devices
     if self.num_envs <= 0 or self.num_envs % g:
-      raise ValueError(f"num_envs ({self.num_envs}) must be a positive multiple of num_groups ({g})")
+      raise ValueError(
+        f"num_envs ({self.num_envs}) must be a positive multiple of num_groups ({g})"
+      )
     if g % n_devices:
       raise ValueError(f"num_groups ({g}) must be a multiple of the {n_devices} devices")
     if self.sac.batch_size % g:
       raise ValueError(f"batch_size ({self.sac.batch_size}) must be a multiple of num_groups ({g})")
     if self.replay_size % g or self.replay_size < self.num_envs:
-      raise ValueError(f"replay_size ({self.replay_size}) must be a multiple of num_groups ({g}) "
-                       f"and hold at least one batched step ({self.num_envs})")
+      raise ValueError(
+        f"replay_size ({self.replay_size}) must be a multiple of num_groups ({g}) "
+        f"and hold at least one batched step ({self.num_envs})"
+      )
     if self.updates_per_step < 0 or self.warmup_steps < 0:
       raise ValueError("updates_per_step and warmup_steps must be >= 0")
     if not self.target_success > 0:  # above 1: never reached, train to the other limits
-      raise ValueError(f"target_success must be > 0 (above 1 = no target), got "
-                       f"{self.target_success}")
+      raise ValueError(
+        f"target_success must be > 0 (above 1 = no target), got {self.target_success}"
+      )
     if self.max_wall_s < 0:
       raise ValueError(f"max_wall_s must be >= 0 (0 = no limit), got {self.max_wall_s}")
     if self.eval_envs <= 0 or self.eval_every <= 0 or self.checkpoint_every <= 0:
       raise ValueError("eval_envs, eval_every and checkpoint_every must be >= 1")
     if not (isinstance(self.curriculum_env_steps, int) and self.curriculum_env_steps >= 0):
-      raise ValueError(f"curriculum_env_steps must be an integer >= 0, got "
-                       f"{self.curriculum_env_steps!r}; 0 = no curriculum")
+      raise ValueError(
+        f"curriculum_env_steps must be an integer >= 0, got "
+        f"{self.curriculum_env_steps!r}; 0 = no curriculum"
+      )
     if not 0 <= self.curriculum_start <= 1:
       raise ValueError(f"curriculum_start must be in [0, 1], got {self.curriculum_start}")
     if self.curriculum_env_steps and not self.env.sim.randomize.active:
-      raise ValueError("curriculum_env_steps needs randomisation to act on: set "
-                       "env.sim.randomize.sea_states and/or env.sim.randomize.current_max_m_s "
-                       "(e.g. --preset fast_waves)")
+      raise ValueError(
+        "curriculum_env_steps needs randomisation to act on: set "
+        "env.sim.randomize.sea_states and/or env.sim.randomize.current_max_m_s "
+        "(e.g. --preset fast_waves)"
+      )
 
 
-def wave_training_env(model: str = "spectral", sea_states: tuple[int, ...] = (0, 1, 2, 3, 4),
-                      current_max_m_s: float = 0.5, horizon: int = 100,
-                      mbzirc_fraction: float = 0.0) -> EnvConfig:
+def wave_training_env(
+  model: str = "spectral",
+  sea_states: tuple[int, ...] = (0, 1, 2, 3, 4),
+  current_max_m_s: float = 0.5,
+  horizon: int = 100,
+  mbzirc_fraction: float = 0.0,
+) -> EnvConfig:
   """The dock scene with a sea state drawn per episode (uniform over `sea_states` of `model`;
   `mbzirc_fraction` of the episodes mbzirc 0-2 instead) and a current of uniform speed in
   [0, current_max_m_s] m/s, uniform base direction, drifting +-0.5 rad over 120 s (issue #7's
   wave-aware training)."""
-  return EnvConfig(horizon=horizon, sim=SimConfig(
-      scene="dock", waves=WaveConfig(model=model), hull=HullConfig(current_direction_drift_rad=0.5),
-      randomize=RandomizationConfig(sea_states=sea_states, current_max_m_s=current_max_m_s,
-                                    mbzirc_fraction=mbzirc_fraction)))
+  return EnvConfig(
+    horizon=horizon,
+    sim=SimConfig(
+      scene="dock",
+      waves=WaveConfig(model=model),
+      hull=HullConfig(current_direction_drift_rad=0.5),
+      randomize=RandomizationConfig(
+        sea_states=sea_states, current_max_m_s=current_max_m_s, mbzirc_fraction=mbzirc_fraction
+      ),
+    ),
+  )
 
 
 def train_preset(name: str) -> TrainConfig:
   """paper (the paper's SAC), fast (wall clock on one GPU), cpu (2-core CPU, minutes), smoke
   (seconds); fast_waves / fast_waves_mbzirc / cpu_waves_mbzirc(_30s) / cpu_waves_spectral_30s /
   cpu_waves_mixed_30s / smoke_waves: the same with wave-aware training."""
+
   def fast():
     # 16 updates per batched step of 2048 envs: 93% training success at 5.7M env steps on the
     # H100 (session 1). 64 (tried in session 3 on an H200: epochs 6.75 s, the epoch being
     # env-bound) had not one training success after 2.9M env steps (docs/results.md).
-    return TrainConfig(sac=SACConfig(learning_rate=3e-4, batch_size=1024), num_envs=2048,
-                       updates_per_step=16, replay_size=2_000_000)
+    return TrainConfig(
+      sac=SACConfig(learning_rate=3e-4, batch_size=1024),
+      num_envs=2048,
+      updates_per_step=16,
+      replay_size=2_000_000,
+    )
 
   def smoke():
     return TrainConfig(
-        env=EnvConfig(horizon=10), sac=SACConfig(actor_hidden=(32, 32), critic_hidden=(32, 32),
-                                                 batch_size=32),
-        num_envs=8, replay_size=2_000, updates_per_step=2, warmup_steps=2, eval_envs=8,
-        max_env_steps=240, checkpoint_every=1, final_eval_episodes=8, final_eval_seconds=1.0)
+      env=EnvConfig(horizon=10),
+      sac=SACConfig(actor_hidden=(32, 32), critic_hidden=(32, 32), batch_size=32),
+      num_envs=8,
+      replay_size=2_000,
+      updates_per_step=2,
+      warmup_steps=2,
+      eval_envs=8,
+      max_env_steps=240,
+      checkpoint_every=1,
+      final_eval_episodes=8,
+      final_eval_seconds=1.0,
+    )
 
   def cpu():
     return TrainConfig(
-        sac=SACConfig(learning_rate=3e-4, batch_size=256, actor_hidden=(128, 128, 128),
-                      critic_hidden=(128, 128, 128)),
-        num_envs=64, replay_size=200_000, updates_per_step=16, eval_envs=64, eval_every=2,
-        max_env_steps=1_000_000, max_wall_s=840.0, checkpoint_every=10, final_eval_episodes=64)
+      sac=SACConfig(
+        learning_rate=3e-4,
+        batch_size=256,
+        actor_hidden=(128, 128, 128),
+        critic_hidden=(128, 128, 128),
+      ),
+      num_envs=64,
+      replay_size=200_000,
+      updates_per_step=16,
+      eval_envs=64,
+      eval_every=2,
+      max_env_steps=1_000_000,
+      max_wall_s=840.0,
+      checkpoint_every=10,
+      final_eval_episodes=64,
+    )
 
   presets = {
-      "paper": lambda: TrainConfig(),
-      "fast": fast,
-      # 2-core CPU, 15 min: gradient steps dominate the epoch there (3 x 256 nets: ~70 ms per
-      # update at batch 256), so 3 x 128 networks with 16 updates per step, evaluated every
-      # other epoch (docs/results.md).
-      "cpu": cpu,
-      "smoke": smoke,
-      # Dock scene, spectral sea states 0-4 and a 0-0.5 m/s drifting current drawn per episode;
-      # the curriculum opens them from calm (sea state 0, no current) over the first 4M env steps
-      # (~20 epochs of 2048 envs).
-      "fast_waves": lambda: dataclasses.replace(fast(), env=wave_training_env(),
-                                                curriculum_env_steps=4_000_000),
-      # The paper's test seas (mbzirc 0-2) and the same current, no curriculum.
-      "fast_waves_mbzirc": lambda: dataclasses.replace(
-          fast(), env=wave_training_env("mbzirc", (0, 1, 2))),
-      # The `cpu` networks and sizes with fast_waves_mbzirc's seas and current: meant to start
-      # from a static `cpu` run (`--init-from RUN`).
-      "cpu_waves_mbzirc": lambda: dataclasses.replace(
-          cpu(), env=wave_training_env("mbzirc", (0, 1, 2))),
-      # The same with 30 s episodes (the evaluation's length): the 10 s ones never show the
-      # policy the late part of a 30 s hold, where the wave-fine-tuned CPU run lost cubes
-      # (docs/results.md, session 7).
-      "cpu_waves_mbzirc_30s": lambda: dataclasses.replace(
-          cpu(), env=wave_training_env("mbzirc", (0, 1, 2), horizon=300)),
-      # The same 30 s episodes in fast_waves' spectral sea states 0-4 (where the static policy
-      # loses most cubes after the grasp: docs/results.md, session 6) and the same current.
-      "cpu_waves_spectral_30s": lambda: dataclasses.replace(
-          cpu(), env=wave_training_env("spectral", (0, 1, 2, 3, 4), horizon=300)),
-      # half the episodes the paper's mbzirc seas 0-2, half spectral 0-4 (issue #7, session 14)
-      "cpu_waves_mixed_30s": lambda: dataclasses.replace(
-          cpu(), env=wave_training_env("spectral", (0, 1, 2, 3, 4), horizon=300,
-                                       mbzirc_fraction=0.5)),
-      # smoke sizes with fast_waves' randomisation; the curriculum spans the first two epochs.
-      "smoke_waves": lambda: dataclasses.replace(smoke(), env=wave_training_env(horizon=10),
-                                                 curriculum_env_steps=160),
+    "paper": lambda: TrainConfig(),
+    "fast": fast,
+    # 2-core CPU, 15 min: gradient steps dominate the epoch there (3 x 256 nets: ~70 ms per
+    # update at batch 256), so 3 x 128 networks with 16 updates per step, evaluated every
+    # other epoch (docs/results.md).
+    "cpu": cpu,
+    "smoke": smoke,
+    # Dock scene, spectral sea states 0-4 and a 0-0.5 m/s drifting current drawn per episode;
+    # the curriculum opens them from calm (sea state 0, no current) over the first 4M env steps
+    # (~20 epochs of 2048 envs).
+    "fast_waves": lambda: dataclasses.replace(
+      fast(), env=wave_training_env(), curriculum_env_steps=4_000_000
+    ),
+    # The paper's test seas (mbzirc 0-2) and the same current, no curriculum.
+    "fast_waves_mbzirc": lambda: dataclasses.replace(
+      fast(), env=wave_training_env("mbzirc", (0, 1, 2))
+    ),
+    # The `cpu` networks and sizes with fast_waves_mbzirc's seas and current: meant to start
+    # from a static `cpu` run (`--init-from RUN`).
+    "cpu_waves_mbzirc": lambda: dataclasses.replace(
+      cpu(), env=wave_training_env("mbzirc", (0, 1, 2))
+    ),
+    # The same with 30 s episodes (the evaluation's length): the 10 s ones never show the
+    # policy the late part of a 30 s hold, where the wave-fine-tuned CPU run lost cubes
+    # (docs/results.md, session 7).
+    "cpu_waves_mbzirc_30s": lambda: dataclasses.replace(
+      cpu(), env=wave_training_env("mbzirc", (0, 1, 2), horizon=300)
+    ),
+    # The same 30 s episodes in fast_waves' spectral sea states 0-4 (where the static policy
+    # loses most cubes after the grasp: docs/results.md, session 6) and the same current.
+    "cpu_waves_spectral_30s": lambda: dataclasses.replace(
+      cpu(), env=wave_training_env("spectral", (0, 1, 2, 3, 4), horizon=300)
+    ),
+    # half the episodes the paper's mbzirc seas 0-2, half spectral 0-4 (issue #7, session 14)
+    "cpu_waves_mixed_30s": lambda: dataclasses.replace(
+      cpu(), env=wave_training_env("spectral", (0, 1, 2, 3, 4), horizon=300, mbzirc_fraction=0.5)
+    ),
+    # smoke sizes with fast_waves' randomisation; the curriculum spans the first two epochs.
+    "smoke_waves": lambda: dataclasses.replace(
+      smoke(), env=wave_training_env(horizon=10), curriculum_env_steps=160
+    ),
   }
   if name not in presets:
     raise ValueError(f"unknown preset {name!r}; valid: {', '.join(presets)}")

@@ -1,4 +1,5 @@
 """Test setup: XLA flags must be set before jax is imported (DESIGN §7)."""
+
 import os
 
 from dockgrasp_mjx import xla_flags

@@ -1,22 +1,31 @@
-"""Ablation tables (dockgrasp_mjx/ablation.py, `eval.py table`) against hand-worked values."""
+"""Ablation tables (dockgrasp_mjx/tables.py, `eval.py table`) against hand-worked values."""
 
 import json
 import math
 
 import pytest
 
-from dockgrasp_mjx import ablation
+from dockgrasp_mjx.evaluation import tables
 
 
 def _row(agent, ss, successes, episodes=1000, **kw):
-  return {"agent": agent, "scene": "dock", "wave_model": "mbzirc", "sea_state": ss,
-          "current_m_s": 0.0, "seconds": 30.0, "successes": successes, "episodes": episodes, **kw}
+  return {
+    "agent": agent,
+    "scene": "dock",
+    "wave_model": "mbzirc",
+    "sea_state": ss,
+    "current_m_s": 0.0,
+    "seconds": 30.0,
+    "successes": successes,
+    "episodes": episodes,
+    **kw,
+  }
 
 
 def test_group_stats_by_hand():
   # session 7's static seeds at mbzirc 0: 888, 883, 950 of 1000 (docs/results.md: 0.907 +- 0.037)
   rows = [_row("seed_00", 0, 888), _row("seed_01", 0, 883), _row("seed_02", 0, 950)]
-  [(label, stats)] = ablation.table_rows(rows, {"static": "seed_*"})
+  [(label, stats)] = tables.table_rows(rows, {"static": "seed_*"})
   s = stats["static"]
   assert label == "mbzirc 0"
   assert s.rates == (0.888, 0.883, 0.950)
@@ -30,9 +39,12 @@ def test_group_stats_by_hand():
 
 
 def test_one_agent_has_no_spread_and_conditions_keep_their_order():
-  rows = [_row("policy", 2, 958), _row("policy", 0, 991),
-          _row("policy", 0, 20, 64, current_m_s=0.5)]
-  body = ablation.table_rows(rows, {"shipped": "policy"})
+  rows = [
+    _row("policy", 2, 958),
+    _row("policy", 0, 991),
+    _row("policy", 0, 20, 64, current_m_s=0.5),
+  ]
+  body = tables.table_rows(rows, {"shipped": "policy"})
   assert [b[0] for b in body] == ["mbzirc 2", "mbzirc 0", "mbzirc 0 + 0.5 m/s current"]
   s = body[0][1]["shipped"]
   assert s.std == 0.0 and s.mean == 0.958
@@ -41,25 +53,30 @@ def test_one_agent_has_no_spread_and_conditions_keep_their_order():
 
 def test_buoyancy_points_make_another_condition():
   rows = [_row("policy", 1, 72, 100), _row("policy", 1, 95, 100, buoyancy_samples=24)]
-  body = ablation.table_rows(rows, {"p": "policy"})
+  body = tables.table_rows(rows, {"p": "policy"})
   assert [b[0] for b in body] == ["mbzirc 1", "mbzirc 1 (24 buoyancy points per hull)"]
   assert [b[1]["p"].successes for b in body] == [72, 95]
 
 
 def test_a_current_s_drift_counts_only_where_there_is_a_current():
   # eval.py writes the policy's training drift even at 0 m/s (wave-trained policies: 0.5 rad)
-  rows = [_row("a", 2, 90, 100, current_drift_rad=0.5), _row("b", 2, 98, 100),
-          _row("a", 2, 80, 100, current_m_s=0.5, current_drift_rad=0.5),
-          _row("b", 2, 70, 100, current_m_s=0.5)]
-  body = ablation.table_rows(rows, {"a": "a", "b": "b"})
+  rows = [
+    _row("a", 2, 90, 100, current_drift_rad=0.5),
+    _row("b", 2, 98, 100),
+    _row("a", 2, 80, 100, current_m_s=0.5, current_drift_rad=0.5),
+    _row("b", 2, 70, 100, current_m_s=0.5),
+  ]
+  body = tables.table_rows(rows, {"a": "a", "b": "b"})
   assert [sorted(b[1]) for b in body] == [["a", "b"], ["a"], ["b"]]
 
 
 def test_markdown_leaves_a_group_out_where_it_did_not_run():
-  rows = [_row("seed_00", 3, 0, wave_model="spectral"), _row("member_00", 3, 10, 100,
-                                                              wave_model="spectral"),
-          _row("seed_00", 0, 990)]
-  md = ablation.markdown(rows, {"static": "seed_*", "waves": "member_*"}).splitlines()
+  rows = [
+    _row("seed_00", 3, 0, wave_model="spectral"),
+    _row("member_00", 3, 10, 100, wave_model="spectral"),
+    _row("seed_00", 0, 990),
+  ]
+  md = tables.markdown(rows, {"static": "seed_*", "waves": "member_*"}).splitlines()
   assert len(md) == 4
   assert md[2].startswith("| spectral 3 | 0.000 [0.000, 0.004] | 0.100 [")
   assert md[3].endswith("| - |")
@@ -67,11 +84,11 @@ def test_markdown_leaves_a_group_out_where_it_did_not_run():
 
 def test_bad_groups_name_the_fix():
   with pytest.raises(ValueError, match="NAME=PATTERN"):
-    ablation.parse_groups(["static"])
+    tables.parse_groups(["static"])
   with pytest.raises(ValueError, match="no agent matches 'wave_\\*'; agents: seed_00"):
-    ablation.table_rows([_row("seed_00", 0, 1)], {"w": "wave_*"})
+    tables.table_rows([_row("seed_00", 0, 1)], {"w": "wave_*"})
   with pytest.raises(ValueError, match="appears twice"):
-    ablation.table_rows([_row("seed_00", 0, 1), _row("seed_00", 0, 2)], {"s": "seed_*"})
+    tables.table_rows([_row("seed_00", 0, 1), _row("seed_00", 0, 2)], {"s": "seed_*"})
 
 
 def test_cli_table(tmp_path, capsys):
@@ -81,8 +98,9 @@ def test_cli_table(tmp_path, capsys):
   path.write_text(json.dumps({"rows": [_row("seed_00", 1, 900), _row("seed_01", 1, 800)]}))
   out = tmp_path / "t.md"
   png = tmp_path / "t.png"
-  assert eval_cli.run_table(eval_cli.Table(results=(path,), group=("s=seed_*",), md=out,
-                                           plot=png)) == 0
+  assert (
+    eval_cli.run_table(eval_cli.Table(results=(path,), group=("s=seed_*",), md=out, plot=png)) == 0
+  )
   assert "0.850 ± 0.071 (0.900 / 0.800; pooled 1700/2000" in out.read_text()
   assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
   assert eval_cli.run_table(eval_cli.Table(results=(tmp_path / "none.json",))) == 2
@@ -114,12 +132,13 @@ def test_cli_table_keeps_alike_folders_of_two_files_apart(tmp_path):
 
 def test_success_plots_write_pngs(tmp_path):
   """Both success figures (per sea state; per ablation condition) write PNG files."""
-  from dockgrasp_mjx import reporting
+  from dockgrasp_mjx.run import reporting
 
   rows = [{"sea_state": s, "success_rate": 0.9, "success_ci95": [0.8, 0.95]} for s in (0, 1, 2)]
-  a = reporting.plot_success_vs_sea_state({"policy": rows}, tmp_path / "s.png",
-                                          paper={0: 0.933, 1: 0.87, 2: 0.80})
-  body = ablation.table_rows([_row("seed_00", 2, 900), _row("seed_01", 2, 800)], {"s": "seed_*"})
+  a = reporting.plot_success_vs_sea_state(
+    {"policy": rows}, tmp_path / "s.png", paper={0: 0.933, 1: 0.87, 2: 0.80}
+  )
+  body = tables.table_rows([_row("seed_00", 2, 900), _row("seed_01", 2, 800)], {"s": "seed_*"})
   b = reporting.plot_ablation(body, tmp_path / "a.png", names=["s"])
   for png in (a, b):
     assert png.read_bytes()[:4] == b"\x89PNG"

@@ -8,7 +8,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from dockgrasp_mjx import config, env as env_lib, kinematics, scene, scripted
+from dockgrasp_mjx import config
+from dockgrasp_mjx.physics import kinematics, scene
+from dockgrasp_mjx.task import env as env_lib, scripted
 
 H = 5  # short horizon for the flag tests
 
@@ -31,6 +33,7 @@ def step_b(env):
 @pytest.fixture(scope="module")
 def scripted_run(env):
   """4 static episodes of 100 control steps with the scripted controller (run twice)."""
+
   def rec(e, s):
     return s.metrics["success"], s.metrics["lift_m"], s.obs
 
@@ -42,8 +45,14 @@ def scripted_run(env):
 def test_observation_layout():
   sl = env_lib.obs_slices()
   assert env_lib.FRAME_SIZE == 10 and env_lib.OBS_SIZE == 30 and env_lib.ACTION_SIZE == 5
-  assert [k for k, _ in env_lib.OBS_FIELDS] == ["p_cube", "p_gripper", "distance", "g_state",
-                                               "psi_gripper", "psi_cube"]
+  assert [k for k, _ in env_lib.OBS_FIELDS] == [
+    "p_cube",
+    "p_gripper",
+    "distance",
+    "g_state",
+    "psi_gripper",
+    "psi_cube",
+  ]
   assert sl["p_cube"] == slice(0, 3) and sl["p_gripper"] == slice(3, 6)
   assert sl["distance"] == slice(6, 7) and sl["psi_cube"] == slice(9, 10)
 
@@ -60,11 +69,13 @@ def test_reset_observation_matches_the_state(env, reset_b):
   cube_w = np.asarray(d.xpos[:, s.cube_body])
   cube_t = (cube_w - s.task_pos) @ s.task_rot
   np.testing.assert_allclose(obs[:, sl["p_cube"]], cube_t, atol=1e-5)
-  np.testing.assert_allclose(obs[:, sl["p_gripper"]], np.tile(scene.HOME_GRASP_TASK, (8, 1)), atol=2e-3)
+  np.testing.assert_allclose(
+    obs[:, sl["p_gripper"]], np.tile(scene.HOME_GRASP_TASK, (8, 1)), atol=2e-3
+  )
   dist = np.linalg.norm(obs[:, sl["p_cube"]] - obs[:, sl["p_gripper"]], axis=1)
   np.testing.assert_allclose(obs[:, 6], dist, atol=1e-5)
   np.testing.assert_allclose(obs[:, 7], 1.0, atol=1e-3)  # fingers open
-  assert np.all(np.abs(obs[:, 9]) <= np.pi / 4 + 1e-6)   # cube yaw modulo pi/2
+  assert np.all(np.abs(obs[:, 9]) <= np.pi / 4 + 1e-6)  # cube yaw modulo pi/2
 
 
 def test_reset_without_a_full_forward_changes_nothing(env, reset_b, step_b, monkeypatch):
@@ -73,26 +84,32 @@ def test_reset_without_a_full_forward_changes_nothing(env, reset_b, step_b, monk
   differently: gripper z 2.5e-8 vs 2.1e-8 m)."""
   import types
 
-  from mujoco import mjx
-
-  from dockgrasp_mjx import sim as sim_lib
+  from dockgrasp_mjx.physics import sim as sim_lib
+  from dockgrasp_mjx.physics.mjx_import import mjx
 
   keys = jax.random.split(jax.random.PRNGKey(5), 4)
   st = reset_b(keys)
-  monkeypatch.setattr(sim_lib, "mjx", types.SimpleNamespace(**dict(vars(mjx), kinematics=mjx.forward)))
+  monkeypatch.setattr(
+    sim_lib, "mjx", types.SimpleNamespace(**dict(vars(mjx), kinematics=mjx.forward))
+  )
   full = jax.jit(jax.vmap(env.reset))(keys)  # traced now: its reset runs mjx.forward
   monkeypatch.undo()
-  assert not np.array_equal(np.asarray(st.pipeline_state.data.qacc),
-                            np.asarray(full.pipeline_state.data.qacc))  # the forward did run
+  assert not np.array_equal(
+    np.asarray(st.pipeline_state.data.qacc), np.asarray(full.pipeline_state.data.qacc)
+  )  # the forward did run
   np.testing.assert_allclose(np.asarray(st.obs), np.asarray(full.obs), rtol=1e-6, atol=1e-7)
   a = jnp.tile(jnp.array([0.4, -0.2, -1.0, 0.3, -0.5]), (4, 1))
   for _ in range(2):
     st, full = step_b(st, a), step_b(full, a)
     np.testing.assert_allclose(np.asarray(st.obs), np.asarray(full.obs), rtol=1e-5, atol=1e-6)
     for f in ("qpos", "qvel", "ctrl"):
-      np.testing.assert_allclose(np.asarray(getattr(st.pipeline_state.data, f)),
-                                 np.asarray(getattr(full.pipeline_state.data, f)), rtol=1e-5,
-                                 atol=1e-6, err_msg=f)
+      np.testing.assert_allclose(
+        np.asarray(getattr(st.pipeline_state.data, f)),
+        np.asarray(getattr(full.pipeline_state.data, f)),
+        rtol=1e-5,
+        atol=1e-6,
+        err_msg=f,
+      )
 
 
 def test_reset_distribution_inside_region(env, reset_b):
@@ -158,8 +175,14 @@ def test_ik_tracks_random_targets_in_calm_water():
   s = e.scene
   rng = np.random.default_rng(0)
   n = 6
-  targets = np.stack([rng.uniform(0.72, 0.98, n), rng.uniform(-0.2, 0.2, n),
-                      rng.uniform(s.support_z_task + 0.05, s.support_z_task + 0.4, n)], -1)
+  targets = np.stack(
+    [
+      rng.uniform(0.72, 0.98, n),
+      rng.uniform(-0.2, 0.2, n),
+      rng.uniform(s.support_z_task + 0.05, s.support_z_task + 0.4, n),
+    ],
+    -1,
+  )
   yaws = rng.uniform(-0.7, 0.7, n)
 
   def track(key, target, yaw):
@@ -178,28 +201,36 @@ def test_ik_tracks_random_targets_in_calm_water():
     st, _ = jax.lax.scan(body, st, None, length=40)  # 4 s
     m = e.measure(st.data)
     err_p = jnp.linalg.norm(m["p_gripper"] - target)
-    err_r = jnp.linalg.norm(kinematics.rotation_error(kinematics.top_grasp_rotation(yaw),
-                                                      m["r_gripper"]))
+    err_r = jnp.linalg.norm(
+      kinematics.rotation_error(kinematics.top_grasp_rotation(yaw), m["r_gripper"])
+    )
     return err_p, err_r
 
   keys = jax.random.split(jax.random.PRNGKey(5), n)
-  err_p, err_r = jax.jit(jax.vmap(track))(keys, jnp.asarray(targets, jnp.float32),
-                                          jnp.asarray(yaws, jnp.float32))
+  err_p, err_r = jax.jit(jax.vmap(track))(
+    keys, jnp.asarray(targets, jnp.float32), jnp.asarray(yaws, jnp.float32)
+  )
   assert np.all(np.asarray(err_p) < 5e-3), err_p
   assert np.all(np.degrees(np.asarray(err_r)) < 1.0), np.degrees(err_r)
 
 
 def test_rate_limit():
-  q = kinematics.rate_limit(jnp.array([1.0, -1.0, 0.01]), jnp.zeros(3), jnp.array([0.2, 0.2, 0.2]), 0.1)
+  q = kinematics.rate_limit(
+    jnp.array([1.0, -1.0, 0.01]), jnp.zeros(3), jnp.array([0.2, 0.2, 0.2]), 0.1
+  )
   np.testing.assert_allclose(q, [0.02, -0.02, 0.01], rtol=1e-6)
 
 
 def test_gripper_yaw_roundtrip():
   for yaw in (-2.0, -0.3, 0.0, 0.7, 3.0):
-    assert float(kinematics.gripper_yaw(kinematics.top_grasp_rotation(jnp.float32(yaw)))) == pytest.approx(yaw, abs=1e-5)
+    assert float(
+      kinematics.gripper_yaw(kinematics.top_grasp_rotation(jnp.float32(yaw)))
+    ) == pytest.approx(yaw, abs=1e-5)
 
 
-@pytest.mark.parametrize("change, match", [
+@pytest.mark.parametrize(
+  "change, match",
+  [
     (dict(sim=config.SimConfig(scene="boat")), "static, dock"),
     (dict(horizon=0), "positive number of control steps"),
     (dict(horizon=-3), "positive number of control steps"),
@@ -208,7 +239,8 @@ def test_gripper_yaw_roundtrip():
     (dict(ctrl_dt=0.0123), "multiple of sim_dt"),
     (dict(speed_scale=0.0), "speed_scale"),
     (dict(cube_region_x=(1.0, 0.5)), "low <= high"),
-])
+  ],
+)
 def test_invalid_configs_raise(change, match):
   cfg = dataclasses.replace(config.EnvConfig(), **change)
   with pytest.raises(ValueError, match=match):

@@ -1,4 +1,5 @@
-"""Tests of dockgrasp_mjx.hydro against the reference (shared/reference/mbzirc_model.md §4)."""
+"""Tests of dockgrasp_mjx.physics.hydro against the reference (shared/reference/mbzirc_model.md §4)."""
+
 import math
 
 import jax
@@ -8,7 +9,7 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from dockgrasp_mjx import hydro, waves
+from dockgrasp_mjx.physics import hydro, waves
 
 P = hydro.HullParams()
 G = 9.81
@@ -41,8 +42,13 @@ def rot_z(yaw):
 
 
 def buoy(z, roll=0.0, pitch=0.0, wave=None, x=0.0, y=0.0, t=0.0, p=P):
-  f, tq = hydro.buoyancy(p, wave, jnp.array([x, y, z], jnp.float32),
-                         jnp.asarray(rot_rp(roll, pitch), jnp.float32), jnp.float32(t))
+  f, tq = hydro.buoyancy(
+    p,
+    wave,
+    jnp.array([x, y, z], jnp.float32),
+    jnp.asarray(rot_rp(roll, pitch), jnp.float32),
+    jnp.float32(t),
+  )
   return np.asarray(f, np.float64), np.asarray(tq, np.float64)
 
 
@@ -61,11 +67,14 @@ def test_segment_area_analytic_values():
     assert hydro.segment_area(r, r, xp=np) == pytest.approx(math.pi * r**2 / 2, rel=TOL_AREA_REL)
     # Clamped to the simulator's range [0, r]: a dry hull gives 0, a deeper one the half circle.
     assert hydro.segment_area(r, -0.1, xp=np) == pytest.approx(0.0, abs=1e-15)
-    assert hydro.segment_area(r, 2 * r, xp=np) == pytest.approx(math.pi * r**2 / 2, rel=TOL_AREA_REL)
+    assert hydro.segment_area(r, 2 * r, xp=np) == pytest.approx(
+      math.pi * r**2 / 2, rel=TOL_AREA_REL
+    )
 
 
-@pytest.mark.parametrize("r, h", [(0.27, 0.01), (0.27, 0.05), (0.27, 0.1), (0.27, 0.183),
-                                  (0.27, 0.25), (0.5, 0.3)])
+@pytest.mark.parametrize(
+  "r, h", [(0.27, 0.01), (0.27, 0.05), (0.27, 0.1), (0.27, 0.183), (0.27, 0.25), (0.5, 0.3)]
+)
 def test_segment_area_is_the_integral_of_the_chord(r, h):
   ref, err = integrate.quad(lambda s: chord(r, s), 0.0, h, epsabs=0.0, epsrel=1e-12, limit=200)
   assert err < 1e-10
@@ -155,7 +164,9 @@ def test_heave_roll_pitch_stiffness_match_reference(ref_equilibrium):
   assert k_pitch == pytest.approx(REF_K_PITCH, rel=TOL_STIFF_REL)
   # And against the closed form: each point adds (L/N) rho g chord(draft) N/m of heave stiffness,
   # times y^2 (roll) or x^2 (pitch).
-  k_point = P.length_m / P.n_samples * P.density * P.gravity * chord(P.hull_radius_m, P.fluid_level_m - z)
+  k_point = (
+    P.length_m / P.n_samples * P.density * P.gravity * chord(P.hull_radius_m, P.fluid_level_m - z)
+  )
   assert k_heave == pytest.approx(4 * k_point, rel=1e-3)
   assert k_roll == pytest.approx(4 * k_point * 1.65**2, rel=1e-3)
   assert k_pitch == pytest.approx(4 * k_point * 1.5**2, rel=1e-3)
@@ -165,16 +176,27 @@ def test_buoyancy_uses_the_local_wave_elevation(ref_equilibrium):
   z, _, _ = ref_equilibrium
   # A uniform "wave" (k = omega = 0, no ramp) raises the water everywhere by a.
   a = 0.05
-  flat = waves.WaveParams(amplitude=jnp.array([a]), omega=jnp.zeros(1), wavenumber=jnp.zeros(1),
-                          direction=jnp.zeros(1), phase=jnp.zeros(1), ramp_tau_s=jnp.asarray(0.0))
+  flat = waves.WaveParams(
+    amplitude=jnp.array([a]),
+    omega=jnp.zeros(1),
+    wavenumber=jnp.zeros(1),
+    direction=jnp.zeros(1),
+    phase=jnp.zeros(1),
+    ramp_tau_s=jnp.asarray(0.0),
+  )
   np.testing.assert_allclose(buoy(z, wave=flat)[0], buoy(z - a)[0], rtol=1e-5)
   # A zero-amplitude wave is calm water.
   calm = flat.replace(amplitude=jnp.zeros(1))
   np.testing.assert_allclose(buoy(z, wave=calm)[0], buoy(z)[0], rtol=1e-6)
   # A wave crest under the +x hull end only: more force there -> a bow-up (negative y) torque.
-  wave = waves.WaveParams(amplitude=jnp.array([a]), omega=jnp.zeros(1),
-                          wavenumber=jnp.array([math.pi / 6.0]), direction=jnp.zeros(1),
-                          phase=jnp.array([-math.pi / 4]), ramp_tau_s=jnp.asarray(0.0))
+  wave = waves.WaveParams(
+    amplitude=jnp.array([a]),
+    omega=jnp.zeros(1),
+    wavenumber=jnp.array([math.pi / 6.0]),
+    direction=jnp.zeros(1),
+    phase=jnp.array([-math.pi / 4]),
+    ramp_tau_s=jnp.asarray(0.0),
+  )
   eta = np.asarray(waves.elevation(wave, jnp.array([[1.5, 0.0], [-1.5, 0.0]]), 0.0))
   assert eta[0] > 0.04 and abs(eta[1]) < 1e-6
   _, tq = buoy(z, wave=wave)
@@ -193,9 +215,14 @@ def test_more_buoyancy_samples_average_short_waves_over_the_hull(ref_equilibrium
   many = dataclasses.replace(P, n_samples=24)
   np.testing.assert_allclose(buoy(z, p=many)[0], buoy(z)[0], rtol=1e-5)
   a = 0.01
-  wave = waves.WaveParams(amplitude=jnp.array([a]), omega=jnp.zeros(1),
-                          wavenumber=jnp.array([2 * math.pi / 3.0]), direction=jnp.zeros(1),
-                          phase=jnp.zeros(1), ramp_tau_s=jnp.asarray(0.0))
+  wave = waves.WaveParams(
+    amplitude=jnp.array([a]),
+    omega=jnp.zeros(1),
+    wavenumber=jnp.array([2 * math.pi / 3.0]),
+    direction=jnp.zeros(1),
+    phase=jnp.zeros(1),
+    ramp_tau_s=jnp.asarray(0.0),
+  )
   calm = buoy(z)[0][2]
   uniform_fall = buoy(z + a)[0][2] - calm  # the whole sea a lower (the hull a higher)
   two = buoy(z, wave=wave)[0][2] - calm
@@ -209,8 +236,12 @@ def test_more_buoyancy_samples_average_short_waves_over_the_hull(ref_equilibrium
 
 
 def drag(rot, lin_world, ang_body, p=P):
-  f, t = hydro.drag(p, jnp.asarray(rot, jnp.float32), jnp.asarray(lin_world, jnp.float32),
-                    jnp.asarray(ang_body, jnp.float32))
+  f, t = hydro.drag(
+    p,
+    jnp.asarray(rot, jnp.float32),
+    jnp.asarray(lin_world, jnp.float32),
+    jnp.asarray(ang_body, jnp.float32),
+  )
   return np.asarray(f, np.float64), np.asarray(t, np.float64)
 
 
@@ -273,13 +304,18 @@ def test_drag_is_relative_to_the_current():
 
 
 def keep(pos, rot, lin=np.zeros(3), ang=np.zeros(3), p=P):
-  f, t = hydro.station_keeping(p, jnp.asarray(pos, jnp.float32), jnp.asarray(rot, jnp.float32),
-                               jnp.asarray(lin, jnp.float32), jnp.asarray(ang, jnp.float32))
+  f, t = hydro.station_keeping(
+    p,
+    jnp.asarray(pos, jnp.float32),
+    jnp.asarray(rot, jnp.float32),
+    jnp.asarray(lin, jnp.float32),
+    jnp.asarray(ang, jnp.float32),
+  )
   return np.asarray(f, np.float64), np.asarray(t, np.float64)
 
 
 def test_station_keeping_spring_and_damper():
-  kxy, kyaw = 2000.0, 4000.0
+  kxy = 2000.0
   cxy, cyaw = 1800.0, 4000.0
   f, t = keep([0.3, -0.2, 0.27], np.eye(3))
   np.testing.assert_allclose(f, [-kxy * 0.3, kxy * 0.2, 0.0], rtol=1e-6)
@@ -323,8 +359,12 @@ def test_hull_wrench_is_the_sum_of_its_parts(ref_equilibrium):
   qvel6 = np.array([0.3, -0.2, 0.1, 0.05, -0.02, 0.1])
   wave = waves.sample(jax.random.PRNGKey(0), "mbzirc", 2)
   t = 7.3
-  w = np.asarray(hydro.hull_wrench(P, wave, jnp.asarray(qpos7, jnp.float32),
-                                   jnp.asarray(qvel6, jnp.float32), jnp.float32(t)), np.float64)
+  w = np.asarray(
+    hydro.hull_wrench(
+      P, wave, jnp.asarray(qpos7, jnp.float32), jnp.asarray(qvel6, jnp.float32), jnp.float32(t)
+    ),
+    np.float64,
+  )
   pos, rj, lin, ang = (jnp.asarray(x, jnp.float32) for x in (qpos7[:3], rot, qvel6[:3], qvel6[3:]))
   fb, tb = hydro.buoyancy(P, wave, pos, rj, jnp.float32(t))
   fd, td = hydro.drag(P, rj, lin, ang)

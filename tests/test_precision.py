@@ -1,11 +1,14 @@
 """The physics traces with float32 matmuls (precision.py): on NVIDIA GPUs JAX's default would be
 TF32. Checked on the jaxpr, so it runs on the CPU (where both give float32)."""
+
 import jax
 import jax.numpy as jnp
 import pytest
 
-from dockgrasp_mjx import config, precision, sac
-from dockgrasp_mjx.env import DockGraspEnv
+from dockgrasp_mjx import config
+from dockgrasp_mjx.physics import precision
+from dockgrasp_mjx.sac import losses
+from dockgrasp_mjx.task.env import DockGraspEnv
 
 HIGHEST = "precision=(Precision.HIGHEST, Precision.HIGHEST)"
 
@@ -20,7 +23,7 @@ def _dots(fn, *args) -> tuple[int, int]:
 def _dots_without_precision(fn, *args) -> int:
   """dot_generals that name no precision (they would follow JAX's default: TF32 on GPUs)."""
   lines = str(jax.make_jaxpr(fn)(*args)).split("\n")
-  blocks = ["\n".join(lines[i:i + 4]) for i, l in enumerate(lines) if "dot_general[" in l]
+  blocks = ["\n".join(lines[i : i + 4]) for i, ln in enumerate(lines) if "dot_general[" in ln]
   return sum("precision=" not in b for b in blocks)
 
 
@@ -44,7 +47,7 @@ def test_env_reset_and_step_use_float32_matmuls_everywhere(scene):
 
 
 def test_networks_keep_the_default_precision():
-  nets = sac.make_nets(config.SACConfig(actor_hidden=(8,), critic_hidden=(8,)), 5)
+  nets = losses.make_nets(config.SACConfig(actor_hidden=(8,), critic_hidden=(8,)), 5)
   params = nets.actor.init(jax.random.PRNGKey(0), jnp.zeros((1, 30)))
   n, hi = _dots(lambda p, o: nets.actor.apply(p, o), params, jnp.zeros((1, 30)))
   assert n >= 2 and hi == 0

@@ -5,6 +5,7 @@ The pure draws are checked over 4096 keys without MJX; the env is compiled twice
 reset of a randomised dock env (difficulty as an argument), and 3 steps of a dock env with
 randomisation off whose paper observation must equal the numbers of the code before this change.
 """
+
 import dataclasses
 
 import jax
@@ -12,7 +13,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from dockgrasp_mjx import config, env as env_lib, hydro, randomization, sim as sim_lib, trainer, waves
+from dockgrasp_mjx import config
+from dockgrasp_mjx.physics import hydro, randomization, sim as sim_lib, waves
+from dockgrasp_mjx.run import trainer
+from dockgrasp_mjx.task import env as env_lib
 
 N_DRAWS = 4096
 TOL_SHARE = 0.03  # ~4 sigma of a share near 0.5 over 4096 draws
@@ -20,18 +24,21 @@ TOL_SHARE = 0.03  # ~4 sigma of a share near 0.5 over 4096 draws
 
 def draw_indices(rcfg, n=N_DRAWS, difficulty=None, seed=0):
   keys = jax.random.split(jax.random.PRNGKey(seed), n)
-  return np.asarray(jax.jit(jax.vmap(
-      lambda k: randomization.sea_state_index(rcfg, k, difficulty)))(keys))
+  return np.asarray(
+    jax.jit(jax.vmap(lambda k: randomization.sea_state_index(rcfg, k, difficulty)))(keys)
+  )
 
 
 def test_sea_state_draw_frequencies_uniform_and_weighted():
   uni = draw_indices(config.RandomizationConfig(sea_states=(0, 1, 2, 3, 4)))
   np.testing.assert_allclose(np.bincount(uni, minlength=5) / N_DRAWS, 0.2, atol=TOL_SHARE)
-  weighted = draw_indices(config.RandomizationConfig(sea_states=(0, 2, 4),
-                                                     sea_state_weights=(1.0, 2.0, 5.0)), seed=1)
+  weighted = draw_indices(
+    config.RandomizationConfig(sea_states=(0, 2, 4), sea_state_weights=(1.0, 2.0, 5.0)), seed=1
+  )
   assert set(np.unique(weighted)) == {0, 1, 2}
-  np.testing.assert_allclose(np.bincount(weighted, minlength=3) / N_DRAWS, [1 / 8, 2 / 8, 5 / 8],
-                             atol=TOL_SHARE)
+  np.testing.assert_allclose(
+    np.bincount(weighted, minlength=3) / N_DRAWS, [1 / 8, 2 / 8, 5 / 8], atol=TOL_SHARE
+  )
 
 
 def test_difficulty_caps_the_sea_state_and_the_current():
@@ -44,7 +51,7 @@ def test_difficulty_caps_the_sea_state_and_the_current():
   hull = config.HullConfig()
   keys = jax.random.split(jax.random.PRNGKey(2), N_DRAWS)
   for d, vmax in ((0.0, 0.0), (0.5, 0.25), (1.0, 0.5)):
-    cur = jax.vmap(lambda k: randomization.sample_current(hull, rcfg, k, d))(keys)
+    cur = jax.vmap(lambda k: randomization.sample_current(hull, rcfg, k, d))(keys)  # noqa: B023
     speed = np.asarray(cur.speed_m_s)
     assert speed.min() >= 0 and speed.max() <= vmax + 1e-7
     if vmax:
@@ -55,8 +62,9 @@ def test_difficulty_caps_the_sea_state_and_the_current():
 def test_curriculum_difficulty_schedule():
   f = randomization.curriculum_difficulty
   assert float(f(0, 0)) == 1.0 and float(f(10**6, 0)) == 1.0  # no curriculum
-  np.testing.assert_allclose([float(f(s, 1000, 0.2)) for s in (0, 500, 1000, 5000)],
-                             [0.2, 0.6, 1.0, 1.0], rtol=1e-6)
+  np.testing.assert_allclose(
+    [float(f(s, 1000, 0.2)) for s in (0, 500, 1000, 5000)], [0.2, 0.6, 1.0, 1.0], rtol=1e-6
+  )
   assert float(jax.jit(lambda s: f(s, 1000))(jnp.int32(250))) == pytest.approx(0.25)
 
 
@@ -68,8 +76,9 @@ def test_current_direction_drifts_slowly_at_a_constant_speed():
   t = jnp.linspace(0.0, 240.0, 2401)  # two periods, 0.1 s apart
   vel = np.asarray(jax.vmap(lambda c: jax.vmap(lambda tt: hydro.current_velocity(c, tt))(t))(cur))
   speed = np.linalg.norm(vel, axis=-1)
-  np.testing.assert_allclose(speed, np.broadcast_to(np.asarray(cur.speed_m_s)[:, None], speed.shape),
-                             rtol=1e-5, atol=1e-7)
+  np.testing.assert_allclose(
+    speed, np.broadcast_to(np.asarray(cur.speed_m_s)[:, None], speed.shape), rtol=1e-5, atol=1e-7
+  )
   assert np.all(speed <= 0.5 + 1e-6)
   ang = np.unwrap(np.arctan2(vel[..., 1], vel[..., 0]), axis=1)
   fast = speed[:, 0] > 0.05  # direction well defined
@@ -84,17 +93,21 @@ def test_fixed_current_is_todays():
   hull = config.HullConfig(current_speed=0.3, current_direction_rad=0.5)
   cur = randomization.sample_current(hull, config.RandomizationConfig(), jax.random.PRNGKey(0))
   assert float(cur.drift_rad) == 0.0 and float(cur.phase_rad) == 0.0
-  np.testing.assert_allclose(hydro.current_velocity(cur, 37.0),
-                             sim_lib.hull_params(hull).current_velocity, rtol=1e-6)
-  np.testing.assert_array_equal(sim_lib.hull_params(hull).current_velocity,
-                                jnp.array([0.3 * np.cos(0.5), 0.3 * np.sin(0.5)]))
+  np.testing.assert_allclose(
+    hydro.current_velocity(cur, 37.0), sim_lib.hull_params(hull).current_velocity, rtol=1e-6
+  )
+  np.testing.assert_array_equal(
+    sim_lib.hull_params(hull).current_velocity, jnp.array([0.3 * np.cos(0.5), 0.3 * np.sin(0.5)])
+  )
   assert not hull.current_varies and config.HullConfig(current_random_direction=True).current_varies
 
 
 def test_drifting_current_enters_the_hull_wrench():
-  cfg = config.SimConfig(scene="dock", hull=config.HullConfig(current_direction_drift_rad=0.8,
-                                                              current_direction_period_s=20.0),
-                         randomize=config.RandomizationConfig(current_max_m_s=0.5))
+  cfg = config.SimConfig(
+    scene="dock",
+    hull=config.HullConfig(current_direction_drift_rad=0.8, current_direction_period_s=20.0),
+    randomize=config.RandomizationConfig(current_max_m_s=0.5),
+  )
   s = sim_lib.Sim(cfg)
   st = s.reset(jax.random.PRNGKey(4))
   assert 0 < float(st.current.speed_m_s) <= 0.5
@@ -105,9 +118,15 @@ def test_drifting_current_enters_the_hull_wrench():
     got = s.hull_xfrc(d, st.wave, st.current)[h.hull_body]
     still = s.hull_xfrc(d, st.wave)[h.hull_body]  # the configured fixed current: none
     v = hydro.current_velocity(st.current, t)
-    args = (st.wave, d.qpos[h.hull_qpos:h.hull_qpos + 7], d.qvel[h.hull_dof:h.hull_dof + 6], d.time)
-    want = (hydro.hull_wrench(s.hull.replace(current_velocity=v), *args)
-            - hydro.hull_wrench(s.hull, *args))
+    args = (
+      st.wave,
+      d.qpos[h.hull_qpos : h.hull_qpos + 7],
+      d.qvel[h.hull_dof : h.hull_dof + 6],
+      d.time,
+    )
+    want = hydro.hull_wrench(s.hull.replace(current_velocity=v), *args) - hydro.hull_wrench(
+      s.hull, *args
+    )
     np.testing.assert_allclose(got - still, want, rtol=1e-4, atol=1e-3)
     # The current drags the resting hull along it (positive-definite drag): the push from the
     # current alone has a positive component along the current at that time.
@@ -119,17 +138,21 @@ def test_drifting_current_enters_the_hull_wrench():
 
 def test_randomization_metrics():
   es = type("S", (), {})()
-  es.info = {"sea_state": jnp.array([0, 0, 2, 2, 2, 4]),
-             "current_speed": jnp.array([0.1, 0.2, 0.3, 0.0, 0.0, 0.6])}
+  es.info = {
+    "sea_state": jnp.array([0, 0, 2, 2, 2, 4]),
+    "current_speed": jnp.array([0.1, 0.2, 0.3, 0.0, 0.0, 0.6]),
+  }
   es.metrics = {"success": jnp.array([1.0, 0.0, 1.0, 1.0, 0.0, 0.0])}
   m = trainer.randomization_metrics(config.RandomizationConfig(sea_states=(0, 2, 4, 6)), es, None)
   assert float(m["difficulty"]) == 1.0
   assert float(m["train_sea_state_mean"]) == pytest.approx(10 / 6)
   assert float(m["train_current_mean_m_s"]) == pytest.approx(0.2)
   assert [float(m[f"train_share/sea_state_{c}"]) for c in (0, 2, 4, 6)] == pytest.approx(
-      [2 / 6, 3 / 6, 1 / 6, 0.0])
+    [2 / 6, 3 / 6, 1 / 6, 0.0]
+  )
   assert [float(m[f"train_success/sea_state_{c}"]) for c in (0, 2, 4, 6)] == pytest.approx(
-      [0.5, 2 / 3, 0.0, 0.0])
+    [0.5, 2 / 3, 0.0, 0.0]
+  )
 
 
 # ------------------------------------------------------------------------------------------------
@@ -142,9 +165,14 @@ def rnd(**kw):
   return dataclasses.replace(DOCK, randomize=config.RandomizationConfig(**kw))
 
 
-@pytest.mark.parametrize("make, match", [
-    (lambda: rnd(sea_states=(0, 3)), r"randomize.sea_states: sea state 3 is not defined for wave "
-                                     r"model 'mbzirc'; valid codes: 0, 1, 2"),
+@pytest.mark.parametrize(
+  "make, match",
+  [
+    (
+      lambda: rnd(sea_states=(0, 3)),
+      r"randomize.sea_states: sea state 3 is not defined for wave "
+      r"model 'mbzirc'; valid codes: 0, 1, 2",
+    ),
     (lambda: rnd(sea_states=(0, 1, 1)), "repeated codes"),
     (lambda: rnd(sea_states=(0, 1), sea_state_weights=(1.0,)), "one weight per code"),
     (lambda: rnd(sea_state_weights=(1.0, 2.0)), "needs randomize.sea_states"),
@@ -153,11 +181,16 @@ def rnd(**kw):
     (lambda: rnd(mbzirc_fraction=1.5), r"mbzirc_fraction must be a share in \[0, 1\]"),
     (lambda: rnd(mbzirc_fraction=0.5), "set waves.model='spectral' \\(got 'mbzirc'\\)"),
     (lambda: dataclasses.replace(rnd(sea_states=(0, 1)), scene="static"), "needs scene='dock'"),
-    (lambda: dataclasses.replace(DOCK, hull=config.HullConfig(current_direction_drift_rad=-1.0)),
-     "current_direction_drift_rad must be a finite number >= 0"),
-    (lambda: dataclasses.replace(DOCK, hull=config.HullConfig(current_direction_period_s=0.0)),
-     "current_direction_period_s must be a finite number > 0"),
-])
+    (
+      lambda: dataclasses.replace(DOCK, hull=config.HullConfig(current_direction_drift_rad=-1.0)),
+      "current_direction_drift_rad must be a finite number >= 0",
+    ),
+    (
+      lambda: dataclasses.replace(DOCK, hull=config.HullConfig(current_direction_period_s=0.0)),
+      "current_direction_period_s must be a finite number > 0",
+    ),
+  ],
+)
 def test_invalid_randomization_configs_raise(make, match):
   with pytest.raises(ValueError, match=match):
     make().validate()
@@ -202,8 +235,9 @@ def test_mbzirc_fraction_mixes_the_papers_seas_into_spectral_ones():
   keys = jax.random.split(jax.random.PRNGKey(8), 2048)
 
   def draw(fraction):
-    cfg = dataclasses.replace(base, randomize=config.RandomizationConfig(
-        sea_states=(3,), mbzirc_fraction=fraction))
+    cfg = dataclasses.replace(
+      base, randomize=config.RandomizationConfig(sea_states=(3,), mbzirc_fraction=fraction)
+    )
     return jax.jit(jax.vmap(sim_lib.Sim(cfg).sample_sea))(keys)
 
   code, w = draw(0.5)
@@ -253,8 +287,9 @@ def test_randomised_reset_draws_sea_states_and_currents(rand_env, rand_reset):
     wc = dataclasses.replace(cfg.waves, sea_state=c)
     ref = jax.jit(jax.vmap(lambda k, wc=wc: sim_lib.sample_waves(wc, k)))(k_wave)
     for x, y in zip(jax.tree.leaves(w), jax.tree.leaves(ref)):
-      np.testing.assert_allclose(np.asarray(x)[ss == c], np.asarray(y)[ss == c], rtol=1e-5,
-                                 atol=1e-7)
+      np.testing.assert_allclose(
+        np.asarray(x)[ss == c], np.asarray(y)[ss == c], rtol=1e-5, atol=1e-7
+      )
   hs = 4 * np.sqrt(np.sum(np.asarray(w.amplitude, np.float64) ** 2, axis=1) / 2)
   lo = np.array([waves.SEA_STATES[c].height_min_m for c in ss])
   hi = np.array([waves.SEA_STATES[c].height_max_m for c in ss])
@@ -272,13 +307,34 @@ def test_randomised_reset_draws_sea_states_and_currents(rand_env, rand_reset):
 
 # Frame t of the paper observation after 3 steps of GOLDEN_CFG from PRNGKey(11) with GOLDEN_ACTION,
 # recorded with the code before randomisation existed (commit d255d0a, 2-core CPU).
-GOLDEN_OBS = np.array([
-    [0.820404052734375, -0.16206613183021545, -0.5395434498786926, 0.8776681423187256,
-     -0.01130740623921156, -0.32632529735565186, 0.26733753085136414, 0.9977285265922546,
-     0.025393009185791016, 0.48122578859329224],
-    [0.7361576557159424, -0.1779158115386963, -0.5395435094833374, 0.8783788681030273,
-     -0.012419766746461391, -0.3383631706237793, 0.2967984974384308, 0.9981642961502075,
-     0.025348901748657227, 0.12030887603759766]])
+GOLDEN_OBS = np.array(
+  [
+    [
+      0.820404052734375,
+      -0.16206613183021545,
+      -0.5395434498786926,
+      0.8776681423187256,
+      -0.01130740623921156,
+      -0.32632529735565186,
+      0.26733753085136414,
+      0.9977285265922546,
+      0.025393009185791016,
+      0.48122578859329224,
+    ],
+    [
+      0.7361576557159424,
+      -0.1779158115386963,
+      -0.5395435094833374,
+      0.8783788681030273,
+      -0.012419766746461391,
+      -0.3383631706237793,
+      0.2967984974384308,
+      0.9981642961502075,
+      0.025348901748657227,
+      0.12030887603759766,
+    ],
+  ]
+)
 GOLDEN_ACTION = jnp.array([0.5, -0.3, -1.0, 0.2, 1.0])
 TOL_GOLDEN = 1e-5  # XLA version / fusion differences only; a changed key or force moves it more
 
@@ -288,9 +344,14 @@ def test_randomisation_off_keeps_todays_numbers_and_hull_velocity_obs():
   0.3 m/s current) equals the numbers of before. The same env appends the hull velocity (task
   frame) to each frame: 16 numbers, stacked to 48."""
   cfg = config.EnvConfig(
-      sim=config.SimConfig(scene="dock", waves=config.WaveConfig(model="mbzirc", sea_state=2),
-                           hull=config.HullConfig(current_speed=0.3, current_direction_rad=0.5)),
-      horizon=5, obs_hull_velocity=True)
+    sim=config.SimConfig(
+      scene="dock",
+      waves=config.WaveConfig(model="mbzirc", sea_state=2),
+      hull=config.HullConfig(current_speed=0.3, current_direction_rad=0.5),
+    ),
+    horizon=5,
+    obs_hull_velocity=True,
+  )
   e = env_lib.DockGraspEnv(cfg)
   assert e.observation_size == env_lib.observation_size(cfg) == 48 and e.frame_size == 16
   assert env_lib.observation_size(dataclasses.replace(cfg, obs_hull_velocity=False)) == 30
@@ -309,7 +370,7 @@ def test_randomisation_off_keeps_todays_numbers_and_hull_velocity_obs():
   sl = env_lib.obs_slices(e.obs_fields)
   d = st.pipeline_state.data
   s = e.scene
-  qv = np.asarray(d.qvel[:, s.hull_dof:s.hull_dof + 6], np.float64)
+  qv = np.asarray(d.qvel[:, s.hull_dof : s.hull_dof + 6], np.float64)
   rot = np.asarray(d.xmat[:, s.hull_body], np.float64).reshape(2, 3, 3)
   lin = qv[:, :3] @ s.task_rot  # task_rot.T @ v
   ang = np.einsum("ij,bjk,bk->bi", s.task_rot.T, rot, qv[:, 3:])

@@ -1,11 +1,12 @@
-"""Tests of the ring-buffer replay (dockgrasp_mjx.replay): shapes, counters, wrap-around, sampling
+"""Tests of the ring-buffer replay (dockgrasp_mjx.sac.replay): shapes, counters, wrap-around, sampling
 of valid entries only, the memory estimate and its guard."""
+
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from dockgrasp_mjx import replay
+from dockgrasp_mjx.sac import replay
 
 OBS, ACT = 3, 2
 
@@ -15,12 +16,13 @@ def batch(values, obs_size=OBS, act_size=ACT):
   v = jnp.asarray(values, jnp.float32)
   n = v.shape[0]
   return replay.Transition(
-      obs=jnp.broadcast_to(v[:, None], (n, obs_size)),
-      action=jnp.broadcast_to(-v[:, None], (n, act_size)),
-      reward=v * 10.0,
-      discount=jnp.ones(n),
-      next_obs=jnp.broadcast_to(v[:, None] + 0.5, (n, obs_size)),
-      mask=jnp.ones(n))
+    obs=jnp.broadcast_to(v[:, None], (n, obs_size)),
+    action=jnp.broadcast_to(-v[:, None], (n, act_size)),
+    reward=v * 10.0,
+    discount=jnp.ones(n),
+    next_obs=jnp.broadcast_to(v[:, None] + 0.5, (n, obs_size)),
+    mask=jnp.ones(n),
+  )
 
 
 def test_init_shapes_and_zero_counters():

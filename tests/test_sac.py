@@ -1,4 +1,4 @@
-"""Tests of SAC (dockgrasp_mjx.sac, networks) on synthetic transitions with known answers.
+"""Tests of SAC (dockgrasp_mjx.sac.losses, networks) on synthetic transitions with known answers.
 
 Value probes: a one-step terminal problem (Q = r), a two-step chain (Q = r + gamma Q'), a 1-D
 continuous bandit SAC must solve; then the temperature, Polyak averaging, masking, the
@@ -6,6 +6,7 @@ tanh-Gaussian log-density, determinism and config validation.
 Training loops run inside one jitted `lax.scan`, so each probe costs one compile plus milliseconds
 per update.
 """
+
 import dataclasses
 import math
 
@@ -14,8 +15,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from dockgrasp_mjx import config, networks, sac
-from dockgrasp_mjx.replay import Transition
+from dockgrasp_mjx import config
+from dockgrasp_mjx.sac import losses, networks
+from dockgrasp_mjx.sac.replay import Transition
 
 SMALL = dict(actor_hidden=(32, 32), critic_hidden=(32, 32), learning_rate=1e-3)
 
@@ -26,14 +28,14 @@ def small_cfg(**kw) -> config.SACConfig:
 
 def setup(obs_size, act_size, seed=0, **kw):
   cfg = small_cfg(**kw)
-  nets = sac.make_nets(cfg, act_size)
-  state = sac.init(nets, cfg, jax.random.PRNGKey(seed), obs_size, act_size)
+  nets = losses.make_nets(cfg, act_size)
+  state = losses.init(nets, cfg, jax.random.PRNGKey(seed), obs_size, act_size)
   return cfg, nets, state
 
 
 def run_updates(nets, state, make_batch, n, key):
   """n SAC updates in one jitted scan; make_batch(state, key) -> Transition (fresh every step)."""
-  update = sac.make_update(nets)
+  update = losses.make_update(nets)
 
   @jax.jit
   def go(state, key):
@@ -72,8 +74,14 @@ def test_probe_one_step_terminal_q_equals_reward():
   obs = jnp.full((n, obs_size), 0.3)
 
   def make_batch(s, k):
-    return Transition(obs=obs, action=uniform_actions(k, n, act_size), reward=jnp.ones(n),
-                      discount=jnp.zeros(n), next_obs=obs, mask=jnp.ones(n))
+    return Transition(
+      obs=obs,
+      action=uniform_actions(k, n, act_size),
+      reward=jnp.ones(n),
+      discount=jnp.zeros(n),
+      next_obs=obs,
+      mask=jnp.ones(n),
+    )
 
   q0 = q_values(nets, state, obs[:1], jnp.zeros((1, act_size)))
   assert np.all(np.abs(q0 - 1.0) > 0.3)  # the freshly initialised critics are far from r
@@ -97,8 +105,14 @@ def test_probe_two_step_chain_discounts_next_value():
   discount = jnp.concatenate([jnp.ones(half), jnp.zeros(half)])
 
   def make_batch(s, k):
-    return Transition(obs=obs, action=uniform_actions(k, n, act_size), reward=reward,
-                      discount=discount, next_obs=nxt, mask=jnp.ones(n))
+    return Transition(
+      obs=obs,
+      action=uniform_actions(k, n, act_size),
+      reward=reward,
+      discount=discount,
+      next_obs=nxt,
+      mask=jnp.ones(n),
+    )
 
   state, m = run_updates(nets, state, make_batch, 2500, jax.random.PRNGKey(2))
   assert float(m["alpha"][-1]) == pytest.approx(1e-8, rel=1e-4)  # the temperature stayed frozen
@@ -115,14 +129,20 @@ def test_sac_solves_continuous_bandit():
   obs = jnp.ones((n, 1))
 
   def make_batch(s, k):
-    a, _ = sac.policy_sample(nets, s, obs, k)
-    return Transition(obs=obs, action=a, reward=-(a[:, 0] - best) ** 2, discount=jnp.zeros(n),
-                      next_obs=obs, mask=jnp.ones(n))
+    a, _ = losses.policy_sample(nets, s, obs, k)
+    return Transition(
+      obs=obs,
+      action=a,
+      reward=-((a[:, 0] - best) ** 2),
+      discount=jnp.zeros(n),
+      next_obs=obs,
+      mask=jnp.ones(n),
+    )
 
-  mode0 = float(sac.policy_mode(nets, state.actor, state.normalizer, obs[:1])[0, 0])
+  mode0 = float(losses.policy_mode(nets, state.actor, state.normalizer, obs[:1])[0, 0])
   assert abs(mode0 - best) > 0.3  # the initial policy is not already there
   state, m = run_updates(nets, state, make_batch, 2000, jax.random.PRNGKey(4))
-  mode = float(sac.policy_mode(nets, state.actor, state.normalizer, obs[:1])[0, 0])
+  mode = float(losses.policy_mode(nets, state.actor, state.normalizer, obs[:1])[0, 0])
   assert abs(mode - best) < 0.1, (mode, {k: float(v[-1]) for k, v in m.items()})
   assert all(np.isfinite(np.asarray(v)).all() for v in m.values())
 
@@ -133,12 +153,14 @@ def test_sac_solves_continuous_bandit():
 
 def _random_batch(key, n, obs_size, act_size, mask=None):
   ko, ka, kr, kn, kd = jax.random.split(key, 5)
-  return Transition(obs=jax.random.normal(ko, (n, obs_size)),
-                    action=uniform_actions(ka, n, act_size),
-                    reward=jax.random.normal(kr, (n,)),
-                    discount=(jax.random.uniform(kd, (n,)) > 0.2).astype(jnp.float32),
-                    next_obs=jax.random.normal(kn, (n, obs_size)),
-                    mask=jnp.ones(n) if mask is None else mask)
+  return Transition(
+    obs=jax.random.normal(ko, (n, obs_size)),
+    action=uniform_actions(ka, n, act_size),
+    reward=jax.random.normal(kr, (n,)),
+    discount=(jax.random.uniform(kd, (n,)) > 0.2).astype(jnp.float32),
+    next_obs=jax.random.normal(kn, (n, obs_size)),
+    mask=jnp.ones(n) if mask is None else mask,
+  )
 
 
 @pytest.mark.parametrize("target_entropy, direction", [(5.0, +1), (-50.0, -1)])
@@ -167,7 +189,7 @@ def test_default_target_entropy_is_minus_action_size():
 def test_polyak_tau_one_copies_critic():
   _, nets, state = setup(4, 2, tau=1.0)
   b = _random_batch(jax.random.PRNGKey(0), 32, 4, 2)
-  new, _ = jax.jit(sac.make_update(nets))(state, b, jax.random.PRNGKey(1))
+  new, _ = jax.jit(losses.make_update(nets))(state, b, jax.random.PRNGKey(1))
   moved = jax.tree.map(lambda a, b: bool(jnp.any(a != b)), new.critic, state.critic)
   assert all(jax.tree.leaves(moved))  # the critic did change in the update
   for t, c in zip(jax.tree.leaves(new.target), jax.tree.leaves(new.critic)):
@@ -178,10 +200,10 @@ def test_polyak_small_tau_moves_target_by_tau_of_the_difference():
   tau = 0.005
   cfg, nets, state = setup(4, 2, tau=tau)
   # A target far from the critic, so the step tau * (critic - target) is large and measurable.
-  other = sac.init(nets, cfg, jax.random.PRNGKey(123), 4, 2)
+  other = losses.init(nets, cfg, jax.random.PRNGKey(123), 4, 2)
   state = state.replace(target=other.critic)
   b = _random_batch(jax.random.PRNGKey(0), 32, 4, 2)
-  new, _ = jax.jit(sac.make_update(nets))(state, b, jax.random.PRNGKey(1))
+  new, _ = jax.jit(losses.make_update(nets))(state, b, jax.random.PRNGKey(1))
   t_old = np.asarray(state.target["params"]["q1"]["Dense_0"]["kernel"], np.float64)
   c_new = np.asarray(new.critic["params"]["q1"]["Dense_0"]["kernel"], np.float64)
   t_new = np.asarray(new.target["params"]["q1"]["Dense_0"]["kernel"], np.float64)
@@ -189,10 +211,12 @@ def test_polyak_small_tau_moves_target_by_tau_of_the_difference():
   assert np.abs(diff).max() > 0.1
   np.testing.assert_allclose(t_new - t_old, tau * diff, rtol=1e-3, atol=1e-7)
   # Every leaf obeys the same rule.
-  for to, cn, tn in zip(jax.tree.leaves(state.target), jax.tree.leaves(new.critic),
-                        jax.tree.leaves(new.target)):
-    np.testing.assert_allclose(tn, (1 - tau) * np.asarray(to, np.float64) + tau * np.asarray(cn),
-                               atol=1e-6)
+  for to, cn, tn in zip(
+    jax.tree.leaves(state.target), jax.tree.leaves(new.critic), jax.tree.leaves(new.target)
+  ):
+    np.testing.assert_allclose(
+      tn, (1 - tau) * np.asarray(to, np.float64) + tau * np.asarray(cn), atol=1e-6
+    )
 
 
 def test_masked_transitions_do_not_count():
@@ -203,19 +227,24 @@ def test_masked_transitions_do_not_count():
 
   def padded(reward, obs_scale):
     pad = _random_batch(kp, n_pad, obs_size, act_size, mask=jnp.zeros(n_pad))
-    pad = pad.replace(reward=jnp.full(n_pad, reward), obs=pad.obs * obs_scale,
-                      next_obs=pad.next_obs * obs_scale)
+    pad = pad.replace(
+      reward=jnp.full(n_pad, reward), obs=pad.obs * obs_scale, next_obs=pad.next_obs * obs_scale
+    )
     return jax.tree.map(lambda a, b: jnp.concatenate([a, b]), real, pad)
 
-  big = padded(1e6, 100.0)   # huge rewards and observations in the padding
+  big = padded(1e6, 100.0)  # huge rewards and observations in the padding
   tame = padded(0.0, 1.0)
   # The row-wise noise of the tanh-Gaussian samples must not depend on the batch length for the
   # batch without the padding rows to see the same noise (true with jax_threefry_partitionable).
   k = jax.random.PRNGKey(9)
-  assert bool(jnp.all(jax.random.normal(k, (n_real + n_pad, act_size))[:n_real]
-                      == jax.random.normal(k, (n_real, act_size)))), "precondition of this test"
+  assert bool(
+    jnp.all(
+      jax.random.normal(k, (n_real + n_pad, act_size))[:n_real]
+      == jax.random.normal(k, (n_real, act_size))
+    )
+  ), "precondition of this test"
 
-  update = jax.jit(sac.make_update(nets))
+  update = jax.jit(losses.make_update(nets))
   key = jax.random.PRNGKey(1)
   ref, m_ref = update(state, real, key)
   for b in (big, tame):
@@ -227,7 +256,7 @@ def test_masked_transitions_do_not_count():
         np.testing.assert_allclose(x, y, rtol=1e-5, atol=1e-6, err_msg=part)
 
   # Gradients of the critic loss directly: identical with and without the padding.
-  critic_loss, _, _ = sac.make_losses(nets)
+  critic_loss, _, _ = losses.make_losses(nets)
   grad = jax.jit(jax.grad(lambda c, b: critic_loss(c, state, b, key)[0]))
   g_ref, g_big = grad(state.critic, real), grad(state.critic, big)
   for x, y in zip(jax.tree.leaves(g_big), jax.tree.leaves(g_ref)):
@@ -286,8 +315,9 @@ def test_tanh_gaussian_log_prob_sums_over_dimensions():
   assert a.shape == (1000, 3) and logp.shape == (1000,)
   a = np.asarray(a, np.float64)
   ok = np.all(np.abs(a) < 0.999, axis=1)
-  per_dim = sum(np.log(_tanh_gauss_density(a[:, j], float(means[0, j]), float(stds[0, j])))
-                for j in range(3))
+  per_dim = sum(
+    np.log(_tanh_gauss_density(a[:, j], float(means[0, j]), float(stds[0, j]))) for j in range(3)
+  )
   np.testing.assert_allclose(np.asarray(logp)[ok], per_dim[ok], atol=5e-3)
 
 
@@ -331,10 +361,13 @@ def test_policy_mode_is_tanh_of_mean():
   _, nets, state = setup(obs_size, 3)
   obs = jax.random.normal(jax.random.PRNGKey(0), (6, obs_size))
   mean, _ = nets.actor.apply(state.actor, state.normalizer(obs))
-  np.testing.assert_allclose(sac.policy_mode(nets, state.actor, state.normalizer, obs),
-                             np.tanh(np.asarray(mean)), rtol=1e-6)
+  np.testing.assert_allclose(
+    losses.policy_mode(nets, state.actor, state.normalizer, obs),
+    np.tanh(np.asarray(mean)),
+    rtol=1e-6,
+  )
   # Stochastic samples scatter around it and lie in [-1, 1].
-  a, logp = sac.policy_sample(nets, state, obs, jax.random.PRNGKey(1))
+  a, logp = losses.policy_sample(nets, state, obs, jax.random.PRNGKey(1))
   assert a.shape == (6, 3) and logp.shape == (6,)
   assert np.all(np.abs(np.asarray(a)) <= 1.0)
 
@@ -353,8 +386,9 @@ def test_same_key_is_bitwise_deterministic_different_keys_differ():
     return state
 
   s1, s2, s3 = run(0), run(0), run(1)
-  leaves1, leaves2, leaves3 = (jax.tree.leaves((s.actor, s.critic, s.target, s.log_alpha))
-                               for s in (s1, s2, s3))
+  leaves1, leaves2, leaves3 = (
+    jax.tree.leaves((s.actor, s.critic, s.target, s.log_alpha)) for s in (s1, s2, s3)
+  )
   for x, y in zip(leaves1, leaves2):
     np.testing.assert_array_equal(x, y)
   assert int(s1.grad_steps) == 20
@@ -373,33 +407,42 @@ def test_default_configs_validate():
     config.train_preset(name).validate()
 
 
-@pytest.mark.parametrize("cfg, match", [
+@pytest.mark.parametrize(
+  "cfg, match",
+  [
     (config.SACConfig(gamma=1.0), r"gamma must be in \(0, 1\), got 1\.0; the paper uses 0\.98"),
     (config.SACConfig(gamma=0.0), r"gamma must be in \(0, 1\)"),
     (config.SACConfig(batch_size=0), r"batch_size must be >= 1, got 0"),
     (config.SACConfig(tau=0.0), r"tau must be in \(0, 1\]"),
     (config.SACConfig(learning_rate=0.0), r"learning_rate and init_alpha must be > 0"),
     (config.SACConfig(critic_hidden=()), r"at least one layer"),
-])
+  ],
+)
 def test_sac_config_validation(cfg, match):
   with pytest.raises(ValueError, match=match):
     cfg.validate()
 
 
 def test_train_config_validation():
-  with pytest.raises(ValueError, match=r"num_envs \(10\) must be a positive multiple of "
-                                       r"num_groups \(4\)"):
+  with pytest.raises(
+    ValueError,
+    match=r"num_envs \(10\) must be a positive multiple of "
+    r"num_groups \(4\)",
+  ):
     config.TrainConfig(num_envs=10, num_groups=4).validate()
   with pytest.raises(ValueError, match=r"replay_size \(64\) .* at least one batched step \(128\)"):
     config.TrainConfig(num_envs=128, replay_size=64).validate()
   with pytest.raises(ValueError, match=r"batch_size \(30\) must be a multiple of num_groups \(4\)"):
     config.TrainConfig(num_envs=8, num_groups=4, sac=config.SACConfig(batch_size=30)).validate()
   with pytest.raises(ValueError, match=r"num_groups \(3\) must be a multiple of the 2 devices"):
-    config.TrainConfig(num_envs=6, num_groups=3, sac=config.SACConfig(batch_size=6),
-                       replay_size=600).validate(n_devices=2)
+    config.TrainConfig(
+      num_envs=6, num_groups=3, sac=config.SACConfig(batch_size=6), replay_size=600
+    ).validate(n_devices=2)
   with pytest.raises(ValueError, match=r"max_wall_s must be >= 0 \(0 = no limit\), got -1"):
     config.TrainConfig(max_wall_s=-1).validate()
-  with pytest.raises(ValueError, match=r"target_success must be > 0 \(above 1 = no target\), got 0"):
+  with pytest.raises(
+    ValueError, match=r"target_success must be > 0 \(above 1 = no target\), got 0"
+  ):
     config.TrainConfig(target_success=0.0).validate()
   config.TrainConfig(target_success=2.0).validate()  # never reached: train to the other limits
   with pytest.raises(ValueError, match=r"gamma"):  # nested SAC config is validated too

@@ -1,20 +1,19 @@
-"""Tests of the MJCF scenes and dockgrasp_mjx.scene / kinematics against the reference model.
+"""Tests of the MJCF scenes and dockgrasp_mjx.physics.scene / kinematics against the reference model.
 
 Reference: shared/reference/mbzirc_model.md (§1 Oberon7 arm, §2 arm mount, §3 gripper, §4 hull).
 The reference tables are transcribed below as literal numbers; the MJCF must reproduce them.
 """
-import pathlib
 
 import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
 import pytest
-from mujoco import mjx
 
-from dockgrasp_mjx import hydro, kinematics, scene
+from dockgrasp_mjx.physics import hydro, kinematics, scene
+from dockgrasp_mjx.physics.mjx_import import mjx
 
-ASSETS = pathlib.Path(__file__).resolve().parents[1] / "assets" / "mjcf"
+ASSETS = scene.ASSETS
 SCENES = ("static", "dock")
 
 # Tolerances (named, in the units of the compared quantity).
@@ -30,49 +29,131 @@ TOL_SAME_POSE = 1e-9  # static vs dock arm-base pose (same float64 numbers)
 # Reference §1: Oberon7 joints: (joint, child body, origin xyz, origin rpy, axis, lower, upper,
 # damping, DERIVED quat wxyz (4 digits)).
 ARM_JOINT_TABLE = [
-    ("azimuth", "shoulder_link", (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0, 0, 1),
-     -2.0944, 2.0944, 100.0, (1, 0, 0, 0)),
-    ("shoulder", "upper_arm", (0.06955, 0.00015, 0.01536), (1.570796, 0.0, 0.0), (0, 0, 1),
-     -1.5707964, 1.5707964, 50.0, (0.7071, 0.7071, 0, 0)),
-    ("elbow", "elbow_link", (0.55616, -0.01229, 0.0), (0.0, 0.0, 0.0), (0, 0, 1),
-     -1.5707964, 1.04719758, 50.0, (1, 0, 0, 0)),
-    ("roll", "forearm", (0.1349014, -0.1936267, 0.0), (1.570796, 0.0, 0.0), (0, 0, 1),
-     -2.35619456, 2.35619456, 300.0, (0.7071, 0.7071, 0, 0)),
-    ("pitch", "wrist_link", (0.0, 0.0, 0.3159576062982343), (-1.570796, -1.570796, 0.0), (0, 0, 1),
-     -1.5707964, 1.5707964, 10.0, (0.5, -0.5, -0.5, -0.5)),
-    ("wrist", "end_effector", (0.19304, 0.0, 0.0), (-1.570796, 0.0, 0.0), (1, 0, 0),
-     -6.2832, 6.2832, 10.0, (0.7071, -0.7071, 0, 0)),
+  (
+    "azimuth",
+    "shoulder_link",
+    (0.0, 0.0, 0.0),
+    (0.0, 0.0, 0.0),
+    (0, 0, 1),
+    -2.0944,
+    2.0944,
+    100.0,
+    (1, 0, 0, 0),
+  ),
+  (
+    "shoulder",
+    "upper_arm",
+    (0.06955, 0.00015, 0.01536),
+    (1.570796, 0.0, 0.0),
+    (0, 0, 1),
+    -1.5707964,
+    1.5707964,
+    50.0,
+    (0.7071, 0.7071, 0, 0),
+  ),
+  (
+    "elbow",
+    "elbow_link",
+    (0.55616, -0.01229, 0.0),
+    (0.0, 0.0, 0.0),
+    (0, 0, 1),
+    -1.5707964,
+    1.04719758,
+    50.0,
+    (1, 0, 0, 0),
+  ),
+  (
+    "roll",
+    "forearm",
+    (0.1349014, -0.1936267, 0.0),
+    (1.570796, 0.0, 0.0),
+    (0, 0, 1),
+    -2.35619456,
+    2.35619456,
+    300.0,
+    (0.7071, 0.7071, 0, 0),
+  ),
+  (
+    "pitch",
+    "wrist_link",
+    (0.0, 0.0, 0.3159576062982343),
+    (-1.570796, -1.570796, 0.0),
+    (0, 0, 1),
+    -1.5707964,
+    1.5707964,
+    10.0,
+    (0.5, -0.5, -0.5, -0.5),
+  ),
+  (
+    "wrist",
+    "end_effector",
+    (0.19304, 0.0, 0.0),
+    (-1.570796, 0.0, 0.0),
+    (1, 0, 0),
+    -6.2832,
+    6.2832,
+    10.0,
+    (0.7071, -0.7071, 0, 0),
+  ),
 ]
 
 # Reference §1 (arm links) and §3 (gripper links): body -> (mass, COM xyz, ixx, iyy, izz).
 LINK_TABLE = {
-    "arm_base": (9.674677, (-0.101581, -0.001371, -0.009781), (0.0511732, 0.0836772, 0.0958033)),
-    "shoulder_link": (6.722252, (0.03967, 0.005441, 0.017383), (0.0425840, 0.0513258, 0.0295765)),
-    "upper_arm": (12.444400, (0.312501, 0.017478, -2e-6), (0.0378234, 0.4114882, 0.4154209)),
-    "elbow_link": (10.314509, (0.125269, -0.074675, 0.0), (0.0717198, 0.0724091, 0.1027618)),
-    "forearm": (8.546262, (0.0, 0.0, 0.1579788), (0.0961794, 0.0961902, 0.0326840)),
-    "wrist_link": (3.902424, (0.104016, 0.003308, -2.7e-5), (0.0104282, 0.0211537, 0.0205267)),
-    "end_effector": (3.461146, (0.024426, 0.0, -1.4e-5), (0.00774522, 0.00536143, 0.00557056)),
-    "finger_left": (0.879771, (0.025268, -0.001931, -7.9e-5), (0.000378331, 0.000886148, 0.000919231)),
-    "finger_tip_left": (1.125505, (0.027744, 0.017278, 0.0), (0.000611047, 0.00134903, 0.00121556)),
-    "finger_tip_right": (1.125505, (0.027744, 0.017278, 0.0), (0.000611047, 0.00134903, 0.00121556)),
+  "arm_base": (9.674677, (-0.101581, -0.001371, -0.009781), (0.0511732, 0.0836772, 0.0958033)),
+  "shoulder_link": (6.722252, (0.03967, 0.005441, 0.017383), (0.0425840, 0.0513258, 0.0295765)),
+  "upper_arm": (12.444400, (0.312501, 0.017478, -2e-6), (0.0378234, 0.4114882, 0.4154209)),
+  "elbow_link": (10.314509, (0.125269, -0.074675, 0.0), (0.0717198, 0.0724091, 0.1027618)),
+  "forearm": (8.546262, (0.0, 0.0, 0.1579788), (0.0961794, 0.0961902, 0.0326840)),
+  "wrist_link": (3.902424, (0.104016, 0.003308, -2.7e-5), (0.0104282, 0.0211537, 0.0205267)),
+  "end_effector": (3.461146, (0.024426, 0.0, -1.4e-5), (0.00774522, 0.00536143, 0.00557056)),
+  "finger_left": (
+    0.879771,
+    (0.025268, -0.001931, -7.9e-5),
+    (0.000378331, 0.000886148, 0.000919231),
+  ),
+  "finger_tip_left": (1.125505, (0.027744, 0.017278, 0.0), (0.000611047, 0.00134903, 0.00121556)),
+  "finger_tip_right": (1.125505, (0.027744, 0.017278, 0.0), (0.000611047, 0.00134903, 0.00121556)),
 }
 
 # Reference §3: finger joints (joint, body, origin, rpy, axis, lower, upper, damping).
 FINGER_JOINT_TABLE = [
-    ("finger_left", "finger_left", (0.0444267, 0.0391376, 0.0), (0.0, 0.0, 0.0), (0, 0, 1),
-     0.0, 1.047092831, 5.0),
-    ("finger_right", "finger_right", (0.0444267, -0.0391376, 0.0), (0.0, 0.0, 0.0), (0, 0, -1),
-     0.0, 1.047092831, 5.0),
+  (
+    "finger_left",
+    "finger_left",
+    (0.0444267, 0.0391376, 0.0),
+    (0.0, 0.0, 0.0),
+    (0, 0, 1),
+    0.0,
+    1.047092831,
+    5.0,
+  ),
+  (
+    "finger_right",
+    "finger_right",
+    (0.0444267, -0.0391376, 0.0),
+    (0.0, 0.0, 0.0),
+    (0, 0, -1),
+    0.0,
+    1.047092831,
+    5.0,
+  ),
 ]
 # Reference §3: the (locked) fingertip joints: body -> (origin in the finger frame, rpy).
 FINGER_TIP_TABLE = {
-    "finger_tip_left": ((0.06431, 0.0, 0.0), (np.pi, 0.0, 0.0)),
-    "finger_tip_right": ((0.06431, 0.0, 0.0), (0.0, 0.0, 0.0)),
+  "finger_tip_left": ((0.06431, 0.0, 0.0), (np.pi, 0.0, 0.0)),
+  "finger_tip_right": ((0.06431, 0.0, 0.0), (0.0, 0.0, 0.0)),
 }
 # Reference §1 / §3 effort limits = actuator force ranges (oberon7_actuators.xml comment).
-EFFORT = {"azimuth": 200, "shoulder": 5000, "elbow": 300, "roll": 1000, "pitch": 50, "wrist": 10,
-          "finger_left": 30, "finger_right": 30}
+EFFORT = {
+  "azimuth": 200,
+  "shoulder": 5000,
+  "elbow": 300,
+  "roll": 1000,
+  "pitch": 50,
+  "wrist": 10,
+  "finger_left": 30,
+  "finger_right": 30,
+}
 
 # Reference §4 hull and §2 arm slot.
 HULL_MASS = 727.247
@@ -83,8 +164,15 @@ ARM_SLOT_YAW = np.pi / 2
 ARM_PLUS_GRIPPER_MASS = 59.076222  # sum of the link table above, both fingers and both tips
 
 EXPECTED_PAIRS = {
-    frozenset(p) for p in (("pad_left", "cube"), ("pad_right", "cube"), ("palm", "cube"),
-                           ("support", "cube"), ("support", "tip_left"), ("support", "tip_right"))
+  frozenset(p)
+  for p in (
+    ("pad_left", "cube"),
+    ("pad_right", "cube"),
+    ("palm", "cube"),
+    ("support", "cube"),
+    ("support", "tip_left"),
+    ("support", "tip_right"),
+  )
 }
 
 
@@ -163,8 +251,9 @@ def test_scene_loads_in_mjx(name, jit_mjx_step):
   mx = mjx.put_model(s.m, impl="jax")
   dx = mjx.make_data(s.m, impl="jax")
   np.testing.assert_allclose(dx.qpos, s.m.qpos0, atol=1e-6)
-  dx = dx.replace(qpos=jnp.asarray(s.home_qpos, jnp.float32),
-                  ctrl=jnp.asarray(scene.home_ctrl(s), jnp.float32))
+  dx = dx.replace(
+    qpos=jnp.asarray(s.home_qpos, jnp.float32), ctrl=jnp.asarray(scene.home_ctrl(s), jnp.float32)
+  )
   dx1 = jit_mjx_step(mx, dx)
   qpos = np.asarray(dx1.qpos)
   assert np.all(np.isfinite(qpos))
@@ -189,15 +278,18 @@ def test_arm_joint_table_matches_reference(name):
     assert j.type[0] == mujoco.mjtJoint.mjJNT_HINGE, joint
     assert m.jnt_bodyid[j.id] == b.id, joint  # the joint moves the reference's child link
     np.testing.assert_allclose(j.axis, axis, atol=TOL_TABLE, err_msg=joint)
-    np.testing.assert_allclose(j.pos, 0.0, atol=TOL_TABLE, err_msg=joint)  # child frame = joint frame
+    np.testing.assert_allclose(
+      j.pos, 0.0, atol=TOL_TABLE, err_msg=joint
+    )  # child frame = joint frame
     np.testing.assert_allclose(b.pos, xyz, atol=TOL_TABLE, err_msg=joint)
     np.testing.assert_allclose(quat_to_mat(b.quat), rpy_to_mat(rpy), atol=TOL_ROT, err_msg=joint)
     assert same_quat(b.quat, quat_ref, atol=1e-4), (joint, b.quat, quat_ref)
     assert m.jnt_limited[j.id], joint
     np.testing.assert_allclose(j.range, (lo, hi), atol=TOL_TABLE, err_msg=joint)
     np.testing.assert_allclose(m.dof_damping[j.dofadr[0]], damping, atol=TOL_TABLE, err_msg=joint)
-    np.testing.assert_allclose(m.actuator(joint).forcerange, (-EFFORT[joint], EFFORT[joint]),
-                               atol=TOL_TABLE, err_msg=joint)
+    np.testing.assert_allclose(
+      m.actuator(joint).forcerange, (-EFFORT[joint], EFFORT[joint]), atol=TOL_TABLE, err_msg=joint
+    )
   # The chain is a serial chain: parent of each link is the previous one.
   bodies = ["arm_base"] + [row[1] for row in ARM_JOINT_TABLE]
   for parent, child in zip(bodies[:-1], bodies[1:]):
@@ -237,8 +329,9 @@ def test_gripper_joint_table_matches_reference(name):
     np.testing.assert_allclose(quat_to_mat(b.quat), rpy_to_mat(rpy), atol=TOL_ROT, err_msg=joint)
     np.testing.assert_allclose(j.range, (lo, hi), atol=TOL_TABLE, err_msg=joint)
     np.testing.assert_allclose(m.dof_damping[j.dofadr[0]], damping, atol=TOL_TABLE, err_msg=joint)
-    np.testing.assert_allclose(m.actuator(joint).forcerange, (-EFFORT[joint], EFFORT[joint]),
-                               atol=TOL_TABLE, err_msg=joint)
+    np.testing.assert_allclose(
+      m.actuator(joint).forcerange, (-EFFORT[joint], EFFORT[joint]), atol=TOL_TABLE, err_msg=joint
+    )
   for tip, (xyz, rpy) in FINGER_TIP_TABLE.items():
     b = m.body(tip)
     finger = tip.replace("finger_tip", "finger")
@@ -307,8 +400,9 @@ def pad_centres_ee(s, d):
   return np.array([r.T @ (d.geom_xpos[s.geom[g]] - p) for g in ("pad_left", "pad_right")])
 
 
-@pytest.mark.parametrize("q_finger, separation", [
-    (0.0, 0.0086), (0.2, 0.065), (0.5, 0.149), (0.8, 0.227), (1.047, 0.281)])
+@pytest.mark.parametrize(
+  "q_finger, separation", [(0.0, 0.0086), (0.2, 0.065), (0.5, 0.149), (0.8, 0.227), (1.047, 0.281)]
+)
 def test_pad_separation_matches_reference(q_finger, separation):
   s, d = data_with_arm("static", q_finger=q_finger)
   pads = pad_centres_ee(s, d)
@@ -381,9 +475,13 @@ def test_home_pose_in_task_frame(name):
 def test_only_explicit_contact_pairs(name):
   for m in (raw_model(name), scene.load_scene(name).m):
     assert np.all(m.geom_contype == 0), [m.geom(i).name for i in np.nonzero(m.geom_contype)[0]]
-    assert np.all(m.geom_conaffinity == 0), [m.geom(i).name for i in np.nonzero(m.geom_conaffinity)[0]]
-    pairs = [frozenset((m.geom(int(g1)).name, m.geom(int(g2)).name))
-             for g1, g2 in zip(m.pair_geom1, m.pair_geom2)]
+    assert np.all(m.geom_conaffinity == 0), [
+      m.geom(i).name for i in np.nonzero(m.geom_conaffinity)[0]
+    ]
+    pairs = [
+      frozenset((m.geom(int(g1)).name, m.geom(int(g2)).name))
+      for g1, g2 in zip(m.pair_geom1, m.pair_geom2)
+    ]
     assert len(pairs) == m.npair == len(EXPECTED_PAIRS)
     assert set(pairs) == EXPECTED_PAIRS
   # At the home state (cube lowered 1 mm into the support: at home it just touches, distance 0,
@@ -394,7 +492,7 @@ def test_only_explicit_contact_pairs(name):
   d.qpos[s.cube_qpos + 2] -= 1e-3
   mujoco.mj_forward(s.m, d)
   assert d.ncon == 4  # box face on a plane
-  for c in d.contact[:d.ncon]:
+  for c in d.contact[: d.ncon]:
     assert {int(c.geom1), int(c.geom2)} == {s.geom["support"], s.geom["cube"]}
 
 
@@ -418,13 +516,16 @@ def test_static_base_pose_equals_dock_calm_pose():
   assert ss.support_z_task == sd.support_z_task
   for s, d in ((sd, dd), (ss, ds)):
     support_world_z = d.geom_xpos[s.geom["support"]][2]
-    np.testing.assert_allclose(s.support_z_task, support_world_z - s.task_pos[2], atol=TOL_SAME_POSE)
+    np.testing.assert_allclose(
+      s.support_z_task, support_world_z - s.task_pos[2], atol=TOL_SAME_POSE
+    )
   # The home cube rests on the support (centre 0.05 m above it, minus the start penetration that
   # makes the contact active from the first step) in both scenes.
   for s in (sd, ss):
-    cube_task = s.task_rot.T @ (s.home_qpos[s.cube_qpos:s.cube_qpos + 3] - s.task_pos)
-    np.testing.assert_allclose(cube_task[2], s.support_z_task + 0.05 - scene.CUBE_START_PENETRATION_M,
-                               atol=TOL_SAME_POSE)
+    cube_task = s.task_rot.T @ (s.home_qpos[s.cube_qpos : s.cube_qpos + 3] - s.task_pos)
+    np.testing.assert_allclose(
+      cube_task[2], s.support_z_task + 0.05 - scene.CUBE_START_PENETRATION_M, atol=TOL_SAME_POSE
+    )
   np.testing.assert_allclose(ss.equilibrium, sd.equilibrium, atol=0)
 
 
@@ -435,16 +536,16 @@ def test_dock_hull_starts_at_calm_equilibrium_of_its_own_mass():
   # hull at the origin (identity), then hydro.calm_equilibrium.
   d = mujoco.MjData(m)
   d.qpos[:] = s.home_qpos
-  d.qpos[s.hull_qpos:s.hull_qpos + 7] = [0, 0, 0, 1, 0, 0, 0]
+  d.qpos[s.hull_qpos : s.hull_qpos + 7] = [0, 0, 0, 1, 0, 0, 0]
   mujoco.mj_forward(m, d)
   mass = m.body_subtreemass[s.hull_body]
   com = d.subtree_com[s.hull_body]
   z, roll, pitch = hydro.calm_equilibrium(hydro.HullParams(), mass, com)
   np.testing.assert_allclose(s.equilibrium, (z, roll, pitch), atol=1e-12)
-  hull = s.home_qpos[s.hull_qpos:s.hull_qpos + 7]
+  hull = s.home_qpos[s.hull_qpos : s.hull_qpos + 7]
   np.testing.assert_allclose(hull[:3], (0.0, 0.0, z), atol=1e-12)
   np.testing.assert_allclose(quat_to_mat(hull[3:]), rpy_to_mat((roll, pitch, 0.0)), atol=1e-12)
-  np.testing.assert_allclose(m.qpos0[s.hull_qpos:s.hull_qpos + 7], hull, atol=0)
+  np.testing.assert_allclose(m.qpos0[s.hull_qpos : s.hull_qpos + 7], hull, atol=0)
   # Sanity of the numbers: the arm on the +y side lowers the +y side (roll < 0), draft ~0.18 m.
   assert -0.02 < roll < 0 and abs(pitch) < 1e-4
   assert 0.15 < hydro.HullParams().fluid_level_m - z < 0.2

@@ -1,4 +1,4 @@
-"""Tests of the MJX stepping core dockgrasp_mjx.sim (dock scene, waves, hull forcing).
+"""Tests of the MJX stepping core dockgrasp_mjx.physics.sim (dock scene, waves, hull forcing).
 
 All rollouts share one jitted chunk function (CHUNK substeps of `Sim.substep` in a lax.scan that
 records qpos, time and the wave elevation at the hull origin), so the whole module pays for three
@@ -8,6 +8,7 @@ Inputs of jitted functions are committed to the device (`commit`): with jax 0.10
 uncommitted arrays (fresh `reset` output, `jnp.asarray`) followed by a call with committed ones
 (jit outputs) compiles the function twice (~10 s each on CPU).
 """
+
 import types
 
 import jax
@@ -16,7 +17,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from dockgrasp_mjx import config, scene as scene_lib, sim as sim_lib, waves
+from dockgrasp_mjx import config
+from dockgrasp_mjx.physics import scene as scene_lib, sim as sim_lib, waves
 
 CHUNK = 200  # substeps per jitted call (1 s at sim_dt = 0.005)
 DT = 0.005
@@ -39,10 +41,15 @@ def commit(tree):
 def quat_mul(a, b):
   aw, ax, ay, az = np.moveaxis(a, -1, 0)
   bw, bx, by, bz = np.moveaxis(b, -1, 0)
-  return np.stack([aw * bw - ax * bx - ay * by - az * bz,
-                   aw * bx + ax * bw + ay * bz - az * by,
-                   aw * by - ax * bz + ay * bw + az * bx,
-                   aw * bz + ax * by - ay * bx + az * bw], axis=-1)
+  return np.stack(
+    [
+      aw * bw - ax * bx - ay * by - az * bz,
+      aw * bx + ax * bw + ay * bz - az * by,
+      aw * by - ax * bz + ay * bw + az * bx,
+      aw * bz + ax * by - ay * bx + az * bw,
+    ],
+    axis=-1,
+  )
 
 
 def quat_angle_deg(q1, q2):
@@ -72,8 +79,12 @@ def roll_pitch(q):
 def sims():
   """Dock-scene Sims for mbzirc sea states 0, 1, 2 (same model and hull forcing; only the
   wave sampling differs)."""
-  return {k: sim_lib.Sim(config.SimConfig(scene="dock", waves=config.WaveConfig(model="mbzirc", sea_state=k)))
-          for k in (0, 1, 2)}
+  return {
+    k: sim_lib.Sim(
+      config.SimConfig(scene="dock", waves=config.WaveConfig(model="mbzirc", sea_state=k))
+    )
+    for k in (0, 1, 2)
+  }
 
 
 @pytest.fixture(scope="module")
@@ -97,7 +108,7 @@ def rollout(sims, home_ctrl):
 
     def body(d, _):
       d = s.substep(d, state.wave)
-      eta = waves.elevation(state.wave, d.qpos[h:h + 2], d.time)
+      eta = waves.elevation(state.wave, d.qpos[h : h + 2], d.time)
       return d, (d.qpos, d.time, eta)
 
     d, out = jax.lax.scan(body, d, None, length=CHUNK)
@@ -142,26 +153,27 @@ def test_calm_water_settles_at_the_equilibrium(sims, rollout):
   assert q[: int(1 / DT), h + 2].min() < z_eq + 0.005  # it did move down from +2 cm
   last = t > t[-1] - 5.0
   z = q[last, h + 2]
-  roll, pitch = roll_pitch(q[last, h + 3:h + 7])
+  roll, pitch = roll_pitch(q[last, h + 3 : h + 7])
   assert z.mean() == pytest.approx(z_eq, abs=TOL_EQ_Z_M)
   assert np.degrees(abs(roll.mean() - roll_eq)) < TOL_EQ_ANGLE_DEG
   assert np.degrees(abs(pitch.mean() - pitch_eq)) < TOL_EQ_ANGLE_DEG
   assert np.ptp(z) < TOL_SETTLED_PTP_M
   # The arm is held at home throughout the last 5 s.
-  np.testing.assert_allclose(q[last][:, sc.arm_qpos], np.broadcast_to(sc.home_q, (last.sum(), 6)),
-                             atol=5e-3)
+  np.testing.assert_allclose(
+    q[last][:, sc.arm_qpos], np.broadcast_to(sc.home_q, (last.sum(), 6)), atol=5e-3
+  )
 
 
 def test_calm_water_from_equilibrium_stays_still(sims, rollout):
   s = sims[0]
   h = s.scene.hull_qpos
   state = s.reset(jax.random.PRNGKey(0))
-  p0 = np.asarray(state.data.qpos[h:h + 7], np.float64)
-  np.testing.assert_allclose(p0, s.scene.home_qpos[h:h + 7], atol=1e-6)
+  p0 = np.asarray(state.data.qpos[h : h + 7], np.float64)
+  np.testing.assert_allclose(p0, s.scene.home_qpos[h : h + 7], atol=1e-6)
   _, q, _, eta = rollout(state, 20.0)
-  disp = np.linalg.norm(q[:, h:h + 3] - p0[:3], axis=1)
+  disp = np.linalg.norm(q[:, h : h + 3] - p0[:3], axis=1)
   assert disp.max() < TOL_STILL_M, disp.max()
-  assert quat_angle_deg(q[:, h + 3:h + 7], p0[3:]).max() < TOL_STILL_DEG
+  assert quat_angle_deg(q[:, h + 3 : h + 7], p0[3:]).max() < TOL_STILL_DEG
   np.testing.assert_allclose(eta, 0.0, atol=0)
 
 
@@ -216,8 +228,12 @@ def test_mjx_matches_c_mujoco(sims, rollout):
   d.ctrl[:] = scene_lib.home_ctrl(sc)
   mujoco.mj_forward(m, d)
   # Same initial forcing as the MJX side.
-  np.testing.assert_allclose(xfrc(d.qpos, d.qvel, d.xipos, d.time, wave0),
-                             s.hull_xfrc(state0.data, wave0), rtol=1e-5, atol=1e-2)
+  np.testing.assert_allclose(
+    xfrc(d.qpos, d.qvel, d.xipos, d.time, wave0),
+    s.hull_xfrc(state0.data, wave0),
+    rtol=1e-5,
+    atol=1e-2,
+  )
   q_c, t_c = [], []
   for _ in range(400):
     d.xfrc_applied[:] = np.asarray(xfrc(d.qpos, d.qvel, d.xipos, d.time, wave0), np.float64)
@@ -228,10 +244,12 @@ def test_mjx_matches_c_mujoco(sims, rollout):
   np.testing.assert_allclose(t_mjx, t_c, atol=1e-5)
   # The hull really moved (waves ramping in), so the comparison is not trivial.
   assert np.ptp(q_c[:, h + 2]) > 0.01
-  pos_err = np.linalg.norm(q_mjx[:, h:h + 3] - q_c[:, h:h + 3], axis=1).max()
-  ang_err = quat_angle_deg(q_mjx[:, h + 3:h + 7], q_c[:, h + 3:h + 7]).max()
+  pos_err = np.linalg.norm(q_mjx[:, h : h + 3] - q_c[:, h : h + 3], axis=1).max()
+  ang_err = quat_angle_deg(q_mjx[:, h + 3 : h + 7], q_c[:, h + 3 : h + 7]).max()
   joint_err = np.abs(q_mjx[:, sc.arm_qpos] - q_c[:, sc.arm_qpos]).max()
-  print(f"MJX vs C over 400 substeps: pos {pos_err:.3g} m, angle {ang_err:.3g} deg, joints {joint_err:.3g} rad")
+  print(
+    f"MJX vs C over 400 substeps: pos {pos_err:.3g} m, angle {ang_err:.3g} deg, joints {joint_err:.3g} rad"
+  )
   assert pos_err < TOL_MJX_C_POS_M, pos_err
   assert ang_err < TOL_MJX_C_DEG, ang_err
   assert joint_err < TOL_MJX_C_JOINT_RAD, joint_err
@@ -240,8 +258,9 @@ def test_mjx_matches_c_mujoco(sims, rollout):
 def test_batched_reset_and_step(sims, rollout, home_ctrl):
   s = sims[2]
   h = s.scene.hull_qpos
-  keys = jnp.stack([jax.random.PRNGKey(0), jax.random.PRNGKey(1), jax.random.PRNGKey(2),
-                    jax.random.PRNGKey(0)])
+  keys = jnp.stack(
+    [jax.random.PRNGKey(0), jax.random.PRNGKey(1), jax.random.PRNGKey(2), jax.random.PRNGKey(0)]
+  )
   batch = jax.vmap(s.reset)(keys)
   assert batch.data.qpos.shape == (4, s.m.nq)
   ph = np.asarray(batch.wave.phase)

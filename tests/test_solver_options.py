@@ -1,5 +1,6 @@
 """benchmarks/with_solver_options.py: a CLI run with the scenes' MJX solver options overridden,
 and the line-search cap that session 15 lowered (assets/mjcf/common.xml)."""
+
 import subprocess
 import sys
 from pathlib import Path
@@ -12,7 +13,7 @@ TOOL = ROOT / "benchmarks" / "with_solver_options.py"
 
 PROBE = """
 from dockgrasp_mjx import config
-from dockgrasp_mjx.sim import Sim
+from dockgrasp_mjx.physics.sim import Sim
 sim = Sim(config.SimConfig(scene="static"))
 print("opt", int(sim.mx.opt.iterations), int(sim.mx.opt.ls_iterations), float(sim.mx.opt.tolerance))
 """
@@ -21,8 +22,13 @@ print("opt", int(sim.mx.opt.iterations), int(sim.mx.opt.ls_iterations), float(si
 def _run(options, tmp_path):
   script = tmp_path / "probe.py"
   script.write_text(PROBE)
-  return subprocess.run([sys.executable, str(TOOL), options, str(script)], cwd=ROOT,
-                        capture_output=True, text=True, timeout=300)
+  return subprocess.run(
+    [sys.executable, str(TOOL), options, str(script)],
+    cwd=ROOT,
+    capture_output=True,
+    text=True,
+    timeout=300,
+  )
 
 
 def test_the_scene_has_the_solver_caps_of_common_xml():
@@ -33,13 +39,14 @@ def test_the_scene_has_the_solver_caps_of_common_xml():
 def test_options_reach_the_mjx_model_of_a_run(tmp_path):
   out = _run("iterations=5,ls_iterations=3,tolerance=1e-6", tmp_path)
   assert out.returncode == 0, out.stderr[-2000:]
-  line = [l for l in out.stdout.splitlines() if l.startswith("opt ")][-1].split()
+  line = [ln for ln in out.stdout.splitlines() if ln.startswith("opt ")][-1].split()
   assert (int(line[1]), int(line[2])) == (5, 3)
   assert float(line[3]) == pytest.approx(1e-6)
 
 
-@pytest.mark.parametrize("options, message", [("ls_iterations", "NAME=VALUE"),
-                                               ("no_such_field=3", "unknown mjOption")])
+@pytest.mark.parametrize(
+  "options, message", [("ls_iterations", "NAME=VALUE"), ("no_such_field=3", "unknown mjOption")]
+)
 def test_bad_options_name_the_fix(options, message, tmp_path):
   out = _run(options, tmp_path)
   assert out.returncode != 0 and message in out.stderr

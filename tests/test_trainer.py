@@ -5,6 +5,7 @@ for the whole module, and its epoch is compiled once (~70 s on a 2-core CPU); ev
 epochs of ~0.2 s. The epoch donates its input state: anything read from a state is read before
 it goes into the next epoch.
 """
+
 import dataclasses
 import json
 import os
@@ -18,7 +19,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from dockgrasp_mjx import checkpoint, config, sac, train_loop, trainer as trainer_lib
+from dockgrasp_mjx import config
+from dockgrasp_mjx.run import checkpoints, loop, trainer as trainer_lib
+from dockgrasp_mjx.sac import losses
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 
@@ -76,7 +79,7 @@ def test_epoch_advances_counters(tr, cfg):
   grad_1 = (cfg.env.horizon - cfg.warmup_steps) * cfg.updates_per_step  # 16
   grad_2 = grad_1 + cfg.env.horizon * cfg.updates_per_step  # 36
   expect = [(steps, 1, grad_1), (2 * steps, 2, grad_2)]
-  for e, (env_steps, epoch, grad) in enumerate(expect):
+  for env_steps, epoch, grad in expect:
     ts, m = tr.epoch(ts)
     assert int(ts.env_steps) == env_steps
     assert int(ts.epoch) == epoch
@@ -85,8 +88,18 @@ def test_epoch_advances_counters(tr, cfg):
     assert int(ts.replay.position[0]) == env_steps % tr.cap_per
     assert float(ts.sac.normalizer.count) == env_steps  # every observation went into the stats
     m = jax.device_get(m)
-    for k in ("critic_loss", "actor_loss", "alpha_loss", "alpha", "q_mean", "entropy", "reward",
-              "episode_return", "train_success", "train_lift_m"):
+    for k in (
+      "critic_loss",
+      "actor_loss",
+      "alpha_loss",
+      "alpha",
+      "q_mean",
+      "entropy",
+      "reward",
+      "episode_return",
+      "train_success",
+      "train_lift_m",
+    ):
       assert k in m, k
       assert np.isfinite(m[k]), (k, m[k])
     assert m["critic_loss"] > 0 and m["alpha"] > 0  # learning happened (not the zero fill)
@@ -100,7 +113,7 @@ def test_epoch_advances_counters(tr, cfg):
   assert np.all(d.reward[0, n:] == 0) and np.all(d.mask[0, n:] == 0)  # untouched slots
   np.testing.assert_allclose(ts.sac.normalizer.mean, d.obs[0, :n].mean(0), rtol=1e-4, atol=1e-5)
   # Warm-up: the first 2 batched steps are uniform random actions (spread over [-1, 1]).
-  warm = d.action[0, :cfg.warmup_steps * cfg.num_envs]
+  warm = d.action[0, : cfg.warmup_steps * cfg.num_envs]
   assert warm.min() < -0.5 and warm.max() > 0.5
 
 
@@ -122,45 +135,45 @@ def test_same_seed_same_params_different_seed_differs(tr):
 def test_checkpoint_roundtrip_and_policy_export(tr, cfg, tmp_path):
   ts, _ = run_epochs(tr, tr.init(jax.random.PRNGKey(2)), 1)
   obs = random_obs(tr)
-  act = np.asarray(sac.policy_mode(tr.nets, ts.sac.actor, ts.sac.normalizer, obs))
+  act = np.asarray(losses.policy_mode(tr.nets, ts.sac.actor, ts.sac.normalizer, obs))
   ref = host(ts)
 
-  path = checkpoint.save(tmp_path, ts, with_replay=True)
+  path = checkpoints.save(tmp_path, ts, with_replay=True)
   assert path == (tmp_path / "checkpoints" / "epoch_000001").resolve()
-  assert checkpoint.latest_checkpoint(tmp_path) == path
+  assert checkpoints.latest_checkpoint(tmp_path) == path
   side = json.loads((path.parent / "epoch_000001.json").read_text())
   assert side == {"with_replay": True, "env_steps": 80}
 
   # Restore into a fresh state of another seed: everything comes back, bit for bit.
-  got, had_replay = checkpoint.restore(path, tr.init(jax.random.PRNGKey(77)))
+  got, had_replay = checkpoints.restore(path, tr.init(jax.random.PRNGKey(77)))
   assert had_replay
   assert_trees_equal(host(got), ref)
-  act2 = np.asarray(sac.policy_mode(tr.nets, got.sac.actor, got.sac.normalizer, obs))
+  act2 = np.asarray(losses.policy_mode(tr.nets, got.sac.actor, got.sac.normalizer, obs))
   np.testing.assert_array_equal(act2, act)
   assert np.abs(act).max() > 0  # the check compares real actions
 
   # The small exported policy gives the same deterministic actions.
-  mp = checkpoint.export_policy(tmp_path, ts, cfg, {"note": "test"})
+  mp = checkpoints.export_policy(tmp_path, ts, cfg, {"note": "test"})
   assert mp == tmp_path / "policy.msgpack"
-  nets, params, meta = checkpoint.load_policy(tmp_path)
+  nets, params, meta = checkpoints.load_policy(tmp_path)
   assert (meta["obs_size"], meta["action_size"]) == (tr.obs_size, tr.act_size)
   assert (meta["epoch"], meta["env_steps"], meta["grad_steps"]) == (1, 80, 16)
   assert meta["actor_hidden"] == list(cfg.sac.actor_hidden) and meta["note"] == "test"
-  assert checkpoint.env_config_from_dict(meta["env"]) == cfg.env
-  act3 = np.asarray(sac.policy_mode(nets, params[0], params[1], obs))
+  assert checkpoints.env_config_from_dict(meta["env"]) == cfg.env
+  act3 = np.asarray(losses.policy_mode(nets, params[0], params[1], obs))
   np.testing.assert_allclose(act3, act, rtol=0, atol=1e-7)
   # Also through the msgpack path itself.
-  _, params_b, _ = checkpoint.load_policy(mp)
+  _, params_b, _ = checkpoints.load_policy(mp)
   assert_trees_equal(host(params_b), host(params))
 
 
 def test_checkpoint_without_replay_keeps_template_buffer(tr, tmp_path):
   ts, _ = run_epochs(tr, tr.init(jax.random.PRNGKey(3)), 1)
   ref_sac = host(ts.sac)
-  path = checkpoint.save(tmp_path, ts, with_replay=False)
+  path = checkpoints.save(tmp_path, ts, with_replay=False)
   template = tr.init(jax.random.PRNGKey(4))
   empty = host(template.replay)
-  got, had_replay = checkpoint.restore(path, template)
+  got, had_replay = checkpoints.restore(path, template)
   assert not had_replay
   assert_trees_equal(host(got.sac), ref_sac)
   assert_trees_equal(host(got.replay), empty)
@@ -168,48 +181,58 @@ def test_checkpoint_without_replay_keeps_template_buffer(tr, tmp_path):
 
 
 def test_init_from_takes_the_networks_only_and_names_size_mismatches(tr, tmp_path):
-  """checkpoint.restore_networks (train.py --init-from): the source's whole SAC state, bit for bit,
+  """checkpoints.restore_networks (train.py --init-from): the source's whole SAC state, bit for bit,
   in a template whose counters, key and (empty) replay stay; networks of other sizes -> one error
   naming the size flags; a folder without checkpoints -> FileNotFoundError."""
   src = tr.init(jax.random.PRNGKey(11))
   src = src.replace(env_steps=src.env_steps + 4321, epoch=src.epoch + 7)
-  checkpoint.save(tmp_path / "src", src, with_replay=True)
+  checkpoints.save(tmp_path / "src", src, with_replay=True)
   template = tr.init(jax.random.PRNGKey(12))
-  got, n = checkpoint.restore_networks(tmp_path / "src", template)
+  got, n = checkpoints.restore_networks(tmp_path / "src", template)
   assert n == 4321
   assert_trees_equal(host(got.sac), host(src.sac))
   assert_trees_equal(host(got.replay), host(template.replay))
   assert int(got.env_steps) == int(template.env_steps) and int(got.epoch) == int(template.epoch)
   np.testing.assert_array_equal(np.asarray(got.key), np.asarray(template.key))
-  assert max(np.abs(np.asarray(a) - np.asarray(b)).max() for a, b in zip(
-      jax.tree.leaves(src.sac.actor), jax.tree.leaves(template.sac.actor))) > 0  # seeds differ
-  wider = template.replace(sac=template.sac.replace(actor=jax.tree.map(
-      lambda a: jnp.zeros(a.shape[:-1] + (a.shape[-1] + 1,), a.dtype), template.sac.actor)))
+  assert (
+    max(
+      np.abs(np.asarray(a) - np.asarray(b)).max()
+      for a, b in zip(jax.tree.leaves(src.sac.actor), jax.tree.leaves(template.sac.actor))
+    )
+    > 0
+  )  # seeds differ
+  wider = template.replace(
+    sac=template.sac.replace(
+      actor=jax.tree.map(
+        lambda a: jnp.zeros(a.shape[:-1] + (a.shape[-1] + 1,), a.dtype), template.sac.actor
+      )
+    )
+  )
   with pytest.raises(ValueError, match=r"do not fit this config .*--sac.actor-hidden"):
-    checkpoint.restore_networks(tmp_path / "src", wider)
+    checkpoints.restore_networks(tmp_path / "src", wider)
   (tmp_path / "empty").mkdir()
   (tmp_path / "empty" / "config.json").write_text("{}")
   with pytest.raises(FileNotFoundError, match="has no checkpoint to start from"):
-    checkpoint.restore_networks(tmp_path / "empty", template)
+    checkpoints.restore_networks(tmp_path / "empty", template)
 
 
 def test_checkpoint_keeps_newest_and_rejects_incomplete(tr, tmp_path):
   ts = tr.init(jax.random.PRNGKey(8))
   for _ in range(4):
     ts, _ = tr.epoch(ts)
-    checkpoint.save(tmp_path, ts, with_replay=False, keep=2)
-  names = [p.name for p in checkpoint.list_checkpoints(tmp_path)]
+    checkpoints.save(tmp_path, ts, with_replay=False, keep=2)
+  names = [p.name for p in checkpoints.list_checkpoints(tmp_path)]
   assert names == ["epoch_000003", "epoch_000004"]
   assert not (tmp_path / "checkpoints" / "epoch_000001.json").exists()
-  last = checkpoint.latest_checkpoint(tmp_path)
+  last = checkpoints.latest_checkpoint(tmp_path)
   (last.parent / (last.name + ".json")).unlink()  # as if the run died before the sidecar
   with pytest.raises(FileNotFoundError, match="incomplete"):
-    checkpoint.restore(last, ts)
+    checkpoints.restore(last, ts)
   with pytest.raises(FileNotFoundError, match="no checkpoint"):
-    checkpoint.restore(tmp_path / "checkpoints" / "epoch_000009", ts)
-  assert checkpoint.latest_checkpoint(tmp_path / "nothing") is None
+    checkpoints.restore(tmp_path / "checkpoints" / "epoch_000009", ts)
+  assert checkpoints.latest_checkpoint(tmp_path / "nothing") is None
   with pytest.raises(FileNotFoundError, match="no exported policy"):
-    checkpoint.load_policy(tmp_path)
+    checkpoints.load_policy(tmp_path)
 
 
 def test_resume_equivalence(tr, tmp_path):
@@ -218,9 +241,9 @@ def test_resume_equivalence(tr, tmp_path):
   straight = host(straight)
 
   ts, _ = run_epochs(tr, tr.init(key), 1)
-  path = checkpoint.save(tmp_path, ts, with_replay=True)
+  path = checkpoints.save(tmp_path, ts, with_replay=True)
   del ts
-  resumed, had_replay = checkpoint.restore(path, tr.init(jax.random.PRNGKey(999)))
+  resumed, had_replay = checkpoints.restore(path, tr.init(jax.random.PRNGKey(999)))
   assert had_replay
   resumed = tr.place(resumed)
   resumed, _ = run_epochs(tr, resumed, 2)
@@ -237,28 +260,39 @@ def test_resume_equivalence(tr, tmp_path):
 
 def test_prepare_run_dir(tmp_path):
   fresh = tmp_path / "a" / "b"
-  assert train_loop.prepare_run_dir(fresh, force=False) == fresh and fresh.is_dir()
-  train_loop.prepare_run_dir(fresh, force=False)  # an existing empty folder is fine
+  assert loop.prepare_run_dir(fresh, force=False) == fresh and fresh.is_dir()
+  loop.prepare_run_dir(fresh, force=False)  # an existing empty folder is fine
   (fresh / "metrics.jsonl").write_text("{}\n")
   (fresh / "checkpoints").mkdir()
   (fresh / "checkpoints" / "x").write_text("keep?")
   with pytest.raises(FileExistsError, match=r"--force.*--resume"):
-    train_loop.prepare_run_dir(fresh, force=False)
+    loop.prepare_run_dir(fresh, force=False)
   assert (fresh / "metrics.jsonl").exists()  # nothing was deleted
-  train_loop.prepare_run_dir(fresh, force=True)
+  loop.prepare_run_dir(fresh, force=True)
   assert fresh.is_dir() and list(fresh.iterdir()) == []
 
 
 def test_train_config_round_trips_through_json(cfg):
   waves = config.train_preset("smoke_waves")
-  weighted = dataclasses.replace(waves.env.sim.randomize, sea_state_weights=(1.0, 2.0, 1.0, 1.0, 0.5))
-  for c in (cfg, config.train_preset("cpu"),
-            dataclasses.replace(cfg, num_groups=2, final_eval_sea_states=(1,)), waves,
-            dataclasses.replace(waves, env=dataclasses.replace(
-                waves.env, obs_hull_velocity=True,
-                sim=dataclasses.replace(waves.env.sim, randomize=weighted)))):
+  weighted = dataclasses.replace(
+    waves.env.sim.randomize, sea_state_weights=(1.0, 2.0, 1.0, 1.0, 0.5)
+  )
+  for c in (
+    cfg,
+    config.train_preset("cpu"),
+    dataclasses.replace(cfg, num_groups=2, final_eval_sea_states=(1,)),
+    waves,
+    dataclasses.replace(
+      waves,
+      env=dataclasses.replace(
+        waves.env,
+        obs_hull_velocity=True,
+        sim=dataclasses.replace(waves.env.sim, randomize=weighted),
+      ),
+    ),
+  ):
     d = json.loads(json.dumps(dataclasses.asdict(c)))
-    assert train_loop.train_config_from_dict(d) == c
+    assert loop.train_config_from_dict(d) == c
 
 
 # -------------------------------------------------------------------------------------------------
@@ -274,7 +308,8 @@ def test_train_config_round_trips_through_json(cfg):
 TWO_DEVICE_SCRIPT = textwrap.dedent("""
     import dataclasses, sys
     import jax, numpy as np
-    from dockgrasp_mjx import config, trainer
+    from dockgrasp_mjx import config
+    from dockgrasp_mjx.run import trainer
     assert len(jax.devices()) == 2, jax.devices()
     base = dataclasses.replace(config.train_preset("smoke"), num_groups=2)
     for variant, normalize in (("raw", False), ("smoke", True)):
@@ -296,11 +331,19 @@ TWO_DEVICE_SCRIPT = textwrap.dedent("""
 
 
 def _two_device_runs(out, variants):
-  env = dict(os.environ, JAX_PLATFORMS="cpu",
-             XLA_FLAGS="--xla_cpu_use_fusion_emitters=false "
-                       "--xla_force_host_platform_device_count=2")
-  r = subprocess.run([sys.executable, "-c", TWO_DEVICE_SCRIPT, str(out), ",".join(variants)],
-                     env=env, cwd=REPO, capture_output=True, text=True, timeout=1200)
+  env = dict(
+    os.environ,
+    JAX_PLATFORMS="cpu",
+    XLA_FLAGS="--xla_cpu_use_fusion_emitters=false --xla_force_host_platform_device_count=2",
+  )
+  r = subprocess.run(
+    [sys.executable, "-c", TWO_DEVICE_SCRIPT, str(out), ",".join(variants)],
+    env=env,
+    cwd=REPO,
+    capture_output=True,
+    text=True,
+    timeout=1200,
+  )
   assert r.returncode == 0, r.stderr[-3000:]
   return {f"{v}_{n}": np.load(out / f"{v}_{n}.npz") for v in variants for n in ("one", "two")}
 
@@ -345,9 +388,12 @@ def test_one_and_two_devices_agree_without_obs_normalisation(two_device_runs):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="smoke preset (normalize_obs=True): last-bit physics "
-                   "differences between the 1- and 2-device programs grow to ~2e-4 in the actor "
-                   "params through the normalised policy and contact dynamics")
+@pytest.mark.xfail(
+  strict=True,
+  reason="smoke preset (normalize_obs=True): last-bit physics "
+  "differences between the 1- and 2-device programs grow to ~2e-4 in the actor "
+  "params through the normalised policy and contact dynamics",
+)
 def test_one_and_two_devices_agree_smoke_preset(two_device_runs_smoke):
   one, two = two_device_runs_smoke["smoke_one"], two_device_runs_smoke["smoke_two"]
   keys, diff = _actor_diffs(one, two)
@@ -362,8 +408,14 @@ def test_one_and_two_devices_agree_smoke_preset(two_device_runs_smoke):
 
 def _cli(*args, timeout=1200):
   env = dict(os.environ, JAX_PLATFORMS="cpu", MPLBACKEND="Agg")
-  return subprocess.run([sys.executable, "train.py", *args], cwd=REPO, env=env,
-                        capture_output=True, text=True, timeout=timeout)
+  return subprocess.run(
+    [sys.executable, "train.py", *args],
+    cwd=REPO,
+    env=env,
+    capture_output=True,
+    text=True,
+    timeout=timeout,
+  )
 
 
 @pytest.mark.slow
@@ -371,10 +423,16 @@ def test_smoke_cli_end_to_end(tmp_path):
   run = tmp_path / "run"
   r = _cli("--preset", "smoke", "--out", str(run))
   assert r.returncode == 0, r.stderr[-3000:]
-  for name in ("config.json", "metrics.jsonl", "policy.msgpack", "policy.json", "summary.json",
-               "learning_curve.png"):
+  for name in (
+    "config.json",
+    "metrics.jsonl",
+    "policy.msgpack",
+    "policy.json",
+    "summary.json",
+    "learning_curve.png",
+  ):
     assert (run / name).is_file(), name
-  ckpts = [p.name for p in checkpoint.list_checkpoints(run)]
+  ckpts = [p.name for p in checkpoints.list_checkpoints(run)]
   assert ckpts == ["epoch_000001", "epoch_000002", "epoch_000003"]
   summary = json.loads((run / "summary.json").read_text())
   assert summary["status"] in ("budget", "target")
@@ -384,7 +442,7 @@ def test_smoke_cli_end_to_end(tmp_path):
   assert [row["epoch"] for row in rows] == [1, 2, 3]
   assert [row["env_steps"] for row in rows] == [80, 160, 240]
   saved = json.loads((run / "config.json").read_text())
-  assert train_loop.train_config_from_dict(saved["config"]) == config.train_preset("smoke")
+  assert loop.train_config_from_dict(saved["config"]) == config.train_preset("smoke")
   assert "--preset smoke" in saved["command"]
   policy_1 = (run / "policy.msgpack").read_bytes()
 
@@ -397,12 +455,13 @@ def test_smoke_cli_end_to_end(tmp_path):
   # Resume from epoch 2 (the epoch-3 checkpoint removed, as if the run stopped after epoch 2):
   # the continued run reproduces the uninterrupted one's final policy bit for bit.
   import shutil
+
   shutil.rmtree(run / "checkpoints" / "epoch_000003")
   (run / "checkpoints" / "epoch_000003.json").unlink()
   r3 = _cli("--resume", str(run))
   assert r3.returncode == 0, r3.stderr[-3000:]
   assert "resumed" in r3.stdout and "160 env steps" in r3.stdout
-  assert [p.name for p in checkpoint.list_checkpoints(run)][-1] == "epoch_000003"
+  assert [p.name for p in checkpoints.list_checkpoints(run)][-1] == "epoch_000003"
   rows = [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
   assert [row["epoch"] for row in rows] == [1, 2, 3, 3]
   for k in ("critic_loss", "actor_loss", "alpha", "reward", "eval_success"):
@@ -414,11 +473,12 @@ def test_smoke_cli_end_to_end(tmp_path):
 def test_sweep_members_are_independent_runs_and_export_policies(tr, cfg, tmp_path):
   """A vmapped sweep of seeds 0 and 3 (one epoch): member 0's actor matches a plain run of seed 0,
   the members differ, and each member's exported policy loads with its own actions."""
-  from dockgrasp_mjx import sweep
+  from dockgrasp_mjx.run import sweep
 
   one = dataclasses.replace(cfg, max_env_steps=cfg.epoch_env_steps)
-  rows = sweep.run_sweep(one, [0, 3], [cfg.sac.learning_rate], [cfg.sac.gamma], [cfg.sac.tau],
-                         tmp_path, progress=False)
+  rows = sweep.run_sweep(
+    one, [0, 3], [cfg.sac.learning_rate], [cfg.sac.gamma], [cfg.sac.tau], tmp_path, progress=False
+  )
   assert len(rows) == 1 and rows[0]["seeds"] == 2
   assert (tmp_path / "summary.md").exists() and (tmp_path / "summary.csv").exists()
   info = json.loads((tmp_path / "sweep.json").read_text())
@@ -428,13 +488,13 @@ def test_sweep_members_are_independent_runs_and_export_policies(tr, cfg, tmp_pat
 
   plain, _ = run_epochs(tr, tr.init(jax.random.PRNGKey(0)), 1)
   obs = random_obs(tr)
-  ref = np.asarray(sac.policy_mode(tr.nets, plain.sac.actor, plain.sac.normalizer, obs))
+  ref = np.asarray(losses.policy_mode(tr.nets, plain.sac.actor, plain.sac.normalizer, obs))
   acts = []
   for i, seed in enumerate((0, 3)):
-    nets, params, meta = checkpoint.load_policy(tmp_path / f"member_{i:02d}")
+    nets, params, meta = checkpoints.load_policy(tmp_path / f"member_{i:02d}")
     assert meta["sweep_member"]["seed"] == seed and meta["epoch"] == 1
-    assert checkpoint.latest_checkpoint(tmp_path / f"member_{i:02d}").name == "epoch_000001"
-    acts.append(np.asarray(sac.policy_mode(nets, params[0], params[1], obs)))
+    assert checkpoints.latest_checkpoint(tmp_path / f"member_{i:02d}").name == "epoch_000001"
+    acts.append(np.asarray(losses.policy_mode(nets, params[0], params[1], obs)))
   np.testing.assert_allclose(acts[0], ref, rtol=0, atol=1e-4)  # vmapped vs plain arithmetic
   assert np.abs(acts[0] - acts[1]).max() > 1e-2
 
@@ -443,18 +503,19 @@ def test_sweep_members_start_from_their_own_sources_and_keep_the_sweeps_settings
   """--init-from a sweep folder: member i gets member_NN's networks, temperature and normaliser,
   but this sweep's learning rate, gamma and its own fresh key; one run folder serves all members;
   a member-count mismatch or a missing folder is an error naming the fix."""
-  from dockgrasp_mjx import sweep
+  from dockgrasp_mjx.run import sweep
 
   srcs = []
   for i, seed in enumerate((5, 6)):
     src = tr.init(jax.random.PRNGKey(seed))
     src = src.replace(sac=src.sac.replace(log_alpha=src.sac.log_alpha + 0.25 * (i + 1)))
-    checkpoint.save(tmp_path / "src" / f"member_{i:02d}", src, with_replay=False)
+    checkpoints.save(tmp_path / "src" / f"member_{i:02d}", src, with_replay=False)
     srcs.append(host(src))
   keys = jnp.stack([jax.random.PRNGKey(0), jax.random.PRNGKey(1)])
   fresh = jax.jit(jax.vmap(tr.init_state))(keys, jnp.array([1e-3, 2e-3], jnp.float32))
-  fresh = fresh.replace(sac=fresh.sac.replace(
-      hyper=fresh.sac.hyper.replace(gamma=jnp.array([0.9, 0.95], jnp.float32))))
+  fresh = fresh.replace(
+    sac=fresh.sac.replace(hyper=fresh.sac.hyper.replace(gamma=jnp.array([0.9, 0.95], jnp.float32)))
+  )
   ts, used = sweep.start_members_from(tmp_path / "src", fresh, 2)
   assert [p.name for p in used] == ["member_00", "member_01"]
   for i in range(2):
@@ -475,8 +536,9 @@ def test_sweep_members_start_from_their_own_sources_and_keep_the_sweeps_settings
     sweep.member_sources(tmp_path / "nope", 2)
 
 
-def test_ctrl_c_stops_after_the_epoch_and_nan_keeps_the_last_good_checkpoint(tr, cfg, tmp_path,
-                                                                             monkeypatch):
+def test_ctrl_c_stops_after_the_epoch_and_nan_keeps_the_last_good_checkpoint(
+  tr, cfg, tmp_path, monkeypatch
+):
   """A SIGINT during epoch 2 -> the loop saves epoch 2, exports the policy and returns
   'interrupted'; resumed, a NaN critic loss at epoch 4 stops the run naming epoch 3's checkpoint,
   which stays the newest. (Both runs step with the module's compiled epoch, same config; faults
@@ -499,49 +561,59 @@ def test_ctrl_c_stops_after_the_epoch_and_nan_keeps_the_last_good_checkpoint(tr,
     def __init__(self, c, devices=None):
       super().__init__(c, devices)
       self.epoch = types.SimpleNamespace(
-          lower=lambda ts: types.SimpleNamespace(compile=lambda: run))
+        lower=lambda ts: types.SimpleNamespace(compile=lambda: run)
+      )
 
-  monkeypatch.setattr(train_loop.trainer_lib, "Trainer", Faulty)
-  c = dataclasses.replace(cfg, max_env_steps=10 * cfg.epoch_env_steps, target_success=2.0,
-                          final_eval_episodes=0, eval_every=100)
+  monkeypatch.setattr(loop.trainer_lib, "Trainer", Faulty)
+  c = dataclasses.replace(
+    cfg,
+    max_env_steps=10 * cfg.epoch_env_steps,
+    target_success=2.0,
+    final_eval_episodes=0,
+    eval_every=100,
+  )
   out = tmp_path / "run"
   faults[2] = "sigint"
   before = signal.getsignal(signal.SIGINT)  # SIG_IGN when pytest runs as a background job
-  s = train_loop.train(c, out, progress=False)
+  s = loop.train(c, out, progress=False)
   assert s == {"status": "interrupted", "env_steps": 2 * c.epoch_env_steps, "epochs": 2}
-  assert checkpoint.latest_checkpoint(out).name == "epoch_000002"
+  assert checkpoints.latest_checkpoint(out).name == "epoch_000002"
   assert (out / "policy.msgpack").exists()
   assert signal.getsignal(signal.SIGINT) is before  # the previous handler is restored
 
   faults.clear()
   faults[4] = "nan"
-  with pytest.raises(train_loop.TrainingDiverged,
-                     match=r"non-finite critic_loss at epoch 4.*epoch_000003"):
-    train_loop.train(c, out, resume=True, progress=False)
-  assert checkpoint.latest_checkpoint(out).name == "epoch_000003"
+  with pytest.raises(
+    loop.TrainingDiverged, match=r"non-finite critic_loss at epoch 4.*epoch_000003"
+  ):
+    loop.train(c, out, resume=True, progress=False)
+  assert checkpoints.latest_checkpoint(out).name == "epoch_000003"
 
   # A wall-clock budget stops after the epoch that passes it.
   faults.clear()
-  s = train_loop.train(dataclasses.replace(c, max_wall_s=1e-6), tmp_path / "wall", progress=False)
+  s = loop.train(dataclasses.replace(c, max_wall_s=1e-6), tmp_path / "wall", progress=False)
   assert s["status"] == "wall" and s["epochs"] == 1
 
   # Resuming with new limits trains that run longer and records them; other settings stay.
-  s = train_loop.train(c, tmp_path / "wall", resume=True, progress=False,
-                       resume_limits={"max_wall_s": 0.0, "max_env_steps": 3 * c.epoch_env_steps})
+  s = loop.train(
+    c,
+    tmp_path / "wall",
+    resume=True,
+    progress=False,
+    resume_limits={"max_wall_s": 0.0, "max_env_steps": 3 * c.epoch_env_steps},
+  )
   assert s["status"] == "budget" and s["epochs"] == 3
   body = json.loads((tmp_path / "wall" / "config.json").read_text())
   assert body["config"]["max_env_steps"] == 3 * c.epoch_env_steps
   assert body["config"]["max_wall_s"] == 0.0 and body["config"]["num_envs"] == c.num_envs
   assert body["resumed_with"][0]["limits"]["max_env_steps"] == 3 * c.epoch_env_steps
   with pytest.raises(ValueError, match="only max_env_steps, max_wall_s, target_success may change"):
-    train_loop.train(c, tmp_path / "wall", resume=True, progress=False,
-                     resume_limits={"num_envs": 4})
+    loop.train(c, tmp_path / "wall", resume=True, progress=False, resume_limits={"num_envs": 4})
 
 
 def test_learning_curve_wall_clock_adds_resumed_segments():
-  from dockgrasp_mjx import reporting
+  from dockgrasp_mjx.run import reporting
 
   rows = [{"wall_s": 10.0}, {"wall_s": 20.0}, {"wall_s": 5.0}, {"wall_s": 8.0}, {"wall_s": 1.0}]
   assert reporting.run_wall_clock(rows) == [10.0, 20.0, 25.0, 28.0, 29.0]
   assert reporting.run_wall_clock([]) == []
-

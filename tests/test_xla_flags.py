@@ -1,4 +1,5 @@
 """xla_flags: the CLIs' environment set-up before jax is imported."""
+
 import os
 
 from dockgrasp_mjx import xla_flags

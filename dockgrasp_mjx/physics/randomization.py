@@ -18,15 +18,17 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from dockgrasp_mjx import config, hydro
+from dockgrasp_mjx import config
+from dockgrasp_mjx.physics import hydro
 
 
 def _dtype():
   return jnp.result_type(float)
 
 
-def sea_state_index(cfg: config.RandomizationConfig, key: jax.Array,
-                    difficulty: jax.Array | None = None) -> jax.Array:
+def sea_state_index(
+  cfg: config.RandomizationConfig, key: jax.Array, difficulty: jax.Array | None = None
+) -> jax.Array:
   """int32 index into cfg.sea_states of one episode's sea state (cfg.sea_states non-empty)."""
   codes = np.asarray(cfg.sea_states, np.float64)
   w = np.asarray(cfg.sea_state_weights or np.ones(codes.size), np.float64)
@@ -37,8 +39,12 @@ def sea_state_index(cfg: config.RandomizationConfig, key: jax.Array,
   return jax.random.categorical(key, logits).astype(jnp.int32)
 
 
-def sample_current(hull: config.HullConfig, cfg: config.RandomizationConfig, key: jax.Array,
-                   difficulty: jax.Array | None = None) -> hydro.CurrentParams:
+def sample_current(
+  hull: config.HullConfig,
+  cfg: config.RandomizationConfig,
+  key: jax.Array,
+  difficulty: jax.Array | None = None,
+) -> hydro.CurrentParams:
   """One episode's current (see the module docstring)."""
   dt = _dtype()
   k_speed, k_dir, k_phase = jax.random.split(key, 3)
@@ -50,18 +56,25 @@ def sample_current(hull: config.HullConfig, cfg: config.RandomizationConfig, key
     direction = jax.random.uniform(k_dir, (), dt, 0.0, 2 * np.pi)
   else:
     speed = jnp.asarray(hull.current_speed, dt)
-    direction = (jax.random.uniform(k_dir, (), dt, 0.0, 2 * np.pi) if hull.current_random_direction
-                 else jnp.asarray(hull.current_direction_rad, dt))
+    direction = (
+      jax.random.uniform(k_dir, (), dt, 0.0, 2 * np.pi)
+      if hull.current_random_direction
+      else jnp.asarray(hull.current_direction_rad, dt)
+    )
   drift = hull.current_direction_drift_rad
   phase = jax.random.uniform(k_phase, (), dt, 0.0, 2 * np.pi) if drift > 0 else jnp.zeros((), dt)
-  return hydro.CurrentParams(speed_m_s=jnp.asarray(speed, dt), direction_rad=direction,
-                             drift_rad=jnp.asarray(drift, dt),
-                             omega=jnp.asarray(2 * math.pi / hull.current_direction_period_s, dt),
-                             phase_rad=phase)
+  return hydro.CurrentParams(
+    speed_m_s=jnp.asarray(speed, dt),
+    direction_rad=direction,
+    drift_rad=jnp.asarray(drift, dt),
+    omega=jnp.asarray(2 * math.pi / hull.current_direction_period_s, dt),
+    phase_rad=phase,
+  )
 
 
-def curriculum_difficulty(env_steps: jax.Array, ramp_env_steps: int, start: float = 0.0
-                          ) -> jax.Array:
+def curriculum_difficulty(
+  env_steps: jax.Array, ramp_env_steps: int, start: float = 0.0
+) -> jax.Array:
   """Difficulty in [0, 1]: start + (1 - start) * env_steps / ramp_env_steps, capped at 1.
 
   ramp_env_steps = 0 means no curriculum: always 1.

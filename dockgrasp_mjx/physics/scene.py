@@ -11,15 +11,15 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import pathlib
 
 import jax
 import mujoco
 import numpy as np
 
-from dockgrasp_mjx import hydro, kinematics
+from dockgrasp_mjx import resources
+from dockgrasp_mjx.physics import hydro, kinematics
 
-ASSETS = pathlib.Path(__file__).resolve().parents[1] / "assets" / "mjcf"
+ASSETS = resources.mjcf_dir()
 SCENE_FILES = {"static": "scene_static.xml", "dock": "scene_dock.xml"}
 
 # Home grasp-centre position in the task frame (m) and yaw (rad): 0.25 m above a cube in the
@@ -133,19 +133,19 @@ def _dock_equilibrium(home_q: np.ndarray) -> tuple[mujoco.MjModel, tuple[float, 
   adr = m.joint("hull").qposadr[0]
   d = mujoco.MjData(m)
   _set_arm(m, d.qpos, home_q)
-  d.qpos[adr:adr + 7] = [0, 0, 0, 1, 0, 0, 0]
+  d.qpos[adr : adr + 7] = [0, 0, 0, 1, 0, 0, 0]
   mujoco.mj_forward(m, d)
   mass = float(m.body_subtreemass[hull])
   com = d.subtree_com[hull].copy()
   # The simulator's 2 buoyancy points per hull; HullConfig.buoyancy_samples = 8 or 24 moves this
   # equilibrium by < 1e-6 rad in pitch (measured), so one scene serves every setting.
   z, roll, pitch = hydro.calm_equilibrium(hydro.HullParams(), mass, com)
-  m.qpos0[adr:adr + 3] = [0.0, 0.0, z]  # free joints: qpos0 is the absolute initial pose
-  m.qpos0[adr + 3:adr + 7] = hydro.euler_rp_to_quat(roll, pitch)
+  m.qpos0[adr : adr + 3] = [0.0, 0.0, z]  # free joints: qpos0 is the absolute initial pose
+  m.qpos0[adr + 3 : adr + 7] = hydro.euler_rp_to_quat(roll, pitch)
   return m, (z, roll, pitch)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _load(name: str) -> Scene:
   # The scene's few jax computations (home-pose IK) run on the CPU: on a GPU each would be a GPU
   # program compiled at startup for a result that is numpy anyway.
@@ -156,7 +156,9 @@ def _load(name: str) -> Scene:
 def _build(name: str) -> Scene:
   if name not in SCENE_FILES:
     raise ValueError(f"unknown scene {name!r}; valid: {', '.join(SCENE_FILES)}")
-  chain = kinematics.ArmChain.from_model(mujoco.MjModel.from_xml_path(str(ASSETS / SCENE_FILES["dock"])))
+  chain = kinematics.ArmChain.from_model(
+    mujoco.MjModel.from_xml_path(str(ASSETS / SCENE_FILES["dock"]))
+  )
   yaw = np.pi / 2  # arm_slot_0 on the hull at rest (yaw 0): arm +x along hull +y
   task_rot = np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1.0]])
   # The calm trim depends on the arm's COM and the home pose on the trim: two fixed-point rounds
@@ -191,8 +193,8 @@ def _build(name: str) -> Scene:
   cube_j = m.joint("cube")
   half = float(m.geom_size[m.geom("cube").id][2])
   cube_task = np.array([HOME_GRASP_TASK[0], 0.0, support_z_task + half - CUBE_START_PENETRATION_M])
-  m.qpos0[cube_j.qposadr[0]:cube_j.qposadr[0] + 3] = base_pos + task_rot @ cube_task
-  m.qpos0[cube_j.qposadr[0] + 3:cube_j.qposadr[0] + 7] = [1, 0, 0, 0]
+  m.qpos0[cube_j.qposadr[0] : cube_j.qposadr[0] + 3] = base_pos + task_rot @ cube_task
+  m.qpos0[cube_j.qposadr[0] + 3 : cube_j.qposadr[0] + 7] = [1, 0, 0, 0]
 
   home_qpos = m.qpos0.copy()
   _set_arm(m, home_qpos, home_q)
@@ -200,31 +202,33 @@ def _build(name: str) -> Scene:
   floating = name == "dock"
   arm_qpos = np.array([m.joint(j).qposadr[0] for j in kinematics.ARM_JOINTS])
   return Scene(
-      name=name,
-      m=m,
-      chain=chain,
-      task_pos=base_pos,
-      task_rot=task_rot,
-      support_z_task=support_z_task,
-      home_q=home_q,
-      home_qpos=home_qpos,
-      equilibrium=eq,
-      hull_body=m.body("hull").id if floating else -1,
-      hull_qpos=int(m.joint("hull").qposadr[0]) if floating else -1,
-      hull_dof=int(m.joint("hull").dofadr[0]) if floating else -1,
-      cube_body=m.body("cube").id,
-      cube_qpos=int(cube_j.qposadr[0]),
-      cube_dof=int(cube_j.dofadr[0]),
-      arm_base_body=m.body("arm_base").id,
-      arm_qpos=arm_qpos,
-      arm_dof=np.array([m.joint(j).dofadr[0] for j in kinematics.ARM_JOINTS]),
-      finger_qpos=np.array([m.joint(j).qposadr[0] for j in kinematics.FINGER_JOINTS]),
-      arm_act=np.array([m.actuator(j).id for j in kinematics.ARM_JOINTS]),
-      finger_act=np.array([m.actuator(j).id for j in kinematics.FINGER_JOINTS]),
-      grasp_site=m.site("grasp_center").id,
-      geom={g: m.geom(g).id for g in ("pad_left", "pad_right", "palm", "cube", "support",
-                                      "tip_left", "tip_right")},
-      floating_mass=float(mdock.body_subtreemass[mdock.body("hull").id]),
+    name=name,
+    m=m,
+    chain=chain,
+    task_pos=base_pos,
+    task_rot=task_rot,
+    support_z_task=support_z_task,
+    home_q=home_q,
+    home_qpos=home_qpos,
+    equilibrium=eq,
+    hull_body=m.body("hull").id if floating else -1,
+    hull_qpos=int(m.joint("hull").qposadr[0]) if floating else -1,
+    hull_dof=int(m.joint("hull").dofadr[0]) if floating else -1,
+    cube_body=m.body("cube").id,
+    cube_qpos=int(cube_j.qposadr[0]),
+    cube_dof=int(cube_j.dofadr[0]),
+    arm_base_body=m.body("arm_base").id,
+    arm_qpos=arm_qpos,
+    arm_dof=np.array([m.joint(j).dofadr[0] for j in kinematics.ARM_JOINTS]),
+    finger_qpos=np.array([m.joint(j).qposadr[0] for j in kinematics.FINGER_JOINTS]),
+    arm_act=np.array([m.actuator(j).id for j in kinematics.ARM_JOINTS]),
+    finger_act=np.array([m.actuator(j).id for j in kinematics.FINGER_JOINTS]),
+    grasp_site=m.site("grasp_center").id,
+    geom={
+      g: m.geom(g).id
+      for g in ("pad_left", "pad_right", "palm", "cube", "support", "tip_left", "tip_right")
+    },
+    floating_mass=float(mdock.body_subtreemass[mdock.body("hull").id]),
   )
 
 

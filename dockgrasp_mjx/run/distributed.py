@@ -24,7 +24,6 @@ one-process, two-device run of the same seed.
 from __future__ import annotations
 
 import dataclasses
-from typing import Optional
 
 import jax
 import numpy as np
@@ -34,7 +33,7 @@ import numpy as np
 class DistributedArgs:
   """Multi-process training (all three empty/1/0: a single process)."""
 
-  coordinator_address: Optional[str] = None
+  coordinator_address: str | None = None
   """host:port of process 0, the same on every process; 'auto' to let jax detect the cluster"""
   num_processes: int = 1
   """number of processes in the run"""
@@ -45,10 +44,14 @@ class DistributedArgs:
     if self.num_processes < 1:
       raise ValueError(f"--num-processes must be >= 1, got {self.num_processes}")
     if not 0 <= self.process_id < self.num_processes:
-      raise ValueError(f"--process-id must be in 0..{self.num_processes - 1}, got {self.process_id}")
+      raise ValueError(
+        f"--process-id must be in 0..{self.num_processes - 1}, got {self.process_id}"
+      )
     if self.num_processes > 1 and not self.coordinator_address:
-      raise ValueError("several processes need --coordinator-address HOST:PORT (process 0's "
-                       "address, the same on every process) or --coordinator-address auto")
+      raise ValueError(
+        "several processes need --coordinator-address HOST:PORT (process 0's "
+        "address, the same on every process) or --coordinator-address auto"
+      )
     addr = self.coordinator_address
     if addr and addr != "auto" and (":" not in addr or not addr.rsplit(":", 1)[1].isdigit()):
       raise ValueError(f"--coordinator-address must be HOST:PORT or auto, got {addr!r}")
@@ -68,8 +71,9 @@ def initialize(args: DistributedArgs) -> None:
   if args.coordinator_address == "auto":
     jax.distributed.initialize()
   else:
-    jax.distributed.initialize(args.coordinator_address, num_processes=args.num_processes,
-                               process_id=args.process_id)
+    jax.distributed.initialize(
+      args.coordinator_address, num_processes=args.num_processes, process_id=args.process_id
+    )
 
 
 def is_primary() -> bool:

@@ -56,14 +56,16 @@ def bytes_per_transition(obs_size: int, action_size: int) -> int:
   return 4 * (2 * obs_size + action_size + 3)
 
 
-def check_fits(capacity: int, obs_size: int, action_size: int, free_bytes: int | None,
-               fraction: float = 0.5) -> int:
+def check_fits(
+  capacity: int, obs_size: int, action_size: int, free_bytes: int | None, fraction: float = 0.5
+) -> int:
   """Bytes the buffer needs; raises if above `fraction` of `free_bytes` (None: unknown, no check)."""
   need = capacity * bytes_per_transition(obs_size, action_size)
   if free_bytes is not None and need > fraction * free_bytes:
     raise ValueError(
-        f"replay buffer of {capacity:,} transitions needs {need / 2**30:.2f} GiB, more than "
-        f"{fraction:.0%} of the device's {free_bytes / 2**30:.2f} GiB; lower --replay-size")
+      f"replay buffer of {capacity:,} transitions needs {need / 2**30:.2f} GiB, more than "
+      f"{fraction:.0%} of the device's {free_bytes / 2**30:.2f} GiB; lower --replay-size"
+    )
   return need
 
 
@@ -71,8 +73,9 @@ def init(capacity: int, obs_size: int, action_size: int) -> Replay:
   if capacity <= 0:
     raise ValueError(f"replay capacity must be >= 1, got {capacity}")
   z = lambda *s: jnp.zeros((capacity,) + s, jnp.float32)
-  data = Transition(obs=z(obs_size), action=z(action_size), reward=z(), discount=z(),
-                    next_obs=z(obs_size), mask=z())
+  data = Transition(
+    obs=z(obs_size), action=z(action_size), reward=z(), discount=z(), next_obs=z(obs_size), mask=z()
+  )
   return Replay(data=data, position=jnp.zeros((), jnp.int32), size=jnp.zeros((), jnp.int32))
 
 
@@ -84,8 +87,7 @@ def insert(buf: Replay, batch: Transition) -> Replay:
     raise ValueError(f"cannot insert {n} transitions into a buffer of capacity {cap}")
   idx = (buf.position + jnp.arange(n)) % cap
   data = jax.tree.map(lambda d, b: d.at[idx].set(b.astype(d.dtype)), buf.data, batch)
-  return Replay(data=data, position=(buf.position + n) % cap,
-                size=jnp.minimum(buf.size + n, cap))
+  return Replay(data=data, position=(buf.position + n) % cap, size=jnp.minimum(buf.size + n, cap))
 
 
 def sample(buf: Replay, key: jax.Array, batch_size: int) -> Transition:

@@ -17,8 +17,8 @@ import dataclasses
 import jax
 import jax.numpy as jnp
 
-from dockgrasp_mjx import kinematics
-from dockgrasp_mjx.env import DockGraspEnv, wrap
+from dockgrasp_mjx.physics import kinematics
+from dockgrasp_mjx.task.env import DockGraspEnv, wrap
 
 
 @dataclasses.dataclass(frozen=True)
@@ -61,8 +61,9 @@ def action(env: DockGraspEnv, state, cfg: ScriptedConfig = ScriptedConfig()) -> 
 
   g_open = 2.0 * cfg.open_rad / kinematics.FINGER_OPEN_RAD - 1.0
   rest_z = env.scene.support_z_task + ecfg.cube_half_size_m
-  z_target = jnp.where(gripped, rest_z + cfg.lift_m,
-                       jnp.where(aligned | closing, p_c[2], p_c[2] + cfg.hover_m))
+  z_target = jnp.where(
+    gripped, rest_z + cfg.lift_m, jnp.where(aligned | closing, p_c[2], p_c[2] + cfg.hover_m)
+  )
   xy_target = p_c[:2]
   g = jnp.where(gripped | closing, -1.0, g_open)
   dpos = jnp.concatenate([xy_target - p_g[:2], (z_target - p_g[2])[None]])
@@ -80,8 +81,13 @@ def policy(cfg: ScriptedConfig = ScriptedConfig()):
   return lambda params, env, state: action(env, state, cfg)
 
 
-def rollout(env: DockGraspEnv, keys: jax.Array, n_steps: int,
-            cfg: ScriptedConfig = ScriptedConfig(), record=None):
+def rollout(
+  env: DockGraspEnv,
+  keys: jax.Array,
+  n_steps: int,
+  cfg: ScriptedConfig = ScriptedConfig(),
+  record=None,
+):
   """Runs the scripted controller on a batch for n_steps; returns (final states, per-step record).
 
   `record(env, state) -> pytree` picks what to keep per step (default: metrics).

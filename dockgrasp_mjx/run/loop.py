@@ -7,11 +7,11 @@ checkpoints.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import math
 import pathlib
-import contextlib
 import shutil
 import signal
 import threading
@@ -19,7 +19,9 @@ import time
 
 import jax
 
-from dockgrasp_mjx import checkpoint, config, distributed, evaluation, reporting, trainer as trainer_lib
+from dockgrasp_mjx import config
+from dockgrasp_mjx.evaluation import rollouts
+from dockgrasp_mjx.run import checkpoints, distributed, reporting, trainer as trainer_lib
 
 
 class TrainingDiverged(RuntimeError):
@@ -56,8 +58,10 @@ def prepare_run_dir(run_dir: pathlib.Path, force: bool) -> pathlib.Path:
   run_dir = pathlib.Path(run_dir)
   if run_dir.exists() and any(run_dir.iterdir()):
     if not force:
-      raise FileExistsError(f"run folder {run_dir} already exists; pass --force to overwrite it or "
-                            f"--resume {run_dir} to continue it")
+      raise FileExistsError(
+        f"run folder {run_dir} already exists; pass --force to overwrite it or "
+        f"--resume {run_dir} to continue it"
+      )
     shutil.rmtree(run_dir)
   run_dir.mkdir(parents=True, exist_ok=True)
   return run_dir
@@ -71,23 +75,35 @@ def load_run_config(run_dir: pathlib.Path) -> config.TrainConfig:
 
 
 def train_config_from_dict(d: dict) -> config.TrainConfig:
-  return config.TrainConfig(env=checkpoint.env_config_from_dict(d["env"]),
-                            sac=config.SACConfig(**checkpoint.lists_to_tuples(d["sac"])),
-                            **checkpoint.lists_to_tuples(d, skip=("env", "sac")))
+  return config.TrainConfig(
+    env=checkpoints.env_config_from_dict(d["env"]),
+    sac=config.SACConfig(**checkpoints.lists_to_tuples(d["sac"])),
+    **checkpoints.lists_to_tuples(d, skip=("env", "sac")),
+  )
 
 
 def _write_config(run_dir: pathlib.Path, cfg: config.TrainConfig, command: str) -> None:
-  body = {"config": dataclasses.asdict(cfg), "command": command,
-          "git_sha": _git_sha(), "jax": jax.__version__, "device": str(jax.devices()[0])}
-  checkpoint.write_json(run_dir / "config.json", body)
+  body = {
+    "config": dataclasses.asdict(cfg),
+    "command": command,
+    "git_sha": _git_sha(),
+    "jax": jax.__version__,
+    "device": str(jax.devices()[0]),
+  }
+  checkpoints.write_json(run_dir / "config.json", body)
 
 
 def _git_sha() -> str:
   import subprocess
 
   try:
-    return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                          check=True, cwd=pathlib.Path(__file__).parent).stdout.strip()
+    return subprocess.run(
+      ["git", "rev-parse", "--short", "HEAD"],
+      capture_output=True,
+      text=True,
+      check=True,
+      cwd=pathlib.Path(__file__).parent,
+    ).stdout.strip()
   except Exception:
     return "unknown"
 
@@ -97,13 +113,21 @@ def _git_sha() -> str:
 RESUME_LIMITS = ("max_env_steps", "max_wall_s", "target_success")
 
 
-def train(cfg: config.TrainConfig, run_dir: pathlib.Path, resume: bool = False, force: bool = False,
-          command: str = "", progress: bool = True, final_eval: bool = True,
-          resume_limits: dict | None = None, init_from: pathlib.Path | None = None) -> dict:
+def train(
+  cfg: config.TrainConfig,
+  run_dir: pathlib.Path,
+  resume: bool = False,
+  force: bool = False,
+  command: str = "",
+  progress: bool = True,
+  final_eval: bool = True,
+  resume_limits: dict | None = None,
+  init_from: pathlib.Path | None = None,
+) -> dict:
   """Trains until max_env_steps or target_success; returns a summary dict. With resume, the run's
   saved config is used, except for the limits in resume_limits (keys of RESUME_LIMITS), which
   are then written back to its config.json. init_from (a new run only): start from the SAC state
-  of that run's newest checkpoint (checkpoint.restore_networks), with fresh env steps, epochs and
+  of that run's newest checkpoint (checkpoints.restore_networks), with fresh env steps, epochs and
   replay (the gradient-step count is part of the SAC state and goes on)."""
   from tqdm import tqdm
 
@@ -117,16 +141,19 @@ def train(cfg: config.TrainConfig, run_dir: pathlib.Path, resume: bool = False, 
     if resume_limits:
       unknown = set(resume_limits) - set(RESUME_LIMITS)
       if unknown:
-        raise ValueError(f"a resumed run keeps its config; only {', '.join(RESUME_LIMITS)} may "
-                         f"change, not {', '.join(sorted(unknown))}")
+        raise ValueError(
+          f"a resumed run keeps its config; only {', '.join(RESUME_LIMITS)} may "
+          f"change, not {', '.join(sorted(unknown))}"
+        )
       cfg = dataclasses.replace(cfg, **resume_limits)
       cfg.validate()
       if primary:  # the original command stays; each change of limits is appended
         body = json.loads((run_dir / "config.json").read_text())
         body["config"] = dataclasses.asdict(cfg)
-        body.setdefault("resumed_with", []).append({"command": command, "limits": resume_limits,
-                                                    "git_sha": _git_sha()})
-        checkpoint.write_json(run_dir / "config.json", body)
+        body.setdefault("resumed_with", []).append(
+          {"command": command, "limits": resume_limits, "git_sha": _git_sha()}
+        )
+        checkpoints.write_json(run_dir / "config.json", body)
   elif primary:
     prepare_run_dir(run_dir, force)
     _write_config(run_dir, cfg, command)
@@ -135,28 +162,38 @@ def train(cfg: config.TrainConfig, run_dir: pathlib.Path, resume: bool = False, 
   tr = trainer_lib.Trainer(cfg)
   ts = tr.init(jax.random.PRNGKey(cfg.seed))
   if resume:
-    last = checkpoint.latest_checkpoint(run_dir)
+    last = checkpoints.latest_checkpoint(run_dir)
     if last is None:
       raise FileNotFoundError(f"no checkpoint in {run_dir}/checkpoints to resume from")
-    ts, had_replay = checkpoint.restore(last, ts)
+    ts, had_replay = checkpoints.restore(last, ts)
     ts = tr.place(ts)
-    print(f"resumed {last} at {int(ts.env_steps):,} env steps"
-          + ("" if had_replay else " (no replay saved: buffer starts empty)"))
+    print(
+      f"resumed {last} at {int(ts.env_steps):,} env steps"
+      + ("" if had_replay else " (no replay saved: buffer starts empty)")
+    )
   elif init_from is not None:
-    ts, src_steps = checkpoint.restore_networks(init_from, ts)
+    ts, src_steps = checkpoints.restore_networks(init_from, ts)
     ts = tr.place(ts)
-    print(f"networks from {init_from} ({src_steps:,} env steps there); env steps, epochs and replay fresh; "
-          "gradient steps go on from the source's")
+    print(
+      f"networks from {init_from} ({src_steps:,} env steps there); env steps, epochs and replay fresh; "
+      "gradient steps go on from the source's"
+    )
     if primary:
       body = json.loads((run_dir / "config.json").read_text())
       body["init_from"] = {"path": str(pathlib.Path(init_from).resolve()), "env_steps": src_steps}
-      checkpoint.write_json(run_dir / "config.json", body)
+      checkpoints.write_json(run_dir / "config.json", body)
   t_c = time.time()
   epoch_fn = tr.epoch.lower(ts).compile()
   compile_s = time.time() - t_c
   logger = reporting.RunLogger(run_dir) if primary else reporting.NullLogger()
-  bar = tqdm(total=cfg.max_env_steps, initial=int(ts.env_steps), unit="env-step",
-             unit_scale=True, dynamic_ncols=True, disable=not progress)
+  bar = tqdm(
+    total=cfg.max_env_steps,
+    initial=int(ts.env_steps),
+    unit="env-step",
+    unit_scale=True,
+    dynamic_ncols=True,
+    disable=not progress,
+  )
   eval_success = math.nan
   status = "budget"
   stop = StopRequest()
@@ -169,34 +206,45 @@ def train(cfg: config.TrainConfig, run_dir: pathlib.Path, resume: bool = False, 
       bad = [k for k, v in m.items() if not math.isfinite(v)]
       if bad:
         bar.close()
-        last = checkpoint.latest_checkpoint(run_dir)
-        raise TrainingDiverged(f"non-finite {', '.join(bad)} at epoch {int(ts.epoch)}; the run "
-                               f"stopped. Last good checkpoint: {last}. Lower the learning rate "
-                               "or check the environment for NaNs.")
+        last = checkpoints.latest_checkpoint(run_dir)
+        raise TrainingDiverged(
+          f"non-finite {', '.join(bad)} at epoch {int(ts.epoch)}; the run "
+          f"stopped. Last good checkpoint: {last}. Lower the learning rate "
+          "or check the environment for NaNs."
+        )
       epoch = int(ts.epoch)
       evaluated = epoch % cfg.eval_every == 0
       if evaluated:
         eval_success = tr.evaluate(ts, tr.eval_key(ts))
-      row = {"epoch": epoch, "env_steps": int(ts.env_steps), "grad_steps": int(ts.sac.grad_steps),
-             "wall_s": time.time() - t_start, "epoch_s": epoch_s,
-             "env_steps_per_s": cfg.epoch_env_steps / epoch_s,
-             # NaN in epochs without an evaluation (eval_every > 1): the log holds measurements only
-             "eval_success": eval_success if evaluated else math.nan, **m}
+      row = {
+        "epoch": epoch,
+        "env_steps": int(ts.env_steps),
+        "grad_steps": int(ts.sac.grad_steps),
+        "wall_s": time.time() - t_start,
+        "epoch_s": epoch_s,
+        "env_steps_per_s": cfg.epoch_env_steps / epoch_s,
+        # NaN in epochs without an evaluation (eval_every > 1): the log holds measurements only
+        "eval_success": eval_success if evaluated else math.nan,
+        **m,
+      }
       logger.log(row)
       bar.update(cfg.epoch_env_steps)
-      bar.set_postfix(sps=f"{row['env_steps_per_s']:.3g}", success=f"{eval_success:.2f}",
-                      train=f"{m['train_success']:.2f}",
-                      **({"difficulty": f"{m['difficulty']:.2f}"} if "difficulty" in m else {}))
+      bar.set_postfix(
+        sps=f"{row['env_steps_per_s']:.3g}",
+        success=f"{eval_success:.2f}",
+        train=f"{m['train_success']:.2f}",
+        **({"difficulty": f"{m['difficulty']:.2f}"} if "difficulty" in m else {}),
+      )
       if distributed.any_process(stop.requested):
         bar.close()
-        path = checkpoint.save(run_dir, ts, cfg.save_replay)
+        path = checkpoints.save(run_dir, ts, cfg.save_replay)
         if primary:
-          checkpoint.export_policy(run_dir, ts, cfg, {"command": command})
+          checkpoints.export_policy(run_dir, ts, cfg, {"command": command})
         logger.close()
         print(f"interrupted: saved {path}; continue with --resume {run_dir}")
         return {"status": "interrupted", "env_steps": int(ts.env_steps), "epochs": epoch}
       if epoch % cfg.checkpoint_every == 0:
-        checkpoint.save(run_dir, ts, cfg.save_replay)
+        checkpoints.save(run_dir, ts, cfg.save_replay)
       if eval_success >= cfg.target_success:
         status = "target"
         break
@@ -205,23 +253,35 @@ def train(cfg: config.TrainConfig, run_dir: pathlib.Path, resume: bool = False, 
         break
   bar.close()
   wall_s = time.time() - t_start
-  checkpoint.save(run_dir, ts, cfg.save_replay)
-  summary = {"status": status, "env_steps": int(ts.env_steps), "grad_steps": int(ts.sac.grad_steps),
-             "epochs": int(ts.epoch), "eval_success": eval_success, "wall_s": wall_s,
-             "compile_s": compile_s, "device": str(jax.devices()[0]),
-             "processes": jax.process_count(), "devices": jax.device_count()}
+  checkpoints.save(run_dir, ts, cfg.save_replay)
+  summary = {
+    "status": status,
+    "env_steps": int(ts.env_steps),
+    "grad_steps": int(ts.sac.grad_steps),
+    "epochs": int(ts.epoch),
+    "eval_success": eval_success,
+    "wall_s": wall_s,
+    "compile_s": compile_s,
+    "device": str(jax.devices()[0]),
+    "processes": jax.process_count(),
+    "devices": jax.device_count(),
+  }
   if not primary:
     logger.close()
     return summary
-  checkpoint.export_policy(run_dir, ts, cfg, {"command": command, "git_sha": _git_sha(),
-                                              "train_summary": summary})
+  checkpoints.export_policy(
+    run_dir, ts, cfg, {"command": command, "git_sha": _git_sha(), "train_summary": summary}
+  )
   rows = reporting.read_metrics(run_dir)
-  reporting.plot_learning_curve(rows, run_dir / "learning_curve.png",
-                                title=f"{run_dir.name}: {cfg.env.sim.scene} scene, {cfg.num_envs} envs")
+  reporting.plot_learning_curve(
+    rows,
+    run_dir / "learning_curve.png",
+    title=f"{run_dir.name}: {cfg.env.sim.scene} scene, {cfg.num_envs} envs",
+  )
   if final_eval and cfg.final_eval_episodes > 0:
     summary["final_eval"] = final_evaluation(tr, ts, cfg)
-    print(evaluation.format_table(summary["final_eval"], label="policy"))
-  checkpoint.write_json(run_dir / "summary.json", summary)
+    print(rollouts.format_table(summary["final_eval"], label="policy"))
+  checkpoints.write_json(run_dir / "summary.json", summary)
   logger.close()
   return summary
 
@@ -233,12 +293,24 @@ def final_evaluation(tr: trainer_lib.Trainer, ts, cfg: config.TrainConfig) -> li
   params = jax.device_get((ts.sac.actor, ts.sac.normalizer))
   sea_states = tuple(cfg.final_eval_sea_states)
   keys = dict(zip(sea_states, jax.random.split(jax.random.PRNGKey(cfg.seed + 7), len(sea_states))))
-  eps = evaluation.run_sea_states(cfg.env, policy, sea_states, "mbzirc", cfg.final_eval_episodes,
-                                  cfg.final_eval_seconds, keys, params=params)
+  eps = rollouts.run_sea_states(
+    cfg.env,
+    policy,
+    sea_states,
+    "mbzirc",
+    cfg.final_eval_episodes,
+    cfg.final_eval_seconds,
+    keys,
+    params=params,
+  )
   rows = []
   for ss in sea_states:
-    row = {"scene": "dock", "sea_state": ss, "wave_model": "mbzirc",
-           "seconds": cfg.final_eval_seconds}
-    row.update(evaluation.summarize(eps[ss]))
+    row = {
+      "scene": "dock",
+      "sea_state": ss,
+      "wave_model": "mbzirc",
+      "seconds": cfg.final_eval_seconds,
+    }
+    row.update(rollouts.summarize(eps[ss]))
     rows.append(row)
   return rows

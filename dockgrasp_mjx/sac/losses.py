@@ -14,9 +14,9 @@ import jax.numpy as jnp
 import optax
 from flax import struct
 
-from dockgrasp_mjx import networks
 from dockgrasp_mjx.config import SACConfig
-from dockgrasp_mjx.replay import Transition
+from dockgrasp_mjx.sac import networks
+from dockgrasp_mjx.sac.replay import Transition
 
 
 @struct.dataclass
@@ -73,12 +73,22 @@ class Nets:
 
 def make_nets(cfg: SACConfig, action_size: int) -> Nets:
   opt = optax.inject_hyperparams(optax.adam)(learning_rate=cfg.learning_rate)
-  return Nets(networks.Actor(tuple(cfg.actor_hidden), action_size),
-              networks.TwinCritic(tuple(cfg.critic_hidden)), opt, cfg.normalize_obs)
+  return Nets(
+    networks.Actor(tuple(cfg.actor_hidden), action_size),
+    networks.TwinCritic(tuple(cfg.critic_hidden)),
+    opt,
+    cfg.normalize_obs,
+  )
 
 
-def init(nets: Nets, cfg: SACConfig, key: jax.Array, obs_size: int, action_size: int,
-         learning_rate: jax.Array | None = None) -> SACState:
+def init(
+  nets: Nets,
+  cfg: SACConfig,
+  key: jax.Array,
+  obs_size: int,
+  action_size: int,
+  learning_rate: jax.Array | None = None,
+) -> SACState:
   ka, kc = jax.random.split(key)
   obs = jnp.zeros((1, obs_size))
   act = jnp.zeros((1, action_size))
@@ -93,14 +103,25 @@ def init(nets: Nets, cfg: SACConfig, key: jax.Array, obs_size: int, action_size:
     return s
 
   te = -float(action_size) if cfg.target_entropy is None else cfg.target_entropy
-  hyper = Hyper(gamma=jnp.float32(cfg.gamma), tau=jnp.float32(cfg.tau),
-                target_entropy=jnp.float32(te), reward_scale=jnp.float32(cfg.reward_scale))
+  hyper = Hyper(
+    gamma=jnp.float32(cfg.gamma),
+    tau=jnp.float32(cfg.tau),
+    target_entropy=jnp.float32(te),
+    reward_scale=jnp.float32(cfg.reward_scale),
+  )
   target = jax.tree.map(lambda x: jnp.array(x, copy=True), critic)  # distinct buffers (donation)
-  return SACState(actor=actor, critic=critic, target=target, log_alpha=log_alpha,
-                  actor_opt=opt_init(actor), critic_opt=opt_init(critic),
-                  alpha_opt=opt_init(log_alpha), hyper=hyper,
-                  normalizer=networks.Normalizer.create(obs_size),
-                  grad_steps=jnp.zeros((), jnp.int32))
+  return SACState(
+    actor=actor,
+    critic=critic,
+    target=target,
+    log_alpha=log_alpha,
+    actor_opt=opt_init(actor),
+    critic_opt=opt_init(critic),
+    alpha_opt=opt_init(log_alpha),
+    hyper=hyper,
+    normalizer=networks.Normalizer.create(obs_size),
+    grad_steps=jnp.zeros((), jnp.int32),
+  )
 
 
 def _masked_mean(x: jax.Array, mask: jax.Array) -> jax.Array:
@@ -173,11 +194,22 @@ def make_update(nets: Nets):
 
     tau = state.hyper.tau
     target = jax.tree.map(lambda t, c: (1 - tau) * t + tau * c, state.target, critic)
-    state = state.replace(actor=actor, actor_opt=actor_opt, log_alpha=log_alpha,
-                          alpha_opt=alpha_opt, target=target, grad_steps=state.grad_steps + 1)
-    metrics = {"critic_loss": lc, "actor_loss": la, "alpha_loss": lt,
-               "alpha": jnp.exp(log_alpha), "q_mean": q_mean,
-               "entropy": -_masked_mean(logp, batch.mask)}
+    state = state.replace(
+      actor=actor,
+      actor_opt=actor_opt,
+      log_alpha=log_alpha,
+      alpha_opt=alpha_opt,
+      target=target,
+      grad_steps=state.grad_steps + 1,
+    )
+    metrics = {
+      "critic_loss": lc,
+      "actor_loss": la,
+      "alpha_loss": lt,
+      "alpha": jnp.exp(log_alpha),
+      "q_mean": q_mean,
+      "entropy": -_masked_mean(logp, batch.mask),
+    }
     return state, metrics
 
   return update

@@ -21,26 +21,30 @@ pass (5 ms before the end of the control step).
 
 from __future__ import annotations
 
+# mjx first: brax imports it too, and the quiet import must be the first (mjx_import.py).
+from dockgrasp_mjx.physics.mjx_import import mjx  # isort: skip
+
 import jax
 import jax.numpy as jnp
 from brax.envs import base as brax_base
-from mujoco import mjx
 
-from dockgrasp_mjx import config, kinematics, precision, rewards, scene as scene_lib, sim as sim_lib
+from dockgrasp_mjx import config
+from dockgrasp_mjx.physics import kinematics, precision, scene as scene_lib, sim as sim_lib
+from dockgrasp_mjx.task import rewards
 
 # Layout of one observation frame; the stacked observation is [frame_t, frame_t-1, frame_t-2].
 OBS_FIELDS = (
-    ("p_cube", 3),       # cube centre, task frame, m
-    ("p_gripper", 3),    # grasp centre, task frame, m
-    ("distance", 1),     # |p_cube - p_gripper|, m
-    ("g_state", 1),      # finger opening mapped to [-1 closed, +1 open]
-    ("psi_gripper", 1),  # gripper yaw, rad, in [-pi, pi)
-    ("psi_cube", 1),     # cube yaw modulo its pi/2 symmetry, rad, in [-pi/4, pi/4)
+  ("p_cube", 3),  # cube centre, task frame, m
+  ("p_gripper", 3),  # grasp centre, task frame, m
+  ("distance", 1),  # |p_cube - p_gripper|, m
+  ("g_state", 1),  # finger opening mapped to [-1 closed, +1 open]
+  ("psi_gripper", 1),  # gripper yaw, rad, in [-pi, pi)
+  ("psi_cube", 1),  # cube yaw modulo its pi/2 symmetry, rad, in [-pi/4, pi/4)
 )
 # Appended to each frame with EnvConfig.obs_hull_velocity (zeros in the static scene).
 HULL_VELOCITY_FIELDS = (
-    ("hull_lin_vel", 3),  # hull origin's linear velocity, task frame, m/s
-    ("hull_ang_vel", 3),  # hull angular velocity, task frame, rad/s
+  ("hull_lin_vel", 3),  # hull origin's linear velocity, task frame, m/s
+  ("hull_ang_vel", 3),  # hull angular velocity, task frame, rad/s
 )
 FRAME_SIZE = sum(n for _, n in OBS_FIELDS)
 STACK = 3
@@ -90,8 +94,9 @@ class DockGraspEnv(brax_base.Env):
     # Workspace box of the gripper target in the task frame (m): keeps IK targets reachable and
     # the pads above the support (pad bottoms are 0.015 m below the grasp centre).
     self._target_lo = jnp.array([cfg.workspace_x[0], cfg.workspace_y[0], self._support_z + 0.02])
-    self._target_hi = jnp.array([cfg.workspace_x[1], cfg.workspace_y[1],
-                                 self._support_z + cfg.workspace_z_top_m])
+    self._target_hi = jnp.array(
+      [cfg.workspace_x[1], cfg.workspace_y[1], self._support_z + cfg.workspace_z_top_m]
+    )
     self._rest_z = self._support_z + half
     g = s.geom
     self._pad_l, self._pad_r, self._cube = g["pad_left"], g["pad_right"], g["cube"]
@@ -118,7 +123,8 @@ class DockGraspEnv(brax_base.Env):
   def _touch(self, d: mjx.Data, pad: int) -> jax.Array:
     c = d._impl.contact  # pylint: disable=protected-access
     hit = ((c.geom[:, 0] == pad) & (c.geom[:, 1] == self._cube)) | (
-        (c.geom[:, 1] == pad) & (c.geom[:, 0] == self._cube))
+      (c.geom[:, 1] == pad) & (c.geom[:, 0] == self._cube)
+    )
     return jnp.any(hit & (c.dist < self.cfg.reward.touch_margin_m))
 
   def measure(self, d: mjx.Data) -> dict[str, jax.Array]:
@@ -130,16 +136,16 @@ class DockGraspEnv(brax_base.Env):
     r_c = self._task_rot.T @ d.xmat[s.cube_body].reshape(3, 3)
     q_f = d.qpos[s.finger_qpos]
     return {
-        "p_gripper": p_g,
-        "r_gripper": r_g,
-        "psi_gripper": wrap(kinematics.gripper_yaw(r_g), 2 * jnp.pi),
-        "p_cube": p_c,
-        "psi_cube": wrap(jnp.arctan2(r_c[1, 0], r_c[0, 0]), jnp.pi / 2),
-        "distance": jnp.linalg.norm(p_c - p_g),
-        "g_state": 2.0 * jnp.mean(q_f) / kinematics.FINGER_OPEN_RAD - 1.0,
-        "touch_left": self._touch(d, self._pad_l),
-        "touch_right": self._touch(d, self._pad_r),
-        "lift_m": p_c[2] - self._rest_z,
+      "p_gripper": p_g,
+      "r_gripper": r_g,
+      "psi_gripper": wrap(kinematics.gripper_yaw(r_g), 2 * jnp.pi),
+      "p_cube": p_c,
+      "psi_cube": wrap(jnp.arctan2(r_c[1, 0], r_c[0, 0]), jnp.pi / 2),
+      "distance": jnp.linalg.norm(p_c - p_g),
+      "g_state": 2.0 * jnp.mean(q_f) / kinematics.FINGER_OPEN_RAD - 1.0,
+      "touch_left": self._touch(d, self._pad_l),
+      "touch_right": self._touch(d, self._pad_r),
+      "lift_m": p_c[2] - self._rest_z,
     }
 
   def hull_velocity(self, d: mjx.Data) -> dict[str, jax.Array]:
@@ -147,25 +153,32 @@ class DockGraspEnv(brax_base.Env):
     s = self.scene
     if not s.floating:
       return {"hull_lin_vel": jnp.zeros(3), "hull_ang_vel": jnp.zeros(3)}
-    qv = d.qvel[s.hull_dof:s.hull_dof + 6]  # world linear, body angular (MuJoCo free joint)
+    qv = d.qvel[s.hull_dof : s.hull_dof + 6]  # world linear, body angular (MuJoCo free joint)
     rot = d.xmat[s.hull_body].reshape(3, 3)
-    return {"hull_lin_vel": self._task_rot.T @ qv[:3],
-            "hull_ang_vel": self._task_rot.T @ (rot @ qv[3:])}
+    return {
+      "hull_lin_vel": self._task_rot.T @ qv[:3],
+      "hull_ang_vel": self._task_rot.T @ (rot @ qv[3:]),
+    }
 
   def frame(self, meas: dict[str, jax.Array], d: mjx.Data | None = None) -> jax.Array:
     """One observation frame (frame_size,) in the order of obs_fields; `d` is needed for the
     hull velocity fields."""
     if self.cfg.obs_hull_velocity:
       meas = dict(meas, **self.hull_velocity(d))
-    return jnp.concatenate([jnp.atleast_1d(meas[name]).astype(jnp.float32)
-                            for name, _ in self.obs_fields])
+    return jnp.concatenate(
+      [jnp.atleast_1d(meas[name]).astype(jnp.float32) for name, _ in self.obs_fields]
+    )
 
   # -- reset / step ------------------------------------------------------------------------------
   def cube_pose(self, key: jax.Array) -> tuple[jax.Array, jax.Array]:
     """Random cube centre (task frame, m) on the support and yaw (rad) in [-pi, pi)."""
     kx, ky, kyaw = jax.random.split(key, 3)
-    x = jax.random.uniform(kx, (), minval=self.cfg.cube_region_x[0], maxval=self.cfg.cube_region_x[1])
-    y = jax.random.uniform(ky, (), minval=self.cfg.cube_region_y[0], maxval=self.cfg.cube_region_y[1])
+    x = jax.random.uniform(
+      kx, (), minval=self.cfg.cube_region_x[0], maxval=self.cfg.cube_region_x[1]
+    )
+    y = jax.random.uniform(
+      ky, (), minval=self.cfg.cube_region_y[0], maxval=self.cfg.cube_region_y[1]
+    )
     yaw = jax.random.uniform(kyaw, (), minval=-jnp.pi, maxval=jnp.pi)
     return jnp.array([x, y, self._rest_z - scene_lib.CUBE_START_PENETRATION_M]), yaw
 
@@ -178,19 +191,25 @@ class DockGraspEnv(brax_base.Env):
     yaw_world = yaw + jnp.arctan2(self._task_rot[1, 0], self._task_rot[0, 0])
     quat = jnp.array([jnp.cos(yaw_world / 2), 0.0, 0.0, jnp.sin(yaw_world / 2)])
     qpos = jnp.asarray(s.home_qpos, dtype=jnp.float32)
-    qpos = qpos.at[s.cube_qpos:s.cube_qpos + 3].set(p_world)
-    qpos = qpos.at[s.cube_qpos + 3:s.cube_qpos + 7].set(quat)
+    qpos = qpos.at[s.cube_qpos : s.cube_qpos + 3].set(p_world)
+    qpos = qpos.at[s.cube_qpos + 3 : s.cube_qpos + 7].set(quat)
     ps = self.sim.reset(k_wave, qpos, difficulty)
     meas = self.measure(ps.data)
     f = self.frame(meas, ps.data)
     zero = jnp.zeros(())
     metrics = {f"reward/{k}": jnp.zeros(()) for k in rewards.TERMS}
     metrics.update(success=zero, distance=meas["distance"], lift_m=meas["lift_m"], grasped=zero)
-    info = {"steps": jnp.zeros((), jnp.int32), "truncation": zero, "success": zero,
-            "sea_state": ps.sea_state, "current_speed": ps.current.speed_m_s,
-            "current_direction_rad": ps.current.direction_rad}
-    return brax_base.State(pipeline_state=ps, obs=jnp.tile(f, STACK), reward=zero, done=zero,
-                           metrics=metrics, info=info)
+    info = {
+      "steps": jnp.zeros((), jnp.int32),
+      "truncation": zero,
+      "success": zero,
+      "sea_state": ps.sea_state,
+      "current_speed": ps.current.speed_m_s,
+      "current_direction_rad": ps.current.direction_rad,
+    }
+    return brax_base.State(
+      pipeline_state=ps, obs=jnp.tile(f, STACK), reward=zero, done=zero, metrics=metrics, info=info
+    )
 
   def control(self, d: mjx.Data, action: jax.Array) -> jax.Array:
     """(nu,) servo targets for `action` from the current data (IK on the current base pose)."""
@@ -220,8 +239,15 @@ class DockGraspEnv(brax_base.Env):
     ctrl = self.control(ps.data, action)
     ps = self.sim.step(ps, ctrl, cfg.n_substeps)
     meas = self.measure(ps.data)
-    named = rewards.terms(cfg.reward, meas["distance"], meas["psi_cube"], meas["psi_gripper"],
-                          meas["touch_left"], meas["touch_right"], meas["lift_m"])
+    named = rewards.terms(
+      cfg.reward,
+      meas["distance"],
+      meas["psi_cube"],
+      meas["psi_gripper"],
+      meas["touch_left"],
+      meas["touch_right"],
+      meas["lift_m"],
+    )
     reward = rewards.total(named)
     both = rewards.grasped(meas["touch_left"], meas["touch_right"])
     success = rewards.is_success(cfg.reward, both, meas["lift_m"]).astype(jnp.float32)
@@ -233,17 +259,21 @@ class DockGraspEnv(brax_base.Env):
     done = jnp.logical_or(terminal, timeout).astype(jnp.float32)
     truncation = jnp.logical_and(timeout, ~terminal).astype(jnp.float32)
     reward = jnp.where(finite, reward, 0.0)
-    obs = jnp.concatenate([self.frame(meas, ps.data), state.obs[:self.frame_size * (STACK - 1)]])
+    obs = jnp.concatenate([self.frame(meas, ps.data), state.obs[: self.frame_size * (STACK - 1)]])
     obs = jnp.where(finite, obs, 0.0)
     metrics = {f"reward/{k}": v for k, v in named.items()}
-    metrics.update(success=success, distance=meas["distance"], lift_m=meas["lift_m"],
-                   grasped=both.astype(jnp.float32))
+    metrics.update(
+      success=success,
+      distance=meas["distance"],
+      lift_m=meas["lift_m"],
+      grasped=both.astype(jnp.float32),
+    )
     info = dict(state.info, steps=steps, truncation=truncation, success=success)
-    return state.replace(pipeline_state=ps, obs=obs, reward=reward, done=done, metrics=metrics,
-                         info=info)
+    return state.replace(
+      pipeline_state=ps, obs=obs, reward=reward, done=done, metrics=metrics, info=info
+    )
 
 
 def make_batched(env: DockGraspEnv):
   """jit(vmap) reset and step for a batch: reset(keys (B, 2)), step(states, actions (B, 5))."""
   return jax.jit(jax.vmap(env.reset)), jax.jit(jax.vmap(env.step))
-

@@ -28,8 +28,11 @@ import numpy as np
 from flax import struct
 from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
 
-from dockgrasp_mjx import config, evaluation, randomization, replay as replay_lib, sac
-from dockgrasp_mjx.env import DockGraspEnv
+from dockgrasp_mjx import config
+from dockgrasp_mjx.evaluation import rollouts
+from dockgrasp_mjx.physics import randomization
+from dockgrasp_mjx.sac import losses, replay as replay_lib
+from dockgrasp_mjx.task.env import DockGraspEnv
 
 
 @struct.dataclass
@@ -44,19 +47,19 @@ class TrainerState:
     epoch: epochs completed.
   """
 
-  sac: sac.SACState
+  sac: losses.SACState
   replay: replay_lib.Replay
   key: jax.Array
   env_steps: jax.Array
   epoch: jax.Array
 
 
-def actor_policy(nets: sac.Nets):
+def actor_policy(nets: losses.Nets):
   """Deterministic actor as an evaluation policy; params = (actor params, normalizer)."""
 
   def policy(params, env, state):
     actor, normalizer = params
-    return sac.policy_mode(nets, actor, normalizer, state.obs)
+    return losses.policy_mode(nets, actor, normalizer, state.obs)
 
   return policy
 
@@ -77,15 +80,15 @@ class Trainer:
     self.env = DockGraspEnv(cfg.env)
     self.obs_size = self.env.observation_size
     self.act_size = self.env.action_size
-    self.nets = sac.make_nets(cfg.sac, self.act_size)
-    self._update = sac.make_update(self.nets)
+    self.nets = losses.make_nets(cfg.sac, self.act_size)
+    self._update = losses.make_update(self.nets)
     self.mesh = Mesh(np.array(devices), ("g",))
     free = _device_free_bytes(devices[0])
-    self.replay_bytes = replay_lib.check_fits(cfg.replay_size // len(devices), self.obs_size,
-                                              self.act_size, free)
+    self.replay_bytes = replay_lib.check_fits(
+      cfg.replay_size // len(devices), self.obs_size, self.act_size, free
+    )
     self.epoch = jax.jit(self._epoch, donate_argnums=0)
-    self._eval_rollout = evaluation.make_rollout(self.env, actor_policy(self.nets),
-                                                 cfg.env.horizon)
+    self._eval_rollout = rollouts.make_rollout(self.env, actor_policy(self.nets), cfg.env.horizon)
 
   # ---------------------------------------------------------------------------------------------
   def init(self, key: jax.Array, learning_rate=None) -> TrainerState:
@@ -97,19 +100,28 @@ class Trainer:
   def init_state(self, key: jax.Array, learning_rate=None) -> TrainerState:
     """Pure (vmappable) initial state; learning_rate may be a traced scalar."""
     k_sac, k_run = jax.random.split(key)
-    s = sac.init(self.nets, self.cfg.sac, k_sac, self.obs_size, self.act_size, learning_rate)
+    s = losses.init(self.nets, self.cfg.sac, k_sac, self.obs_size, self.act_size, learning_rate)
     one = replay_lib.init(self.cap_per, self.obs_size, self.act_size)
     rep = jax.tree.map(lambda x: jnp.broadcast_to(x, (self.G,) + x.shape), one)
-    return TrainerState(sac=s, replay=rep, key=k_run, env_steps=jnp.zeros((), jnp.int32),
-                        epoch=jnp.zeros((), jnp.int32))
+    return TrainerState(
+      sac=s,
+      replay=rep,
+      key=k_run,
+      env_steps=jnp.zeros((), jnp.int32),
+      epoch=jnp.zeros((), jnp.int32),
+    )
 
   def shardings(self, ts: TrainerState):
     """Replay leaves sharded on their group axis, everything else replicated."""
     rep = NamedSharding(self.mesh, P())
     grp = NamedSharding(self.mesh, P("g"))
-    return TrainerState(sac=jax.tree.map(lambda _: rep, ts.sac),
-                        replay=jax.tree.map(lambda _: grp, ts.replay),
-                        key=rep, env_steps=rep, epoch=rep)
+    return TrainerState(
+      sac=jax.tree.map(lambda _: rep, ts.sac),
+      replay=jax.tree.map(lambda _: grp, ts.replay),
+      key=rep,
+      env_steps=rep,
+      epoch=rep,
+    )
 
   def place(self, ts: TrainerState) -> TrainerState:
     return jax.device_put(ts, self.shardings(ts))
@@ -120,12 +132,14 @@ class Trainer:
     key, k_reset, k_loop = jax.random.split(ts.key, 3)
     difficulty, reset = None, env.reset
     if cfg.curriculum_env_steps:
-      difficulty = randomization.curriculum_difficulty(ts.env_steps, cfg.curriculum_env_steps,
-                                                       cfg.curriculum_start)
+      difficulty = randomization.curriculum_difficulty(
+        ts.env_steps, cfg.curriculum_env_steps, cfg.curriculum_start
+      )
       reset = lambda k: env.reset(k, difficulty)  # noqa: E731
     env_state = jax.vmap(jax.vmap(reset))(jax.random.split(k_reset, G * n).reshape(G, n, -1))
     env_state = jax.lax.with_sharding_constraint(
-        env_state, jax.tree.map(lambda _: NamedSharding(self.mesh, P("g")), env_state))
+      env_state, jax.tree.map(lambda _: NamedSharding(self.mesh, P("g")), env_state)
+    )
     warmup = cfg.warmup_steps * cfg.num_envs
     n_upd = cfg.updates_per_step
 
@@ -139,35 +153,50 @@ class Trainer:
       s, m = jax.lax.scan(one, s, jax.random.split(k, n_upd))
       return s, jax.tree.map(jnp.mean, m)
 
-    zero_metrics = jax.eval_shape(lambda s, r, k: do_updates(s, r, k)[1], ts.sac, ts.replay,
-                                  jax.random.PRNGKey(0)) if n_upd else {}
+    zero_metrics = (
+      jax.eval_shape(
+        lambda s, r, k: do_updates(s, r, k)[1], ts.sac, ts.replay, jax.random.PRNGKey(0)
+      )
+      if n_upd
+      else {}
+    )
 
     def step(carry, _):
       s, replay, es, key, steps = carry
       key, k_act, k_rand, k_upd = jax.random.split(key, 4)
       obs = es.obs
-      a_pol, _ = sac.policy_sample(self.nets, s, obs, k_act)
+      a_pol, _ = losses.policy_sample(self.nets, s, obs, k_act)
       a_rand = jax.random.uniform(k_rand, a_pol.shape, minval=-1.0, maxval=1.0)
       a = jnp.where(steps < warmup, a_rand, a_pol)
       nxt = jax.vmap(jax.vmap(env.step))(es, a)
       terminal = nxt.done * (1.0 - nxt.info["truncation"])
-      trans = replay_lib.Transition(obs=obs, action=a, reward=nxt.reward, discount=1.0 - terminal,
-                                    next_obs=nxt.obs, mask=1.0 - es.done)
+      trans = replay_lib.Transition(
+        obs=obs,
+        action=a,
+        reward=nxt.reward,
+        discount=1.0 - terminal,
+        next_obs=nxt.obs,
+        mask=1.0 - es.done,
+      )
       replay = jax.vmap(replay_lib.insert)(replay, trans)
       s = s.replace(normalizer=s.normalizer.update(obs))
       steps = steps + cfg.num_envs
       if n_upd:
         learning = steps > warmup
         s, m = jax.lax.cond(
-            learning, lambda s: do_updates(s, replay, k_upd),
-            lambda s: (s, jax.tree.map(lambda z: jnp.zeros(z.shape, z.dtype), zero_metrics)), s)
+          learning,
+          lambda s: do_updates(s, replay, k_upd),
+          lambda s: (s, jax.tree.map(lambda z: jnp.zeros(z.shape, z.dtype), zero_metrics)),
+          s,
+        )
       else:
         m, learning = {}, steps > warmup
       m = dict(m, reward=jnp.mean(nxt.reward * trans.mask), learning=learning.astype(jnp.float32))
       return (s, replay, nxt, key, steps), m
 
     (s, replay, es, _, steps), m = jax.lax.scan(
-        step, (ts.sac, ts.replay, env_state, k_loop, ts.env_steps), None, length=cfg.env.horizon)
+      step, (ts.sac, ts.replay, env_state, k_loop, ts.env_steps), None, length=cfg.env.horizon
+    )
     w = m.pop("learning")
     reward = m.pop("reward")
     metrics = {k: jnp.sum(v * w) / jnp.maximum(jnp.sum(w), 1.0) for k, v in m.items()}
@@ -201,9 +230,11 @@ def randomization_metrics(rcfg: config.RandomizationConfig, es, difficulty) -> d
   """Epoch metrics of wave-aware training from the final env states `es` (any batch shape)."""
   ss = es.info["sea_state"]
   succ = es.metrics["success"]
-  out = {"difficulty": jnp.float32(1.0) if difficulty is None else difficulty,
-         "train_sea_state_mean": jnp.mean(ss.astype(jnp.float32)),
-         "train_current_mean_m_s": jnp.mean(es.info["current_speed"])}
+  out = {
+    "difficulty": jnp.float32(1.0) if difficulty is None else difficulty,
+    "train_sea_state_mean": jnp.mean(ss.astype(jnp.float32)),
+    "train_current_mean_m_s": jnp.mean(es.info["current_speed"]),
+  }
   for c in rcfg.sea_states:
     hit = (ss == c).astype(jnp.float32)
     out[f"train_share/sea_state_{c}"] = jnp.mean(hit)
@@ -219,4 +250,3 @@ def _device_free_bytes(device) -> int | None:
   if not stats or "bytes_limit" not in stats:
     return None
   return int(stats["bytes_limit"] - stats.get("bytes_in_use", 0))
-

@@ -58,7 +58,7 @@ class ArmChain:
   upper: np.ndarray
 
   @classmethod
-  def from_model(cls, m: mujoco.MjModel) -> "ArmChain":
+  def from_model(cls, m: mujoco.MjModel) -> ArmChain:
     pos, rot, axis, lo, hi = [], [], [], [], []
     for body, joint in zip(ARM_BODIES, ARM_JOINTS):
       b = m.body(body)
@@ -71,8 +71,9 @@ class ArmChain:
     site = m.site("grasp_center")
     if m.site_bodyid[site.id] != m.body("end_effector").id:
       raise ValueError("grasp_center must be a site of the end_effector body")
-    return cls(np.array(pos), np.array(rot), np.array(axis), np.array(site.pos),
-               np.array(lo), np.array(hi))
+    return cls(
+      np.array(pos), np.array(rot), np.array(axis), np.array(site.pos), np.array(lo), np.array(hi)
+    )
 
 
 def _axis_angle(axis: jax.Array, angle: jax.Array) -> jax.Array:
@@ -125,13 +126,13 @@ def rotation_error(r_target: jax.Array, r: jax.Array) -> jax.Array:
 
 
 def solve_ik(
-    chain: ArmChain,
-    q0: jax.Array,
-    target_pos: jax.Array,
-    target_rot: jax.Array,
-    iterations: int = 8,
-    damping: float = 1e-2,
-    rot_weight: float = 0.3,
+  chain: ArmChain,
+  q0: jax.Array,
+  target_pos: jax.Array,
+  target_rot: jax.Array,
+  iterations: int = 8,
+  damping: float = 1e-2,
+  rot_weight: float = 0.3,
 ) -> jax.Array:
   """Damped-least-squares IK for the grasp pose, expressed in the arm-base frame.
 
@@ -165,8 +166,9 @@ def solve_ik(
   return q
 
 
-def rate_limit(q_target: jax.Array, q_current: jax.Array, max_rate: jax.Array,
-               dt: float) -> jax.Array:
+def rate_limit(
+  q_target: jax.Array, q_current: jax.Array, max_rate: jax.Array, dt: float
+) -> jax.Array:
   """Moves q_current toward q_target by at most max_rate * dt per joint (rad/s, s)."""
   step = jnp.clip(q_target - q_current, -max_rate * dt, max_rate * dt)
   return q_current + step

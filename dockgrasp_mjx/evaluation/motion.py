@@ -13,16 +13,26 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from dockgrasp_mjx import config, scene as scene_lib, sim as sim_lib, waves
+from dockgrasp_mjx import config
+from dockgrasp_mjx.physics import scene as scene_lib, sim as sim_lib, waves
 
 # JSON keys of one sea state's row, with units (documented in README.md).
 KEYS = (
-    "sea_state", "wave_model", "seconds", "envs", "buoyancy_samples",
-    "wave_p2p_m", "wave_4std_m",
-    "heave_std_m", "heave_p2p_m",
-    "roll_std_deg", "roll_p2p_deg",
-    "pitch_std_deg", "pitch_p2p_deg",
-    "arm_base_p2p_m", "arm_base_p2p_xyz_m",
+  "sea_state",
+  "wave_model",
+  "seconds",
+  "envs",
+  "buoyancy_samples",
+  "wave_p2p_m",
+  "wave_4std_m",
+  "heave_std_m",
+  "heave_p2p_m",
+  "roll_std_deg",
+  "roll_p2p_deg",
+  "pitch_std_deg",
+  "pitch_p2p_deg",
+  "arm_base_p2p_m",
+  "arm_base_p2p_xyz_m",
 )
 
 
@@ -43,8 +53,9 @@ class Record:
   arm_base: np.ndarray
 
 
-def record(cfg: config.SimConfig, seconds: float, envs: int, key: jax.Array,
-           sample_dt: float = 0.1) -> Record:
+def record(
+  cfg: config.SimConfig, seconds: float, envs: int, key: jax.Array, sample_dt: float = 0.1
+) -> Record:
   """Simulates `envs` dock environments for `seconds` with the arm held at its home pose."""
   sim = sim_lib.Sim(cfg)
   s = sim.scene
@@ -58,7 +69,7 @@ def record(cfg: config.SimConfig, seconds: float, envs: int, key: jax.Array,
     def body(state, _):
       state = sim.step(state, ctrl, n_sub)
       d = state.data
-      hq = d.qpos[s.hull_qpos:s.hull_qpos + 7]
+      hq = d.qpos[s.hull_qpos : s.hull_qpos + 7]
       eta = waves.elevation(state.wave, hq[:2], d.time)
       return state, (d.time, eta, hq, d.xpos[s.arm_base_body])
 
@@ -89,40 +100,58 @@ def summarize(rec: Record, skip_s: float) -> dict:
   base_ptp = np.ptp(base, axis=1)  # (B, 3)
   mean = lambda a: float(np.mean(a))
   return {
-      "wave_p2p_m": mean(np.ptp(eta, axis=1)),
-      "wave_4std_m": mean(4 * np.std(eta, axis=1)),
-      "heave_std_m": mean(np.std(z, axis=1)),
-      "heave_p2p_m": mean(np.ptp(z, axis=1)),
-      "roll_std_deg": mean(np.degrees(np.std(roll, axis=1))),
-      "roll_p2p_deg": mean(np.degrees(np.ptp(roll, axis=1))),
-      "pitch_std_deg": mean(np.degrees(np.std(pitch, axis=1))),
-      "pitch_p2p_deg": mean(np.degrees(np.ptp(pitch, axis=1))),
-      "arm_base_p2p_m": mean(np.linalg.norm(base_ptp, axis=-1)),
-      "arm_base_p2p_xyz_m": [float(v) for v in base_ptp.mean(0)],
+    "wave_p2p_m": mean(np.ptp(eta, axis=1)),
+    "wave_4std_m": mean(4 * np.std(eta, axis=1)),
+    "heave_std_m": mean(np.std(z, axis=1)),
+    "heave_p2p_m": mean(np.ptp(z, axis=1)),
+    "roll_std_deg": mean(np.degrees(np.std(roll, axis=1))),
+    "roll_p2p_deg": mean(np.degrees(np.ptp(roll, axis=1))),
+    "pitch_std_deg": mean(np.degrees(np.std(pitch, axis=1))),
+    "pitch_p2p_deg": mean(np.degrees(np.ptp(pitch, axis=1))),
+    "arm_base_p2p_m": mean(np.linalg.norm(base_ptp, axis=-1)),
+    "arm_base_p2p_xyz_m": [float(v) for v in base_ptp.mean(0)],
   }
 
 
-def report(sea_states, wave_model: str, seconds: float, envs: int, seed: int = 0,
-           skip_s: float = 10.0, sim_dt: float = 0.005, progress=None,
-           buoyancy_samples: int = 2) -> list[dict]:
+def report(
+  sea_states,
+  wave_model: str,
+  seconds: float,
+  envs: int,
+  seed: int = 0,
+  skip_s: float = 10.0,
+  sim_dt: float = 0.005,
+  progress=None,
+  buoyancy_samples: int = 2,
+) -> list[dict]:
   """One row (dict with KEYS) per sea state."""
   if envs <= 0:
     raise ValueError(f"envs must be >= 1, got {envs}")
   if seconds <= skip_s:
-    raise ValueError(f"seconds ({seconds}) must exceed the ramp-in skip ({skip_s} s); use e.g. --seconds 60")
+    raise ValueError(
+      f"seconds ({seconds}) must exceed the ramp-in skip ({skip_s} s); use e.g. --seconds 60"
+    )
   for ss in sea_states:
     waves.validate(wave_model, ss)
   rows = []
   key = jax.random.PRNGKey(seed)
   for ss in sea_states:
-    cfg = config.SimConfig(scene="dock", sim_dt=sim_dt,
-                           waves=config.WaveConfig(model=wave_model, sea_state=ss),
-                           hull=config.HullConfig(buoyancy_samples=buoyancy_samples))
+    cfg = config.SimConfig(
+      scene="dock",
+      sim_dt=sim_dt,
+      waves=config.WaveConfig(model=wave_model, sea_state=ss),
+      hull=config.HullConfig(buoyancy_samples=buoyancy_samples),
+    )
     cfg.validate()
     key, sub = jax.random.split(key)
     rec = record(cfg, seconds, envs, sub)
-    row = {"sea_state": ss, "wave_model": wave_model, "seconds": seconds, "envs": envs,
-           "buoyancy_samples": buoyancy_samples}
+    row = {
+      "sea_state": ss,
+      "wave_model": wave_model,
+      "seconds": seconds,
+      "envs": envs,
+      "buoyancy_samples": buoyancy_samples,
+    }
     row.update(summarize(rec, skip_s))
     rows.append(row)
     if progress is not None:
@@ -131,13 +160,16 @@ def report(sea_states, wave_model: str, seconds: float, envs: int, seed: int = 0
 
 
 def format_table(rows: list[dict]) -> str:
-  head = ("| sea state | wave p2p (m) | wave 4std (m) | heave std / p2p (m) | roll std / p2p (deg) "
-          "| pitch std / p2p (deg) | arm base p2p (m) |")
+  head = (
+    "| sea state | wave p2p (m) | wave 4std (m) | heave std / p2p (m) | roll std / p2p (deg) "
+    "| pitch std / p2p (deg) | arm base p2p (m) |"
+  )
   lines = [head, "|" + "---|" * 7]
   for r in rows:
     lines.append(
-        f"| {r['wave_model']} {r['sea_state']} | {r['wave_p2p_m']:.3f} | {r['wave_4std_m']:.3f} "
-        f"| {r['heave_std_m']:.3f} / {r['heave_p2p_m']:.3f} "
-        f"| {r['roll_std_deg']:.2f} / {r['roll_p2p_deg']:.2f} "
-        f"| {r['pitch_std_deg']:.2f} / {r['pitch_p2p_deg']:.2f} | {r['arm_base_p2p_m']:.3f} |")
+      f"| {r['wave_model']} {r['sea_state']} | {r['wave_p2p_m']:.3f} | {r['wave_4std_m']:.3f} "
+      f"| {r['heave_std_m']:.3f} / {r['heave_p2p_m']:.3f} "
+      f"| {r['roll_std_deg']:.2f} / {r['roll_p2p_deg']:.2f} "
+      f"| {r['pitch_std_deg']:.2f} / {r['pitch_p2p_deg']:.2f} | {r['arm_base_p2p_m']:.3f} |"
+    )
   return "\n".join(lines)

@@ -21,7 +21,9 @@ import numpy as np
 import orbax.checkpoint as ocp
 from flax import serialization
 
-from dockgrasp_mjx import config, distributed, networks, sac
+from dockgrasp_mjx import config
+from dockgrasp_mjx.run import distributed
+from dockgrasp_mjx.sac import losses, networks
 
 CKPT_DIR = "checkpoints"
 _CKPT_RE = re.compile(r"^epoch_(\d{6})$")
@@ -58,8 +60,10 @@ def save(run_dir: pathlib.Path, ts, with_replay: bool, keep: int = 3) -> pathlib
   ckpt.save(path, _payload(ts, with_replay))
   ckpt.wait_until_finished()
   if distributed.is_primary():
-    atomic_write(_sidecar(path), json.dumps({"with_replay": with_replay,
-                                              "env_steps": int(ts.env_steps)}).encode())
+    atomic_write(
+      _sidecar(path),
+      json.dumps({"with_replay": with_replay, "env_steps": int(ts.env_steps)}).encode(),
+    )
     for old in list_checkpoints(run_dir)[:-keep]:
       _rmtree(old)
       _sidecar(old).unlink(missing_ok=True)
@@ -81,7 +85,9 @@ def _complete_checkpoint(path: pathlib.Path) -> tuple[pathlib.Path, dict]:
   """A checkpoints/epoch_* folder, resolved, and its sidecar; errors name the fix."""
   path = pathlib.Path(path).resolve()
   if not path.is_dir():
-    raise FileNotFoundError(f"no checkpoint at {path}; pass a run folder or checkpoints/epoch_* folder")
+    raise FileNotFoundError(
+      f"no checkpoint at {path}; pass a run folder or checkpoints/epoch_* folder"
+    )
   side = _sidecar(path)
   if not side.exists():
     raise FileNotFoundError(f"checkpoint {path} is incomplete (no {side.name}); use an earlier one")
@@ -98,8 +104,9 @@ def restore(path: pathlib.Path, ts_template):
   with_replay = bool(side["with_replay"])
   target = jax.tree.map(ocp.utils.to_shape_dtype_struct, _payload(ts_template, with_replay))
   got = ocp.StandardCheckpointer().restore(path, target)
-  ts = ts_template.replace(sac=got["sac"], key=got["key"], env_steps=got["env_steps"],
-                           epoch=got["epoch"])
+  ts = ts_template.replace(
+    sac=got["sac"], key=got["key"], env_steps=got["env_steps"], epoch=got["epoch"]
+  )
   if with_replay:
     ts = ts.replace(replay=got["replay"])
   return ts, with_replay
@@ -115,19 +122,28 @@ def restore_networks(path: pathlib.Path, ts_template):
   if (path / CKPT_DIR).is_dir() or (path / "config.json").exists():
     last = latest_checkpoint(path)
     if last is None:
-      raise FileNotFoundError(f"{path} has no checkpoint to start from; pass a run folder with "
-                              "checkpoints/epoch_* (an exported policy.msgpack holds the actor only)")
+      raise FileNotFoundError(
+        f"{path} has no checkpoint to start from; pass a run folder with "
+        "checkpoints/epoch_* (an exported policy.msgpack holds the actor only)"
+      )
     path = last
   path, side = _complete_checkpoint(path)
   target = jax.tree.map(ocp.utils.to_shape_dtype_struct, {"sac": ts_template.sac})
   try:
-    got = ocp.PyTreeCheckpointer().restore(path, args=ocp.args.PyTreeRestore(
-        item=target, restore_args=ocp.checkpoint_utils.construct_restore_args(target),
-        partial_restore=True))
+    got = ocp.PyTreeCheckpointer().restore(
+      path,
+      args=ocp.args.PyTreeRestore(
+        item=target,
+        restore_args=ocp.checkpoint_utils.construct_restore_args(target),
+        partial_restore=True,
+      ),
+    )
   except ValueError as e:
-    raise ValueError(f"the networks of {path} do not fit this config ({str(e).splitlines()[0]}); "
-                     "use the source run's --sac.actor-hidden / --sac.critic-hidden and its "
-                     "observation") from None
+    raise ValueError(
+      f"the networks of {path} do not fit this config ({str(e).splitlines()[0]}); "
+      "use the source run's --sac.actor-hidden / --sac.critic-hidden and its "
+      "observation"
+    ) from None
   return ts_template.replace(sac=got["sac"]), int(side["env_steps"])
 
 
@@ -135,24 +151,26 @@ def restore_networks(path: pathlib.Path, ts_template):
 # Exported policy
 
 
-def export_policy(run_dir: pathlib.Path, ts, cfg: config.TrainConfig, extra: dict | None = None
-                  ) -> pathlib.Path:
+def export_policy(
+  run_dir: pathlib.Path, ts, cfg: config.TrainConfig, extra: dict | None = None
+) -> pathlib.Path:
   """Writes policy.msgpack + policy.json (atomic renames) into run_dir; returns the msgpack path."""
-  from dockgrasp_mjx.env import ACTION_SIZE, observation_size
+  from dockgrasp_mjx.task.env import ACTION_SIZE, observation_size
 
   run_dir = pathlib.Path(run_dir)
-  blob = serialization.to_bytes({"actor": jax.device_get(ts.sac.actor),
-                                 "normalizer": jax.device_get(ts.sac.normalizer)})
+  blob = serialization.to_bytes(
+    {"actor": jax.device_get(ts.sac.actor), "normalizer": jax.device_get(ts.sac.normalizer)}
+  )
   meta = {
-      "format": "dockgrasp_mjx.policy/1",
-      "obs_size": observation_size(cfg.env),
-      "action_size": ACTION_SIZE,
-      "actor_hidden": list(cfg.sac.actor_hidden),
-      "normalize_obs": cfg.sac.normalize_obs,
-      "env": json.loads(json.dumps(dataclasses.asdict(cfg.env))),
-      "env_steps": int(ts.env_steps),
-      "grad_steps": int(ts.sac.grad_steps),
-      "epoch": int(ts.epoch),
+    "format": "dockgrasp_mjx.policy/1",
+    "obs_size": observation_size(cfg.env),
+    "action_size": ACTION_SIZE,
+    "actor_hidden": list(cfg.sac.actor_hidden),
+    "normalize_obs": cfg.sac.normalize_obs,
+    "env": json.loads(json.dumps(dataclasses.asdict(cfg.env))),
+    "env_steps": int(ts.env_steps),
+    "grad_steps": int(ts.sac.grad_steps),
+    "epoch": int(ts.epoch),
   }
   meta.update(extra or {})
   atomic_write(run_dir / "policy.msgpack", blob)
@@ -174,7 +192,11 @@ def write_json(path: pathlib.Path, obj) -> None:
 
 
 # The gripper-target box of policies exported before EnvConfig had workspace_* fields.
-LEGACY_WORKSPACE = {"workspace_x": (0.45, 1.05), "workspace_y": (-0.5, 0.5), "workspace_z_top_m": 0.6}
+LEGACY_WORKSPACE = {
+  "workspace_x": (0.45, 1.05),
+  "workspace_y": (-0.5, 0.5),
+  "workspace_z_top_m": 0.6,
+}
 
 
 def lists_to_tuples(d: dict, skip: tuple[str, ...] = ()) -> dict:
@@ -187,10 +209,13 @@ def env_config_from_dict(d: dict) -> config.EnvConfig:
   """Rebuilds an EnvConfig from its asdict() form."""
   sim = d["sim"]
   rnd = lists_to_tuples(sim.get("randomize", {}))
-  sim_cfg = config.SimConfig(scene=sim["scene"], sim_dt=sim["sim_dt"],
-                             waves=config.WaveConfig(**sim["waves"]),
-                             hull=config.HullConfig(**sim["hull"]),
-                             randomize=config.RandomizationConfig(**rnd))
+  sim_cfg = config.SimConfig(
+    scene=sim["scene"],
+    sim_dt=sim["sim_dt"],
+    waves=config.WaveConfig(**sim["waves"]),
+    hull=config.HullConfig(**sim["hull"]),
+    randomize=config.RandomizationConfig(**rnd),
+  )
   rest = lists_to_tuples(d, skip=("sim", "reward"))
   if "workspace_x" not in rest:  # written before the workspace box was configurable
     rest.update(LEGACY_WORKSPACE)
@@ -208,8 +233,9 @@ def policy_meta(path: pathlib.Path) -> dict:
   meta_path = path.with_name("policy.json")
   if not path.exists() or not meta_path.exists():
     raise FileNotFoundError(
-        f"no exported policy at {path} (needs policy.msgpack and policy.json); pass --checkpoint "
-        "with a run folder written by train.py")
+      f"no exported policy at {path} (needs policy.msgpack and policy.json); pass --checkpoint "
+      "with a run folder written by train.py"
+    )
   return json.loads(meta_path.read_text())
 
 
@@ -222,16 +248,21 @@ def load_policy(path: pathlib.Path, obs_size: int | None = None, action_size: in
   path = _policy_path(path)
   meta = policy_meta(path)
   if (obs_size is not None and meta["obs_size"] != obs_size) or (
-      action_size is not None and meta["action_size"] != action_size):
+    action_size is not None and meta["action_size"] != action_size
+  ):
     raise ValueError(
-        f"policy {path} has observation/action size {meta['obs_size']}/{meta['action_size']} but "
-        f"the env has {obs_size}/{action_size}; use a policy trained with this version of the task")
-  scfg = config.SACConfig(actor_hidden=tuple(meta["actor_hidden"]),
-                          normalize_obs=bool(meta["normalize_obs"]))
-  nets = sac.make_nets(scfg, int(meta["action_size"]))
+      f"policy {path} has observation/action size {meta['obs_size']}/{meta['action_size']} but "
+      f"the env has {obs_size}/{action_size}; use a policy trained with this version of the task"
+    )
+  scfg = config.SACConfig(
+    actor_hidden=tuple(meta["actor_hidden"]), normalize_obs=bool(meta["normalize_obs"])
+  )
+  nets = losses.make_nets(scfg, int(meta["action_size"]))
   obs = jnp.zeros((1, int(meta["obs_size"])))
-  template = {"actor": nets.actor.init(jax.random.PRNGKey(0), obs),
-              "normalizer": networks.Normalizer.create(int(meta["obs_size"]))}
+  template = {
+    "actor": nets.actor.init(jax.random.PRNGKey(0), obs),
+    "normalizer": networks.Normalizer.create(int(meta["obs_size"])),
+  }
   got = serialization.from_bytes(template, path.read_bytes())
   got = jax.tree.map(lambda x: jnp.asarray(np.asarray(x)), got)
   return nets, (got["actor"], got["normalizer"]), meta

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import flax.linen as nn
 import jax
@@ -78,10 +78,10 @@ class Normalizer:
   m2: jax.Array
 
   @classmethod
-  def create(cls, size: int) -> "Normalizer":
+  def create(cls, size: int) -> Normalizer:
     return cls(count=jnp.zeros(()), mean=jnp.zeros(size), m2=jnp.zeros(size))
 
-  def update(self, x: jax.Array) -> "Normalizer":
+  def update(self, x: jax.Array) -> Normalizer:
     """Merges a batch x (..., obs_size)."""
     x = x.reshape(-1, x.shape[-1])
     n = jnp.float32(x.shape[0])

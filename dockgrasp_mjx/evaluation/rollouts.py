@@ -12,14 +12,15 @@ import dataclasses
 import functools
 import math
 import time
-from typing import Callable
+from collections.abc import Callable
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from dockgrasp_mjx import config, sim as sim_lib
-from dockgrasp_mjx.env import DockGraspEnv
+from dockgrasp_mjx import config
+from dockgrasp_mjx.physics import sim as sim_lib
+from dockgrasp_mjx.task.env import DockGraspEnv
 
 # The paper's success rates (15 trials each) at WMO sea states 0 / 1 / 2.
 PAPER_SUCCESS = {0: 0.933, 1: 0.87, 2: 0.80}
@@ -32,6 +33,7 @@ def paper_success(scene: str, wave_model: str, sea_state: int) -> float | None:
   if scene != "dock" or wave_model not in PAPER_WAVE_MODELS:
     return None
   return PAPER_SUCCESS.get(sea_state)
+
 
 Policy = Callable[[object, DockGraspEnv, object], jax.Array]
 
@@ -89,8 +91,12 @@ def make_rollout(env: DockGraspEnv, policy: Policy, n_steps: int, n_policies: in
   def one_step(params, state):
     state = env.step(state, policy(params, env, state))
     m = state.metrics
-    return state, (m["success"], m["grasped"] * (m["lift_m"] >= lift_min), m["lift_m"],
-                   m["distance"])
+    return state, (
+      m["success"],
+      m["grasped"] * (m["lift_m"] >= lift_min),
+      m["lift_m"],
+      m["distance"],
+    )
 
   # A scan over a vmapped step, not a vmap over a scan: the same numbers (bitwise on the CPU at
   # equal batch; tests/test_evaluation.py compares the two forms), and jax traces the step once
@@ -123,15 +129,24 @@ def default_batch(episodes: int, batch: int | None = None, policies: int = 1) ->
   return -(-episodes // -(-episodes // most))  # ceil(episodes / number of batches)
 
 
-def run_episodes(env: DockGraspEnv, policy: Policy, episodes: int, n_steps: int, key: jax.Array,
-                 batch: int | None = None, progress=None, params=None,
-                 n_policies: int = 0) -> Episodes | list[Episodes]:
+def run_episodes(
+  env: DockGraspEnv,
+  policy: Policy,
+  episodes: int,
+  n_steps: int,
+  key: jax.Array,
+  batch: int | None = None,
+  progress=None,
+  params=None,
+  n_policies: int = 0,
+) -> Episodes | list[Episodes]:
   """Runs `episodes` episodes of `n_steps` control steps in batches of `batch` environments
   (n_policies >= 1: params stacked along a first axis, one Episodes per policy)."""
   if episodes <= 0:
     raise ValueError(f"episodes must be >= 1, got {episodes}")
-  return _run_keys(env, policy, jax.random.split(key, episodes), None, n_steps, batch, progress,
-                   params, n_policies)
+  return _run_keys(
+    env, policy, jax.random.split(key, episodes), None, n_steps, batch, progress, params, n_policies
+  )
 
 
 _ROLLOUTS: dict = {}  # (env config, policy, n_steps, n_policies) -> compiled rollout
@@ -144,8 +159,9 @@ def _rollout_for(env: DockGraspEnv, policy: Policy, n_steps: int, n_policies: in
   return _ROLLOUTS[key]
 
 
-def _run_keys(env, policy, keys, wave, n_steps, batch, progress, params,
-              n_policies: int = 0) -> Episodes | list[Episodes]:
+def _run_keys(
+  env, policy, keys, wave, n_steps, batch, progress, params, n_policies: int = 0
+) -> Episodes | list[Episodes]:
   n = keys.shape[0]
   batch = default_batch(n, batch, max(1, n_policies))
   rollout = _rollout_for(env, policy, n_steps, n_policies)
@@ -153,7 +169,7 @@ def _run_keys(env, policy, keys, wave, n_steps, batch, progress, params,
   outs = []
   for start in range(0, n, batch):
     idx = np.arange(start, start + batch) % n  # pad the last batch to keep one compiled shape
-    w = None if wave is None else jax.tree.map(lambda a: a[idx], wave)
+    w = None if wave is None else jax.tree.map(lambda a: a[idx], wave)  # noqa: B023 (used at once)
     o = jax.device_get(rollout(params, keys[idx], w))
     m = min(batch, n - start)
     outs.append([np.asarray(a)[..., :m, :] for a in o])
@@ -167,18 +183,28 @@ def _run_keys(env, policy, keys, wave, n_steps, batch, progress, params,
 
 
 def _episodes(succ, grasp, lift, dist, dt) -> Episodes:
-  return Episodes(success=succ[:, -1] > 0.5, time_to_grasp_s=_first_time(grasp > 0.5, dt),
-                  time_to_success_s=_first_time(succ > 0.5, dt), final_lift_m=lift[:, -1],
-                  distance=dist, dt=dt)
+  return Episodes(
+    success=succ[:, -1] > 0.5,
+    time_to_grasp_s=_first_time(grasp > 0.5, dt),
+    time_to_success_s=_first_time(succ > 0.5, dt),
+    final_lift_m=lift[:, -1],
+    distance=dist,
+    dt=dt,
+  )
 
 
 def _split_sea_states(ep: Episodes, sea_states, episodes: int) -> dict[int, Episodes]:
   out = {}
   for i, ss in enumerate(sea_states):
     sl = slice(i * episodes, (i + 1) * episodes)
-    out[ss] = Episodes(success=ep.success[sl], time_to_grasp_s=ep.time_to_grasp_s[sl],
-                       time_to_success_s=ep.time_to_success_s[sl],
-                       final_lift_m=ep.final_lift_m[sl], distance=ep.distance[sl], dt=ep.dt)
+    out[ss] = Episodes(
+      success=ep.success[sl],
+      time_to_grasp_s=ep.time_to_grasp_s[sl],
+      time_to_success_s=ep.time_to_success_s[sl],
+      final_lift_m=ep.final_lift_m[sl],
+      distance=ep.distance[sl],
+      dt=ep.dt,
+    )
   return out
 
 
@@ -196,10 +222,19 @@ def _draw_episodes(wave_cfgs: tuple, keys: jax.Array, episodes: int):
   return jnp.concatenate(ep_keys), jax.tree.map(lambda *a: jnp.concatenate(a), *wave_list)
 
 
-def run_sea_states(base: config.EnvConfig, policy: Policy, sea_states, wave_model: str,
-                   episodes: int, seconds: float, keys: dict, batch: int | None = None,
-                   progress=None, params=None,
-                   n_policies: int = 0) -> dict[int, Episodes] | list[dict[int, Episodes]]:
+def run_sea_states(
+  base: config.EnvConfig,
+  policy: Policy,
+  sea_states,
+  wave_model: str,
+  episodes: int,
+  seconds: float,
+  keys: dict,
+  batch: int | None = None,
+  progress=None,
+  params=None,
+  n_policies: int = 0,
+) -> dict[int, Episodes] | list[dict[int, Episodes]]:
   """Dock episodes at several sea states of one wave model in one compiled rollout.
 
   `keys[ss]` is the key of sea state ss; each episode's cube and waves are those that
@@ -211,30 +246,67 @@ def run_sea_states(base: config.EnvConfig, policy: Policy, sea_states, wave_mode
     raise ValueError(f"episodes must be >= 1, got {episodes}")
   cfgs = {ss: sea_state_env(base, ss, wave_model, seconds) for ss in sea_states}
   env = DockGraspEnv(cfgs[sea_states[0]])
-  ep_keys, wave = _draw_episodes(tuple(cfgs[ss].sim.waves for ss in sea_states),
-                                 jnp.stack([keys[ss] for ss in sea_states]), episodes)
-  ep = _run_keys(env, policy, ep_keys, wave, cfgs[sea_states[0]].horizon, batch, progress, params,
-                 n_policies)
+  ep_keys, wave = _draw_episodes(
+    tuple(cfgs[ss].sim.waves for ss in sea_states),
+    jnp.stack([keys[ss] for ss in sea_states]),
+    episodes,
+  )
+  ep = _run_keys(
+    env, policy, ep_keys, wave, cfgs[sea_states[0]].horizon, batch, progress, params, n_policies
+  )
   if n_policies:
     return [_split_sea_states(e, sea_states, episodes) for e in ep]
   return _split_sea_states(ep, sea_states, episodes)
 
 
-def condition_rows(base: config.EnvConfig, policy: Policy, sea_states, wave_model: str,
-                   episodes: int, seconds: float, key: jax.Array, static: bool = False,
-                   batch: int | None = None, progress=None, params=None,
-                   extra: dict | None = None) -> tuple[list[dict], dict[int, Episodes]]:
+def condition_rows(
+  base: config.EnvConfig,
+  policy: Policy,
+  sea_states,
+  wave_model: str,
+  episodes: int,
+  seconds: float,
+  key: jax.Array,
+  static: bool = False,
+  batch: int | None = None,
+  progress=None,
+  params=None,
+  extra: dict | None = None,
+) -> tuple[list[dict], dict[int, Episodes]]:
   """Summary rows of one agent: the static scene (training horizon; key fold_in(key, 100)) if
   `static`, then the dock at each sea state (key fold_in(key, ss)) in one compiled rollout.
   Every row gets `extra`'s items. Also returns the dock Episodes per sea state."""
-  return _condition_rows(base, policy, sea_states, wave_model, episodes, seconds, key, static,
-                         batch, progress, params, 0, [extra or {}])[0]
+  return _condition_rows(
+    base,
+    policy,
+    sea_states,
+    wave_model,
+    episodes,
+    seconds,
+    key,
+    static,
+    batch,
+    progress,
+    params,
+    0,
+    [extra or {}],
+  )[0]
 
 
-def condition_rows_many(base: config.EnvConfig, policy: Policy, params_list: list, sea_states,
-                        wave_model: str, episodes: int, seconds: float, key: jax.Array,
-                        static: bool = False, batch: int | None = None, progress=None,
-                        extras: list[dict] | None = None) -> list[tuple[list[dict], dict]]:
+def condition_rows_many(
+  base: config.EnvConfig,
+  policy: Policy,
+  params_list: list,
+  sea_states,
+  wave_model: str,
+  episodes: int,
+  seconds: float,
+  key: jax.Array,
+  static: bool = False,
+  batch: int | None = None,
+  progress=None,
+  extras: list[dict] | None = None,
+) -> list[tuple[list[dict], dict]]:
   """condition_rows of several agents of one network shape (`policy`, one params each) on the
   same episodes, all in one batch: P policies x the episodes step together (fewer, larger
   batches than one agent at a time; the rows' wall_s is then the batch's, shared). One (rows,
@@ -243,36 +315,100 @@ def condition_rows_many(base: config.EnvConfig, policy: Policy, params_list: lis
   if len(extras) != len(params_list):
     raise ValueError(f"{len(params_list)} policies but {len(extras)} extras")
   stacked = jax.tree.map(lambda *a: jnp.stack(a), *params_list)
-  return _condition_rows(base, policy, sea_states, wave_model, episodes, seconds, key, static,
-                         batch, progress, stacked, len(params_list), extras)
+  return _condition_rows(
+    base,
+    policy,
+    sea_states,
+    wave_model,
+    episodes,
+    seconds,
+    key,
+    static,
+    batch,
+    progress,
+    stacked,
+    len(params_list),
+    extras,
+  )
 
 
-def _condition_rows(base, policy, sea_states, wave_model, episodes, seconds, key, static, batch,
-                    progress, params, n_policies, extras):
+def _condition_rows(
+  base,
+  policy,
+  sea_states,
+  wave_model,
+  episodes,
+  seconds,
+  key,
+  static,
+  batch,
+  progress,
+  params,
+  n_policies,
+  extras,
+):
   many = n_policies > 0
   rows = [[] for _ in extras]
   shared = {"policies_in_batch": n_policies} if many else {}
   if static:
     cfg = sea_state_env(base, 0, wave_model, base.horizon * base.ctrl_dt, scene="static")
     t1 = time.time()
-    ep = run_episodes(DockGraspEnv(cfg), policy, episodes, cfg.horizon,
-                      jax.random.fold_in(key, 100), batch=batch, progress=progress, params=params,
-                      n_policies=n_policies)
+    ep = run_episodes(
+      DockGraspEnv(cfg),
+      policy,
+      episodes,
+      cfg.horizon,
+      jax.random.fold_in(key, 100),
+      batch=batch,
+      progress=progress,
+      params=params,
+      n_policies=n_policies,
+    )
     wall = time.time() - t1
     for r, e, x in zip(rows, ep if many else [ep], extras):
-      r.append({**x, "scene": "static", "sea_state": 0, "wave_model": "none",
-                "seconds": cfg.horizon * cfg.ctrl_dt, "wall_s": wall, **shared, **summarize(e)})
+      r.append(
+        {
+          **x,
+          "scene": "static",
+          "sea_state": 0,
+          "wave_model": "none",
+          "seconds": cfg.horizon * cfg.ctrl_dt,
+          "wall_s": wall,
+          **shared,
+          **summarize(e),
+        }
+      )
   t1 = time.time()
   keys = {ss: jax.random.fold_in(key, ss) for ss in sea_states}
-  eps = run_sea_states(base, policy, tuple(sea_states), wave_model, episodes, seconds, keys,
-                       batch=batch, progress=progress, params=params, n_policies=n_policies)
+  eps = run_sea_states(
+    base,
+    policy,
+    tuple(sea_states),
+    wave_model,
+    episodes,
+    seconds,
+    keys,
+    batch=batch,
+    progress=progress,
+    params=params,
+    n_policies=n_policies,
+  )
   wall_dock = time.time() - t1
   eps = eps if many else [eps]
   for r, e, x in zip(rows, eps, extras):
     for ss, ep in e.items():
-      r.append({**x, "scene": "dock", "sea_state": ss, "wave_model": wave_model,
-                "seconds": seconds, "wall_s_all_sea_states": wall_dock, **shared,
-                **summarize(ep)})
+      r.append(
+        {
+          **x,
+          "scene": "dock",
+          "sea_state": ss,
+          "wave_model": wave_model,
+          "seconds": seconds,
+          "wall_s_all_sea_states": wall_dock,
+          **shared,
+          **summarize(ep),
+        }
+      )
   return list(zip(rows, eps))
 
 
@@ -284,22 +420,23 @@ def summarize(ep: Episodes) -> dict:
   t = ep.time_to_grasp_s[np.isfinite(ep.time_to_grasp_s)]
   q = np.percentile(t, [25, 50, 75]) if t.size else [math.nan] * 3
   return {
-      "episodes": n,
-      "successes": k,
-      "success_rate": k / n,
-      "success_ci95": [lo, hi],
-      "time_to_grasp_median_s": float(q[1]),
-      "time_to_grasp_iqr_s": [float(q[0]), float(q[2])],
-      "grasped_fraction": float(t.size / n),
-      # The paper's test criterion (§4.2): grasped and lifted >= 20 cm at some time within the
-      # episode; `success_rate` above is the stricter DESIGN one (still so at the episode's end).
-      "success_within_rate": float(np.isfinite(ep.time_to_success_s).mean()),
-      "final_lift_median_m": float(np.median(ep.final_lift_m)),
+    "episodes": n,
+    "successes": k,
+    "success_rate": k / n,
+    "success_ci95": [lo, hi],
+    "time_to_grasp_median_s": float(q[1]),
+    "time_to_grasp_iqr_s": [float(q[0]), float(q[2])],
+    "grasped_fraction": float(t.size / n),
+    # The paper's test criterion (§4.2): grasped and lifted >= 20 cm at some time within the
+    # episode; `success_rate` above is the stricter DESIGN one (still so at the episode's end).
+    "success_within_rate": float(np.isfinite(ep.time_to_success_s).mean()),
+    "final_lift_median_m": float(np.median(ep.final_lift_m)),
   }
 
 
-def sea_state_env(base: config.EnvConfig, sea_state: int, wave_model: str, seconds: float,
-                  scene: str = "dock") -> config.EnvConfig:
+def sea_state_env(
+  base: config.EnvConfig, sea_state: int, wave_model: str, seconds: float, scene: str = "dock"
+) -> config.EnvConfig:
   """The base task config moved to `scene` at the given sea state with a horizon of `seconds`.
 
   Randomisation (a wave-aware training config's SimConfig.randomize) is turned off: the condition
@@ -308,25 +445,30 @@ def sea_state_env(base: config.EnvConfig, sea_state: int, wave_model: str, secon
   if horizon <= 0:
     raise ValueError(f"seconds must be > 0, got {seconds}")
   waves_cfg = dataclasses.replace(base.sim.waves, model=wave_model, sea_state=sea_state)
-  sim_cfg = dataclasses.replace(base.sim, scene=scene, waves=waves_cfg,
-                                randomize=config.RandomizationConfig())
+  sim_cfg = dataclasses.replace(
+    base.sim, scene=scene, waves=waves_cfg, randomize=config.RandomizationConfig()
+  )
   cfg = dataclasses.replace(base, sim=sim_cfg, horizon=horizon)
   cfg.validate()
   return cfg
 
 
 def format_table(rows: list[dict], label: str = "scripted") -> str:
-  lines = [f"| sea state | {label} success [95% CI] | time to grasp median [IQR] (s) "
-           "| final lift median (m) | paper (15 trials) |", "|---|---|---|---|---|"]
+  lines = [
+    f"| sea state | {label} success [95% CI] | time to grasp median [IQR] (s) "
+    "| final lift median (m) | paper (15 trials) |",
+    "|---|---|---|---|---|",
+  ]
   for r in rows:
     lo, hi = r["success_ci95"]
     iq = r["time_to_grasp_iqr_s"]
     paper = paper_success(r.get("scene", "dock"), r.get("wave_model", "mbzirc"), r["sea_state"])
     lines.append(
-        f"| {r.get('scene', 'dock')} {r.get('wave_model', '')} {r['sea_state']} "
-        f"| {r['success_rate']:.3f} [{lo:.3f}, {hi:.3f}] (n={r['episodes']}) "
-        f"| {r['time_to_grasp_median_s']:.1f} [{iq[0]:.1f}, {iq[1]:.1f}] "
-        f"| {r['final_lift_median_m']:.3f} | {'' if paper is None else f'{paper:.3f}'} |")
+      f"| {r.get('scene', 'dock')} {r.get('wave_model', '')} {r['sea_state']} "
+      f"| {r['success_rate']:.3f} [{lo:.3f}, {hi:.3f}] (n={r['episodes']}) "
+      f"| {r['time_to_grasp_median_s']:.1f} [{iq[0]:.1f}, {iq[1]:.1f}] "
+      f"| {r['final_lift_median_m']:.3f} | {'' if paper is None else f'{paper:.3f}'} |"
+    )
   return "\n".join(lines)
 
 
@@ -334,25 +476,37 @@ def comparison_table(rows: list[dict]) -> str:
   """Markdown: per condition, each agent's success [95% CI], time to grasp, lift, the paper."""
   agents = list(dict.fromkeys(r["agent"] for r in rows))
   conds = list(dict.fromkeys((r["scene"], r["wave_model"], r["sea_state"]) for r in rows))
-  head = "| condition | " + " | ".join(f"{a} success at the end [95% CI] (within the episode)"
-                                       for a in agents)
+  head = "| condition | " + " | ".join(
+    f"{a} success at the end [95% CI] (within the episode)" for a in agents
+  )
   head += " | " + " | ".join(f"{a} time to grasp, median [IQR] s" for a in agents) + " | paper |"
   lines = [head, "|" + "---|" * (2 * len(agents) + 2)]
   for scene, wm, ss in conds:
     cells_s, cells_t = [], []
     for a in agents:
-      r = next(x for x in rows if x["agent"] == a and (x["scene"], x["wave_model"], x["sea_state"]) == (scene, wm, ss))
+      r = next(
+        x
+        for x in rows
+        if x["agent"] == a and (x["scene"], x["wave_model"], x["sea_state"]) == (scene, wm, ss)
+      )
       lo, hi = r["success_ci95"]
       iq = r["time_to_grasp_iqr_s"]
       within = r.get("success_within_rate")
-      cells_s.append(f"{r['success_rate']:.3f} [{lo:.3f}, {hi:.3f}]"
-                     + ("" if within is None else f" (within: {within:.3f})"))
+      cells_s.append(
+        f"{r['success_rate']:.3f} [{lo:.3f}, {hi:.3f}]"
+        + ("" if within is None else f" (within: {within:.3f})")
+      )
       cells_t.append(f"{r['time_to_grasp_median_s']:.1f} [{iq[0]:.1f}, {iq[1]:.1f}]")
     n = rows[0]["episodes"]
     paper = paper_success(scene, wm, ss)
     name = "static (training scene)" if scene == "static" else f"{wm} sea state {ss}"
-    lines.append(f"| {name} (n={n}) | " + " | ".join(cells_s) + " | " + " | ".join(cells_t)
-                 + f" | {'' if paper is None else f'{paper:.3f}'} |")
+    lines.append(
+      f"| {name} (n={n}) | "
+      + " | ".join(cells_s)
+      + " | "
+      + " | ".join(cells_t)
+      + f" | {'' if paper is None else f'{paper:.3f}'} |"
+    )
   return "\n".join(lines)
 
 

@@ -48,16 +48,17 @@ def success(cfg: RewardConfig, both_touch: jax.Array, lift_m: jax.Array) -> jax.
   return cfg.success_bonus * is_success(cfg, both_touch, lift_m).astype(jnp.float32)
 
 
-def terms(cfg: RewardConfig, distance_m, psi_cube, psi_gripper, touch_left, touch_right,
-          lift_m) -> dict[str, jax.Array]:
+def terms(
+  cfg: RewardConfig, distance_m, psi_cube, psi_gripper, touch_left, touch_right, lift_m
+) -> dict[str, jax.Array]:
   """All named terms (already scaled)."""
   both = grasped(touch_left, touch_right)
   return {
-      "reach": reach(cfg, distance_m),
-      "orient": orient(cfg, psi_cube, psi_gripper),
-      "touch": touch(cfg, both),
-      "lift": lift(cfg, both, lift_m),
-      "success": success(cfg, both, lift_m),
+    "reach": reach(cfg, distance_m),
+    "orient": orient(cfg, psi_cube, psi_gripper),
+    "touch": touch(cfg, both),
+    "lift": lift(cfg, both, lift_m),
+    "success": success(cfg, both, lift_m),
   }
 
 

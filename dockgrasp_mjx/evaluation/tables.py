@@ -11,7 +11,7 @@ import dataclasses
 import fnmatch
 import math
 
-from dockgrasp_mjx import evaluation
+from dockgrasp_mjx.evaluation import rollouts
 
 
 def condition_key(row: dict) -> tuple:
@@ -19,10 +19,23 @@ def condition_key(row: dict) -> tuple:
   random direction; without a current these mean nothing), buoyancy points per hull, episode
   length."""
   speed = float(row.get("current_m_s", 0.0))
-  current = ((speed, float(row.get("current_drift_rad", 0.0)),
-              bool(row.get("current_random_direction", False))) if speed else (0.0,))
-  return (row.get("scene", "dock"), row["wave_model"], row["sea_state"], *current,
-          row.get("buoyancy_samples", 2), float(row.get("seconds", 30.0)))
+  current = (
+    (
+      speed,
+      float(row.get("current_drift_rad", 0.0)),
+      bool(row.get("current_random_direction", False)),
+    )
+    if speed
+    else (0.0,)
+  )
+  return (
+    row.get("scene", "dock"),
+    row["wave_model"],
+    row["sea_state"],
+    *current,
+    row.get("buoyancy_samples", 2),
+    float(row.get("seconds", 30.0)),
+  )
 
 
 def condition_label(row: dict) -> str:
@@ -63,15 +76,17 @@ class GroupStats:
 
   @property
   def ci95(self) -> tuple[float, float]:
-    return evaluation.wilson_interval(self.successes, self.episodes)
+    return rollouts.wilson_interval(self.successes, self.episodes)
 
   def cell(self) -> str:
     lo, hi = self.ci95
     if len(self.rates) == 1:
       return f"{self.mean:.3f} [{lo:.3f}, {hi:.3f}]"
     per = " / ".join(f"{r:.3f}" for r in self.rates)
-    return (f"{self.mean:.3f} ± {self.std:.3f} ({per}; pooled {self.successes}/{self.episodes} "
-            f"[{lo:.3f}, {hi:.3f}])")
+    return (
+      f"{self.mean:.3f} ± {self.std:.3f} ({per}; pooled {self.successes}/{self.episodes} "
+      f"[{lo:.3f}, {hi:.3f}])"
+    )
 
 
 def parse_groups(specs: list[str]) -> dict[str, str]:
@@ -92,11 +107,14 @@ def group_agents(agents: list[str], groups: dict[str, str]) -> dict[str, list[st
   policies/wave_sac_spectral_cpu_3seeds/seed_00."""
   out = {}
   for name, pattern in groups.items():
-    hits = [a for a in agents if fnmatch.fnmatchcase(a, pattern)
-            or fnmatch.fnmatchcase(a.rstrip("/").rsplit("/", 1)[-1], pattern)]
+    hits = [
+      a
+      for a in agents
+      if fnmatch.fnmatchcase(a, pattern)
+      or fnmatch.fnmatchcase(a.rstrip("/").rsplit("/", 1)[-1], pattern)
+    ]
     if not hits:
-      raise ValueError(f"group {name!r}: no agent matches {pattern!r}; agents: "
-                       f"{', '.join(agents)}")
+      raise ValueError(f"group {name!r}: no agent matches {pattern!r}; agents: {', '.join(agents)}")
     out[name] = hits
   return out
 
@@ -113,8 +131,10 @@ def table_rows(rows: list[dict], groups: dict[str, str]) -> list[tuple[str, dict
     labels.setdefault(key, condition_label(r))
     cond = by_cond.setdefault(key, {})
     if r["agent"] in cond:
-      raise ValueError(f"agent {r['agent']!r} appears twice in condition {labels[key]!r}: "
-                       "give each result file's agents distinct folder names")
+      raise ValueError(
+        f"agent {r['agent']!r} appears twice in condition {labels[key]!r}: "
+        "give each result file's agents distinct folder names"
+      )
     cond[r["agent"]] = r
   out = []
   for key, cond in by_cond.items():
@@ -123,9 +143,10 @@ def table_rows(rows: list[dict], groups: dict[str, str]) -> list[tuple[str, dict
       present = [cond[a] for a in names if a in cond]
       if present:
         stats[name] = GroupStats(
-            rates=tuple(p["successes"] / p["episodes"] for p in present),
-            successes=sum(p["successes"] for p in present),
-            episodes=sum(p["episodes"] for p in present))
+          rates=tuple(p["successes"] / p["episodes"] for p in present),
+          successes=sum(p["successes"] for p in present),
+          episodes=sum(p["episodes"] for p in present),
+        )
     out.append((labels[key], stats))
   return out
 
@@ -137,11 +158,16 @@ def markdown(rows: list[dict], groups: dict[str, str]) -> str:
 
 def markdown_table(body: list[tuple[str, dict[str, GroupStats]]], names: list[str]) -> str:
   """`table_rows` output as a markdown table, one column per group in names' order."""
-  lines = ["| condition | " + " | ".join(
-               f"{n}: success at the end, mean ± std over agents (each; pooled [95% CI])"
-               for n in names) + " |",
-           "|---" * (len(names) + 1) + "|"]
+  lines = [
+    "| condition | "
+    + " | ".join(
+      f"{n}: success at the end, mean ± std over agents (each; pooled [95% CI])" for n in names
+    )
+    + " |",
+    "|---" * (len(names) + 1) + "|",
+  ]
   for label, stats in body:
-    lines.append(f"| {label} | " + " | ".join(stats[n].cell() if n in stats else "-"
-                                             for n in names) + " |")
+    lines.append(
+      f"| {label} | " + " | ".join(stats[n].cell() if n in stats else "-" for n in names) + " |"
+    )
   return "\n".join(lines) + "\n"

@@ -16,7 +16,7 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 
-from dockgrasp_mjx import waves
+from dockgrasp_mjx.physics import waves
 
 WATER_RGBA = np.array([0.1, 0.35, 0.6, 0.9], dtype=np.float32)
 
@@ -31,8 +31,14 @@ class EpisodeRenderer:
     water_tiles: tiles per side of the water grid.
   """
 
-  def __init__(self, m: mujoco.MjModel, width: int = 640, height: int = 480,
-               water_extent_m: float = 8.0, water_tiles: int = 48):
+  def __init__(
+    self,
+    m: mujoco.MjModel,
+    width: int = 640,
+    height: int = 480,
+    water_extent_m: float = 8.0,
+    water_tiles: int = 48,
+  ):
     self.m = copy.copy(m)
     self.has_water = mujoco.mj_name2id(self.m, mujoco.mjtObj.mjOBJ_GEOM, "water") >= 0
     if self.has_water:
@@ -58,8 +64,11 @@ class EpisodeRenderer:
     mujoco.mj_forward(self.m, self.d)
     self.renderer.update_scene(self.d, self.cam)
     if self.has_water:
-      eta = (np.zeros(len(self._xy)) if wave is None else
-             np.asarray(self._eta(wave, jnp.asarray(self._xy), jnp.float32(t))))
+      eta = (
+        np.zeros(len(self._xy))
+        if wave is None
+        else np.asarray(self._eta(wave, jnp.asarray(self._xy), jnp.float32(t)))
+      )
       self._add_water(eta)
     return self.renderer.render()
 
@@ -71,8 +80,9 @@ class EpisodeRenderer:
       if scn.ngeom >= scn.maxgeom:
         break
       g = scn.geoms[scn.ngeom]
-      mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_BOX, half, np.array([x, y, z - 0.01]), mat,
-                          WATER_RGBA)
+      mujoco.mjv_initGeom(
+        g, mujoco.mjtGeom.mjGEOM_BOX, half, np.array([x, y, z - 0.01]), mat, WATER_RGBA
+      )
       scn.ngeom += 1
 
   def close(self) -> None:
@@ -118,17 +128,28 @@ def record_episode(env, policy, key: jax.Array, n_steps: int, params=None):
 
     last, (qpos, t, succ) = jax.lax.scan(body, state, None, length=n_steps)
     d0 = state.pipeline_state.data
-    return (jnp.concatenate([d0.qpos[None], qpos]), jnp.concatenate([d0.time[None], t]),
-            state.pipeline_state.wave, succ[-1])
+    return (
+      jnp.concatenate([d0.qpos[None], qpos]),
+      jnp.concatenate([d0.time[None], t]),
+      state.pipeline_state.wave,
+      succ[-1],
+    )
 
   qpos, t, wave, succ = jax.jit(run)(key)
   return np.asarray(qpos), np.asarray(t), wave, bool(succ > 0.5)
 
 
-def policy_video(cfgs: list[tuple[str, object]], policy, path: pathlib.Path, seed: int = 0,
-                 width: int = 640, height: int = 480, params=None) -> pathlib.Path:
+def policy_video(
+  cfgs: list[tuple[str, object]],
+  policy,
+  path: pathlib.Path,
+  seed: int = 0,
+  width: int = 640,
+  height: int = 480,
+  params=None,
+) -> pathlib.Path:
   """Renders one episode per (label, EnvConfig) with `policy` into one video file."""
-  from dockgrasp_mjx.env import DockGraspEnv
+  from dockgrasp_mjx.task.env import DockGraspEnv
 
   frames = []
   key = jax.random.PRNGKey(seed)
@@ -140,8 +161,9 @@ def policy_video(cfgs: list[tuple[str, object]], policy, path: pathlib.Path, see
     r = EpisodeRenderer(env.sim.m, width, height)
     text = f"{label}  {'success' if succ else 'failure'}"
     for q, ti in zip(qpos, t):
-      frames.append(_label(r.frame(q, float(ti), wave if env.scene.floating else None),
-                           f"{text}  t={ti:4.1f}s"))
+      frames.append(
+        _label(r.frame(q, float(ti), wave if env.scene.floating else None), f"{text}  t={ti:4.1f}s")
+      )
     r.close()
     fps = 1.0 / cfg.ctrl_dt
   return write_video(path, frames, fps)

@@ -21,9 +21,10 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 from flax import struct
-from mujoco import mjx
 
-from dockgrasp_mjx import config, hydro, precision, randomization, scene as scene_lib, waves
+from dockgrasp_mjx import config
+from dockgrasp_mjx.physics import hydro, precision, randomization, scene as scene_lib, waves
+from dockgrasp_mjx.physics.mjx_import import mjx
 
 
 @struct.dataclass
@@ -49,20 +50,29 @@ def hull_params(cfg: config.HullConfig) -> hydro.HullParams:
   c = cfg.current_speed
   drag = hydro.HullParams().drag_linear
   return hydro.HullParams(
-      drag_linear=drag.at[3].set(cfg.roll_pitch_damping).at[4].set(cfg.roll_pitch_damping),
-      keep_stiffness=jnp.array([cfg.keep_stiffness_xy, cfg.keep_stiffness_xy, cfg.keep_stiffness_yaw]),
-      keep_damping=jnp.array([cfg.keep_damping_xy, cfg.keep_damping_xy, cfg.keep_damping_yaw]),
-      current_velocity=jnp.array([c * np.cos(cfg.current_direction_rad),
-                                  c * np.sin(cfg.current_direction_rad)]),
-      n_samples=cfg.buoyancy_samples,
+    drag_linear=drag.at[3].set(cfg.roll_pitch_damping).at[4].set(cfg.roll_pitch_damping),
+    keep_stiffness=jnp.array(
+      [cfg.keep_stiffness_xy, cfg.keep_stiffness_xy, cfg.keep_stiffness_yaw]
+    ),
+    keep_damping=jnp.array([cfg.keep_damping_xy, cfg.keep_damping_xy, cfg.keep_damping_yaw]),
+    current_velocity=jnp.array(
+      [c * np.cos(cfg.current_direction_rad), c * np.sin(cfg.current_direction_rad)]
+    ),
+    n_samples=cfg.buoyancy_samples,
   )
 
 
 def sample_waves(cfg: config.WaveConfig, key: jax.Array) -> waves.WaveParams:
   """One environment's wave parameters for the configured model and sea state."""
-  return waves.sample(key, cfg.model, cfg.sea_state, n_spectral=cfg.n_spectral,
-                      spectrum=cfg.spectrum, random_direction=cfg.random_direction,
-                      ramp_tau_s=cfg.ramp_tau_s)
+  return waves.sample(
+    key,
+    cfg.model,
+    cfg.sea_state,
+    n_spectral=cfg.n_spectral,
+    spectrum=cfg.spectrum,
+    random_direction=cfg.random_direction,
+    ramp_tau_s=cfg.ramp_tau_s,
+  )
 
 
 class Sim:
@@ -84,7 +94,9 @@ class Sim:
     # compensation wrench below cancels the part MuJoCo maps onto the hull's free joint).
     gc = np.nonzero(m.body_gravcomp > 0)[0]
     self._gc_bodies = gc
-    self._gc_force = (-np.asarray(m.opt.gravity)[None, :] * (m.body_mass[gc] * m.body_gravcomp[gc])[:, None])
+    self._gc_force = (
+      -np.asarray(m.opt.gravity)[None, :] * (m.body_mass[gc] * m.body_gravcomp[gc])[:, None]
+    )
     d = mujoco.MjData(m)
     d.qpos[:] = self.scene.home_qpos
     d.ctrl[:] = scene_lib.home_ctrl(self.scene)
@@ -95,8 +107,9 @@ class Sim:
   def sample_waves(self, key: jax.Array) -> waves.WaveParams:
     return sample_waves(self.cfg.waves, key)
 
-  def sample_sea(self, key: jax.Array, difficulty: jax.Array | None = None
-                 ) -> tuple[jax.Array, waves.WaveParams]:
+  def sample_sea(
+    self, key: jax.Array, difficulty: jax.Array | None = None
+  ) -> tuple[jax.Array, waves.WaveParams]:
     """(int32 WMO code, waves) of one episode: the configured sea state, or one drawn from
     randomize.sea_states (capped by `difficulty`)."""
     w, r = self.cfg.waves, self.cfg.randomize
@@ -104,9 +117,16 @@ class Sim:
       code, wave = jnp.asarray(w.sea_state, jnp.int32), self.sample_waves(key)
     else:
       idx = randomization.sea_state_index(r, jax.random.fold_in(key, 2), difficulty)
-      wave = waves.sample_among(key, w.model, r.sea_states, idx, n_spectral=w.n_spectral,
-                                spectrum=w.spectrum, random_direction=w.random_direction,
-                                ramp_tau_s=w.ramp_tau_s)
+      wave = waves.sample_among(
+        key,
+        w.model,
+        r.sea_states,
+        idx,
+        n_spectral=w.n_spectral,
+        spectrum=w.spectrum,
+        random_direction=w.random_direction,
+        ramp_tau_s=w.ramp_tau_s,
+      )
       code = jnp.asarray(r.sea_states, jnp.int32)[idx]
     if r.mbzirc_fraction <= 0:
       return code, wave
@@ -114,16 +134,20 @@ class Sim:
     k_use, k_code, k_wave = jax.random.split(jax.random.fold_in(key, 3), 3)
     codes = waves.valid_codes("mbzirc")
     m_idx = jax.random.randint(k_code, (), 0, len(codes))
-    m_wave = waves.pad(waves.sample_among(k_wave, "mbzirc", codes, m_idx,
-                                          random_direction=w.random_direction,
-                                          ramp_tau_s=w.ramp_tau_s), w.n_spectral)
+    m_wave = waves.pad(
+      waves.sample_among(
+        k_wave, "mbzirc", codes, m_idx, random_direction=w.random_direction, ramp_tau_s=w.ramp_tau_s
+      ),
+      w.n_spectral,
+    )
     use = jax.random.bernoulli(k_use, r.mbzirc_fraction)
     wave = jax.tree.map(lambda a, b: jnp.where(use, a, b), m_wave, wave)
     return jnp.where(use, jnp.asarray(codes, jnp.int32)[m_idx], code), wave
 
   @precision.physics
-  def reset(self, key: jax.Array, qpos: jax.Array | None = None,
-            difficulty: jax.Array | None = None) -> SimState:
+  def reset(
+    self, key: jax.Array, qpos: jax.Array | None = None, difficulty: jax.Array | None = None
+  ) -> SimState:
     """Home pose (hull at calm equilibrium) or the given qpos, zero velocity, fresh waves and
     current; `difficulty` in [0, 1] caps the randomised sea state and current (None: no cap)."""
     d = self._data0
@@ -135,19 +159,21 @@ class Sim:
       # touches the cube, as at every reset pose.
       d = mjx.kinematics(self.mx, d.replace(qpos=qpos))
     code, wave = self.sample_sea(key, difficulty)
-    current = randomization.sample_current(self.cfg.hull, self.cfg.randomize,
-                                           jax.random.fold_in(key, 1), difficulty)
+    current = randomization.sample_current(
+      self.cfg.hull, self.cfg.randomize, jax.random.fold_in(key, 1), difficulty
+    )
     return SimState(data=d, wave=wave, sea_state=code, current=current)
 
   # ---------------------------------------------------------------------------------------------
-  def hull_xfrc(self, d: mjx.Data, wave: waves.WaveParams,
-                current: hydro.CurrentParams | None = None) -> jax.Array:
+  def hull_xfrc(
+    self, d: mjx.Data, wave: waves.WaveParams, current: hydro.CurrentParams | None = None
+  ) -> jax.Array:
     """(nbody, 6) xfrc_applied: hydro wrench on the hull, minus the gravcomp side effect.
 
     `current` is used when the configured current varies (else, or when None, the fixed one)."""
     s = self.scene
-    qp = d.qpos[s.hull_qpos:s.hull_qpos + 7]
-    qv = d.qvel[s.hull_dof:s.hull_dof + 6]
+    qp = d.qpos[s.hull_qpos : s.hull_qpos + 7]
+    qv = d.qvel[s.hull_dof : s.hull_dof + 6]
     hull = self.hull
     if current is not None and self._varying_current:
       hull = hull.replace(current_velocity=hydro.current_velocity(current, d.time))
@@ -157,8 +183,9 @@ class Sim:
     cancel = -jnp.concatenate([f.sum(0), jnp.cross(lever, f).sum(0)])
     return jnp.zeros((self.m.nbody, 6)).at[s.hull_body].set(wrench + cancel)
 
-  def substep(self, d: mjx.Data, wave: waves.WaveParams,
-              current: hydro.CurrentParams | None = None) -> mjx.Data:
+  def substep(
+    self, d: mjx.Data, wave: waves.WaveParams, current: hydro.CurrentParams | None = None
+  ) -> mjx.Data:
     if self.scene.floating:
       d = d.replace(xfrc_applied=self.hull_xfrc(d, wave, current))
     return mjx.step(self.mx, d)

@@ -35,8 +35,10 @@ class RunLogger:
         self._tb = None
 
   def log(self, row: dict) -> None:
-    row = {k: (float(v) if hasattr(v, "__float__") and not isinstance(v, (int, bool)) else v)
-           for k, v in row.items()}
+    row = {
+      k: (float(v) if hasattr(v, "__float__") and not isinstance(v, (int, bool)) else v)
+      for k, v in row.items()
+    }
     row.setdefault("time", time.time())
     with self.path.open("a") as f:
       f.write(json.dumps(row) + "\n")
@@ -89,8 +91,9 @@ def run_wall_clock(rows: list[dict]) -> list[float]:
   return out
 
 
-def plot_learning_curve(rows: list[dict], out: pathlib.Path, title: str = "",
-                        target: float | None = 0.93) -> pathlib.Path:
+def plot_learning_curve(
+  rows: list[dict], out: pathlib.Path, title: str = "", target: float | None = 0.93
+) -> pathlib.Path:
   """Success (deterministic eval and training) vs wall clock (summed over resumed segments) and
   env steps."""
   plt = _pyplot()
@@ -99,17 +102,26 @@ def plot_learning_curve(rows: list[dict], out: pathlib.Path, title: str = "",
   if all("wall_s" in r for r in rows):
     rows = [dict(r, wall_s=w) for r, w in zip(rows, run_wall_clock(rows))]
   fig, axes = plt.subplots(1, 2, figsize=(11, 4))
-  for ax, xkey, xlabel in ((axes[0], "wall_s", "wall clock (s, compile included; resumed "
-                                               "segments added)"),
-                           (axes[1], "env_steps", "environment steps")):
+  for ax, xkey, xlabel in (
+    (axes[0], "wall_s", "wall clock (s, compile included; resumed segments added)"),
+    (axes[1], "env_steps", "environment steps"),
+  ):
     xs = [r[xkey] for r in rows if xkey in r]
     if "eval_success" in rows[0]:
       # Epochs without an evaluation log NaN: join the measured points only.
-      ev = [(x, r["eval_success"]) for x, r in zip(xs, rows)
-            if math.isfinite(r.get("eval_success", math.nan))]
+      ev = [
+        (x, r["eval_success"])
+        for x, r in zip(xs, rows)
+        if math.isfinite(r.get("eval_success", math.nan))
+      ]
       ax.plot([x for x, _ in ev], [y for _, y in ev], "o-", label="eval (deterministic)")
-    ax.plot(xs, [r.get("train_success", math.nan) for r in rows], ".-", alpha=0.7,
-            label="training episodes (stochastic)")
+    ax.plot(
+      xs,
+      [r.get("train_success", math.nan) for r in rows],
+      ".-",
+      alpha=0.7,
+      label="training episodes (stochastic)",
+    )
     if target is not None:
       ax.axhline(target, color="gray", ls="--", lw=1, label=f"paper {target:.0%}")
     ax.set_xlabel(xlabel)
@@ -122,8 +134,9 @@ def plot_learning_curve(rows: list[dict], out: pathlib.Path, title: str = "",
   return _save(plt, fig, out)
 
 
-def plot_distance_vs_time(curves: dict, dt: float, out: pathlib.Path, n_show: int = 8,
-                          title: str = "gripper-cube distance") -> pathlib.Path:
+def plot_distance_vs_time(
+  curves: dict, dt: float, out: pathlib.Path, n_show: int = 8, title: str = "gripper-cube distance"
+) -> pathlib.Path:
   """The paper's figure: distance gripper-to-cube vs time for sample episodes per condition.
 
   curves: label -> (N, T) distance array (m).
@@ -132,8 +145,9 @@ def plot_distance_vs_time(curves: dict, dt: float, out: pathlib.Path, n_show: in
   import numpy as np
 
   labels = list(curves)
-  fig, axes = plt.subplots(1, len(labels), figsize=(4.2 * len(labels), 3.6), sharey=True,
-                           squeeze=False)
+  fig, axes = plt.subplots(
+    1, len(labels), figsize=(4.2 * len(labels), 3.6), sharey=True, squeeze=False
+  )
   for ax, label in zip(axes[0], labels):
     d = np.asarray(curves[label])
     t = (np.arange(d.shape[1]) + 1) * dt
@@ -148,8 +162,9 @@ def plot_distance_vs_time(curves: dict, dt: float, out: pathlib.Path, n_show: in
   return _save(plt, fig, out)
 
 
-def plot_success_vs_sea_state(series: dict, out: pathlib.Path, paper: dict | None = None,
-                              title: str = "success vs sea state") -> pathlib.Path:
+def plot_success_vs_sea_state(
+  series: dict, out: pathlib.Path, paper: dict | None = None, title: str = "success vs sea state"
+) -> pathlib.Path:
   """Success rate with 95% intervals per sea state; series: label -> list of summary rows."""
   plt = _pyplot()
 
@@ -167,8 +182,9 @@ def plot_success_vs_sea_state(series: dict, out: pathlib.Path, paper: dict | Non
   return _finish_success_plot(plt, fig, ax, "success rate", "lower left", title, out)
 
 
-def _finish_success_plot(plt, fig, ax, ylabel: str, legend_loc: str, title: str,
-                         out: pathlib.Path) -> pathlib.Path:
+def _finish_success_plot(
+  plt, fig, ax, ylabel: str, legend_loc: str, title: str, out: pathlib.Path
+) -> pathlib.Path:
   """The success-rate axes' common end: label, 0-1 range, grid, legend, title; saved to out."""
   ax.set_ylabel(ylabel)
   ax.set_ylim(-0.02, 1.05)
@@ -179,8 +195,9 @@ def _finish_success_plot(plt, fig, ax, ylabel: str, legend_loc: str, title: str,
   return _save(plt, fig, out)
 
 
-def plot_ablation(body: list, out: pathlib.Path, title: str = "ablation",
-                  names: list[str] | None = None) -> pathlib.Path:
+def plot_ablation(
+  body: list, out: pathlib.Path, title: str = "ablation", names: list[str] | None = None
+) -> pathlib.Path:
   """Each group's pooled success with its 95% interval per condition (x axis, in table order),
   each agent's own rate as a small dot beside it; body: `ablation.table_rows` output; names:
   the groups in legend order (default: as they first appear)."""
@@ -202,5 +219,6 @@ def plot_ablation(body: list, out: pathlib.Path, title: str = "ablation",
       ax.plot([k + off + width / 4] * len(g.rates), g.rates, ".", color="0.5", ms=3)
     ax.errorbar(xs, ys, yerr=[lo, hi], fmt="o", capsize=3, label=name)
   ax.set_xticks(range(len(body)), [label for label, _ in body], rotation=30, ha="right")
-  return _finish_success_plot(plt, fig, ax, "success rate (pooled, 95% CI; dots: agents)", "best",
-                              title, out)
+  return _finish_success_plot(
+    plt, fig, ax, "success rate (pooled, 95% CI; dots: agents)", "best", title, out
+  )

@@ -22,7 +22,7 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
-from dockgrasp_mjx import waves
+from dockgrasp_mjx.physics import waves
 
 
 @struct.dataclass
@@ -53,13 +53,17 @@ class HullParams:
   density: float = 997.7735
   gravity: float = 9.81
   drag_linear: jax.Array = dataclasses.field(
-      default_factory=lambda: jnp.array([51.3, 40.0, 500.0, 100.0, 100.0, 400.0]))
+    default_factory=lambda: jnp.array([51.3, 40.0, 500.0, 100.0, 100.0, 400.0])
+  )
   drag_quadratic: jax.Array = dataclasses.field(
-      default_factory=lambda: jnp.array([72.4, 0.0, 0.0, 0.0, 0.0, 0.0]))
+    default_factory=lambda: jnp.array([72.4, 0.0, 0.0, 0.0, 0.0, 0.0])
+  )
   keep_stiffness: jax.Array = dataclasses.field(
-      default_factory=lambda: jnp.array([2000.0, 2000.0, 4000.0]))
+    default_factory=lambda: jnp.array([2000.0, 2000.0, 4000.0])
+  )
   keep_damping: jax.Array = dataclasses.field(
-      default_factory=lambda: jnp.array([1800.0, 1800.0, 4000.0]))
+    default_factory=lambda: jnp.array([1800.0, 1800.0, 4000.0])
+  )
   keep_target: jax.Array = dataclasses.field(default_factory=lambda: jnp.zeros(3))
   current_velocity: jax.Array = dataclasses.field(default_factory=lambda: jnp.zeros(2))
 
@@ -114,15 +118,18 @@ def segment_area(r, h, xp=jnp):
 def quat_to_mat(q: jax.Array) -> jax.Array:
   """Rotation matrix of a unit quaternion (w, x, y, z)."""
   w, x, y, z = q
-  return jnp.array([
+  return jnp.array(
+    [
       [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
       [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
       [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-  ])
+    ]
+  )
 
 
-def buoyancy(p: HullParams, wave: waves.WaveParams | None, pos: jax.Array, rot: jax.Array,
-             t: jax.Array) -> tuple[jax.Array, jax.Array]:
+def buoyancy(
+  p: HullParams, wave: waves.WaveParams | None, pos: jax.Array, rot: jax.Array, t: jax.Array
+) -> tuple[jax.Array, jax.Array]:
   """Buoyancy wrench (force (3,), torque (3,)), world frame, about the hull origin.
 
   Args:
@@ -141,8 +148,9 @@ def buoyancy(p: HullParams, wave: waves.WaveParams | None, pos: jax.Array, rot: 
   return forces.sum(0), jnp.cross(arm, forces).sum(0)
 
 
-def drag(p: HullParams, rot: jax.Array, lin_vel_world: jax.Array,
-         ang_vel_body: jax.Array) -> tuple[jax.Array, jax.Array]:
+def drag(
+  p: HullParams, rot: jax.Array, lin_vel_world: jax.Array, ang_vel_body: jax.Array
+) -> tuple[jax.Array, jax.Array]:
   """Diagonal linear + quadratic drag on the velocity relative to the current (world wrench)."""
   current = jnp.array([p.current_velocity[0], p.current_velocity[1], 0.0])
   nu = jnp.concatenate([rot.T @ (lin_vel_world - current), ang_vel_body])
@@ -154,8 +162,9 @@ def yaw_of(rot: jax.Array) -> jax.Array:
   return jnp.arctan2(rot[1, 0], rot[0, 0])
 
 
-def station_keeping(p: HullParams, pos: jax.Array, rot: jax.Array, lin_vel_world: jax.Array,
-                    ang_vel_body: jax.Array) -> tuple[jax.Array, jax.Array]:
+def station_keeping(
+  p: HullParams, pos: jax.Array, rot: jax.Array, lin_vel_world: jax.Array, ang_vel_body: jax.Array
+) -> tuple[jax.Array, jax.Array]:
   """Horizontal spring-damper holding x, y and yaw (mooring / dynamic positioning), world wrench."""
   yaw_err = jnp.angle(jnp.exp(1j * (yaw_of(rot) - p.keep_target[2])))
   yaw_rate = (rot @ ang_vel_body)[2]
@@ -165,8 +174,9 @@ def station_keeping(p: HullParams, pos: jax.Array, rot: jax.Array, lin_vel_world
   return jnp.array([fx, fy, 0.0]), jnp.array([0.0, 0.0, tz])
 
 
-def hull_wrench(p: HullParams, wave: waves.WaveParams | None, qpos7: jax.Array, qvel6: jax.Array,
-                t: jax.Array) -> jax.Array:
+def hull_wrench(
+  p: HullParams, wave: waves.WaveParams | None, qpos7: jax.Array, qvel6: jax.Array, t: jax.Array
+) -> jax.Array:
   """Total hull wrench (6,) = (force, torque) in the world frame about the hull origin.
 
   Args:
@@ -195,8 +205,9 @@ def _rot_rp(roll: float, pitch: float) -> np.ndarray:
   return ry @ rx
 
 
-def calm_equilibrium(p: HullParams, mass_kg: float, com_body: np.ndarray,
-                     iterations: int = 50) -> tuple[float, float, float]:
+def calm_equilibrium(
+  p: HullParams, mass_kg: float, com_body: np.ndarray, iterations: int = 50
+) -> tuple[float, float, float]:
   """Hull origin height z (m), roll and pitch (rad) where buoyancy balances weight in still water.
 
   Solves  sum F_i = M g  and  sum (p_i - c) x F_i = 0 (x, y components)  by Newton's method on the
@@ -237,9 +248,11 @@ def euler_rp_to_quat(roll: float, pitch: float) -> np.ndarray:
   qy = np.array([np.cos(pitch / 2), 0.0, np.sin(pitch / 2), 0.0])
   w1, x1, y1, z1 = qy
   w2, x2, y2, z2 = qx
-  return np.array([
+  return np.array(
+    [
       w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
       w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
       w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
       w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-  ])
+    ]
+  )

@@ -1,0 +1,37 @@
+"""Where the package's data files are: the MJCF scenes and the shipped policies.
+
+Both travel in the wheel as package data (pyproject.toml maps `dockgrasp_mjx.assets` to the
+top-level `assets/` folder and `dockgrasp_mjx.policies` to `policies/`), so they are found through
+`importlib.resources` from a source checkout, an editable install and an installed wheel alike.
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+import pathlib
+
+# The default policy of `eval.py policy`: static-scene SAC (policies/static_sac_cpu/PROVENANCE.md).
+DEFAULT_POLICY = "static_sac_cpu"
+# The wave-trained policy shipped beside it (policies/wave_sac_spectral_cpu_3seeds/PROVENANCE.md).
+WAVE_POLICY = "wave_sac_spectral_cpu_3seeds/seed_00"
+
+
+def _package_dir(package: str) -> pathlib.Path:
+  # Both are plain folders on disk (the wheel is installed unzipped), so a Path serves MuJoCo's
+  # XML loader, which resolves <include> files relative to the scene's own folder.
+  return pathlib.Path(str(importlib.resources.files(package)))
+
+
+def mjcf_dir() -> pathlib.Path:
+  """The folder of the MJCF scenes (assets/mjcf)."""
+  return _package_dir("dockgrasp_mjx.assets") / "mjcf"
+
+
+def policy_dir(name: str = DEFAULT_POLICY) -> pathlib.Path:
+  """The folder of a shipped policy (policy.msgpack + policy.json), by its path under policies/."""
+  path = _package_dir("dockgrasp_mjx.policies") / name
+  if not (path / "policy.msgpack").is_file():
+    raise FileNotFoundError(
+      f"no shipped policy {name!r} at {path}; shipped: {DEFAULT_POLICY}, {WAVE_POLICY}"
+    )
+  return path
