@@ -144,14 +144,22 @@ def format_table(rows: list[dict], columns: list[tuple[str, str, str]]) -> str:
   return "\n".join(out)
 
 
+def command() -> str:
+  """The benchmark's own command line, repository-relative (`benchmarks/x.py --envs 8 ...`)."""
+  script = pathlib.Path(sys.argv[0]).resolve()
+  name = str(script.relative_to(REPO)) if script.is_relative_to(REPO) else sys.argv[0]
+  return " ".join([name, *sys.argv[1:]])
+
+
 def row_head(benchmark: str, dev: dict) -> dict:
-  """The first fields of every JSON line: benchmark, git sha, UTC time, device, versions."""
+  """The first fields of every JSON line: benchmark, git sha, UTC time, device, versions, command."""
   return {
     "benchmark": benchmark,
     "git_sha": git_sha(),
     "time": timestamp(),
     "device": dev,
     "versions": versions(),
+    "command": command(),
   }
 
 

@@ -490,6 +490,7 @@ def report(args, cfg, num_evals, shims, dev, results) -> int:
         "impl": side,
         "device": dev,
         "versions": versions(),
+        "command": _common.command(),
         "config": conf,
         **r,
       }

@@ -15,7 +15,7 @@ to agree, so the two backends do the same work.
 
   python benchmarks/physics_throughput.py --envs 1 64 512 --json benchmarks/results.jsonl
 
-See benchmarks/README.md.
+What it measures and the results so far: docs/benchmarks.md.
 """
 
 from __future__ import annotations
@@ -607,7 +607,13 @@ def main(args) -> int:
       flush=True,
     )
 
-  base = dict(benchmark="physics_throughput", git_sha=sha, device=dev, versions=vers)
+  base = dict(
+    benchmark="physics_throughput",
+    git_sha=sha,
+    device=dev,
+    versions=vers,
+    command=_common.command(),
+  )
   conf = dict(
     scene=args.scene,
     wave_model=args.wave_model,
