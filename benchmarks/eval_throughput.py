@@ -1,6 +1,6 @@
 """Evaluation speed: the shipped policy's episodes at several sea states, cold and compiled.
 
-  python benchmarks/eval_throughput.py --episodes 1000 --seconds 30     # GPU (issue #5, item 6)
+  python benchmarks/eval_throughput.py --episodes 1000 --seconds 30     # GPU, 3 x 1000 episodes
   python benchmarks/eval_throughput.py --episodes 8 --seconds 2         # CPU, small
 
 Runs `rollouts.run_sea_states` (what `eval.py policy` runs per agent: every sea state in one
@@ -99,7 +99,7 @@ def main(args) -> int:
     if i == 0:
       cold_parts = ct.summary()
     success.append([float(eps[ss].success.mean()) for ss in args.sea_states])
-  # Bitwise equal on the CPU; on the H100 (session 9) repeated calls on the same episodes gave
+  # Bitwise equal on the CPU; on an H100 (2026-12-15) repeated calls on the same episodes gave
   # different success rates: reported, not fatal (the timing is what this script measures).
   deterministic = all(r == success[0] for r in success)
   if not deterministic:

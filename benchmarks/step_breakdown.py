@@ -2,8 +2,10 @@
 
   python benchmarks/step_breakdown.py --envs 64                          # CPU
   python benchmarks/step_breakdown.py --envs 16384                       # GPU
-  python benchmarks/step_breakdown.py --envs 16384 --iterations 4 --ls-iterations 8 --precision default  # session 1's
-  python benchmarks/step_breakdown.py --envs 16384 --parts env_step --ls-iterations 8  # before session 15
+  python benchmarks/step_breakdown.py --envs 16384 --iterations 4 --ls-iterations 8 --precision default
+      # the solver and products before 8 iterations (df21450) and float32 products (ec935fa)
+  python benchmarks/step_breakdown.py --envs 16384 --parts env_step --ls-iterations 8
+      # the line search before d00e22d cut it to 4
 
 Each part is its own jit(vmap(...)) on the same batch of states (reset, then a few random-action
 steps, so arms are away from home), timed after its compile:
@@ -18,8 +20,8 @@ steps, so arms are away from home), timed after its compile:
   hull_xfrc    20 x Sim.hull_xfrc (buoyancy, drag, station keeping) on a fixed state
 `--iterations` / `--ls-iterations` rebuild the model with another solver cap, `--precision` sets
 the physics matmul precision (default: the project's "highest"), so that one run separates the
-costs of session 3's float32 products and session 6's 8 iterations. Appends one JSON line per
-(envs, part).
+cost of each: float32 products against XLA's default (TF32 on recent NVIDIA GPUs), the solver's
+iteration caps and tolerance. Appends one JSON line per (envs, part).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Run a CLI of this repo with the scenes' MJX solver options overridden (session 15's check).
+"""Run a CLI of this repo with the scenes' MJX solver options overridden (paired solver checks).
 
   python benchmarks/with_solver_options.py ls_iterations=8 eval.py policy --sea-states 2 --episodes 128
   python benchmarks/with_solver_options.py iterations=4,ls_iterations=2 eval.py policy ...
