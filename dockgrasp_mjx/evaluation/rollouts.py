@@ -1,9 +1,13 @@
 """Batched evaluation episodes over sea states: success with Wilson intervals, time to grasp, lift.
 
 A policy is a function `policy(params, env, state) -> action (5,)` for one environment (the
-scripted controller ignores params; a trained actor reads `state.obs`). Params are a jit argument,
-so one compiled rollout serves every evaluation of a training run. Episodes run for a fixed number of
-control steps without resets; success is read at the last step (DESIGN §4).
+scripted controller ignores params; a trained actor reads `state.obs`; policies.py). Params are a
+jit argument, so one compiled rollout serves every evaluation of a training run. Episodes run for a
+fixed number of control steps without resets; success is read at the last step (DESIGN §4).
+
+Compiled rollouts are kept in a `RolloutCache` that the caller holds (and passes to every call
+that should reuse them); without one, a call compiles its rollouts afresh. `evaluate.py` is the
+entry point over agents and conditions; `tables.py` formats the rows.
 """
 
 from __future__ import annotations
@@ -12,15 +16,15 @@ import dataclasses
 import functools
 import math
 import time
-from collections.abc import Callable
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from dockgrasp_mjx import config
+from dockgrasp_mjx.evaluation.policies import Policy
 from dockgrasp_mjx.physics import sim as sim_lib
-from dockgrasp_mjx.task.env import DockGraspEnv
+from dockgrasp_mjx.task.env import DockGraspEnv, reset_keys
 
 # The paper's success rates (15 trials each) at WMO sea states 0 / 1 / 2.
 PAPER_SUCCESS = {0: 0.933, 1: 0.87, 2: 0.80}
@@ -33,9 +37,6 @@ def paper_success(scene: str, wave_model: str, sea_state: int) -> float | None:
   if scene != "dock" or wave_model not in PAPER_WAVE_MODELS:
     return None
   return PAPER_SUCCESS.get(sea_state)
-
-
-Policy = Callable[[object, DockGraspEnv, object], jax.Array]
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
@@ -139,33 +140,58 @@ def run_episodes(
   progress=None,
   params=None,
   n_policies: int = 0,
+  cache: RolloutCache | None = None,
 ) -> Episodes | list[Episodes]:
   """Runs `episodes` episodes of `n_steps` control steps in batches of `batch` environments
-  (n_policies >= 1: params stacked along a first axis, one Episodes per policy)."""
+  (n_policies >= 1: params stacked along a first axis, one Episodes per policy). The rollout is
+  taken from `cache` (None: compiled for this call)."""
   if episodes <= 0:
     raise ValueError(f"episodes must be >= 1, got {episodes}")
-  return _run_keys(
-    env, policy, jax.random.split(key, episodes), None, n_steps, batch, progress, params, n_policies
-  )
+  keys = jax.random.split(key, episodes)
+  return _run_keys(env, policy, keys, None, n_steps, batch, progress, params, n_policies, cache)
 
 
-_ROLLOUTS: dict = {}  # (env config, policy, n_steps, n_policies) -> compiled rollout
+class RolloutCache:
+  """Compiled rollouts of one caller, one per (env config, policy function, control steps,
+  policies side by side): a condition met again through the same cache runs without tracing or
+  compiling. Hold one across evaluations that repeat conditions (a benchmark's repeats, tests)."""
 
+  def __init__(self):
+    self._rollouts: dict = {}
 
-def _rollout_for(env: DockGraspEnv, policy: Policy, n_steps: int, n_policies: int = 0):
-  key = (env.cfg, policy, n_steps, n_policies)
-  if key not in _ROLLOUTS:
-    _ROLLOUTS[key] = make_rollout(env, policy, n_steps, n_policies)
-  return _ROLLOUTS[key]
+  def rollout(self, env: DockGraspEnv, policy: Policy, n_steps: int, n_policies: int = 0):
+    """`make_rollout(env, policy, n_steps, n_policies)`, built on first use."""
+    key = (env.cfg, policy, n_steps, n_policies)
+    if key not in self._rollouts:
+      self._rollouts[key] = make_rollout(env, policy, n_steps, n_policies)
+    return self._rollouts[key]
+
+  def __len__(self) -> int:
+    return len(self._rollouts)
 
 
 def _run_keys(
-  env, policy, keys, wave, n_steps, batch, progress, params, n_policies: int = 0
+  env,
+  policy,
+  keys,
+  wave,
+  n_steps,
+  batch,
+  progress,
+  params,
+  n_policies: int = 0,
+  cache: RolloutCache | None = None,
+  prefixes: tuple[int, ...] = (),
+  on_prefix=None,
 ) -> Episodes | list[Episodes]:
+  """The episodes of `keys` (and `waves`, if given) in batches; `on_prefix(p, episodes)` is called
+  with the Episodes of the first p episodes as soon as they are done, for each p of `prefixes`."""
   n = keys.shape[0]
   batch = default_batch(n, batch, max(1, n_policies))
-  rollout = _rollout_for(env, policy, n_steps, n_policies)
+  rollout = (cache or RolloutCache()).rollout(env, policy, n_steps, n_policies)
   keys, wave = jax.device_get((keys, wave))  # batches cut on the host: no eager gathers to compile
+  dt = env.cfg.ctrl_dt
+  pending = sorted(prefixes)
   outs = []
   for start in range(0, n, batch):
     idx = np.arange(start, start + batch) % n  # pad the last batch to keep one compiled shape
@@ -175,8 +201,15 @@ def _run_keys(
     outs.append([np.asarray(a)[..., :m, :] for a in o])
     if progress is not None:
       progress(m * max(1, n_policies))
+    while on_prefix is not None and pending and pending[0] <= start + m:
+      p = pending.pop(0)
+      arrays = [np.concatenate([o[i] for o in outs], axis=-2)[..., :p, :] for i in range(4)]
+      on_prefix(p, _to_episodes(arrays, dt, n_policies))
   arrays = [np.concatenate([o[i] for o in outs], axis=-2) for i in range(4)]
-  dt = env.cfg.ctrl_dt
+  return _to_episodes(arrays, dt, n_policies)
+
+
+def _to_episodes(arrays, dt: float, n_policies: int) -> Episodes | list[Episodes]:
   if n_policies:
     return [_episodes(*(a[p] for a in arrays), dt) for p in range(n_policies)]
   return _episodes(*arrays, dt)
@@ -193,30 +226,33 @@ def _episodes(succ, grasp, lift, dist, dt) -> Episodes:
   )
 
 
+def _slice(ep: Episodes, sl: slice) -> Episodes:
+  return Episodes(
+    success=ep.success[sl],
+    time_to_grasp_s=ep.time_to_grasp_s[sl],
+    time_to_success_s=ep.time_to_success_s[sl],
+    final_lift_m=ep.final_lift_m[sl],
+    distance=ep.distance[sl],
+    dt=ep.dt,
+  )
+
+
 def _split_sea_states(ep: Episodes, sea_states, episodes: int) -> dict[int, Episodes]:
-  out = {}
-  for i, ss in enumerate(sea_states):
-    sl = slice(i * episodes, (i + 1) * episodes)
-    out[ss] = Episodes(
-      success=ep.success[sl],
-      time_to_grasp_s=ep.time_to_grasp_s[sl],
-      time_to_success_s=ep.time_to_success_s[sl],
-      final_lift_m=ep.final_lift_m[sl],
-      distance=ep.distance[sl],
-      dt=ep.dt,
-    )
-  return out
+  return {
+    ss: _slice(ep, slice(i * episodes, (i + 1) * episodes)) for i, ss in enumerate(sea_states)
+  }
 
 
 @functools.partial(jax.jit, static_argnums=(0, 2))
 def _draw_episodes(wave_cfgs: tuple, keys: jax.Array, episodes: int):
   """(episode keys, waves) of every sea state, concatenated: sea state i's `episodes` keys split
-  from keys[i] and the waves its reset would draw from each. One program (eager, its ~30 small
-  ops were each compiled as a program of their own)."""
+  from keys[i] and the waves its reset would draw from each (env.reset_keys; the configs have no
+  sea-state randomisation). One program (eager, its ~30 small ops were each compiled as a program
+  of their own)."""
   ep_keys, wave_list = [], []
   for w, key in zip(wave_cfgs, keys):
     k = jax.random.split(key, episodes)
-    k_wave = jax.vmap(lambda kk: jax.random.split(kk)[1])(k)
+    k_wave = jax.vmap(lambda kk: reset_keys(kk)[1])(k)
     wave_list.append(jax.vmap(functools.partial(sim_lib.sample_waves, w))(k_wave))
     ep_keys.append(k)
   return jnp.concatenate(ep_keys), jax.tree.map(lambda *a: jnp.concatenate(a), *wave_list)
@@ -234,16 +270,20 @@ def run_sea_states(
   progress=None,
   params=None,
   n_policies: int = 0,
+  cache: RolloutCache | None = None,
+  on_sea_state=None,
 ) -> dict[int, Episodes] | list[dict[int, Episodes]]:
   """Dock episodes at several sea states of one wave model in one compiled rollout.
 
   `keys[ss]` is the key of sea state ss; each episode's cube and waves are those that
   `run_episodes` with that key would draw (the waves are drawn per sea state and passed in).
   n_policies >= 1: params stacked along a first axis, all run the same episodes; one dict per
-  policy.
+  policy. `on_sea_state(ss, episodes)`, if given, gets each sea state's Episodes (a list of P
+  with n_policies) as soon as its episodes are done.
   """
   if episodes <= 0:
     raise ValueError(f"episodes must be >= 1, got {episodes}")
+  sea_states = tuple(sea_states)
   cfgs = {ss: sea_state_env(base, ss, wave_model, seconds) for ss in sea_states}
   env = DockGraspEnv(cfgs[sea_states[0]])
   ep_keys, wave = _draw_episodes(
@@ -251,8 +291,25 @@ def run_sea_states(
     jnp.stack([keys[ss] for ss in sea_states]),
     episodes,
   )
+
+  def done(p, ep):  # the first p episodes: sea state p // episodes - 1 is complete
+    i = p // episodes - 1
+    sl = slice(i * episodes, p)
+    on_sea_state(sea_states[i], [_slice(e, sl) for e in ep] if n_policies else _slice(ep, sl))
+
   ep = _run_keys(
-    env, policy, ep_keys, wave, cfgs[sea_states[0]].horizon, batch, progress, params, n_policies
+    env,
+    policy,
+    ep_keys,
+    wave,
+    cfgs[sea_states[0]].horizon,
+    batch,
+    progress,
+    params,
+    n_policies,
+    cache,
+    prefixes=tuple(episodes * (i + 1) for i in range(len(sea_states))),
+    on_prefix=None if on_sea_state is None else done,
   )
   if n_policies:
     return [_split_sea_states(e, sea_states, episodes) for e in ep]
@@ -272,10 +329,14 @@ def condition_rows(
   progress=None,
   params=None,
   extra: dict | None = None,
+  cache: RolloutCache | None = None,
+  on_condition=None,
 ) -> tuple[list[dict], dict[int, Episodes]]:
   """Summary rows of one agent: the static scene (training horizon; key fold_in(key, 100)) if
   `static`, then the dock at each sea state (key fold_in(key, ss)) in one compiled rollout.
-  Every row gets `extra`'s items. Also returns the dock Episodes per sea state."""
+  Every row gets `extra`'s items; `on_condition([row])` gets each row as soon as its condition
+  is done (a dock row's wall_s_all_sea_states is None until all sea states are). Also returns the
+  dock Episodes per sea state."""
   return _condition_rows(
     base,
     policy,
@@ -290,6 +351,8 @@ def condition_rows(
     params,
     0,
     [extra or {}],
+    cache,
+    on_condition,
   )[0]
 
 
@@ -306,11 +369,14 @@ def condition_rows_many(
   batch: int | None = None,
   progress=None,
   extras: list[dict] | None = None,
+  cache: RolloutCache | None = None,
+  on_condition=None,
 ) -> list[tuple[list[dict], dict]]:
   """condition_rows of several agents of one network shape (`policy`, one params each) on the
   same episodes, all in one batch: P policies x the episodes step together (fewer, larger
   batches than one agent at a time; the rows' wall_s is then the batch's, shared). One (rows,
-  Episodes per sea state) per agent, in the order of `params_list`."""
+  Episodes per sea state) per agent, in the order of `params_list`; `on_condition(rows)` gets
+  each condition's P rows as soon as it is done."""
   extras = extras or [{} for _ in params_list]
   if len(extras) != len(params_list):
     raise ValueError(f"{len(params_list)} policies but {len(extras)} extras")
@@ -329,6 +395,8 @@ def condition_rows_many(
     stacked,
     len(params_list),
     extras,
+    cache,
+    on_condition,
   )
 
 
@@ -346,10 +414,20 @@ def _condition_rows(
   params,
   n_policies,
   extras,
+  cache,
+  on_condition,
 ):
   many = n_policies > 0
+  cache = cache or RolloutCache()
   rows = [[] for _ in extras]
   shared = {"policies_in_batch": n_policies} if many else {}
+
+  def add(new: list[dict]) -> None:
+    for r, row in zip(rows, new):
+      r.append(row)
+    if on_condition is not None:
+      on_condition(new)
+
   if static:
     cfg = sea_state_env(base, 0, wave_model, base.horizon * base.ctrl_dt, scene="static")
     t1 = time.time()
@@ -363,10 +441,11 @@ def _condition_rows(
       progress=progress,
       params=params,
       n_policies=n_policies,
+      cache=cache,
     )
     wall = time.time() - t1
-    for r, e, x in zip(rows, ep if many else [ep], extras):
-      r.append(
+    add(
+      [
         {
           **x,
           "scene": "static",
@@ -377,7 +456,28 @@ def _condition_rows(
           **shared,
           **summarize(e),
         }
-      )
+        for e, x in zip(ep if many else [ep], extras)
+      ]
+    )
+  dock = []
+
+  def sea_state_done(ss, ep):
+    new = [
+      {
+        **x,
+        "scene": "dock",
+        "sea_state": ss,
+        "wave_model": wave_model,
+        "seconds": seconds,
+        "wall_s_all_sea_states": None,  # set once every sea state is done
+        **shared,
+        **summarize(e),
+      }
+      for e, x in zip(ep if many else [ep], extras)
+    ]
+    dock.extend(new)
+    add(new)
+
   t1 = time.time()
   keys = {ss: jax.random.fold_in(key, ss) for ss in sea_states}
   eps = run_sea_states(
@@ -392,24 +492,13 @@ def _condition_rows(
     progress=progress,
     params=params,
     n_policies=n_policies,
+    cache=cache,
+    on_sea_state=sea_state_done,
   )
   wall_dock = time.time() - t1
-  eps = eps if many else [eps]
-  for r, e, x in zip(rows, eps, extras):
-    for ss, ep in e.items():
-      r.append(
-        {
-          **x,
-          "scene": "dock",
-          "sea_state": ss,
-          "wave_model": wave_model,
-          "seconds": seconds,
-          "wall_s_all_sea_states": wall_dock,
-          **shared,
-          **summarize(ep),
-        }
-      )
-  return list(zip(rows, eps))
+  for row in dock:
+    row["wall_s_all_sea_states"] = wall_dock
+  return list(zip(rows, eps if many else [eps]))
 
 
 def summarize(ep: Episodes) -> dict:
@@ -454,75 +543,7 @@ def sea_state_env(
 
 
 def format_table(rows: list[dict], label: str = "scripted") -> str:
-  lines = [
-    f"| sea state | {label} success [95% CI] | time to grasp median [IQR] (s) "
-    "| final lift median (m) | paper (15 trials) |",
-    "|---|---|---|---|---|",
-  ]
-  for r in rows:
-    lo, hi = r["success_ci95"]
-    iq = r["time_to_grasp_iqr_s"]
-    paper = paper_success(r.get("scene", "dock"), r.get("wave_model", "mbzirc"), r["sea_state"])
-    lines.append(
-      f"| {r.get('scene', 'dock')} {r.get('wave_model', '')} {r['sea_state']} "
-      f"| {r['success_rate']:.3f} [{lo:.3f}, {hi:.3f}] (n={r['episodes']}) "
-      f"| {r['time_to_grasp_median_s']:.1f} [{iq[0]:.1f}, {iq[1]:.1f}] "
-      f"| {r['final_lift_median_m']:.3f} | {'' if paper is None else f'{paper:.3f}'} |"
-    )
-  return "\n".join(lines)
+  """tables.format_table (kept here for run/loop.py until it prints tables.format_table)."""
+  from dockgrasp_mjx.evaluation import tables
 
-
-def comparison_table(rows: list[dict]) -> str:
-  """Markdown: per condition, each agent's success [95% CI], time to grasp, lift, the paper."""
-  agents = list(dict.fromkeys(r["agent"] for r in rows))
-  conds = list(dict.fromkeys((r["scene"], r["wave_model"], r["sea_state"]) for r in rows))
-  head = "| condition | " + " | ".join(
-    f"{a} success at the end [95% CI] (within the episode)" for a in agents
-  )
-  head += " | " + " | ".join(f"{a} time to grasp, median [IQR] s" for a in agents) + " | paper |"
-  lines = [head, "|" + "---|" * (2 * len(agents) + 2)]
-  for scene, wm, ss in conds:
-    cells_s, cells_t = [], []
-    for a in agents:
-      r = next(
-        x
-        for x in rows
-        if x["agent"] == a and (x["scene"], x["wave_model"], x["sea_state"]) == (scene, wm, ss)
-      )
-      lo, hi = r["success_ci95"]
-      iq = r["time_to_grasp_iqr_s"]
-      within = r.get("success_within_rate")
-      cells_s.append(
-        f"{r['success_rate']:.3f} [{lo:.3f}, {hi:.3f}]"
-        + ("" if within is None else f" (within: {within:.3f})")
-      )
-      cells_t.append(f"{r['time_to_grasp_median_s']:.1f} [{iq[0]:.1f}, {iq[1]:.1f}]")
-    n = rows[0]["episodes"]
-    paper = paper_success(scene, wm, ss)
-    name = "static (training scene)" if scene == "static" else f"{wm} sea state {ss}"
-    lines.append(
-      f"| {name} (n={n}) | "
-      + " | ".join(cells_s)
-      + " | "
-      + " | ".join(cells_t)
-      + f" | {'' if paper is None else f'{paper:.3f}'} |"
-    )
-  return "\n".join(lines)
-
-
-def write_csv(path, rows: list[dict]) -> None:
-  import csv
-  import pathlib
-
-  path = pathlib.Path(path)
-  path.parent.mkdir(parents=True, exist_ok=True)
-  flat = []
-  for r in rows:
-    f = dict(r)
-    f["success_ci95_lo"], f["success_ci95_hi"] = f.pop("success_ci95")
-    f["time_to_grasp_q25_s"], f["time_to_grasp_q75_s"] = f.pop("time_to_grasp_iqr_s")
-    flat.append(f)
-  with path.open("w", newline="") as fh:
-    w = csv.DictWriter(fh, fieldnames=list(flat[0]))
-    w.writeheader()
-    w.writerows(flat)
+  return tables.format_table(rows, label)

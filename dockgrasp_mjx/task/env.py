@@ -71,6 +71,14 @@ def obs_slices(fields=OBS_FIELDS) -> dict[str, slice]:
   return out
 
 
+def reset_keys(rng: jax.Array) -> tuple[jax.Array, jax.Array]:
+  """(cube key, sea key) that `DockGraspEnv.reset(rng)` draws the cube pose and the sea from: the
+  sea key goes to `Sim.reset`, whose waves without sea-state randomisation are
+  `sim.sample_waves(cfg.sim.waves, sea key)` (evaluation draws them beside reset this way)."""
+  k_cube, k_sea = jax.random.split(rng)
+  return k_cube, k_sea
+
+
 def wrap(angle: jax.Array, period: float) -> jax.Array:
   """Wraps to [-period/2, period/2)."""
   return (angle + period / 2) % period - period / 2
@@ -184,7 +192,7 @@ class DockGraspEnv(brax_base.Env):
 
   @precision.physics
   def reset(self, rng: jax.Array, difficulty: jax.Array | None = None) -> brax_base.State:
-    k_cube, k_wave = jax.random.split(rng)
+    k_cube, k_wave = reset_keys(rng)
     p_task, yaw = self.cube_pose(k_cube)
     s = self.scene
     p_world = self._task_pos + self._task_rot @ p_task
