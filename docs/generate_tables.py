@@ -22,6 +22,8 @@ Usage (from anywhere):
 
   python docs/generate_tables.py          # rewrite every out-of-date block
   python docs/generate_tables.py --check  # exit 1 if any block is out of date (for a test)
+
+docs/benchmarks.md is left to benchmarks/make_tables.py (OTHER_GENERATORS).
 """
 
 from __future__ import annotations
@@ -545,9 +547,14 @@ def render(name: str) -> str:
   return KINDS[spec["kind"]](spec)
 
 
+# Pages whose blocks another script owns (same markers, other names): left alone here.
+OTHER_GENERATORS = {"docs/benchmarks.md": "benchmarks/make_tables.py"}
+
+
 def pages() -> list[Path]:
-  """README.md and docs/*.md."""
-  return [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+  """README.md and docs/*.md, less the pages of OTHER_GENERATORS."""
+  found = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+  return [page for page in found if page.relative_to(ROOT).as_posix() not in OTHER_GENERATORS]
 
 
 def main() -> int:
