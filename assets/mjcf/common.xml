@@ -2,12 +2,12 @@
      Angles in radians; euler = SDF rpy (R = Rz(yaw) Ry(pitch) Rx(roll), fixed axes "XYZ").
      iterations="8": with 4 Newton iterations the stiff pad contacts (contacts.xml) were left
      unconverged when a policy closed on a slightly tilted cube, and the solver launched the cube
-     out of the fingers at 2-7 m/s; 8 removed that (tests/test_evaluation.py, docs/results.md).
-     ls_iterations="4" (8 before session 15): batched (vmapped) in MJX, the line search runs all
+     out of the fingers at 2-7 m/s; 8 removed that (tests/test_evaluation.py, docs/solver.md).
+     ls_iterations="4" (8 before 2026-12-16): batched (vmapped) in MJX, the line search runs all
      ls_iterations every Newton iteration, converged or not; with 4 the same 512 evaluation
      episodes (static scene, mbzirc 0-2; two policies and the scripted baseline) ended
      identically and the CPU evaluation took 8-12% less time, and ls_iterations 2 with 4
-     iterations dropped grasps (docs/benchmarks.md, session 15). -->
+     iterations dropped grasps (docs/solver.md). -->
 <mujoco>
   <compiler angle="radian" eulerseq="XYZ" autolimits="true" inertiafromgeom="false"/>
   <option timestep="0.005" integrator="implicitfast" cone="pyramidal" iterations="8" ls_iterations="4">

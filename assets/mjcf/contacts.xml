@@ -1,4 +1,4 @@
-<!-- The only contacts of the task (DESIGN §2): pads/palm <-> cube, cube <-> support, fingertips <-> support.
+<!-- The only contacts of the task (docs/design.md §2): pads/palm <-> cube, cube <-> support, fingertips <-> support.
      The support is a plane at the dock-top height in both scenes, so contact dynamics are identical.
      Grasp contacts are stiffer (solref 0.01, solimp 0.95/0.99): with MuJoCo's defaults a held cube
      creeps down the pads at ~1.7 mm/s, with these at ~0.7 mm/s (scripted controller, 30 s holds).

@@ -1,4 +1,4 @@
-<!-- The object: a 0.10 m, 1 kg cube with friction 1 (DESIGN §2). Its pose is set at reset. -->
+<!-- The object: a 0.10 m, 1 kg cube with friction 1 (docs/design.md §2). Its pose is set at reset. -->
 <mujoco>
   <body name="cube" pos="0 2.7 0.5">
     <freejoint name="cube"/>

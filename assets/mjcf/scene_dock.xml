@@ -1,4 +1,4 @@
-<!-- The test scene: the floating USV with the Oberon7 beside a fixed dock (DESIGN §2).
+<!-- The test scene: the floating USV with the Oberon7 beside a fixed dock (docs/design.md §2).
      World frame: z = 0 is the visual still-water plane, x forward along the hull at rest.
      The hull rests at its calm-water equilibrium (set at load by dockgrasp_mjx/scene.py). -->
 <mujoco model="dockgrasp_dock">

@@ -1,4 +1,4 @@
-<!-- The paper's training scene: the arm base fixed in the world, the cube on a plane (DESIGN §2).
+<!-- The paper's training scene: the arm base fixed in the world, the cube on a plane (docs/design.md §2).
      The arm base pose equals the dock scene's calm-water one (set at load by dockgrasp_mjx/scene.py)
      and the plane is at the dock-top height, so both scenes share one task frame. -->
 <mujoco model="dockgrasp_static">
