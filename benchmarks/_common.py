@@ -152,7 +152,7 @@ def command() -> str:
 
 
 def row_head(benchmark: str, dev: dict) -> dict:
-  """The first fields of every JSON line: benchmark, git sha, UTC time, device, versions, command."""
+  """Fields every JSON line starts with: benchmark, git sha, UTC time, device, versions, command."""
   return {
     "benchmark": benchmark,
     "git_sha": git_sha(),

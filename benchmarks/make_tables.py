@@ -4,8 +4,9 @@
   python benchmarks/make_tables.py --check   # exit 1 if any table is out of date
 
 A table is the block between `<!-- table:NAME -->` and `<!-- /table:NAME -->` in the document;
-NAME is one of TABLES below (blocks of other names are left as they are). Every row is one JSON line of `--results` (default
-benchmarks/results.jsonl) and ends with the device, the commit and the UTC date of that line.
+NAME is one of TABLES below (blocks of other names are left as they are). Every row is one JSON
+line of `--results` (default benchmarks/results.jsonl) and ends with the device, the commit and
+the UTC date of that line.
 The lines carry what the script of their day recorded; a field an older line lacks prints as
 "-" (or, for the solver options, comes from the scenes' MJCF at the line's date: MJCF_SOLVER).
 """
@@ -51,7 +52,8 @@ def device(r: dict) -> str:
   if d.get("platform") == "cpu":
     load = d.get("loadavg_1min")
     cores = d.get("cpu_count")
-    return f"CPU ({model}, {cores} core{'' if cores == 1 else 's'}{'' if load is None else f', load {load:g}'})"
+    plural = "" if cores == 1 else "s"
+    return f"CPU ({model}, {cores} core{plural}{'' if load is None else f', load {load:g}'})"
   n = d.get("device_count") or 1
   kind = d.get("device_kind", "?")
   return f"{f'{n} x ' if n > 1 else ''}{kind} ({d.get('cpu_count')}-core host)"

@@ -10,11 +10,11 @@ Every command is a script of this folder (physics_throughput.py, env_throughput.
 with `--json OUT`, so each measurement is one JSON line there (benchmark, git sha, UTC time,
 device, versions, config, the numbers; see _common.row_head). The sizes come from `--scale`:
 `auto` picks `gpu` when jax's default backend is not the CPU, else `cpu`; `tiny` checks that
-every command starts and writes its line, in a minute or two per command on a CPU. `--envs`
-replaces the batch sizes of every command that has them. Each command runs in its own process
-group under a time limit (its own, `--timeout`, or what is left of `--deadline`), so one hang
-does not eat the rest; a summary at the end lists each command's status and the lines it wrote.
-Exits 1 if any command failed, timed out or was skipped.
+every command starts and writes its line (a few minutes per command on a 2-core CPU, mostly
+compiling). `--envs` replaces the batch sizes of every command that has them. Each command runs
+in its own process group under a time limit (its own, `--timeout`, or what is left of
+`--deadline`), so one hang does not eat the rest; a summary at the end lists each command's
+status and the lines it wrote. Exits 1 if any command failed, timed out or was skipped.
 """
 
 from __future__ import annotations
@@ -109,11 +109,22 @@ _VARIANTS = (
 _BRAX_CPU = ("--num-envs", 8, "--env-steps", 3200, "--updates-per-step", 2, "--batch-size", 64)
 _BRAX_CPU += ("--eval-envs", 8, "--replay-size", 20000)
 
+_EVAL_GPU = ("--episodes", 1000, "--seconds", 30)
+_AUTOTUNE = (("XLA_FLAGS", "--xla_gpu_autotune_level=4"),)
+
+
+def _eval_pair(size: tuple, timeout_s: float) -> list[Command]:
+  """eval_throughput twice on one compile cache: empty (a fresh machine), then as it was left."""
+  return [
+    _c(EVAL, *size, "--compile-cache", f"{TMP}/eval_cache", timeout_s=timeout_s, envs_flag=None)
+  ] * 2
+
+
 SUITES: dict[str, tuple[str, dict[str, list[Command]]]] = {
   "physics": (
     "physics steps/s of the dock scene, batched MJX against C MuJoCo on the host's cores",
     {
-      "tiny": [_c(PHYSICS, "--envs", 4, "--target-s", 1, "--check-substeps", 10, timeout_s=240)],
+      "tiny": [_c(PHYSICS, "--envs", 4, "--target-s", 1, "--check-substeps", 10, timeout_s=300)],
       "cpu": [_c(PHYSICS, "--envs", 1, 64, 512, timeout_s=900)],
       "gpu": [_c(PHYSICS, "--envs", 1024, 4096, 16384, timeout_s=540)],
     },
@@ -121,7 +132,7 @@ SUITES: dict[str, tuple[str, dict[str, list[Command]]]] = {
   "env": (
     "DockGraspEnv.step (IK, 20 substeps with hull forcing, obs, reward): control steps/s",
     {
-      "tiny": [_c(ENV, "--envs", 8, "--target-s", 1, timeout_s=180)],
+      "tiny": [_c(ENV, "--envs", 8, "--target-s", 1, timeout_s=300)],
       "cpu": [_c(ENV, "--envs", 1, 64, 512, timeout_s=600)],
       "gpu": [_c(ENV, "--envs", 1024, 4096, 8192, 16384, timeout_s=420)],
     },
@@ -130,7 +141,7 @@ SUITES: dict[str, tuple[str, dict[str, list[Command]]]] = {
     "the jitted SAC epoch: env steps/s and gradient steps/s per (num_envs, updates per step)",
     {
       "tiny": [
-        _c(TRAIN, "--preset", "smoke", "--envs", 8, "--updates", 2, "--epochs", 1, timeout_s=300)
+        _c(TRAIN, "--preset", "smoke", "--envs", 8, "--updates", 2, "--epochs", 1, timeout_s=400)
       ],
       "cpu": [
         _c(TRAIN, "--preset", "cpu", "--envs", 64, "--updates", 8, 16, "--epochs", 1, timeout_s=900)
@@ -160,17 +171,15 @@ SUITES: dict[str, tuple[str, dict[str, list[Command]]]] = {
   ),
   "eval": (
     "the shipped policy's evaluation over 3 sea states: cold call (empty compile cache), then "
-    "a fresh process with the cache it left",
+    "a fresh process with the cache it left (GPU: then XLA's default autotuning, no cache)",
     {
-      scale: [
-        _c(EVAL, *size, "--compile-cache", f"{TMP}/eval_cache", timeout_s=t, envs_flag=None)
-        for _ in range(2)
-      ]
-      for scale, size, t in (
-        ("tiny", ("--episodes", 2, "--seconds", 0.5), 240),
-        ("cpu", ("--episodes", 8, "--seconds", 2), 400),
-        ("gpu", ("--episodes", 1000, "--seconds", 30), 240),
-      )
+      "tiny": _eval_pair(("--episodes", 2, "--seconds", 0.5), 300),
+      "cpu": _eval_pair(("--episodes", 8, "--seconds", 2), 400),
+      "gpu": [
+        *_eval_pair(_EVAL_GPU, 240),
+        # eval.py turns GPU autotuning off; this is XLA's default level
+        _c(EVAL, *_EVAL_GPU, timeout_s=240, envs_flag=None, env=_AUTOTUNE),
+      ],
     },
   ),
   "profile": (
@@ -188,7 +197,7 @@ SUITES: dict[str, tuple[str, dict[str, list[Command]]]] = {
           "hull_xfrc",
           "--target-s",
           0.5,
-          timeout_s=240,
+          timeout_s=400,
         ),
       ],
       "cpu": [
@@ -371,6 +380,7 @@ def main(argv: list[str] | None = None) -> int:
   out = str(pathlib.Path(args.out).resolve())
   todo = plan(suites, scale, args.envs)
   if args.dry_run:
+    print(f"# scale {scale}: {len(todo)} commands")
     for name, cmd in todo:
       limit = args.timeout or cmd.timeout_s
       print(f"[{name}, {limit:.0f} s] {cmd.shell(out, '<tmp>')}")
@@ -397,9 +407,9 @@ def main(argv: list[str] | None = None) -> int:
       summary.append((name, cmd, status, secs, count_lines(pathlib.Path(out)) - before))
   finally:
     shutil.rmtree(tmp, ignore_errors=True)
-  print("\nsuite    status          wall s  lines  command")
+  print(f"\n{'suite':8s} {'status':18s} {'wall s':>7s}  lines  command")
   for name, cmd, status, secs, lines in summary:
-    print(f"{name:8s} {status:14s} {secs:7.0f}  {lines:5d}  {cmd.shell(out, '<tmp>')}")
+    print(f"{name:8s} {status:18s} {secs:7.0f}  {lines:5d}  {cmd.shell(out, '<tmp>')}")
   print(f"results: {out}")
   return 0 if all(s == "ok" for _, _, s, _, _ in summary) else 1
 
