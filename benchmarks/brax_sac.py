@@ -106,7 +106,7 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 from brax.envs import base as brax_base  # noqa: E402
 
-from dockgrasp_mjx import config  # noqa: E402
+from dockgrasp_mjx import config, presets  # noqa: E402
 from dockgrasp_mjx.task.env import DockGraspEnv  # noqa: E402
 
 THRESHOLDS = (0.5, 0.8, 0.93)
@@ -242,7 +242,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def train_config(args) -> config.TrainConfig:
   """The preset with the CLI overrides; max_env_steps = the budget in whole epochs."""
-  base = config.train_preset(args.preset)
+  base = presets.train_preset(args.preset)
   pick = lambda v, d: d if v is None else v  # noqa: E731
   sac = dataclasses.replace(
     base.sac,
@@ -354,7 +354,7 @@ def run_ours(cfg: config.TrainConfig, stop_at, clock: CompileClock) -> dict:
     m = jax.device_get(m)
     epoch_s = time.time() - t_epoch
     t_eval = time.time()
-    success = tr.evaluate(ts, tr.eval_key(ts))
+    success = tr.evaluate(ts, tr.eval_key(int(ts.epoch)))
     row = {
       "wall_s": round(time.time() - t0, 2),
       "env_steps": int(ts.env_steps),

@@ -33,17 +33,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(args) -> int:
-  from dockgrasp_mjx import xla_flags
+  from dockgrasp_mjx import presets, xla_flags
 
   xla_flags.set_cpu_flags()
   import jax
 
-  from dockgrasp_mjx import config
   from dockgrasp_mjx.run import trainer as trainer_lib
 
   if args.epochs < 1:
     raise SystemExit("--epochs must be >= 1")
-  base = config.train_preset(args.preset)
+  base = presets.train_preset(args.preset)
   dev = _common.device_info()
   rows = []
   for n in args.envs:

@@ -6,10 +6,12 @@ Presets are functions returning configs; derived numbers are computed, never wri
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
+import typing
 from typing import Literal
 
-from dockgrasp_mjx.physics import waves
+from dockgrasp_mjx import sea_states
 
 SCENES = ("static", "dock")
 
@@ -32,8 +34,8 @@ class WaveConfig:
   """wave ramp-in time constant, s (the simulator's tau)"""
 
   def validate(self) -> None:
-    waves.validate(self.model, self.sea_state)
-    waves.num_components(self.model, self.n_spectral)
+    sea_states.validate(self.model, self.sea_state)
+    sea_states.num_components(self.model, self.n_spectral)
     if self.spectrum not in ("pm", "jonswap"):
       raise ValueError(f"unknown spectrum {self.spectrum!r}; valid: pm, jonswap")
 
@@ -51,11 +53,7 @@ class HullConfig:
   keep_damping_yaw: float = 4000.0
   """station-keeping yaw damping, N m s/rad"""
   roll_pitch_damping: float = 2000.0
-  """linear roll and pitch damping, N m s/rad (ours; the simulator's kP = mQ = 100). The simulator
-  has no radiation damping: at 100 the roll mode (~2 Hz) has a damping ratio of ~0.004 and the arm's
-  10 Hz servo loop pumps it while holding the cube (scripted success at sea state 0 over 30 s
-  falls to ~0.5). 2000 gives a damping ratio of ~0.08, typical of small craft; waves (< 0.3 Hz) are
-  followed quasi-statically either way"""
+  """linear roll and pitch damping, N m s/rad (ours; the simulator's kP = mQ = 100). The simulator has no radiation damping: at 100 the roll mode (~2 Hz) has a damping ratio of ~0.004 and the arm's 10 Hz servo loop pumps it while holding the cube (scripted success at sea state 0 over 30 s falls to ~0.5). 2000 gives a damping ratio of ~0.08, typical of small craft; waves (< 0.3 Hz) are followed quasi-statically either way"""
   current_speed: float = 0.0
   """uniform current speed, m/s"""
   current_direction_rad: float = 0.0
@@ -63,14 +61,11 @@ class HullConfig:
   current_random_direction: bool = False
   """draw the base current direction uniformly in [0, 2 pi) per episode"""
   current_direction_drift_rad: float = 0.0
-  """amplitude of the slow direction variation, rad: direction(t) = base + drift * sin(2 pi t /
-  period + phase), phase uniform per episode (0 = a fixed direction)"""
+  """amplitude of the slow direction variation, rad: direction(t) = base + drift * sin(2 pi t / period + phase), phase uniform per episode (0 = a fixed direction)"""
   current_direction_period_s: float = 120.0
   """period of the current direction variation, s"""
   buoyancy_samples: int = 2
-  """buoyancy sample points per hull, evenly spaced along its 6 m (the simulator's num_samples: 2,
-  at x = +-1.5 m). Two points see waves of ~3 m length (spectral sea state 1) at full strength
-  and pump heave and pitch; more points average them over the hull (docs/results.md)"""
+  """buoyancy sample points per hull, evenly spaced along its 6 m (the simulator's num_samples: 2, at x = +-1.5 m). Two points see waves of ~3 m length (spectral sea state 1) at full strength and pump heave and pitch; more points average them over the hull (docs/results.md)"""
 
   @property
   def current_varies(self) -> bool:
@@ -120,12 +115,9 @@ class RandomizationConfig:
   sea_state_weights: tuple[float, ...] = ()
   """relative probability of each of sea_states, all > 0 (empty: uniform)"""
   current_max_m_s: float = 0.0
-  """> 0: current speed uniform in [0, current_max_m_s] m/s per episode with a uniform random base
-  direction (drift: hull.current_direction_drift_rad / _period_s); 0: hull.current_speed applies"""
+  """> 0: current speed uniform in [0, current_max_m_s] m/s per episode with a uniform random base direction (drift: hull.current_direction_drift_rad / _period_s); 0: hull.current_speed applies"""
   mbzirc_fraction: float = 0.0
-  """in [0, 1], wave model spectral only: this share of episodes has the paper's mbzirc waves
-  instead, at a code drawn uniformly from mbzirc's 0-2 (not capped by a curriculum), padded to
-  the spectral model's components (waves.pad); info["sea_state"] is then the mbzirc code"""
+  """in [0, 1], wave model spectral only: this share of episodes has the paper's mbzirc waves instead, at a code drawn uniformly from mbzirc's 0-2 (not capped by a curriculum), padded to the spectral model's components (waves.pad); info["sea_state"] is then the mbzirc code"""
 
   @property
   def active(self) -> bool:
@@ -135,7 +127,7 @@ class RandomizationConfig:
     codes = self.sea_states
     for c in codes:
       try:
-        waves.validate(wave_model, c)
+        sea_states.validate(wave_model, c)
       except ValueError as e:
         raise ValueError(f"randomize.sea_states: {e}") from None
     if len(set(codes)) != len(codes):
@@ -172,6 +164,27 @@ class RandomizationConfig:
 
 
 @dataclasses.dataclass(frozen=True)
+class SolverConfig:
+  """Overrides of the MJCF's constraint-solver options (assets/mjcf/common.xml); None keeps it."""
+
+  iterations: int | None = None
+  """Newton iterations (the scenes: 8; fewer launched tilted cubes out of the fingers)"""
+  ls_iterations: int | None = None
+  """line-search steps per Newton iteration (the scenes: 4; 2 dropped grasps)"""
+  tolerance: float | None = None
+  """solver tolerance (the scenes: 1e-8)"""
+
+  def validate(self) -> None:
+    for name in ("iterations", "ls_iterations"):
+      v = getattr(self, name)
+      if v is not None and not (isinstance(v, int) and v >= 1):
+        raise ValueError(f"solver.{name} must be an integer >= 1 or None (the MJCF's), got {v!r}")
+    t = self.tolerance
+    if t is not None and not (math.isfinite(t) and t >= 0):
+      raise ValueError(f"solver.tolerance must be a finite number >= 0 or None, got {t}")
+
+
+@dataclasses.dataclass(frozen=True)
 class SimConfig:
   """Physics of one environment: scene, time step, waves, hull forcing."""
 
@@ -180,10 +193,16 @@ class SimConfig:
   sim_dt: float = 0.005
   """physics substep, s (<= 0.005)"""
   waves: WaveConfig = WaveConfig()
+  """sea state and wave model"""
   hull: HullConfig = HullConfig()
+  """station keeping, current and buoyancy of the hull"""
   randomize: RandomizationConfig = RandomizationConfig()
+  """per-episode randomisation of sea state and current (training)"""
+  solver: SolverConfig = SolverConfig()
+  """overrides of the MJCF's constraint-solver options"""
 
   def validate(self) -> None:
+    self.solver.validate()
     if self.scene not in SCENES:
       raise ValueError(f"unknown scene {self.scene!r}; valid: {', '.join(SCENES)}")
     if not (0 < self.sim_dt <= 0.005):
@@ -232,9 +251,10 @@ class RewardConfig:
 
 @dataclasses.dataclass(frozen=True)
 class EnvConfig:
-  """The dock-grasp task (DESIGN §4)."""
+  """The dock-grasp task (docs/design.md §4); the cube's size is the MJCF's (assets/mjcf/cube.xml)."""
 
   sim: SimConfig = SimConfig(scene="static")
+  """physics: scene, time step, waves, hull"""
   ctrl_dt: float = 0.1
   """control period, s (a whole number of sim_dt)"""
   horizon: int = 100
@@ -251,19 +271,16 @@ class EnvConfig:
   """cube centre x range in the task frame (outboard from the arm base), m"""
   cube_region_y: tuple[float, float] = (-0.2, 0.2)
   """cube centre y range in the task frame, m"""
-  cube_half_size_m: float = 0.05
-  """half the cube edge (must match assets/mjcf/cube.xml)"""
   workspace_x: tuple[float, float] = (0.6, 1.05)
-  """gripper target x range in the task frame, m (was 0.45-1.05: policies drifting to x = 0.45,
-  y = -0.5 with the cube lifted lost it there; the box keeps the arm in its dexterous region)"""
+  """gripper target x range in the task frame, m (was 0.45-1.05: policies drifting to x = 0.45, y = -0.5 with the cube lifted lost it there; the box keeps the arm in its dexterous region)"""
   workspace_y: tuple[float, float] = (-0.3, 0.3)
   """gripper target y range in the task frame, m (was -0.5-0.5)"""
   workspace_z_top_m: float = 0.45
   """highest gripper target above the support, m (was 0.6; a success needs the cube >= 0.20 m up)"""
   reward: RewardConfig = RewardConfig()
+  """reward terms and thresholds"""
   obs_hull_velocity: bool = False
-  """append the hull's linear (m/s) and angular (rad/s) velocity, task frame, to each observation
-  frame (16 numbers per frame, 48 stacked; zeros in the static scene). False = the paper's 30"""
+  """append the hull's linear (m/s) and angular (rad/s) velocity, task frame, to each observation frame (16 numbers per frame, 48 stacked; zeros in the static scene). False = the paper's 30"""
 
   @property
   def n_substeps(self) -> int:
@@ -300,18 +317,6 @@ class EnvConfig:
       lo, hi = getattr(self, name)
       if not lo <= hi:
         raise ValueError(f"{name} must be (low, high) with low <= high, got {(lo, hi)}")
-
-
-def env_preset(name: str) -> EnvConfig:
-  """Named task configurations: train_static (the paper's training), eval_dock (30 s on the USV)."""
-  presets = {
-    "train_static": lambda: EnvConfig(),
-    "eval_static": lambda: EnvConfig(horizon=300),
-    "eval_dock": lambda: EnvConfig(sim=SimConfig(scene="dock"), horizon=300),
-  }
-  if name not in presets:
-    raise ValueError(f"unknown env preset {name!r}; valid: {', '.join(presets)}")
-  return presets[name]()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -361,7 +366,9 @@ class TrainConfig:
   """A training run: task, SAC, parallelism and budget."""
 
   env: EnvConfig = EnvConfig()
+  """the task"""
   sac: SACConfig = SACConfig()
+  """Soft Actor-Critic hyperparameters"""
   num_envs: int = 4096
   """parallel environments (global, over all devices)"""
   num_groups: int | None = None
@@ -375,8 +382,7 @@ class TrainConfig:
   max_env_steps: int = 20_000_000
   """stop after this many environment steps (all envs)"""
   max_wall_s: float = 0.0
-  """stop after the epoch that passes this wall-clock time in s, compile included (0 = no limit;
-  a resumed run counts from its restart)"""
+  """stop after the epoch that passes this wall-clock time in s, compile included (0 = no limit; a resumed run counts from its restart)"""
   target_success: float = 0.93
   """stop once the deterministic evaluation success reaches this (> 1 disables)"""
   eval_envs: int = 1024
@@ -394,11 +400,11 @@ class TrainConfig:
   final_eval_sea_states: tuple[int, ...] = (0, 1, 2)
   """sea states (mbzirc waves) of the final evaluation"""
   curriculum_env_steps: int = 0
-  """> 0: the randomisation difficulty rises linearly from curriculum_start to 1 over this many
-  env steps (per epoch, from the steps before it); 0 = no curriculum (full range from the start)"""
+  """> 0: the randomisation difficulty rises linearly from curriculum_start to 1 over this many env steps (per epoch, from the steps before it); 0 = no curriculum (full range from the start)"""
   curriculum_start: float = 0.0
   """difficulty of the first epoch with a curriculum, in [0, 1]"""
   seed: int = 0
+  """PRNG seed of the run (networks, envs, replay sampling); the same seed on the same device gives the same run"""
 
   @property
   def epoch_env_steps(self) -> int:
@@ -446,123 +452,133 @@ class TrainConfig:
       )
 
 
-def wave_training_env(
-  model: str = "spectral",
-  sea_states: tuple[int, ...] = (0, 1, 2, 3, 4),
-  current_max_m_s: float = 0.5,
-  horizon: int = 100,
-  mbzirc_fraction: float = 0.0,
-) -> EnvConfig:
-  """The dock scene with a sea state drawn per episode (uniform over `sea_states` of `model`;
-  `mbzirc_fraction` of the episodes mbzirc 0-2 instead) and a current of uniform speed in
-  [0, current_max_m_s] m/s, uniform base direction, drifting +-0.5 rad over 120 s (issue #7's
-  wave-aware training)."""
-  return EnvConfig(
-    horizon=horizon,
-    sim=SimConfig(
-      scene="dock",
-      waves=WaveConfig(model=model),
-      hull=HullConfig(current_direction_drift_rad=0.5),
-      randomize=RandomizationConfig(
-        sea_states=sea_states, current_max_m_s=current_max_m_s, mbzirc_fraction=mbzirc_fraction
-      ),
-    ),
-  )
+@dataclasses.dataclass(frozen=True)
+class SweepConfig:
+  """The members of a sweep: every combination of these, each a full run in one vmapped program."""
 
+  seeds: tuple[int, ...] = (0, 1, 2)
+  """seeds of the members"""
+  learning_rates: tuple[float, ...] = ()
+  """learning rates to sweep (empty: the run's sac.learning_rate)"""
+  gammas: tuple[float, ...] = ()
+  """discount factors to sweep (empty: the run's sac.gamma)"""
+  taus: tuple[float, ...] = ()
+  """Polyak factors to sweep (empty: the run's sac.tau)"""
 
-def train_preset(name: str) -> TrainConfig:
-  """paper (the paper's SAC), fast (wall clock on one GPU), cpu (2-core CPU, minutes), smoke
-  (seconds); fast_waves / fast_waves_mbzirc / cpu_waves_mbzirc(_30s) / cpu_waves_spectral_30s /
-  cpu_waves_mixed_30s / smoke_waves: the same with wave-aware training."""
-
-  def fast():
-    # 16 updates per batched step of 2048 envs: 93% training success at 5.7M env steps on the
-    # H100 (session 1). 64 (tried in session 3 on an H200: epochs 6.75 s, the epoch being
-    # env-bound) had not one training success after 2.9M env steps (docs/results.md).
-    return TrainConfig(
-      sac=SACConfig(learning_rate=3e-4, batch_size=1024),
-      num_envs=2048,
-      updates_per_step=16,
-      replay_size=2_000_000,
+  def members(self, sac: SACConfig) -> list[tuple[float, float, float, int]]:
+    """(learning rate, gamma, tau, seed) of every member, seeds varying fastest."""
+    return list(
+      itertools.product(
+        self.learning_rates or (sac.learning_rate,),
+        self.gammas or (sac.gamma,),
+        self.taus or (sac.tau,),
+        self.seeds,
+      )
     )
 
-  def smoke():
-    return TrainConfig(
-      env=EnvConfig(horizon=10),
-      sac=SACConfig(actor_hidden=(32, 32), critic_hidden=(32, 32), batch_size=32),
-      num_envs=8,
-      replay_size=2_000,
-      updates_per_step=2,
-      warmup_steps=2,
-      eval_envs=8,
-      max_env_steps=240,
-      checkpoint_every=1,
-      final_eval_episodes=8,
-      final_eval_seconds=1.0,
-    )
+  def validate(self, sac: SACConfig) -> None:
+    if not self.seeds:
+      raise ValueError("sweep.seeds is empty; give at least one seed, e.g. --sweep.seeds 0 1 2")
+    if len(set(self.seeds)) != len(self.seeds):
+      raise ValueError(f"sweep.seeds has repeats {self.seeds}; list each seed once")
+    for lr, g, t, _ in self.members(sac):
+      dataclasses.replace(sac, learning_rate=lr, gamma=g, tau=t).validate()
 
-  def cpu():
-    return TrainConfig(
-      sac=SACConfig(
-        learning_rate=3e-4,
-        batch_size=256,
-        actor_hidden=(128, 128, 128),
-        critic_hidden=(128, 128, 128),
-      ),
-      num_envs=64,
-      replay_size=200_000,
-      updates_per_step=16,
-      eval_envs=64,
-      eval_every=2,
-      max_env_steps=1_000_000,
-      max_wall_s=840.0,
-      checkpoint_every=10,
-      final_eval_episodes=64,
-    )
 
-  presets = {
-    "paper": lambda: TrainConfig(),
-    "fast": fast,
-    # 2-core CPU, 15 min: gradient steps dominate the epoch there (3 x 256 nets: ~70 ms per
-    # update at batch 256), so 3 x 128 networks with 16 updates per step, evaluated every
-    # other epoch (docs/results.md).
-    "cpu": cpu,
-    "smoke": smoke,
-    # Dock scene, spectral sea states 0-4 and a 0-0.5 m/s drifting current drawn per episode;
-    # the curriculum opens them from calm (sea state 0, no current) over the first 4M env steps
-    # (~20 epochs of 2048 envs).
-    "fast_waves": lambda: dataclasses.replace(
-      fast(), env=wave_training_env(), curriculum_env_steps=4_000_000
-    ),
-    # The paper's test seas (mbzirc 0-2) and the same current, no curriculum.
-    "fast_waves_mbzirc": lambda: dataclasses.replace(
-      fast(), env=wave_training_env("mbzirc", (0, 1, 2))
-    ),
-    # The `cpu` networks and sizes with fast_waves_mbzirc's seas and current: meant to start
-    # from a static `cpu` run (`--init-from RUN`).
-    "cpu_waves_mbzirc": lambda: dataclasses.replace(
-      cpu(), env=wave_training_env("mbzirc", (0, 1, 2))
-    ),
-    # The same with 30 s episodes (the evaluation's length): the 10 s ones never show the
-    # policy the late part of a 30 s hold, where the wave-fine-tuned CPU run lost cubes
-    # (docs/results.md, session 7).
-    "cpu_waves_mbzirc_30s": lambda: dataclasses.replace(
-      cpu(), env=wave_training_env("mbzirc", (0, 1, 2), horizon=300)
-    ),
-    # The same 30 s episodes in fast_waves' spectral sea states 0-4 (where the static policy
-    # loses most cubes after the grasp: docs/results.md, session 6) and the same current.
-    "cpu_waves_spectral_30s": lambda: dataclasses.replace(
-      cpu(), env=wave_training_env("spectral", (0, 1, 2, 3, 4), horizon=300)
-    ),
-    # half the episodes the paper's mbzirc seas 0-2, half spectral 0-4 (issue #7, session 14)
-    "cpu_waves_mixed_30s": lambda: dataclasses.replace(
-      cpu(), env=wave_training_env("spectral", (0, 1, 2, 3, 4), horizon=300, mbzirc_fraction=0.5)
-    ),
-    # smoke sizes with fast_waves' randomisation; the curriculum spans the first two epochs.
-    "smoke_waves": lambda: dataclasses.replace(
-      smoke(), env=wave_training_env(horizon=10), curriculum_env_steps=160
-    ),
-  }
-  if name not in presets:
-    raise ValueError(f"unknown preset {name!r}; valid: {', '.join(presets)}")
-  return presets[name]()
+@dataclasses.dataclass(frozen=True)
+class DistributedConfig:
+  """Multi-process training (all three empty/1/0: a single process)."""
+
+  coordinator_address: str | None = None
+  """host:port of process 0, the same on every process; 'auto' to let jax detect the cluster"""
+  num_processes: int = 1
+  """number of processes in the run"""
+  process_id: int = 0
+  """this process's index, 0 .. num_processes - 1 (process 0 writes the run folder)"""
+
+  def validate(self) -> None:
+    if self.num_processes < 1:
+      raise ValueError(f"--num-processes must be >= 1, got {self.num_processes}")
+    if not 0 <= self.process_id < self.num_processes:
+      raise ValueError(
+        f"--process-id must be in 0..{self.num_processes - 1}, got {self.process_id}"
+      )
+    if self.num_processes > 1 and not self.coordinator_address:
+      raise ValueError(
+        "several processes need --coordinator-address HOST:PORT (process 0's "
+        "address, the same on every process) or --coordinator-address auto"
+      )
+    addr = self.coordinator_address
+    if addr and addr != "auto" and (":" not in addr or not addr.rsplit(":", 1)[1].isdigit()):
+      raise ValueError(f"--coordinator-address must be HOST:PORT or auto, got {addr!r}")
+
+  @property
+  def enabled(self) -> bool:
+    return self.coordinator_address is not None
+
+
+# Stored configs ----------------------------------------------------------------------------------
+# Fields that older run folders and policies hold but this version no longer has, with why.
+_DROPPED = {
+  # the cube's size is read from assets/mjcf/cube.xml (physics/scene.py)
+  "EnvConfig": ("cube_half_size_m",),
+}
+# The gripper-target box of policies exported before EnvConfig had workspace_* fields.
+LEGACY_WORKSPACE = {
+  "workspace_x": (0.45, 1.05),
+  "workspace_y": (-0.5, 0.5),
+  "workspace_z_top_m": 0.6,
+}
+
+
+def _upgrade(cls: type, d: dict) -> dict:
+  """The one shim for configs stored by older versions (run folders, exported policies)."""
+  d = {k: v for k, v in d.items() if k not in _DROPPED.get(cls.__name__, ())}
+  if cls is EnvConfig and "workspace_x" not in d:  # stored before the box was configurable
+    d.update(LEGACY_WORKSPACE)
+  return d
+
+
+def from_dict(cls: type, d: dict):
+  """The config dataclass `cls` rebuilt from its `dataclasses.asdict` form (JSON: lists become
+  tuples; nested configs rebuilt; fields missing from `d` keep their defaults)."""
+  hints = typing.get_type_hints(cls)
+  d = _upgrade(cls, d)
+  names = {f.name for f in dataclasses.fields(cls)}
+  unknown = set(d) - names
+  if unknown:
+    raise ValueError(
+      f"stored {cls.__name__} has unknown fields {sorted(unknown)}; it was written by another "
+      "version of dockgrasp_mjx"
+    )
+  kwargs = {}
+  for name, value in d.items():
+    t = hints[name]
+    if dataclasses.is_dataclass(t) and isinstance(value, dict):
+      value = from_dict(t, value)
+    elif isinstance(value, list):
+      value = tuple(tuple(v) if isinstance(v, list) else v for v in value)
+    kwargs[name] = value
+  return cls(**kwargs)
+
+
+# Settings a resumed run may change (`--resume RUN --max-env-steps N`): its limits only;
+# everything that shapes the learning stays as saved.
+RESUME_LIMITS = ("max_env_steps", "max_wall_s", "target_success")
+
+
+def load_run(run_dir) -> tuple[TrainConfig, SweepConfig | None]:
+  """The TrainConfig (and the SweepConfig of a sweep) saved in a run folder's config.json."""
+  import json
+  import pathlib
+
+  path = pathlib.Path(run_dir) / "config.json"
+  if not path.is_file():
+    raise FileNotFoundError(f"{run_dir} is not a training run (no config.json); check --resume")
+  try:
+    body = json.loads(path.read_text())
+    cfg = from_dict(TrainConfig, body["config"])
+  except (ValueError, KeyError, TypeError) as e:
+    raise ValueError(f"{path} is damaged or not a dockgrasp_mjx run config ({e})") from None
+  sweep = body.get("sweep")
+  return cfg, None if sweep is None else from_dict(SweepConfig, sweep)

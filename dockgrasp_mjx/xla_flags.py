@@ -11,7 +11,7 @@ JAX_COMPILATION_CACHE_DIR=PATH.
 
 `eval.py` also turns XLA's GPU autotuning off (`set_eval_flags`): on the H100 the shipped
 policy's cold 1000 x 3-sea-state evaluation took 55.6 s without it and 58.8 s with it, and
-23.8 vs 23.7 s once compiled (session 11, docs/benchmarks.md). Training keeps XLA's default.
+23.8 vs 23.7 s once compiled (2026-12-15, commit cd36746; docs/benchmarks.md). Training keeps XLA's default.
 """
 
 from __future__ import annotations

@@ -16,6 +16,7 @@ import sys
 import numpy as np
 import pytest
 
+from dockgrasp_mjx import config
 from dockgrasp_mjx.run import distributed
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
@@ -48,11 +49,11 @@ SMOKE = [
 )
 def test_bad_distributed_args_name_the_fix(kwargs, message):
   with pytest.raises(ValueError, match=message):
-    distributed.DistributedArgs(**kwargs).validate()
+    config.DistributedConfig(**kwargs).validate()
 
 
 def test_single_process_defaults_do_not_initialise():
-  args = distributed.DistributedArgs()
+  args = config.DistributedConfig()
   args.validate()
   assert not args.enabled
   distributed.initialize(args)  # a no-op: jax.distributed is not started

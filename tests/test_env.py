@@ -8,7 +8,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from dockgrasp_mjx import config
+from dockgrasp_mjx import config, presets
 from dockgrasp_mjx.physics import kinematics, scene
 from dockgrasp_mjx.task import env as env_lib, scripted
 
@@ -248,9 +248,9 @@ def test_invalid_configs_raise(change, match):
 
 
 def test_env_presets():
-  assert config.env_preset("eval_dock").horizon == 300
+  assert presets.env_preset("eval_dock").horizon == 300
   with pytest.raises(ValueError, match="train_static"):
-    config.env_preset("nope")
+    presets.env_preset("nope")
 
 
 @pytest.mark.slow

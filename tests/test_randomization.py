@@ -13,7 +13,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from dockgrasp_mjx import config
+from dockgrasp_mjx import config, presets
 from dockgrasp_mjx.physics import hydro, randomization, sim as sim_lib, waves
 from dockgrasp_mjx.run import trainer
 from dockgrasp_mjx.task import env as env_lib
@@ -197,29 +197,29 @@ def test_invalid_randomization_configs_raise(make, match):
 
 
 def test_curriculum_config_errors_and_presets():
-  smoke = config.train_preset("smoke")
+  smoke = presets.train_preset("smoke")
   with pytest.raises(ValueError, match="curriculum_env_steps needs randomisation"):
     dataclasses.replace(smoke, curriculum_env_steps=100).validate()
   with pytest.raises(ValueError, match=r"curriculum_start must be in \[0, 1\]"):
-    dataclasses.replace(config.train_preset("smoke_waves"), curriculum_start=1.5).validate()
-  fw, fast = config.train_preset("fast_waves"), config.train_preset("fast")
+    dataclasses.replace(presets.train_preset("smoke_waves"), curriculum_start=1.5).validate()
+  fw, fast = presets.train_preset("fast_waves"), presets.train_preset("fast")
   fw.validate()
   assert dataclasses.replace(fw, env=fast.env, curriculum_env_steps=0) == fast  # fast + waves
   r = fw.env.sim.randomize
   assert fw.env.sim.scene == "dock" and fw.env.sim.waves.model == "spectral"
   assert r.sea_states == (0, 1, 2, 3, 4) and r.current_max_m_s == 0.5
-  cw, cpu = config.train_preset("cpu_waves_mbzirc"), config.train_preset("cpu")
+  cw, cpu = presets.train_preset("cpu_waves_mbzirc"), presets.train_preset("cpu")
   cw.validate()
   assert dataclasses.replace(cw, env=cpu.env) == cpu  # cpu + the paper's seas and a current
   assert cw.env.sim.waves.model == "mbzirc" and cw.env.sim.randomize.sea_states == (0, 1, 2)
-  cw30 = config.train_preset("cpu_waves_mbzirc_30s")
+  cw30 = presets.train_preset("cpu_waves_mbzirc_30s")
   cw30.validate()
   assert cw30.env.horizon == 300 and dataclasses.replace(cw30.env, horizon=100) == cw.env
-  cs30 = config.train_preset("cpu_waves_spectral_30s")
+  cs30 = presets.train_preset("cpu_waves_spectral_30s")
   cs30.validate()
   assert dataclasses.replace(cs30.env, horizon=100) == fw.env and cs30.env.horizon == 300
   assert dataclasses.replace(cs30, env=cpu.env) == cpu  # cpu + fast_waves' seas, 30 s
-  mixed = config.train_preset("cpu_waves_mixed_30s")
+  mixed = presets.train_preset("cpu_waves_mixed_30s")
   mixed.validate()
   assert mixed.env.sim.randomize.mbzirc_fraction == 0.5
   assert dataclasses.replace(mixed.env.sim.randomize, mbzirc_fraction=0.0) == cs30.env.sim.randomize
@@ -265,7 +265,7 @@ def test_mbzirc_fraction_mixes_the_papers_seas_into_spectral_ones():
 
 @pytest.fixture(scope="module")
 def rand_env():
-  return env_lib.DockGraspEnv(config.train_preset("smoke_waves").env)
+  return env_lib.DockGraspEnv(presets.train_preset("smoke_waves").env)
 
 
 @pytest.fixture(scope="module")

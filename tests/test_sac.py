@@ -15,7 +15,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from dockgrasp_mjx import config
+from dockgrasp_mjx import config, presets
 from dockgrasp_mjx.sac import losses, networks
 from dockgrasp_mjx.sac.replay import Transition
 
@@ -404,7 +404,7 @@ def test_default_configs_validate():
   config.SACConfig().validate()
   config.TrainConfig().validate()
   for name in ("paper", "fast", "cpu", "smoke"):
-    config.train_preset(name).validate()
+    presets.train_preset(name).validate()
 
 
 @pytest.mark.parametrize(
@@ -453,10 +453,10 @@ def test_train_config_validation():
 
 def test_unknown_preset_names_valid_ones():
   with pytest.raises(ValueError, match=r"unknown preset 'nope'; valid: paper, fast, cpu, smoke"):
-    config.train_preset("nope")
+    presets.train_preset("nope")
 
 
 def test_smoke_preset_numbers():
-  cfg = config.train_preset("smoke")
+  cfg = presets.train_preset("smoke")
   assert cfg.epoch_env_steps == cfg.num_envs * cfg.env.horizon == 80
   assert dataclasses.replace(cfg, num_groups=2).sac.batch_size % 2 == 0

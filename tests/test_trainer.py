@@ -19,7 +19,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from dockgrasp_mjx import config
+from dockgrasp_mjx import config, presets
 from dockgrasp_mjx.run import checkpoints, loop, trainer as trainer_lib
 from dockgrasp_mjx.sac import losses
 
@@ -28,7 +28,7 @@ REPO = pathlib.Path(__file__).resolve().parents[1]
 
 @pytest.fixture(scope="module")
 def cfg():
-  return config.train_preset("smoke")
+  return presets.train_preset("smoke")
 
 
 @pytest.fixture(scope="module")
@@ -159,7 +159,7 @@ def test_checkpoint_roundtrip_and_policy_export(tr, cfg, tmp_path):
   assert (meta["obs_size"], meta["action_size"]) == (tr.obs_size, tr.act_size)
   assert (meta["epoch"], meta["env_steps"], meta["grad_steps"]) == (1, 80, 16)
   assert meta["actor_hidden"] == list(cfg.sac.actor_hidden) and meta["note"] == "test"
-  assert checkpoints.env_config_from_dict(meta["env"]) == cfg.env
+  assert config.from_dict(config.EnvConfig, meta["env"]) == cfg.env
   act3 = np.asarray(losses.policy_mode(nets, params[0], params[1], obs))
   np.testing.assert_allclose(act3, act, rtol=0, atol=1e-7)
   # Also through the msgpack path itself.
@@ -273,13 +273,13 @@ def test_prepare_run_dir(tmp_path):
 
 
 def test_train_config_round_trips_through_json(cfg):
-  waves = config.train_preset("smoke_waves")
+  waves = presets.train_preset("smoke_waves")
   weighted = dataclasses.replace(
     waves.env.sim.randomize, sea_state_weights=(1.0, 2.0, 1.0, 1.0, 0.5)
   )
   for c in (
     cfg,
-    config.train_preset("cpu"),
+    presets.train_preset("cpu"),
     dataclasses.replace(cfg, num_groups=2, final_eval_sea_states=(1,)),
     waves,
     dataclasses.replace(
@@ -292,7 +292,7 @@ def test_train_config_round_trips_through_json(cfg):
     ),
   ):
     d = json.loads(json.dumps(dataclasses.asdict(c)))
-    assert loop.train_config_from_dict(d) == c
+    assert config.from_dict(config.TrainConfig, d) == c
 
 
 # -------------------------------------------------------------------------------------------------
@@ -311,7 +311,7 @@ TWO_DEVICE_SCRIPT = textwrap.dedent("""
     from dockgrasp_mjx import config
     from dockgrasp_mjx.run import trainer
     assert len(jax.devices()) == 2, jax.devices()
-    base = dataclasses.replace(config.train_preset("smoke"), num_groups=2)
+    base = dataclasses.replace(presets.train_preset("smoke"), num_groups=2)
     for variant, normalize in (("raw", False), ("smoke", True)):
       if variant not in sys.argv[2].split(","):
         continue
@@ -442,7 +442,7 @@ def test_smoke_cli_end_to_end(tmp_path):
   assert [row["epoch"] for row in rows] == [1, 2, 3]
   assert [row["env_steps"] for row in rows] == [80, 160, 240]
   saved = json.loads((run / "config.json").read_text())
-  assert loop.train_config_from_dict(saved["config"]) == config.train_preset("smoke")
+  assert config.from_dict(config.TrainConfig, saved["config"]) == presets.train_preset("smoke")
   assert "--preset smoke" in saved["command"]
   policy_1 = (run / "policy.msgpack").read_bytes()
 

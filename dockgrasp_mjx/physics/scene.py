@@ -42,6 +42,7 @@ class Scene:
     task_pos: (3,) task-frame origin in the world (the calm-water arm base position), m.
     task_rot: (3, 3) task-frame axes in the world (gravity-aligned; x outboard).
     support_z_task: height of the support surface (dock top / plane) in the task frame, m.
+    cube_half_m: half the cube's edge, m (assets/mjcf/cube.xml).
     home_q: (6,) arm joint angles of the home pose, rad.
     home_qpos: (nq,) qpos of the home state (arm home, fingers open, hull calm, cube centred).
     equilibrium: (z m, roll rad, pitch rad) of the hull origin in calm water (dock scene; the
@@ -65,6 +66,7 @@ class Scene:
   task_pos: np.ndarray
   task_rot: np.ndarray
   support_z_task: float
+  cube_half_m: float
   home_q: np.ndarray
   home_qpos: np.ndarray
   equilibrium: tuple[float, float, float]
@@ -208,6 +210,7 @@ def _build(name: str) -> Scene:
     task_pos=base_pos,
     task_rot=task_rot,
     support_z_task=support_z_task,
+    cube_half_m=half,
     home_q=home_q,
     home_qpos=home_qpos,
     equilibrium=eq,

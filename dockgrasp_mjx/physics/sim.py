@@ -84,6 +84,10 @@ class Sim:
     self.scene = scene_lib.load_scene(cfg.scene)
     m = copy.copy(self.scene.m)
     m.opt.timestep = cfg.sim_dt
+    for name in ("iterations", "ls_iterations", "tolerance"):  # None keeps the MJCF's option
+      value = getattr(cfg.solver, name)
+      if value is not None:
+        setattr(m.opt, name, value)
     self.m = m
     # mjx places on jax.devices()[0] by default: a device of process 0 when several processes run.
     dev = jax.local_devices()[0]

@@ -23,45 +23,13 @@ one-process, two-device run of the same seed.
 
 from __future__ import annotations
 
-import dataclasses
-
 import jax
 import numpy as np
 
-
-@dataclasses.dataclass(frozen=True)
-class DistributedArgs:
-  """Multi-process training (all three empty/1/0: a single process)."""
-
-  coordinator_address: str | None = None
-  """host:port of process 0, the same on every process; 'auto' to let jax detect the cluster"""
-  num_processes: int = 1
-  """number of processes in the run"""
-  process_id: int = 0
-  """this process's index, 0 .. num_processes - 1 (process 0 writes the run folder)"""
-
-  def validate(self) -> None:
-    if self.num_processes < 1:
-      raise ValueError(f"--num-processes must be >= 1, got {self.num_processes}")
-    if not 0 <= self.process_id < self.num_processes:
-      raise ValueError(
-        f"--process-id must be in 0..{self.num_processes - 1}, got {self.process_id}"
-      )
-    if self.num_processes > 1 and not self.coordinator_address:
-      raise ValueError(
-        "several processes need --coordinator-address HOST:PORT (process 0's "
-        "address, the same on every process) or --coordinator-address auto"
-      )
-    addr = self.coordinator_address
-    if addr and addr != "auto" and (":" not in addr or not addr.rsplit(":", 1)[1].isdigit()):
-      raise ValueError(f"--coordinator-address must be HOST:PORT or auto, got {addr!r}")
-
-  @property
-  def enabled(self) -> bool:
-    return self.coordinator_address is not None
+from dockgrasp_mjx import config
 
 
-def initialize(args: DistributedArgs) -> None:
+def initialize(args: config.DistributedConfig) -> None:
   """Starts jax.distributed when asked to; call before anything touches a jax device."""
   args.validate()
   if not args.enabled:

@@ -1,4 +1,7 @@
-"""The host side of training: run folder, progress bar, logging, evaluation, checkpoints, resume.
+"""The one host loop of training: run folder, progress bar, logging, evaluation, checkpoints,
+resume, export. A single run and a sweep (config.SweepConfig: seeds x vmapped hyperparameters)
+are the same loop; a sweep's state has a leading members axis (trainer.py) and its per-member
+files go to member_NN/ (sweep.py).
 
 The jitted work is in trainer.py; this loop only calls one compiled epoch at a time. With several
 processes (distributed.py) every process runs this loop; process 0 alone writes files other than
@@ -14,14 +17,24 @@ import math
 import pathlib
 import shutil
 import signal
+import subprocess
 import threading
 import time
 
 import jax
+import numpy as np
 
 from dockgrasp_mjx import config
 from dockgrasp_mjx.evaluation import rollouts
-from dockgrasp_mjx.run import checkpoints, distributed, reporting, trainer as trainer_lib
+from dockgrasp_mjx.run import (
+  checkpoints,
+  distributed,
+  reporting,
+  sweep as sweep_lib,
+  trainer as trainer_lib,
+)
+
+RESUME_LIMITS = config.RESUME_LIMITS
 
 
 class TrainingDiverged(RuntimeError):
@@ -67,35 +80,19 @@ def prepare_run_dir(run_dir: pathlib.Path, force: bool) -> pathlib.Path:
   return run_dir
 
 
-def load_run_config(run_dir: pathlib.Path) -> config.TrainConfig:
-  path = pathlib.Path(run_dir) / "config.json"
-  if not path.exists():
-    raise FileNotFoundError(f"{run_dir} is not a training run (no config.json); check --resume")
-  return train_config_from_dict(json.loads(path.read_text())["config"])
+def check_new_run_dir(run_dir: pathlib.Path, force: bool) -> None:
+  """The error prepare_run_dir would raise, raised before anything is written."""
+  run_dir = pathlib.Path(run_dir)
+  if run_dir.exists() and not run_dir.is_dir():
+    raise FileExistsError(f"{run_dir} is a file, not a run folder; pass another --out")
+  if run_dir.is_dir() and any(run_dir.iterdir()) and not force:
+    raise FileExistsError(
+      f"run folder {run_dir} already exists; pass --force to overwrite it or "
+      f"--resume {run_dir} to continue it"
+    )
 
 
-def train_config_from_dict(d: dict) -> config.TrainConfig:
-  return config.TrainConfig(
-    env=checkpoints.env_config_from_dict(d["env"]),
-    sac=config.SACConfig(**checkpoints.lists_to_tuples(d["sac"])),
-    **checkpoints.lists_to_tuples(d, skip=("env", "sac")),
-  )
-
-
-def _write_config(run_dir: pathlib.Path, cfg: config.TrainConfig, command: str) -> None:
-  body = {
-    "config": dataclasses.asdict(cfg),
-    "command": command,
-    "git_sha": _git_sha(),
-    "jax": jax.__version__,
-    "device": str(jax.devices()[0]),
-  }
-  checkpoints.write_json(run_dir / "config.json", body)
-
-
-def _git_sha() -> str:
-  import subprocess
-
+def git_sha() -> str:
   try:
     return subprocess.run(
       ["git", "rev-parse", "--short", "HEAD"],
@@ -108,14 +105,39 @@ def _git_sha() -> str:
     return "unknown"
 
 
-# Settings a resumed run may change (`train.py --resume RUN --max-env-steps N`): its limits only;
-# everything that shapes the learning stays as saved.
-RESUME_LIMITS = ("max_env_steps", "max_wall_s", "target_success")
+def _write_config(run_dir, cfg, sweep, command: str) -> None:
+  body = {
+    "config": dataclasses.asdict(cfg),
+    "command": command,
+    "git_sha": git_sha(),
+    "jax": jax.__version__,
+    "device": str(jax.devices()[0]),
+  }
+  if sweep is not None:
+    body["sweep"] = dataclasses.asdict(sweep)
+  checkpoints.write_json(run_dir / "config.json", body)
+
+
+def _update_config_json(run_dir: pathlib.Path, **items) -> None:
+  body = json.loads((run_dir / "config.json").read_text())
+  for k, v in items.items():
+    if k == "resumed_with":
+      body.setdefault(k, []).append(v)
+    else:
+      body[k] = v
+  checkpoints.write_json(run_dir / "config.json", body)
+
+
+def _member_cfg(cfg: config.TrainConfig, member: tuple) -> config.TrainConfig:
+  lr, gamma, tau, seed = member
+  sac = dataclasses.replace(cfg.sac, learning_rate=lr, gamma=gamma, tau=tau)
+  return dataclasses.replace(cfg, seed=seed, sac=sac)
 
 
 def train(
   cfg: config.TrainConfig,
   run_dir: pathlib.Path,
+  sweep: config.SweepConfig | None = None,
   resume: bool = False,
   force: bool = False,
   command: str = "",
@@ -124,11 +146,21 @@ def train(
   resume_limits: dict | None = None,
   init_from: pathlib.Path | None = None,
 ) -> dict:
-  """Trains until max_env_steps or target_success; returns a summary dict. With resume, the run's
-  saved config is used, except for the limits in resume_limits (keys of RESUME_LIMITS), which
-  are then written back to its config.json. init_from (a new run only): start from the SAC state
-  of that run's newest checkpoint (checkpoints.restore_networks), with fresh env steps, epochs and
-  replay (the gradient-step count is part of the SAC state and goes on)."""
+  """Trains until max_env_steps, max_wall_s or target_success; returns a summary dict.
+
+  Args:
+    cfg: the run's config (ignored with resume: the saved one is used).
+    run_dir: the run folder (new unless resume).
+    sweep: the members of a sweep (None: a single run). Every member is a full run; the loop
+      stops at target_success once every member has reached it.
+    resume: continue the run in run_dir from its newest intact checkpoint, with its saved config
+      except for `resume_limits` (keys of RESUME_LIMITS), which are written back to config.json.
+    init_from: a new run only: start from the SAC state of that run's newest checkpoint
+      (checkpoints.restore_networks; for a sweep, sweep.start_members_from) with fresh env steps,
+      epochs and replay (the gradient-step count is part of the SAC state and goes on).
+
+  Everything is validated before anything is written to run_dir.
+  """
   from tqdm import tqdm
 
   run_dir = pathlib.Path(run_dir)
@@ -137,7 +169,7 @@ def train(
   if resume and init_from is not None:
     raise ValueError("--init-from starts a new run; a resumed run already has its networks")
   if resume:
-    cfg = load_run_config(run_dir)
+    cfg, sweep = config.load_run(run_dir)
     if resume_limits:
       unknown = set(resume_limits) - set(RESUME_LIMITS)
       if unknown:
@@ -146,143 +178,240 @@ def train(
           f"change, not {', '.join(sorted(unknown))}"
         )
       cfg = dataclasses.replace(cfg, **resume_limits)
-      cfg.validate()
-      if primary:  # the original command stays; each change of limits is appended
-        body = json.loads((run_dir / "config.json").read_text())
-        body["config"] = dataclasses.asdict(cfg)
-        body.setdefault("resumed_with", []).append(
-          {"command": command, "limits": resume_limits, "git_sha": _git_sha()}
-        )
-        checkpoints.write_json(run_dir / "config.json", body)
-  elif primary:
+  if sweep is not None:
+    cfg = dataclasses.replace(cfg, num_groups=1)
+    sweep.validate(cfg.sac)
+    members = sweep.members(cfg.sac)
+    devices = jax.local_devices()[:1]
+  else:
+    members, devices = None, jax.devices()
+  cfg.validate(len(devices))
+  if init_from is not None:
+    init_from = pathlib.Path(init_from)
+    if members is not None:
+      sweep_lib.member_sources(init_from, len(members))
+    elif not init_from.exists():
+      raise FileNotFoundError(f"--init-from {init_from} does not exist; pass a run folder")
+  if resume:
+    if not list(checkpoints.list_checkpoints(run_dir)):
+      raise FileNotFoundError(f"no checkpoint in {run_dir}/checkpoints to resume from")
+  else:
+    check_new_run_dir(run_dir, force)
+
+  # -- nothing was written before this line ------------------------------------------------------
+  if resume and resume_limits and primary:  # the original command stays; each change appended
+    _update_config_json(
+      run_dir,
+      config=dataclasses.asdict(cfg),
+      resumed_with={"command": command, "limits": resume_limits, "git_sha": git_sha()},
+    )
+  elif not resume and primary:
     prepare_run_dir(run_dir, force)
-    _write_config(run_dir, cfg, command)
+    _write_config(run_dir, cfg, sweep, command)
   distributed.barrier("run folder ready")
   t_start = time.time()
-  tr = trainer_lib.Trainer(cfg)
-  ts = tr.init(jax.random.PRNGKey(cfg.seed))
+  n_members = None if members is None else len(members)
+  tr = trainer_lib.Trainer(cfg, devices=devices, members=n_members)
+  if members is None:
+    ts = tr.init(jax.random.PRNGKey(cfg.seed))
+  else:
+    ts = tr.init_members(members)
+  sources = None
   if resume:
     last = checkpoints.latest_checkpoint(run_dir)
-    if last is None:
-      raise FileNotFoundError(f"no checkpoint in {run_dir}/checkpoints to resume from")
     ts, had_replay = checkpoints.restore(last, ts)
-    ts = tr.place(ts)
+    ts = tr.place(ts) if members is None else jax.device_put(ts, devices[0])
     print(
-      f"resumed {last} at {int(ts.env_steps):,} env steps"
+      f"resumed {last} at {int(np.max(ts.env_steps)):,} env steps"
       + ("" if had_replay else " (no replay saved: buffer starts empty)")
     )
   elif init_from is not None:
-    ts, src_steps = checkpoints.restore_networks(init_from, ts)
-    ts = tr.place(ts)
-    print(
-      f"networks from {init_from} ({src_steps:,} env steps there); env steps, epochs and replay fresh; "
-      "gradient steps go on from the source's"
-    )
+    if members is None:
+      ts, src_steps = checkpoints.restore_networks(init_from, ts)
+      ts = tr.place(ts)
+      sources = {"path": str(init_from.resolve()), "env_steps": src_steps}
+      print(
+        f"networks from {init_from} ({src_steps:,} env steps there); env steps, epochs and "
+        "replay fresh; gradient steps go on from the source's"
+      )
+    else:
+      ts, srcs = sweep_lib.start_members_from(init_from, ts, len(members))
+      sources = [str(pathlib.Path(p).resolve()) for p in srcs]
+      print(f"members start from {', '.join(dict.fromkeys(str(p) for p in srcs))}")
     if primary:
-      body = json.loads((run_dir / "config.json").read_text())
-      body["init_from"] = {"path": str(pathlib.Path(init_from).resolve()), "env_steps": src_steps}
-      checkpoints.write_json(run_dir / "config.json", body)
+      _update_config_json(run_dir, init_from=sources)
   t_c = time.time()
   epoch_fn = tr.epoch.lower(ts).compile()
   compile_s = time.time() - t_c
-  logger = reporting.RunLogger(run_dir) if primary else reporting.NullLogger()
+  n_rows = 1 if members is None else len(members)
+  member_dirs = (
+    [run_dir] if members is None else [sweep_lib.member_dir(run_dir, i) for i in range(n_rows)]
+  )
+  loggers = [reporting.RunLogger(d) if primary else reporting.NullLogger() for d in member_dirs]
   bar = tqdm(
     total=cfg.max_env_steps,
-    initial=int(ts.env_steps),
+    initial=int(np.max(ts.env_steps)),
     unit="env-step",
     unit_scale=True,
     dynamic_ncols=True,
     disable=not progress,
+    desc=None if members is None else f"sweep of {n_rows}",
   )
-  eval_success = math.nan
+  curves: list[list[float]] = [[] for _ in range(n_rows)]
+  reached: list[tuple[int, float] | None] = [None] * n_rows
+  eval_success = np.full(n_rows, math.nan)
   status = "budget"
   stop = StopRequest()
+
+  def per_member(tree) -> list[dict]:
+    host = jax.device_get(tree)
+    return [
+      {k: float(np.asarray(v).reshape(-1)[i] if members else v) for k, v in host.items()}
+      for i in range(n_rows)
+    ]
+
+  def finish_epoch(epoch: int) -> None:
+    nonlocal eval_success
+    eval_success = np.atleast_1d(np.asarray(tr.evaluate(ts, tr.eval_key(epoch)), np.float64))
+
   with stop.installed():
-    while int(ts.env_steps) < cfg.max_env_steps:
+    while int(np.max(ts.env_steps)) < cfg.max_env_steps:
       t0 = time.time()
       ts, m = epoch_fn(ts)
-      m = {k: float(v) for k, v in jax.device_get(m).items()}
+      rows_m = per_member(m)
       epoch_s = time.time() - t0
-      bad = [k for k, v in m.items() if not math.isfinite(v)]
+      bad = sorted({k for r in rows_m for k, v in r.items() if not math.isfinite(v)})
       if bad:
         bar.close()
+        who = [i for i, r in enumerate(rows_m) if any(not math.isfinite(v) for v in r.values())]
         last = checkpoints.latest_checkpoint(run_dir)
         raise TrainingDiverged(
-          f"non-finite {', '.join(bad)} at epoch {int(ts.epoch)}; the run "
-          f"stopped. Last good checkpoint: {last}. Lower the learning rate "
+          f"non-finite {', '.join(bad)} at epoch {int(np.max(ts.epoch))}"
+          + ("" if members is None else f" in member(s) {', '.join(map(str, who))}")
+          + f"; the run stopped. Last good checkpoint: {last}. Lower the learning rate "
           "or check the environment for NaNs."
         )
-      epoch = int(ts.epoch)
-      evaluated = epoch % cfg.eval_every == 0
-      if evaluated:
-        eval_success = tr.evaluate(ts, tr.eval_key(ts))
-      row = {
-        "epoch": epoch,
-        "env_steps": int(ts.env_steps),
-        "grad_steps": int(ts.sac.grad_steps),
-        "wall_s": time.time() - t_start,
-        "epoch_s": epoch_s,
-        "env_steps_per_s": cfg.epoch_env_steps / epoch_s,
-        # NaN in epochs without an evaluation (eval_every > 1): the log holds measurements only
-        "eval_success": eval_success if evaluated else math.nan,
-        **m,
-      }
-      logger.log(row)
-      bar.update(cfg.epoch_env_steps)
-      bar.set_postfix(
-        sps=f"{row['env_steps_per_s']:.3g}",
-        success=f"{eval_success:.2f}",
-        train=f"{m['train_success']:.2f}",
-        **({"difficulty": f"{m['difficulty']:.2f}"} if "difficulty" in m else {}),
+      epoch = int(np.max(ts.epoch))
+      over_wall = bool(cfg.max_wall_s) and time.time() - t_start >= cfg.max_wall_s
+      last_epoch = (
+        int(np.max(ts.env_steps)) >= cfg.max_env_steps
+        or over_wall
+        or distributed.any_process(stop.requested)
       )
+      evaluated = epoch % cfg.eval_every == 0 or last_epoch
+      if evaluated:
+        finish_epoch(epoch)
+      wall = time.time() - t_start
+      steps = int(np.max(ts.env_steps))
+      grad = np.atleast_1d(jax.device_get(ts.sac.grad_steps))
+      for i, (logger, mi) in enumerate(zip(loggers, rows_m)):
+        e_i = float(eval_success[i]) if evaluated else math.nan
+        curves[i].append(e_i)
+        if reached[i] is None and evaluated and e_i >= cfg.target_success:
+          reached[i] = (epoch, wall)
+        logger.log(
+          {
+            "epoch": epoch,
+            "env_steps": steps,
+            "grad_steps": int(grad[i]),
+            "wall_s": wall,
+            "epoch_s": epoch_s,
+            "env_steps_per_s": cfg.epoch_env_steps / epoch_s,
+            # NaN in epochs without an evaluation (eval_every > 1): the log holds measurements only
+            "eval_success": e_i,
+            **mi,
+          }
+        )
+      bar.update(cfg.epoch_env_steps)
+      m0 = rows_m[0]
+      post = {"sps": f"{cfg.epoch_env_steps * n_rows / epoch_s:.3g}"}
+      post["success"] = (
+        f"{eval_success[0]:.2f}" if members is None else f"{np.nanmean(eval_success):.2f} mean"
+      )
+      post["train"] = f"{np.mean([r['train_success'] for r in rows_m]):.2f}"
+      if "difficulty" in m0:
+        post["difficulty"] = f"{m0['difficulty']:.2f}"
+      bar.set_postfix(**post)
       if distributed.any_process(stop.requested):
-        bar.close()
-        path = checkpoints.save(run_dir, ts, cfg.save_replay)
-        if primary:
-          checkpoints.export_policy(run_dir, ts, cfg, {"command": command})
-        logger.close()
-        print(f"interrupted: saved {path}; continue with --resume {run_dir}")
-        return {"status": "interrupted", "env_steps": int(ts.env_steps), "epochs": epoch}
+        status = "interrupted"
+        break
       if epoch % cfg.checkpoint_every == 0:
         checkpoints.save(run_dir, ts, cfg.save_replay)
-      if eval_success >= cfg.target_success:
+      if all(r is not None for r in reached):
         status = "target"
         break
-      if cfg.max_wall_s and time.time() - t_start >= cfg.max_wall_s:
+      if over_wall:
         status = "wall"
         break
   bar.close()
   wall_s = time.time() - t_start
-  checkpoints.save(run_dir, ts, cfg.save_replay)
+  path = checkpoints.save(run_dir, ts, cfg.save_replay)
+  env_steps = int(np.max(ts.env_steps))
   summary = {
     "status": status,
-    "env_steps": int(ts.env_steps),
-    "grad_steps": int(ts.sac.grad_steps),
-    "epochs": int(ts.epoch),
-    "eval_success": eval_success,
+    "env_steps": env_steps,
+    "grad_steps": int(np.max(jax.device_get(ts.sac.grad_steps))),
+    "epochs": int(np.max(ts.epoch)),
+    "eval_success": float(eval_success[0]) if members is None else eval_success.tolist(),
     "wall_s": wall_s,
     "compile_s": compile_s,
     "device": str(jax.devices()[0]),
     "processes": jax.process_count(),
     "devices": jax.device_count(),
+    "run_dir": str(run_dir),
   }
+  if members is not None:
+    summary["members"] = [
+      {
+        "learning_rate": lr,
+        "gamma": g,
+        "tau": t,
+        "seed": s,
+        "final_eval_success": curves[i][-1],
+        "target_reached": None
+        if reached[i] is None
+        else {"epoch": reached[i][0], "wall_s": reached[i][1]},
+      }
+      for i, (lr, g, t, s) in enumerate(members)
+    ]
   if not primary:
-    logger.close()
+    for logger in loggers:
+      logger.close()
     return summary
-  checkpoints.export_policy(
-    run_dir, ts, cfg, {"command": command, "git_sha": _git_sha(), "train_summary": summary}
-  )
-  rows = reporting.read_metrics(run_dir)
-  reporting.plot_learning_curve(
-    rows,
-    run_dir / "learning_curve.png",
-    title=f"{run_dir.name}: {cfg.env.sim.scene} scene, {cfg.num_envs} envs",
-  )
-  if final_eval and cfg.final_eval_episodes > 0:
+  provenance = {"command": command, "git_sha": git_sha(), "train_summary": summary}
+  if members is None:
+    checkpoints.export_policy(run_dir, ts, cfg, provenance)
+  else:
+    for i, member in enumerate(members):
+      ts_i = sweep_lib.member_state(ts, i)
+      checkpoints.save(member_dirs[i], ts_i, with_replay=False, keep=1)
+      checkpoints.export_policy(
+        member_dirs[i],
+        ts_i,
+        _member_cfg(cfg, member),
+        {
+          **provenance,
+          "sweep_member": summary["members"][i],
+          "init_from": None if sources is None else sources[i],
+        },
+      )
+    table = sweep_lib.write_summary(run_dir, members, curves, reached)
+    print(table)
+  for d in member_dirs:
+    rows = reporting.read_metrics(d)
+    reporting.plot_learning_curve(
+      rows,
+      d / "learning_curve.png",
+      title=f"{d.name}: {cfg.env.sim.scene} scene, {cfg.num_envs} envs",
+    )
+  if status == "interrupted":
+    print(f"interrupted: saved {path}; continue with --resume {run_dir}")
+  elif final_eval and cfg.final_eval_episodes > 0:
     summary["final_eval"] = final_evaluation(tr, ts, cfg)
     print(rollouts.format_table(summary["final_eval"], label="policy"))
   checkpoints.write_json(run_dir / "summary.json", summary)
-  logger.close()
+  for logger in loggers:
+    logger.close()
   return summary
 
 
@@ -293,6 +422,7 @@ def final_evaluation(tr: trainer_lib.Trainer, ts, cfg: config.TrainConfig) -> li
   params = jax.device_get((ts.sac.actor, ts.sac.normalizer))
   sea_states = tuple(cfg.final_eval_sea_states)
   keys = dict(zip(sea_states, jax.random.split(jax.random.PRNGKey(cfg.seed + 7), len(sea_states))))
+  n_pol = 0 if tr.members is None else tr.members
   eps = rollouts.run_sea_states(
     cfg.env,
     policy,
@@ -302,15 +432,19 @@ def final_evaluation(tr: trainer_lib.Trainer, ts, cfg: config.TrainConfig) -> li
     cfg.final_eval_seconds,
     keys,
     params=params,
+    n_policies=n_pol,
   )
   rows = []
-  for ss in sea_states:
-    row = {
-      "scene": "dock",
-      "sea_state": ss,
-      "wave_model": "mbzirc",
-      "seconds": cfg.final_eval_seconds,
-    }
-    row.update(rollouts.summarize(eps[ss]))
-    rows.append(row)
+  for i, e in enumerate([eps] if not n_pol else eps):
+    for ss in sea_states:
+      row = {
+        "scene": "dock",
+        "sea_state": ss,
+        "wave_model": "mbzirc",
+        "seconds": cfg.final_eval_seconds,
+      }
+      if n_pol:
+        row["member"] = i
+      row.update(rollouts.summarize(e[ss]))
+      rows.append(row)
   return rows

@@ -67,7 +67,9 @@ def actor_policy(nets: losses.Nets):
 class Trainer:
   """Builds the jitted epoch and evaluation of a TrainConfig."""
 
-  def __init__(self, cfg: config.TrainConfig, devices=None):
+  def __init__(self, cfg: config.TrainConfig, devices=None, members: int | None = None):
+    """members: None for one run; M >= 1 for a sweep, whose state has a leading axis of M
+    members (`init_members`) advanced by one vmapped epoch on the first device."""
     # All devices of all processes (== local devices unless jax.distributed is initialised).
     devices = list(devices) if devices is not None else jax.devices()
     cfg.validate(len(devices))
@@ -87,7 +89,15 @@ class Trainer:
     self.replay_bytes = replay_lib.check_fits(
       cfg.replay_size // len(devices), self.obs_size, self.act_size, free
     )
-    self.epoch = jax.jit(self._epoch, donate_argnums=0)
+    self.members = members
+    if members is not None and (len(devices) != 1 or self.G != 1):
+      raise ValueError(
+        f"a sweep runs its {members} members on one device with num_groups=1; got "
+        f"{len(devices)} devices and num_groups={self.G}"
+      )
+    one_epoch = self._epoch if members is None else jax.vmap(self._epoch)
+    self.epoch = jax.jit(one_epoch, donate_argnums=0)
+    self._eval_members = None
     self._eval_rollout = rollouts.make_rollout(self.env, actor_policy(self.nets), cfg.env.horizon)
 
   # ---------------------------------------------------------------------------------------------
@@ -96,6 +106,20 @@ class Trainer:
     ts = self.init_state(key, learning_rate)
     # Every leaf its own buffer: the epoch donates the whole state.
     return self.place(jax.tree.map(lambda x: jnp.array(x, copy=True), ts))
+
+  def init_members(self, members: list[tuple[float, float, float, int]]) -> TrainerState:
+    """The stacked initial state of a sweep's members, each (learning rate, gamma, tau, seed)
+    (config.SweepConfig.members), on the first device."""
+    if self.members != len(members):
+      raise ValueError(f"this Trainer was built for {self.members} members, got {len(members)}")
+    lr = jnp.array([m[0] for m in members], jnp.float32)
+    keys = jnp.stack([jax.random.PRNGKey(m[3]) for m in members])
+    ts = jax.jit(jax.vmap(self.init_state))(keys, lr)
+    hyper = ts.sac.hyper.replace(
+      gamma=jnp.array([m[1] for m in members], jnp.float32),
+      tau=jnp.array([m[2] for m in members], jnp.float32),
+    )
+    return ts.replace(sac=ts.sac.replace(hyper=hyper))
 
   def init_state(self, key: jax.Array, learning_rate=None) -> TrainerState:
     """Pure (vmappable) initial state; learning_rate may be a traced scalar."""
@@ -210,20 +234,27 @@ class Trainer:
     return ts, metrics
 
   # ---------------------------------------------------------------------------------------------
-  def evaluate(self, ts: TrainerState, key: jax.Array) -> float:
-    """Deterministic-policy success rate on `eval_envs` fresh training episodes."""
+  def evaluate(self, ts: TrainerState, key: jax.Array):
+    """Deterministic-policy success rate on `eval_envs` fresh training episodes: a float, or
+    for a sweep a numpy array of one rate per member (all on the same episodes)."""
     keys = jax.random.split(key, self.cfg.eval_envs)
-    succ, *_ = self._eval_rollout((ts.sac.actor, ts.sac.normalizer), keys, None)
-    return float(jnp.mean(succ[:, -1]))
+    params = (ts.sac.actor, ts.sac.normalizer)
+    if self.members is None:
+      succ, *_ = self._eval_rollout(params, keys, None)
+      return float(jnp.mean(succ[:, -1]))
+    if self._eval_members is None:
+      self._eval_members = jax.jit(jax.vmap(self.eval_success, in_axes=(0, None)))
+    return np.asarray(self._eval_members(params, keys))
 
   def eval_success(self, params, keys: jax.Array) -> jax.Array:
     """Success rate of the deterministic policy with params (actor, normalizer) on keys (B, 2)."""
     succ, *_ = self._eval_rollout(params, keys, None)
     return jnp.mean(succ[:, -1])
 
-  def eval_key(self, ts: TrainerState) -> jax.Array:
-    """Evaluation key of the current epoch (a function of seed and epoch: resume-exact)."""
-    return jax.random.fold_in(jax.random.PRNGKey(self.cfg.seed + 1_000_003), int(ts.epoch))
+  def eval_key(self, epoch: int) -> jax.Array:
+    """Evaluation key of an epoch (a function of the config's seed and the epoch: resume-exact;
+    a sweep's members share it, so they are compared on the same episodes)."""
+    return jax.random.fold_in(jax.random.PRNGKey(self.cfg.seed + 1_000_003), int(epoch))
 
 
 def randomization_metrics(rcfg: config.RandomizationConfig, es, difficulty) -> dict:

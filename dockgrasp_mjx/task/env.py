@@ -98,7 +98,7 @@ class DockGraspEnv(brax_base.Env):
     self._vmax = jnp.asarray(kinematics.ARM_VELOCITY_LIMITS) * cfg.speed_scale
     self._finger_vmax = kinematics.FINGER_VELOCITY_LIMIT * cfg.speed_scale
     self._support_z = s.support_z_task
-    half = cfg.cube_half_size_m
+    half = s.cube_half_m
     # Workspace box of the gripper target in the task frame (m): keeps IK targets reachable and
     # the pads above the support (pad bottoms are 0.015 m below the grasp centre).
     self._target_lo = jnp.array([cfg.workspace_x[0], cfg.workspace_y[0], self._support_z + 0.02])

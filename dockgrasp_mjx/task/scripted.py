@@ -60,7 +60,7 @@ def action(env: DockGraspEnv, state, cfg: ScriptedConfig = ScriptedConfig()) -> 
   closing = low & (horiz < cfg.keep_xy_m) & (m["g_state"] < 0.9)
 
   g_open = 2.0 * cfg.open_rad / kinematics.FINGER_OPEN_RAD - 1.0
-  rest_z = env.scene.support_z_task + ecfg.cube_half_size_m
+  rest_z = env.scene.support_z_task + env.scene.cube_half_m
   z_target = jnp.where(
     gripped, rest_z + cfg.lift_m, jnp.where(aligned | closing, p_c[2], p_c[2] + cfg.hover_m)
   )

@@ -1,0 +1,60 @@
+"""The command line: `dockgrasp train | sweep | eval {policy, scripted, motion, table}`.
+
+  dockgrasp train --preset smoke                       # end to end in about a minute, CPU
+  dockgrasp train --preset cpu --out runs/cpu          # a 2-core CPU, stops after 14 min
+  dockgrasp train --preset fast --task waves_spectral  # one GPU, wave-aware training
+  dockgrasp train --resume runs/cpu --max-env-steps 2000000   # continue a run, train it longer
+  dockgrasp sweep --preset cpu --sweep.seeds 0 1 2 --out runs/sweep_cpu
+  dockgrasp eval policy --episodes 200                 # the shipped policy at sea states 0-2
+
+Every flag is a field of a config dataclass (config.py), reached through tyro's nesting
+(`--sac.batch-size`, `--env.sim.waves.model`); `--help` shows the defaults of the preset chosen.
+`python train.py ...` and `python eval.py ...` are the same commands. The XLA flags are set here,
+before jax is imported (xla_flags.py), so this module imports nothing heavy at import time.
+"""
+
+from __future__ import annotations
+
+import sys
+
+USAGE = """usage: dockgrasp {train,sweep,eval} ...
+
+  train   train SAC on the dock-grasp task (one run)
+  sweep   train several seeds / hyperparameters in one vmapped program (the same loop)
+  eval    evaluate: policy | scripted | motion | table
+
+`dockgrasp COMMAND --help` for each command's flags."""
+
+
+def main(argv: list[str] | None = None) -> int:
+  argv = sys.argv[1:] if argv is None else list(argv)
+  if not argv or argv[0] in ("-h", "--help"):
+    print(USAGE)
+    return 0 if argv else 2
+  command, rest = argv[0], argv[1:]
+  if command == "train":
+    return train_main(rest)
+  if command == "sweep":
+    return sweep_main(rest)
+  if command == "eval":
+    return eval_main(rest)
+  print(f"error: unknown command {command!r}; valid: train, sweep, eval", file=sys.stderr)
+  return 2
+
+
+def train_main(argv: list[str] | None = None) -> int:
+  from dockgrasp_mjx.cli import train
+
+  return train.main(sys.argv[1:] if argv is None else argv, sweep=False)
+
+
+def sweep_main(argv: list[str] | None = None) -> int:
+  from dockgrasp_mjx.cli import train
+
+  return train.main(sys.argv[1:] if argv is None else argv, sweep=True)
+
+
+def eval_main(argv: list[str] | None = None) -> int:
+  from dockgrasp_mjx.cli import eval as eval_cli
+
+  return eval_cli.main(sys.argv[1:] if argv is None else argv)

@@ -1,0 +1,168 @@
+"""`dockgrasp train` and `dockgrasp sweep`: one tyro command line over the config dataclasses.
+
+The preset (scale and task, presets.py) or, with --resume, the run's saved config is read first,
+so that every other flag's default (and --help) is that of the config actually chosen.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import pathlib
+import shlex
+import sys
+from typing import Annotated
+
+import tyro
+
+from dockgrasp_mjx import config, presets, xla_flags
+
+
+@dataclasses.dataclass(frozen=True)
+class RunOptions:
+  """Where the run goes and what it starts from."""
+
+  preset: str = "paper"
+  """the scale (paper, fast, cpu, smoke) or an older one-word name; chosen before the other flags apply (see the list above)"""
+  task: str | None = None
+  """what is trained (static, waves_spectral, waves_mbzirc, ...; default static); see the list above"""
+  out: pathlib.Path | None = None
+  """run folder (default runs/PRESET, or runs/PRESET_TASK for a task other than static)"""
+  resume: pathlib.Path | None = None
+  """continue the run in this folder with its saved config; --max-env-steps, --max-wall-s and --target-success given with it change that run's limits (e.g. to train it longer)"""
+  init_from: pathlib.Path | None = None
+  """start a new run from the networks (actor, critics, alpha, optimisers, normaliser) of this run folder's newest checkpoint (a sweep folder: member i from its member_NN), e.g. wave-aware training from the static agent; sizes must match"""
+  force: bool = False
+  """overwrite an existing run folder"""
+
+
+@dataclasses.dataclass(frozen=True)
+class Train:
+  """Train SAC on the dock-grasp task."""
+
+  cfg: Annotated[config.TrainConfig, tyro.conf.arg(name="")]
+  run: Annotated[RunOptions, tyro.conf.arg(name="")] = RunOptions()
+  dist: Annotated[config.DistributedConfig, tyro.conf.arg(name="")] = config.DistributedConfig()
+
+
+@dataclasses.dataclass(frozen=True)
+class Sweep(Train):
+  """Train every combination of seeds and hyperparameters in one vmapped program."""
+
+  sweep: config.SweepConfig = config.SweepConfig()
+
+
+def _first_pass(argv: list[str]) -> argparse.Namespace:
+  p = argparse.ArgumentParser(add_help=False)
+  p.add_argument("--preset", default="paper")
+  p.add_argument("--task", default=None)
+  p.add_argument("--resume", default=None)
+  known, _ = p.parse_known_args(argv)
+  return known
+
+
+def _changed(a, b, prefix: str = "") -> list[str]:
+  """Dotted names of the fields where config dataclasses a and b differ."""
+  out = []
+  for f in dataclasses.fields(a):
+    x, y = getattr(a, f.name), getattr(b, f.name)
+    if dataclasses.is_dataclass(x):
+      out += _changed(x, y, f"{prefix}{f.name}.")
+    elif x != y:
+      out.append(prefix + f.name)
+  return out
+
+
+def _fmt(v) -> str:
+  if isinstance(v, float):
+    return f"{v:.3f}" if abs(v) < 1e4 else f"{v:,.0f}"
+  if isinstance(v, list):
+    return "[" + ", ".join(_fmt(x) for x in v) + "]"
+  return f"{v:,}" if isinstance(v, int) else str(v)
+
+
+def main(argv: list[str], sweep: bool) -> int:
+  xla_flags.set_cpu_flags()  # before jax is imported: MJX on XLA:CPU 0.10 is ~100x faster
+  xla_flags.set_compile_cache()  # XLA programs kept on disk: a later run skips their compile
+  name = "sweep" if sweep else "train"
+  first = _first_pass(argv)
+  saved_sweep = None
+  try:
+    if first.resume is not None:
+      base, saved_sweep = config.load_run(first.resume)
+      if (saved_sweep is not None) != sweep:
+        other = "sweep" if saved_sweep is not None else "train"
+        raise ValueError(f"{first.resume} is a {other} run; resume it with `dockgrasp {other}`")
+      scale, task = "(saved run)", "(saved run)"
+    else:
+      scale, task = presets.resolve(first.preset, first.task)
+      base = presets.train_preset(scale, task)
+  except (ValueError, FileNotFoundError) as e:
+    print(f"error: {e}", file=sys.stderr)
+    return 2
+  run = RunOptions(preset=first.preset, task=first.task)
+  cls = Sweep if sweep else Train
+  default = cls(cfg=base, run=run)
+  if sweep:
+    default = dataclasses.replace(default, sweep=saved_sweep or config.SweepConfig())
+  source = (
+    f"the run in {first.resume}" if first.resume is not None else f"--preset {scale} --task {task}"
+  )
+  description = (
+    f"{cls.__doc__}\n\nThe defaults shown are those of {source}.\n\n{presets.help_text()}"
+  )
+  args = tyro.cli(
+    cls, default=default, args=argv, prog=f"dockgrasp {name}", description=description
+  )
+  try:
+    args.dist.validate()
+    limits = None
+    if args.run.resume is not None:
+      changed = _changed(args.cfg, base)
+      bad = [c for c in changed if c not in config.RESUME_LIMITS]
+      if bad:
+        raise ValueError(
+          f"a resumed run keeps its config; only --{', --'.join(config.RESUME_LIMITS)} may "
+          f"change, not {', '.join(bad)}"
+        )
+      if sweep and args.sweep != saved_sweep:
+        raise ValueError("a resumed sweep keeps its members; --sweep.* cannot change")
+      limits = {k: getattr(args.cfg, k) for k in changed}
+    else:
+      args.cfg.validate()
+      if sweep:
+        args.sweep.validate(args.cfg.sac)
+  except ValueError as e:
+    print(f"error: {e}", file=sys.stderr)
+    return 2
+  from dockgrasp_mjx.run import distributed, loop  # jax is imported from here on
+
+  try:
+    distributed.initialize(args.dist)
+  except ValueError as e:
+    print(f"error: {e}", file=sys.stderr)
+    return 2
+  command = f"dockgrasp {name} " + shlex.join(argv)
+  if args.run.resume is not None:
+    out = args.run.resume
+  else:
+    default_out = scale if task == "static" else f"{scale}_{task}"
+    out = args.run.out or pathlib.Path("runs") / (f"sweep_{default_out}" if sweep else default_out)
+  try:
+    summary = loop.train(
+      args.cfg,
+      out,
+      sweep=args.sweep if sweep else None,
+      resume=args.run.resume is not None,
+      force=args.run.force,
+      command=command,
+      resume_limits=limits,
+      init_from=args.run.init_from,
+    )
+  except (FileExistsError, FileNotFoundError, ValueError, loop.TrainingDiverged) as e:
+    print(f"error: {e}", file=sys.stderr)
+    return 2
+  keys = ("status", "env_steps", "grad_steps", "eval_success", "wall_s", "compile_s")
+  print("summary: " + ", ".join(f"{k}={_fmt(summary[k])}" for k in keys if k in summary))
+  print(f"wrote {out}/ (config.json, metrics.jsonl, checkpoints/, policy.msgpack, summary.json)")
+  return 130 if summary.get("status") == "interrupted" else 0

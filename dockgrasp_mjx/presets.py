@@ -1,0 +1,229 @@
+"""Training presets: a scale (smoke / cpu / fast / paper) composed with a task (static, waves_*).
+
+One registry lists them (with the help text the CLI prints): `train_preset(scale, task)` builds
+the TrainConfig. The older one-word names (`fast_waves`, `cpu_waves_mbzirc_30s`, ...) stay valid
+as aliases of a (scale, task) pair, so the commands recorded in policies/*/PROVENANCE.md still run
+and give the same configs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+
+from dockgrasp_mjx.config import (
+  EnvConfig,
+  HullConfig,
+  RandomizationConfig,
+  SACConfig,
+  SimConfig,
+  TrainConfig,
+  WaveConfig,
+)
+
+
+@dataclasses.dataclass(frozen=True)
+class Scale:
+  """How big a run is: parallel envs, networks, batch, budget.
+
+  Attributes:
+    help: one line for --help.
+    build: the static-task TrainConfig of this scale.
+    curriculum_env_steps: the env steps over which a curriculum task (waves_spectral) opens its
+      sea states and currents at this scale (~20 epochs).
+  """
+
+  help: str
+  build: Callable[[], TrainConfig]
+  curriculum_env_steps: int
+
+
+def _paper() -> TrainConfig:
+  return TrainConfig()
+
+
+def _fast() -> TrainConfig:
+  # 16 updates per batched step of 2048 envs: 93% training success at 5.7M env steps on the H100;
+  # 64 per step had not one training success after 2.9M env steps (docs/training.md).
+  return TrainConfig(
+    sac=SACConfig(learning_rate=3e-4, batch_size=1024),
+    num_envs=2048,
+    updates_per_step=16,
+    replay_size=2_000_000,
+  )
+
+
+def _cpu() -> TrainConfig:
+  # 2-core CPU: gradient steps dominate the epoch there (3 x 256 nets: ~70 ms per update at
+  # batch 256), so 3 x 128 networks with 16 updates per step, evaluated every other epoch.
+  return TrainConfig(
+    sac=SACConfig(
+      learning_rate=3e-4,
+      batch_size=256,
+      actor_hidden=(128, 128, 128),
+      critic_hidden=(128, 128, 128),
+    ),
+    num_envs=64,
+    replay_size=200_000,
+    updates_per_step=16,
+    eval_envs=64,
+    eval_every=2,
+    max_env_steps=1_000_000,
+    max_wall_s=840.0,
+    checkpoint_every=10,
+    final_eval_episodes=64,
+  )
+
+
+def _smoke() -> TrainConfig:
+  return TrainConfig(
+    env=EnvConfig(horizon=10),
+    sac=SACConfig(actor_hidden=(32, 32), critic_hidden=(32, 32), batch_size=32),
+    num_envs=8,
+    replay_size=2_000,
+    updates_per_step=2,
+    warmup_steps=2,
+    eval_envs=8,
+    max_env_steps=240,
+    checkpoint_every=1,
+    final_eval_episodes=8,
+    final_eval_seconds=1.0,
+  )
+
+
+SCALES: dict[str, Scale] = {
+  "paper": Scale(
+    "the paper's SAC: 4096 envs, 3 x 256 networks, lr 1e-4, batch 256", _paper, 8_192_000
+  ),
+  "fast": Scale("one GPU: 2048 envs, batch 1024, 16 updates per step, lr 3e-4", _fast, 4_000_000),
+  "cpu": Scale("a 2-core CPU: 64 envs, 3 x 128 networks, stops after 14 min", _cpu, 128_000),
+  "smoke": Scale("end to end in about a minute: 8 envs, 10-step episodes, 3 epochs", _smoke, 160),
+}
+
+
+def wave_training_env(
+  model: str = "spectral",
+  sea_states: tuple[int, ...] = (0, 1, 2, 3, 4),
+  current_max_m_s: float = 0.5,
+  horizon: int = 100,
+  mbzirc_fraction: float = 0.0,
+) -> EnvConfig:
+  """The dock scene with a sea state drawn per episode (uniform over `sea_states` of `model`;
+  `mbzirc_fraction` of the episodes mbzirc 0-2 instead) and a current of uniform speed in
+  [0, current_max_m_s] m/s, uniform base direction, drifting +-0.5 rad over 120 s."""
+  return EnvConfig(
+    horizon=horizon,
+    sim=SimConfig(
+      scene="dock",
+      waves=WaveConfig(model=model),
+      hull=HullConfig(current_direction_drift_rad=0.5),
+      randomize=RandomizationConfig(
+        sea_states=sea_states, current_max_m_s=current_max_m_s, mbzirc_fraction=mbzirc_fraction
+      ),
+    ),
+  )
+
+
+@dataclasses.dataclass(frozen=True)
+class Task:
+  """What is trained: the scene, its seas and currents, the episode length.
+
+  Attributes:
+    help: one line for --help.
+    env: the EnvConfig, given the scale's training horizon (control steps).
+    curriculum: whether the scale's curriculum_env_steps apply.
+  """
+
+  help: str
+  env: Callable[[int], EnvConfig] | None
+  curriculum: bool = False
+
+
+TASKS: dict[str, Task] = {
+  "static": Task("the paper's training scene: arm base fixed, cube on a plane", None),
+  "waves_spectral": Task(
+    "dock, spectral sea states 0-4 and a 0-0.5 m/s drifting current per episode, opened by a "
+    "curriculum from calm",
+    lambda h: wave_training_env(horizon=h),
+    curriculum=True,
+  ),
+  "waves_mbzirc": Task(
+    "dock, the paper's test seas (mbzirc 0-2) and a 0-0.5 m/s drifting current per episode",
+    lambda h: wave_training_env("mbzirc", (0, 1, 2), horizon=h),
+  ),
+  "waves_mbzirc_30s": Task(
+    "waves_mbzirc with 30 s episodes (the evaluation's length); meant for --init-from",
+    lambda h: wave_training_env("mbzirc", (0, 1, 2), horizon=300),
+  ),
+  "waves_spectral_30s": Task(
+    "spectral sea states 0-4 and the current, 30 s episodes, no curriculum; meant for --init-from",
+    lambda h: wave_training_env("spectral", (0, 1, 2, 3, 4), horizon=300),
+  ),
+  "waves_mixed_30s": Task(
+    "waves_spectral_30s with half the episodes the paper's mbzirc seas 0-2 instead",
+    lambda h: wave_training_env("spectral", (0, 1, 2, 3, 4), horizon=300, mbzirc_fraction=0.5),
+  ),
+}
+
+# Older one-word preset names -> (scale, task).
+ALIASES: dict[str, tuple[str, str]] = {
+  "fast_waves": ("fast", "waves_spectral"),
+  "fast_waves_mbzirc": ("fast", "waves_mbzirc"),
+  "cpu_waves_mbzirc": ("cpu", "waves_mbzirc"),
+  "cpu_waves_mbzirc_30s": ("cpu", "waves_mbzirc_30s"),
+  "cpu_waves_spectral_30s": ("cpu", "waves_spectral_30s"),
+  "cpu_waves_mixed_30s": ("cpu", "waves_mixed_30s"),
+  "smoke_waves": ("smoke", "waves_spectral"),
+}
+
+
+def resolve(preset: str, task: str | None = None) -> tuple[str, str]:
+  """(scale, task) of a --preset (a scale or an alias) and an optional --task."""
+  if preset in ALIASES:
+    scale, alias_task = ALIASES[preset]
+    if task is not None and task != alias_task:
+      raise ValueError(
+        f"--preset {preset} is --preset {scale} --task {alias_task}; it cannot take --task {task}"
+      )
+    return scale, alias_task
+  if preset not in SCALES:
+    raise ValueError(
+      f"unknown preset {preset!r}; scales: {', '.join(SCALES)} (older names: {', '.join(ALIASES)})"
+    )
+  task = "static" if task is None else task
+  if task not in TASKS:
+    raise ValueError(f"unknown task {task!r}; valid: {', '.join(TASKS)}")
+  return preset, task
+
+
+def train_preset(preset: str = "paper", task: str | None = None) -> TrainConfig:
+  """The TrainConfig of a scale (or alias) and a task (default static)."""
+  scale_name, task_name = resolve(preset, task)
+  scale, t = SCALES[scale_name], TASKS[task_name]
+  cfg = scale.build()
+  if t.env is not None:
+    cfg = dataclasses.replace(cfg, env=t.env(cfg.env.horizon))
+  if t.curriculum:
+    cfg = dataclasses.replace(cfg, curriculum_env_steps=scale.curriculum_env_steps)
+  return cfg
+
+
+def help_text() -> str:
+  """The registry as --help lines."""
+  scales = "; ".join(f"{k}: {v.help}" for k, v in SCALES.items())
+  tasks = "; ".join(f"{k}: {v.help}" for k, v in TASKS.items())
+  older = ", ".join(f"{k} = {s} + {t}" for k, (s, t) in ALIASES.items())
+  return f"Scales (--preset): {scales}.\n\nTasks (--task): {tasks}.\n\nOlder names: {older}."
+
+
+def env_preset(name: str) -> EnvConfig:
+  """Named task configurations: train_static (the paper's training), eval_static (300 control
+  steps in the static scene), eval_dock (30 s on the USV)."""
+  presets = {
+    "train_static": lambda: EnvConfig(),
+    "eval_static": lambda: EnvConfig(horizon=300),
+    "eval_dock": lambda: EnvConfig(sim=SimConfig(scene="dock"), horizon=300),
+  }
+  if name not in presets:
+    raise ValueError(f"unknown env preset {name!r}; valid: {', '.join(presets)}")
+  return presets[name]()
