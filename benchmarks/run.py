@@ -251,7 +251,7 @@ SUITES: dict[str, tuple[str, dict[str, list[Command]]]] = {
           160,
           "--eval-envs",
           4,
-          timeout_s=600,
+          timeout_s=900,
           envs_flag="--num-envs",
           envs_many=False,
         ),
