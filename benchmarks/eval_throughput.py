@@ -66,8 +66,9 @@ def main(args) -> int:
     cache_entries = None
   import jax
 
-  from dockgrasp_mjx.evaluation import rollouts
-  from dockgrasp_mjx.run import checkpoints, trainer
+  from dockgrasp_mjx import config
+  from dockgrasp_mjx.evaluation import policies, rollouts
+  from dockgrasp_mjx.run import checkpoints
   from dockgrasp_mjx.task.env import ACTION_SIZE, OBS_SIZE
 
   try:
@@ -75,12 +76,13 @@ def main(args) -> int:
   except (FileNotFoundError, ValueError) as e:
     print(f"error: {e}", file=sys.stderr)
     return 2
-  base = checkpoints.env_config_from_dict(meta["env"])
-  policy = trainer.actor_policy(nets)
+  base = config.from_dict(config.EnvConfig, meta["env"])
+  policy = policies.actor_policy(nets)
   dev = _common.device_info()
   key = jax.random.PRNGKey(0)
   keys = {ss: jax.random.fold_in(key, ss) for ss in args.sea_states}
   calls, success = [], []
+  cache = rollouts.RolloutCache()  # the repeats after the first run the compiled rollout
   for i in range(args.repeats):
     t0 = time.time()
     with _common.CompileTimes() as ct:
@@ -94,6 +96,7 @@ def main(args) -> int:
         keys,
         batch=args.batch,
         params=params,
+        cache=cache,
       )
     calls.append(time.time() - t0)
     if i == 0:

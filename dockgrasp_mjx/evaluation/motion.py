@@ -122,9 +122,10 @@ def report(
   skip_s: float = 10.0,
   sim_dt: float = 0.005,
   progress=None,
-  buoyancy_samples: int = 2,
+  base: config.SimConfig = config.SimConfig(scene="dock"),
 ) -> list[dict]:
-  """One row (dict with KEYS) per sea state."""
+  """One row (dict with KEYS) per sea state: `base` (its waves, hull and solver; the dock scene,
+  no randomisation) at each sea state of `wave_model`, physics substep `sim_dt`."""
   if envs <= 0:
     raise ValueError(f"envs must be >= 1, got {envs}")
   if seconds <= skip_s:
@@ -136,11 +137,12 @@ def report(
   rows = []
   key = jax.random.PRNGKey(seed)
   for ss in sea_states:
-    cfg = config.SimConfig(
+    cfg = dataclasses.replace(
+      base,
       scene="dock",
       sim_dt=sim_dt,
-      waves=config.WaveConfig(model=wave_model, sea_state=ss),
-      hull=config.HullConfig(buoyancy_samples=buoyancy_samples),
+      waves=dataclasses.replace(base.waves, model=wave_model, sea_state=ss),
+      randomize=config.RandomizationConfig(),
     )
     cfg.validate()
     key, sub = jax.random.split(key)
@@ -150,26 +152,10 @@ def report(
       "wave_model": wave_model,
       "seconds": seconds,
       "envs": envs,
-      "buoyancy_samples": buoyancy_samples,
+      "buoyancy_samples": cfg.hull.buoyancy_samples,
     }
     row.update(summarize(rec, skip_s))
     rows.append(row)
     if progress is not None:
       progress(row)
   return rows
-
-
-def format_table(rows: list[dict]) -> str:
-  head = (
-    "| sea state | wave p2p (m) | wave 4std (m) | heave std / p2p (m) | roll std / p2p (deg) "
-    "| pitch std / p2p (deg) | arm base p2p (m) |"
-  )
-  lines = [head, "|" + "---|" * 7]
-  for r in rows:
-    lines.append(
-      f"| {r['wave_model']} {r['sea_state']} | {r['wave_p2p_m']:.3f} | {r['wave_4std_m']:.3f} "
-      f"| {r['heave_std_m']:.3f} / {r['heave_p2p_m']:.3f} "
-      f"| {r['roll_std_deg']:.2f} / {r['roll_p2p_deg']:.2f} "
-      f"| {r['pitch_std_deg']:.2f} / {r['pitch_p2p_deg']:.2f} | {r['arm_base_p2p_m']:.3f} |"
-    )
-  return "\n".join(lines)

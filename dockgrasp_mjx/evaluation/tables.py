@@ -1,8 +1,18 @@
-"""Ablation tables from `eval.py policy --json` files: agents in groups (static seeds, wave-trained
-seeds, ...), and per condition each group's success per agent, mean +- std over its agents and the
-pooled rate with its 95% Wilson interval.
+"""The evaluation's tables: every formatter of evaluation rows (rollouts.summarize's fields with the
+condition's, as `evaluate` returns them) is here.
 
-  python eval.py table a.json b.json --group static='seed_*' --group waves='member_*' --md t.md
+- `console_table(rows)`: aligned plain text for a terminal (what `dockgrasp eval policy` prints).
+- `comparison_table(rows)`: the same as markdown (`--md`); `format_table(rows)`: one agent's rows
+  as markdown (a training run's final evaluation); `write_csv(path, rows)`.
+- `ablation_table(rows, groups)`: agents in groups (static seeds, wave-trained seeds, ...), and per
+  condition each group's success per agent, mean +- std over its agents and the pooled rate with
+  its 95% Wilson interval (`dockgrasp eval table`).
+- `motion_table(rows)`: the sea-motion report (motion.py's rows).
+
+Tables round for display (a missing time to grasp prints "-", never nan; no -0.000); JSON keeps
+the rows' full precision.
+
+  dockgrasp eval table a.json b.json --group static='seed_*' --group waves='member_*' --md t.md
 """
 
 from __future__ import annotations
@@ -13,11 +23,45 @@ import math
 
 from dockgrasp_mjx.evaluation import rollouts
 
+# What the two success rates of a row mean (rollouts.summarize), for a table's legend.
+LEGEND = (
+  "at the end: grasped and >= {lift:g} cm above the support at the last step; "
+  "within: at some step (the paper's criterion)"
+)
+
+
+def num(x, digits: int = 3) -> str:
+  """x rounded for display: "-" for None or nan, never "-0.000"."""
+  if x is None or (isinstance(x, float) and math.isnan(x)):
+    return "-"
+  return f"{round(float(x), digits) + 0.0:.{digits}f}"  # + 0.0 turns -0.0 into 0.0
+
+
+def interval(lo, hi, digits: int = 3) -> str:
+  return f"[{num(lo, digits)}, {num(hi, digits)}]"
+
+
+def _success(r: dict) -> str:
+  return f"{num(r['success_rate'])} {interval(*r['success_ci95'])}"
+
+
+def _grasp_time(r: dict) -> str:
+  """Median [IQR] of the time to grasp, s; "-" where no episode grasped."""
+  med = r["time_to_grasp_median_s"]
+  if med is None or math.isnan(med):
+    return "-"
+  return f"{num(med, 1)} {interval(*r['time_to_grasp_iqr_s'], 1)}"
+
+
+def _paper(r: dict) -> str:
+  paper = rollouts.paper_success(r.get("scene", "dock"), r.get("wave_model", ""), r["sea_state"])
+  return "" if paper is None else num(paper)
+
 
 def condition_key(row: dict) -> tuple:
   """What makes two rows the same condition: scene, waves, sea state, current (speed, drift,
   random direction; without a current these mean nothing), buoyancy points per hull, episode
-  length."""
+  length, and where a row has them a joint speed scale other than 2 and solver overrides."""
   speed = float(row.get("current_m_s", 0.0))
   current = (
     (
@@ -35,17 +79,34 @@ def condition_key(row: dict) -> tuple:
     *current,
     row.get("buoyancy_samples", 2),
     float(row.get("seconds", 30.0)),
+    *_other_fields(row),
   )
+
+
+def _other_fields(row: dict) -> tuple:
+  """(name, value) of the row's non-default joint speed scale and solver overrides."""
+  out = tuple(sorted((k, v) for k, v in row.items() if k.startswith("solver_")))
+  if float(row.get("speed_scale", 2.0)) != 2.0:
+    out = (("speed_scale", float(row["speed_scale"])),) + out
+  return out
 
 
 def condition_label(row: dict) -> str:
   label = f"{row['wave_model']} {row['sea_state']}"
   if row.get("scene", "dock") != "dock":
     label = f"{row['scene']} scene, {label}"
+  return label + _label_suffix(row)
+
+
+def _label_suffix(row: dict) -> str:
+  """What a condition has beyond scene and waves: current, buoyancy points, speed, solver."""
+  label = ""
   if row.get("current_m_s", 0.0):
     label += f" + {row['current_m_s']:g} m/s current"
   if row.get("buoyancy_samples", 2) != 2:
     label += f" ({row['buoyancy_samples']} buoyancy points per hull)"
+  for name, value in _other_fields(row):
+    label += f" ({name.replace('_', ' ')} {value:g})"
   return label
 
 
@@ -151,8 +212,9 @@ def table_rows(rows: list[dict], groups: dict[str, str]) -> list[tuple[str, dict
   return out
 
 
-def markdown(rows: list[dict], groups: dict[str, str]) -> str:
-  """The ablation as a markdown table: one row per condition, one column per group."""
+def ablation_table(rows: list[dict], groups: dict[str, str]) -> str:
+  """The ablation as a markdown table: one row per condition, one column per group (groups: name
+  -> fnmatch pattern on agent names, as parse_groups returns them)."""
   return markdown_table(table_rows(rows, groups), list(groups))
 
 
@@ -171,3 +233,148 @@ def markdown_table(body: list[tuple[str, dict[str, GroupStats]]], names: list[st
       f"| {label} | " + " | ".join(stats[n].cell() if n in stats else "-" for n in names) + " |"
     )
   return "\n".join(lines) + "\n"
+
+
+# Evaluation rows -------------------------------------------------------------------------------
+def _conditions(rows: list[dict]) -> list[tuple]:
+  return list(dict.fromkeys(condition_key(r) for r in rows))
+
+
+def console_table(rows: list[dict], legend: bool = True, lift_m: float = 0.20) -> str:
+  """Aligned plain text for a terminal, one line per condition and agent (under 80 columns for
+  agent names of up to ~10 characters): success at the end [95% CI], success within the episode,
+  time to grasp, the paper's rate; then the episodes per condition and (legend) one line saying
+  what the two success rates mean, with the success lift `lift_m` (m)."""
+  counts = list(dict.fromkeys(r["episodes"] for r in rows))
+  head = [
+    ("", "condition"),
+    ("", "agent"),
+    ("success", "at the end [95% CI]"),
+    ("success", "within"),
+    ("time to grasp (s)", "median [IQR]"),
+    ("", "paper"),
+  ]
+  if len(counts) > 1:
+    head.insert(2, ("", "n"))
+  body = []
+  for key in _conditions(rows):
+    first = True
+    for r in (x for x in rows if condition_key(x) == key):
+      cells = [
+        _short_label(r) if first else "",
+        str(r.get("agent", "")),
+        _success(r),
+        num(r.get("success_within_rate")),
+        _grasp_time(r),
+        _paper(r) if first else "",
+      ]
+      if len(counts) > 1:
+        cells.insert(2, str(r["episodes"]))
+      body.append(cells)
+      first = False
+  lines = _aligned([list(h) for h in zip(*head)] + body)
+  n = f"{counts[0]} episodes" if len(counts) == 1 else "n episodes"
+  lines.append(f"{n} per condition and agent; paper: the paper's success over 15 trials")
+  if legend:
+    lines.append(LEGEND.format(lift=100 * lift_m))
+  return "\n".join(lines)
+
+
+def _short_label(row: dict) -> str:
+  if row.get("scene", "dock") == "static":
+    return "static scene" + _label_suffix(row)
+  return condition_label(row)
+
+
+def _aligned(table: list[list[str]]) -> list[str]:
+  widths = [max(len(row[i]) for row in table) for i in range(len(table[0]))]
+  return ["  ".join(c.ljust(w) for c, w in zip(row, widths)).rstrip() for row in table]
+
+
+def comparison_table(rows: list[dict]) -> str:
+  """Markdown: per condition, each agent's success [95% CI], time to grasp, lift, the paper."""
+  agents = list(dict.fromkeys(r.get("agent", "") for r in rows))
+  head = "| condition | " + " | ".join(
+    f"{a} success at the end [95% CI] (within the episode)" for a in agents
+  )
+  head += " | " + " | ".join(f"{a} time to grasp, median [IQR] s" for a in agents) + " | paper |"
+  lines = [head, "|" + "---|" * (2 * len(agents) + 2)]
+  for key in _conditions(rows):
+    cond = {r.get("agent", ""): r for r in rows if condition_key(r) == key}
+    cells_s, cells_t = [], []
+    for a in agents:
+      r = cond.get(a)
+      if r is None:
+        cells_s.append("-"), cells_t.append("-")
+        continue
+      within = r.get("success_within_rate")
+      cells_s.append(_success(r) + ("" if within is None else f" (within: {num(within)})"))
+      cells_t.append(_grasp_time(r))
+    r = next(iter(cond.values()))
+    name = (
+      "static (training scene)"
+      if r["scene"] == "static"
+      else f"{r['wave_model']} sea state {r['sea_state']}{_label_suffix(r)}"
+    )
+    lines.append(
+      f"| {name} (n={r['episodes']}) | "
+      + " | ".join(cells_s)
+      + " | "
+      + " | ".join(cells_t)
+      + f" | {_paper(r)} |"
+    )
+  return "\n".join(lines)
+
+
+def format_table(rows: list[dict], label: str = "scripted") -> str:
+  """Markdown, one agent's rows (e.g. a training run's final evaluation; label names it)."""
+  lines = [
+    f"| sea state | {label} success [95% CI] | time to grasp median [IQR] (s) "
+    "| final lift median (m) | paper (15 trials) |",
+    "|---|---|---|---|---|",
+  ]
+  for r in rows:
+    lines.append(
+      f"| {r.get('scene', 'dock')} {r.get('wave_model', '')} {r['sea_state']} "
+      f"| {_success(r)} (n={r['episodes']}) | {_grasp_time(r)} "
+      f"| {num(r['final_lift_median_m'])} | {_paper(r)} |"
+    )
+  return "\n".join(lines)
+
+
+def write_csv(path, rows: list[dict]) -> None:
+  """The rows as CSV at full precision (intervals split into _lo/_hi, _q25/_q75 columns)."""
+  import csv
+  import pathlib
+
+  path = pathlib.Path(path)
+  path.parent.mkdir(parents=True, exist_ok=True)
+  flat = []
+  for r in rows:
+    f = dict(r)
+    f["success_ci95_lo"], f["success_ci95_hi"] = f.pop("success_ci95")
+    f["time_to_grasp_q25_s"], f["time_to_grasp_q75_s"] = f.pop("time_to_grasp_iqr_s")
+    flat.append(f)
+  fields = list(dict.fromkeys(k for f in flat for k in f))
+  with path.open("w", newline="") as fh:
+    w = csv.DictWriter(fh, fieldnames=fields)
+    w.writeheader()
+    w.writerows(flat)
+
+
+def motion_table(rows: list[dict]) -> str:
+  """Markdown: the sea-motion report (motion.report's rows)."""
+  head = (
+    "| sea state | wave p2p (m) | wave 4std (m) | heave std / p2p (m) | roll std / p2p (deg) "
+    "| pitch std / p2p (deg) | arm base p2p (m) |"
+  )
+  lines = [head, "|" + "---|" * 7]
+  for r in rows:
+    lines.append(
+      f"| {r['wave_model']} {r['sea_state']} | {num(r['wave_p2p_m'])} | {num(r['wave_4std_m'])} "
+      f"| {num(r['heave_std_m'])} / {num(r['heave_p2p_m'])} "
+      f"| {num(r['roll_std_deg'], 2)} / {num(r['roll_p2p_deg'], 2)} "
+      f"| {num(r['pitch_std_deg'], 2)} / {num(r['pitch_p2p_deg'], 2)} "
+      f"| {num(r['arm_base_p2p_m'])} |"
+    )
+  return "\n".join(lines)

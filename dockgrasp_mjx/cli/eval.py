@@ -1,0 +1,665 @@
+"""`dockgrasp eval`: evaluate trained policies and the scripted controller, report sea motion,
+tabulate ablations.
+
+  dockgrasp eval policy --sea-states 0 1 2 --episodes 1000 --md results.md --plot plots/
+  dockgrasp eval policy --checkpoint runs/fast --wave-model regular --video policy.mp4
+  dockgrasp eval policy --episodes 64 --hull.current-speed 0.5 --hull.buoyancy-samples 24
+  dockgrasp eval scripted --sea-states 0 1 2 --episodes 1000 --json scripted.json
+  dockgrasp eval motion --sea-states 0 1 2 --wave-model mbzirc --seconds 60 --json motion.json
+  dockgrasp eval table a.json b.json --group static='seed_*' --group waves='member_*' --md t.md
+
+The overrides of the task are the env's own config dataclasses: `--waves.*` (config.WaveConfig;
+its model and sea state are --wave-model and --sea-states), `--hull.*` (config.HullConfig: current,
+buoyancy points, station keeping) and `--solver.*` (config.SolverConfig). `eval policy` reads the
+policy's policy.json first, so every override left out keeps the policy's training config (and
+--help shows it). Older flags (--current, --current-drift-rad, --current-period-s,
+--current-random-direction, --buoyancy-samples) are read as their --hull.* fields.
+
+Ctrl-C stops an evaluation within about a second: the conditions already done are printed and
+the command exits with 130 (the episodes run in a worker thread, so that a long compiled call does
+not hold the signal back).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+import sys
+import threading
+import time
+from collections.abc import Callable
+from typing import Annotated, Any
+
+import tyro
+
+from dockgrasp_mjx import config, resources, xla_flags
+
+PROG = "dockgrasp eval"
+INTERRUPTED = 130  # the shell's code for a command stopped by SIGINT
+
+# Flags of earlier versions (commands recorded in docs/results.md) -> the config fields they set.
+LEGACY_FLAGS = {
+  "--current": "--hull.current-speed",
+  "--current-drift-rad": "--hull.current-direction-drift-rad",
+  "--current-period-s": "--hull.current-direction-period-s",
+  "--current-random-direction": "--hull.current-random-direction",
+  "--buoyancy-samples": "--hull.buoyancy-samples",
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class Sea(config.WaveConfig):
+  """Waves of the dock conditions (config.WaveConfig; the wave model and sea states are --wave-model and --sea-states)."""
+
+  model: tyro.conf.Suppress[str] = "mbzirc"
+  sea_state: tyro.conf.Suppress[int] = 0
+
+  @classmethod
+  def of(cls, waves: config.WaveConfig) -> Sea:
+    return cls(**dataclasses.asdict(waves))
+
+  def wave_config(self) -> config.WaveConfig:
+    """The config.WaveConfig these fields make."""
+    return config.WaveConfig(
+      **{f.name: getattr(self, f.name) for f in dataclasses.fields(config.WaveConfig)}
+    )
+
+
+@dataclasses.dataclass(frozen=True)
+class Task:
+  """Fields of config.EnvConfig that an evaluation may change (flags without a prefix)."""
+
+  speed_scale: float = config.EnvConfig.speed_scale
+  """joint velocity limits x this (1 = the real Oberon7)"""
+
+
+TaskArg = Annotated[Task, tyro.conf.arg(name="")]
+
+
+def task_config(base: config.EnvConfig, args: Policy | Scripted) -> config.EnvConfig:
+  """`base` with the overrides of a subcommand's arguments (its task, waves, hull and solver)."""
+  sim = dataclasses.replace(
+    base.sim, waves=args.waves.wave_config(), hull=args.hull, solver=args.solver
+  )
+  return dataclasses.replace(base, speed_scale=args.task.speed_scale, sim=sim)
+
+
+@dataclasses.dataclass(frozen=True)
+class Motion:
+  """Hold the arm at home on the floating USV and report wave, hull and arm-base motion."""
+
+  sea_states: tuple[int, ...] = (0, 1, 2)
+  """WMO sea-state codes"""
+  wave_model: str = "mbzirc"
+  """mbzirc | regular | spectral"""
+  seconds: float = 60.0
+  """simulated seconds per environment (statistics after the first 10 s of ramp-in)"""
+  envs: int = 4
+  """parallel environments per sea state (random wave phase each); statistics are averaged"""
+  seed: int = 0
+  """seed of the waves"""
+  json: pathlib.Path | None = None
+  """write the rows as JSON here"""
+  waves: Sea = Sea()
+  hull: config.HullConfig = config.HullConfig()
+  solver: config.SolverConfig = config.SolverConfig()
+
+
+@dataclasses.dataclass(frozen=True)
+class Scripted:
+  """Evaluate the privileged scripted controller: static scene (training horizon) and the dock."""
+
+  sea_states: tuple[int, ...] = (0, 1, 2)
+  """WMO sea-state codes of the dock scene"""
+  wave_model: str = "mbzirc"
+  """mbzirc | regular | spectral"""
+  episodes: int | None = None
+  """episodes per condition (default 1000; 0 with --video = only the video)"""
+  seconds: float = 30.0
+  """simulated seconds per dock episode"""
+  static: bool = True
+  """also run the static scene with the training horizon (100 control steps)"""
+  batch: int | None = None
+  """environments stepped in parallel (default: 16384 on an accelerator, 64 on CPU, where larger batches gain nothing and XLA:CPU 0.10 was seen to hang at >= 256)"""
+  seed: int = 0
+  """seed of the episodes (cube poses and waves)"""
+  json: pathlib.Path | None = None
+  """write the rows as JSON here"""
+  md: pathlib.Path | None = None
+  """write the table as markdown here"""
+  video: pathlib.Path | None = None
+  """render one dock episode per sea state to this .mp4 or .gif"""
+  task: TaskArg = Task()
+  waves: Sea = Sea()
+  hull: config.HullConfig = config.HullConfig()
+  solver: config.SolverConfig = config.SolverConfig()
+
+
+@dataclasses.dataclass(frozen=True)
+class Policy:
+  """Evaluate a trained policy (default: the shipped static one) across sea states, beside the scripted baseline and the paper's numbers; overrides left out keep the policy's training config."""
+
+  checkpoint: Annotated[
+    tuple[pathlib.Path, ...],
+    tyro.conf.arg(help_behavior_hint="(default: policies/static_sac_cpu)"),
+  ] = ()
+  """run folders or policy.msgpack files written by `dockgrasp train` (the shipped wave-trained policy is policies/wave_sac_spectral_cpu_3seeds/seed_00); with several, each is a column of the table (named by its folder) on the same episodes"""
+  sea_states: tuple[int, ...] = (0, 1, 2)
+  """WMO sea-state codes"""
+  wave_model: str = "mbzirc"
+  """mbzirc | regular | spectral"""
+  episodes: int = 1000
+  """episodes per sea state"""
+  seconds: float = 30.0
+  """simulated seconds per episode"""
+  baseline: bool = True
+  """also evaluate the scripted baseline on the same episodes"""
+  static: bool = False
+  """also evaluate the static training scene (100-step episodes)"""
+  batch: int | None = None
+  """environments stepped in parallel (default: 16384 on an accelerator, 64 on CPU); policies of one network shape run the same episodes side by side in these"""
+  seed: int = 0
+  """seed of the episodes (cube poses and waves), the same for every agent"""
+  json: pathlib.Path | None = None
+  """write the rows (full precision), the policies' provenance and the task config as JSON here"""
+  csv: pathlib.Path | None = None
+  """write the rows as CSV here"""
+  md: pathlib.Path | None = None
+  """write the table as markdown here"""
+  plot: pathlib.Path | None = None
+  """folder for distance_vs_time.png and success_vs_sea_state.png"""
+  video: pathlib.Path | None = None
+  """render one episode per sea state with the policy (.mp4 or .gif)"""
+  task: TaskArg = Task()
+  waves: Sea = Sea()
+  hull: config.HullConfig = config.HullConfig()
+  solver: config.SolverConfig = config.SolverConfig()
+
+
+@dataclasses.dataclass(frozen=True)
+class Table:
+  """Ablation table from `dockgrasp eval policy --json` files: agents grouped by name pattern, per condition each group's success per agent, mean +- std over agents, pooled 95% interval."""
+
+  results: tyro.conf.Positional[tuple[pathlib.Path, ...]]
+  """JSON files written by `dockgrasp eval policy --json`"""
+  group: tyro.conf.UseAppendAction[tuple[str, ...]] = ()
+  """NAME=PATTERN, repeatable: agents (table columns of `eval policy`) whose name matches the fnmatch PATTERN, e.g. static='seed_*' waves='member_*' (default: one group per agent)"""
+  md: pathlib.Path | None = None
+  """also write the table here"""
+  plot: pathlib.Path | None = None
+  """also plot it here (.png): each group's pooled success and interval per condition"""
+
+
+# -- helpers ---------------------------------------------------------------------------------------
+def default_policy() -> pathlib.Path:
+  """The policy `eval policy` evaluates without --checkpoint (resources.DEFAULT_POLICY)."""
+  return resources.policy_dir()
+
+
+def agent_names(paths) -> list[str]:
+  """Table names of checkpoints: each one's folder (or its msgpack's folder), with the folder
+  above it where two would otherwise share a name (static/member_00, waves/member_00)."""
+  dirs = [
+    pathlib.Path(p).parent if pathlib.Path(p).suffix == ".msgpack" else pathlib.Path(p)
+    for p in paths
+  ]
+  names = [d.name for d in dirs]
+  if len(set(names)) < len(names):
+    names = [f"{d.parent.name}/{d.name}" for d in dirs]
+  if len(set(names)) < len(names):
+    names = [str(d) for d in dirs]
+  return names
+
+
+def error(e: BaseException | str) -> int:
+  """Prints one `error: ...` line; returns the exit code 2."""
+  msg = str(e.args[0]) if isinstance(e, KeyError) and e.args else str(e)
+  print(f"error: {' '.join(msg.split())}", file=sys.stderr)
+  return 2
+
+
+def legacy_flags(argv: list[str]) -> list[str]:
+  """argv with the flags of earlier versions (LEGACY_FLAGS) renamed to the config fields they set."""
+  out = []
+  for a in argv:
+    name, eq, value = a.partition("=")
+    out.append(LEGACY_FLAGS.get(name, name) + eq + value if name in LEGACY_FLAGS else a)
+  return out
+
+
+def run_interruptibly(fn: Callable[[], Any]) -> Any:
+  """fn() in a daemon thread, the main thread waiting in short steps: Ctrl-C raises
+  KeyboardInterrupt here within ~0.1 s even while fn is inside a long compiled call (which holds
+  Python's signal handling back in the thread that makes it). fn's exception is raised here."""
+  box: dict = {}
+
+  def target():
+    try:
+      box["value"] = fn()
+    except BaseException as e:  # re-raised in the main thread
+      box["error"] = e
+
+  worker = threading.Thread(target=target, name="evaluation", daemon=True)
+  worker.start()
+  while worker.is_alive():
+    worker.join(0.1)
+  if "error" in box:
+    raise box["error"]
+  return box["value"]
+
+
+def _interrupted(rows: list[dict], total: int, names: list[str], lift_m: float) -> int:
+  from dockgrasp_mjx.evaluation import tables
+
+  order = {n: i for i, n in enumerate(names)}
+  rows = sorted(rows, key=lambda r: order.get(r.get("agent"), 0))
+  if rows:
+    print(tables.console_table(rows, lift_m=lift_m))
+  print(
+    f"interrupted: {len(rows)} of {total} conditions (agent x condition) done"
+    + (", shown above" if rows else "")
+    + "; nothing written",
+    file=sys.stderr,
+  )
+  return INTERRUPTED
+
+
+def _write_json(path: pathlib.Path, obj) -> None:
+  from dockgrasp_mjx.run import checkpoints
+
+  checkpoints.write_json(path, obj)
+
+
+def _write_md(path: pathlib.Path, text: str) -> None:
+  path.parent.mkdir(parents=True, exist_ok=True)
+  path.write_text(text)
+
+
+def _check_video(path: pathlib.Path | None) -> None:
+  if path is not None and path.suffix.lower() not in (".mp4", ".gif"):
+    raise ValueError(f"--video must end in .mp4 or .gif, got {path.name}")
+
+
+def _videos(label: str, spec, policy, path: pathlib.Path, params=None) -> None:
+  from dockgrasp_mjx.evaluation import rollouts, video
+
+  cfgs = [
+    (
+      f"{label}, {spec.wave_model} sea state {ss}",
+      rollouts.sea_state_env(spec.env, ss, spec.wave_model, spec.seconds),
+    )
+    for ss in spec.sea_states
+  ]
+  print(f"wrote {video.policy_video(cfgs, policy, path, seed=spec.seed, params=params)}")
+
+
+# -- subcommands -----------------------------------------------------------------------------------
+def run_motion(args: Motion) -> int:
+  from tqdm import tqdm
+
+  from dockgrasp_mjx.evaluation import motion, tables
+
+  base = config.SimConfig(
+    scene="dock", waves=args.waves.wave_config(), hull=args.hull, solver=args.solver
+  )
+  rows: list[dict] = []
+  bar = tqdm(total=len(args.sea_states), desc="sea states", unit="ss")
+  t0 = time.time()
+  try:
+    base.validate()
+    run_interruptibly(
+      lambda: motion.report(
+        args.sea_states,
+        args.wave_model,
+        args.seconds,
+        args.envs,
+        args.seed,
+        progress=lambda r: (rows.append(r), bar.update(1)),
+        base=base,
+      )
+    )
+  except ValueError as e:
+    bar.close()
+    return error(e)
+  except KeyboardInterrupt:
+    bar.close()
+    if rows:
+      print(tables.motion_table(rows))
+    print(
+      f"interrupted: {len(rows)} of {len(args.sea_states)} sea states done; nothing written",
+      file=sys.stderr,
+    )
+    return INTERRUPTED
+  bar.close()
+  print(tables.motion_table(rows))
+  print(f"({args.envs} envs x {args.seconds:.0f} s per sea state, {time.time() - t0:.1f} s wall)")
+  if args.json is not None:
+    _write_json(args.json, {"rows": rows, "keys": list(motion.KEYS)})
+    print(f"wrote {args.json}")
+  return 0
+
+
+def run_scripted(args: Scripted) -> int:
+  from dockgrasp_mjx.evaluation import evaluate as ev
+  from dockgrasp_mjx.task import scripted
+
+  episodes = args.episodes if args.episodes is not None else (0 if args.video else 1000)
+  try:
+    if episodes < 0 or (episodes == 0 and args.video is None):
+      raise ValueError(f"--episodes must be >= 1, got {episodes}")
+    _check_video(args.video)
+    base = task_config(config.EnvConfig(), args)
+    spec = ev.EvalSpec(
+      env=base,
+      sea_states=tuple(args.sea_states),
+      wave_model=args.wave_model,
+      episodes=max(episodes, 1),
+      seconds=args.seconds,
+      seed=args.seed,
+      static=args.static,
+      batch=args.batch,
+    )
+    spec.validate()
+  except ValueError as e:
+    return error(e)
+  if episodes > 0:
+    code, _ = _evaluate_and_report(spec, [ev.Agent("scripted", scripted.policy())], args)
+    if code:
+      return code
+  if args.video is not None:
+    _videos("scripted", spec, scripted.policy(), args.video)
+  return 0
+
+
+def _evaluate_and_report(spec, agents, args, provenance: dict | None = None):
+  """Runs `evaluate` (Ctrl-C: prints the conditions done), prints the console table and writes
+  --json (rows, `provenance`'s items, device, wall time, seed, task config), --md and --csv if
+  asked. Returns (exit code, Result or None)."""
+  import jax
+  from tqdm import tqdm
+
+  from dockgrasp_mjx.evaluation import evaluate as ev, tables
+
+  done: list[dict] = []
+  bar = tqdm(total=spec.episodes * spec.n_conditions * len(agents), desc="episodes", unit="ep")
+  try:
+    result = run_interruptibly(
+      lambda: ev.evaluate(spec, agents, bar.update, on_condition=done.extend)
+    )
+  except KeyboardInterrupt:
+    bar.close()
+    names = [a.name for a in agents]
+    total = spec.n_conditions * len(agents)
+    return _interrupted(done, total, names, spec.env.reward.success_lift_m), None
+  except ValueError as e:
+    bar.close()
+    return error(e), None
+  bar.close()
+  device = jax.devices()[0]
+  print(tables.console_table(result.rows, lift_m=spec.env.reward.success_lift_m))
+  print(f"({result.wall_s:.1f} s wall on {device.platform})")
+  if args.json is not None:
+    _write_json(
+      args.json,
+      {
+        "rows": result.rows,
+        **(provenance or {}),
+        "device": str(device),
+        "wall_s": result.wall_s,
+        "eval_seed": spec.seed,
+        "env": dataclasses.asdict(spec.env),
+      },
+    )
+    print(f"wrote {args.json}")
+  if args.md is not None:
+    _write_md(args.md, tables.comparison_table(result.rows) + "\n")
+  if getattr(args, "csv", None) is not None:
+    tables.write_csv(args.csv, result.rows)
+  return 0, result
+
+
+def _policy_base(argv: list[str]) -> tuple[list[pathlib.Path], config.EnvConfig | None]:
+  """The checkpoints of `eval policy` (first pass over argv) and the first one's training task
+  config (None if its policy.json has none)."""
+  import argparse
+
+  from dockgrasp_mjx.run import checkpoints
+
+  p = argparse.ArgumentParser(add_help=False)
+  p.add_argument("--checkpoint", nargs="*", type=pathlib.Path, default=[])
+  known, _ = p.parse_known_args(argv)
+  paths = list(known.checkpoint) or [default_policy()]
+  meta = checkpoints.policy_meta(paths[0])
+  return paths, (config.from_dict(config.EnvConfig, meta["env"]) if "env" in meta else None)
+
+
+def policy_default(base: config.EnvConfig | None) -> Policy:
+  """`eval policy`'s defaults: the overrides at the values of the training config `base`."""
+  if base is None:
+    return Policy()
+  return Policy(
+    task=Task(speed_scale=base.speed_scale),
+    waves=Sea.of(base.sim.waves),
+    hull=base.sim.hull,
+    solver=base.sim.solver,
+  )
+
+
+def run_policy(args: Policy, base: config.EnvConfig | None = None) -> int:
+  """`eval policy`; `base`: the training config of the first checkpoint (read again if None)."""
+  from dockgrasp_mjx.evaluation import evaluate as ev, plots, policies, rollouts
+  from dockgrasp_mjx.run import checkpoints
+  from dockgrasp_mjx.task import scripted
+  from dockgrasp_mjx.task.env import ACTION_SIZE, OBS_SIZE, observation_size
+
+  paths = list(args.checkpoint) or [default_policy()]
+  try:
+    _check_video(args.video)
+    if base is None:
+      first = checkpoints.policy_meta(paths[0])  # the task (and observation variant) of the run
+      base = config.from_dict(config.EnvConfig, first["env"]) if "env" in first else None
+    obs_size = observation_size(base) if base is not None else OBS_SIZE
+    loaded = [checkpoints.load_policy(p, obs_size, ACTION_SIZE) for p in paths]
+    if base is None:
+      raise ValueError(
+        f"{paths[0]}: its policy.json has no 'env' (the task it was trained on); export the "
+        "policy again with this version of dockgrasp_mjx"
+      )
+    env = task_config(base, args)
+    spec = ev.EvalSpec(
+      env=env,
+      sea_states=tuple(args.sea_states),
+      wave_model=args.wave_model,
+      episodes=args.episodes,
+      seconds=args.seconds,
+      seed=args.seed,
+      static=args.static,
+      batch=args.batch,
+    )
+    spec.validate()
+  except (ValueError, FileNotFoundError, KeyError) as e:
+    return error(e)
+  fns = {}  # one policy function per network shape: params are jit arguments, so policies of
+  agents = []  # the same shape share one compiled rollout and run side by side
+  for name, (nets, prm, m) in zip(["policy"] if len(paths) == 1 else agent_names(paths), loaded):
+    shape = (tuple(m["actor_hidden"]), m["normalize_obs"])
+    fns.setdefault(shape, policies.actor_policy(nets))
+    agents.append(ev.Agent(name, fns[shape], prm))
+  trained = list(agents)
+  if args.baseline:
+    agents.append(ev.Agent("scripted", scripted.policy()))
+  keep = ("command", "git_sha", "env_steps", "grad_steps", "train_summary", "sweep_member")
+  meta = loaded[0][2]
+
+  provenance = {
+    "policy": str(paths[0]),
+    "policy_meta": {k: meta.get(k) for k in keep},
+    "policies": {
+      a.name: {"path": str(p), **{k: m.get(k) for k in keep}}
+      for a, p, (_, _, m) in zip(trained, paths, loaded)
+    },
+  }
+  code, result = _evaluate_and_report(spec, agents, args, provenance)
+  if code:
+    return code
+  print(f"(policy {paths[0]})")
+  if args.plot is not None:
+    curves = {
+      f"sea state {ss}": ep.distance[:8] for ss, ep in result.episodes[trained[0].name].items()
+    }
+    plots.plot_distance_vs_time(
+      curves,
+      env.ctrl_dt,
+      args.plot / "distance_vs_time.png",
+      title=f"policy, {args.wave_model} waves: gripper-cube distance",
+    )
+    series = {
+      a.name: [r for r in result.rows if r["agent"] == a.name and r["scene"] == "dock"]
+      for a in agents
+    }
+    paper = rollouts.PAPER_SUCCESS if args.wave_model in rollouts.PAPER_WAVE_MODELS else None
+    plots.plot_success_vs_sea_state(
+      series,
+      args.plot / "success_vs_sea_state.png",
+      paper,
+      title=f"{args.wave_model} waves, {args.episodes} episodes",
+    )
+  if args.video is not None:
+    _videos("policy", spec, trained[0].policy, args.video, params=trained[0].params)
+  return 0
+
+
+def run_table(args: Table) -> int:
+  import json
+
+  from dockgrasp_mjx.evaluation import tables
+
+  rows = []
+  try:
+    if not args.results:
+      raise ValueError("give at least one JSON file written by `dockgrasp eval policy --json`")
+    for path in args.results:
+      if not path.is_file():
+        raise FileNotFoundError(
+          f"{path}: no such file (write one with `dockgrasp eval policy --json`)"
+        )
+      data = json.loads(path.read_text())
+      if not isinstance(data, dict) or "rows" not in data:
+        raise ValueError(f"{path}: not a `dockgrasp eval policy --json` file (no 'rows')")
+      # Name each agent by its checkpoint's path where the file records it, so that two files'
+      # agents from folders named alike (two sets' seed_00) stay apart in one condition.
+      paths = {a: str(p.get("path", a)) for a, p in (data.get("policies") or {}).items()}
+      rows += [{**r, "agent": paths.get(r["agent"], r["agent"])} for r in data["rows"]]
+    groups = (
+      tables.parse_groups(list(args.group))
+      if args.group
+      else {a: a for a in dict.fromkeys(r["agent"] for r in rows)}
+    )
+    body = tables.table_rows(rows, groups)
+    table = tables.markdown_table(body, list(groups))
+  except (ValueError, FileNotFoundError, KeyError, json.JSONDecodeError) as e:
+    return error(e)
+  print(table)
+  if args.md is not None:
+    _write_md(args.md, table)
+  if args.plot is not None:
+    from dockgrasp_mjx.evaluation import plots
+
+    png = plots.plot_ablation(body, args.plot, names=list(groups))
+    print(f"plot: {png}")
+  return 0
+
+
+def parse(commands, argv: list[str]):
+  """tyro.cli over the subcommands; a parse error is printed as one `error: ...` line (tyro's
+  box folded, with the flags it suggests) and raises SystemExit(2); --help exits with 0."""
+  import contextlib
+  import io
+
+  captured = io.StringIO()
+  try:
+    with contextlib.redirect_stderr(captured):
+      cmd = tyro.cli(
+        commands, args=argv, prog=PROG, description=__doc__.split("\n\n")[0].replace("\n", " ")
+      )
+  except SystemExit as e:
+    if e.code not in (0, None):
+      sub = argv[0] if argv and argv[0] in ("policy", "scripted", "motion", "table") else ""
+      print(tyro_error_line(captured.getvalue(), f"{PROG} {sub}".strip()), file=sys.stderr)
+      raise SystemExit(2) from None
+    sys.stderr.write(captured.getvalue())
+    raise
+  sys.stderr.write(captured.getvalue())  # warnings, if any, as they were
+  return cmd
+
+
+def tyro_error_line(text: str, prog: str) -> str:
+  """tyro's boxed parse error (drawn with UTF-8 or ASCII lines, colours or not) folded into one
+  `error: ...` line that names the fix."""
+  import re
+
+  text = re.sub(r"\x1b\[[0-9;]*m", "", text)
+  sections, current = [], []
+  for raw in text.splitlines():
+    line = raw.strip()
+    if line.startswith(("╭", "╰")):  # a UTF-8 box's top (its title) and bottom
+      continue
+    line = line.strip("│").strip()
+    if len(line) >= 3 and set(line) <= {"─", "-"}:
+      sections.append(current)
+      current = []
+    elif line:
+      current.append(line)
+  sections.append(current)
+  if "│" not in text and sections:
+    sections = sections[1:]  # an ASCII box's first section is its title
+  sections = [s for s in sections if s and not s[0].startswith("For full helptext")]
+  if not sections:
+    return f"error: {' '.join(text.split()) or 'bad arguments'}; see `{prog} --help`"
+  parts = [" ".join(sections[0]).rstrip(".")]
+  for sec in sections[1:]:
+    if sec[0].startswith("Perhaps you meant"):
+      flags = dict.fromkeys(x.split()[0] for x in sec[1:] if x.startswith("-"))
+      parts.append("perhaps you meant " + ", ".join(flags))
+    elif sec[0].startswith("Available subcommands"):
+      parts.append(" ".join(sec))
+  return f"error: {'; '.join(parts)}; see `{prog} --help`"
+
+
+def _commands(policy: Policy):
+  """The subcommands, `eval policy`'s defaults those of the policy's training config."""
+  return (
+    Annotated[Policy, tyro.conf.subcommand("policy", default=policy)]
+    | Annotated[Scripted, tyro.conf.subcommand("scripted", default=Scripted())]
+    | Annotated[Motion, tyro.conf.subcommand("motion", default=Motion())]
+    | Annotated[Table, tyro.conf.subcommand("table")]
+  )
+
+
+def main(argv: list[str] | None = None) -> int:
+  """`dockgrasp eval SUBCOMMAND ...` (argv: the arguments after `eval`; default sys.argv[1:])."""
+  xla_flags.set_cpu_flags()  # before jax is imported: MJX on XLA:CPU 0.10 is ~100x faster
+  xla_flags.set_eval_flags()  # no GPU autotuning: a shorter cold compile, the same run time
+  xla_flags.set_compile_cache()  # XLA programs kept on disk: a later run skips their compile
+  argv = legacy_flags(list(sys.argv[1:] if argv is None else argv))
+  if "--video" in argv:
+    xla_flags.set_headless_gl()
+  base = None
+  if argv and argv[0] == "policy":
+    try:
+      _, base = _policy_base(argv[1:])
+    except (FileNotFoundError, ValueError, KeyError) as e:
+      return error(e)
+  try:
+    cmd = parse(_commands(policy_default(base)), argv)
+  except SystemExit as e:
+    return e.code if isinstance(e.code, int) else 2
+  if isinstance(cmd, Policy):
+    return run_policy(cmd, base)
+  if isinstance(cmd, Scripted):
+    return run_scripted(cmd)
+  if isinstance(cmd, Motion):
+    return run_motion(cmd)
+  if isinstance(cmd, Table):
+    return run_table(cmd)
+  raise AssertionError(cmd)
