@@ -256,7 +256,7 @@ SUITES: dict[str, tuple[str, dict[str, list[Command]]]] = {
           envs_many=False,
         ),
       ],
-      "cpu": [_c(BRAX, *_BRAX_CPU, timeout_s=900, envs_flag="--num-envs", envs_many=False)],
+      "cpu": [_c(BRAX, *_BRAX_CPU, timeout_s=1500, envs_flag="--num-envs", envs_many=False)],
       "gpu": [
         _c(
           BRAX,
