@@ -469,34 +469,55 @@ def test_smoke_cli_end_to_end(tmp_path):
   assert (run / "policy.msgpack").read_bytes() == policy_1
 
 
-@pytest.mark.slow  # ~2 min on 2 cores (the vmapped epoch's compile): python -m pytest -m slow
-def test_sweep_members_are_independent_runs_and_export_policies(tr, cfg, tmp_path):
-  """A vmapped sweep of seeds 0 and 3 (one epoch): member 0's actor matches a plain run of seed 0,
-  the members differ, and each member's exported policy loads with its own actions."""
+def test_sweep_is_the_one_loop_with_a_members_axis(tr, cfg, tmp_path):
+  """A vmapped 3-member CPU sweep (seeds 0, 1, 2) trains two epochs through the same host loop as
+  a single run: every member gets metrics.jsonl, TensorBoard, its policy and SAC state; member 0
+  is the plain seed-0 run; the members differ; a resumed sweep trains on from its checkpoint.
+
+  This is also the check that the CPU sweep does not hang: its first epoch includes the vmapped
+  epoch's compile (minutes on 2 cores) and the warm-up's gradient steps, which under vmap run in
+  every epoch (a batched lax.cond computes both branches); the loop now compiles ahead of time
+  and says so before the first epoch."""
   from dockgrasp_mjx.run import sweep
 
-  one = dataclasses.replace(cfg, max_env_steps=cfg.epoch_env_steps)
-  rows = sweep.run_sweep(
-    one, [0, 3], [cfg.sac.learning_rate], [cfg.sac.gamma], [cfg.sac.tau], tmp_path, progress=False
-  )
-  assert len(rows) == 1 and rows[0]["seeds"] == 2
-  assert (tmp_path / "summary.md").exists() and (tmp_path / "summary.csv").exists()
-  info = json.loads((tmp_path / "sweep.json").read_text())
-  assert info["status"] == "max_env_steps" and len(info["epoch_wall_s"]) == info["epochs"] == 1
-  head = (tmp_path / "members.csv").read_text().splitlines()[0]
-  assert head.startswith("learning_rate,gamma,tau,seed,target_epoch,target_wall_s,epoch_1")
+  out = tmp_path / "sweep"
+  two = dataclasses.replace(cfg, max_env_steps=2 * cfg.epoch_env_steps, final_eval_episodes=0)
+  s = loop.train(two, out, sweep=config.SweepConfig(seeds=(0, 1, 2)), progress=False)
+  assert s["status"] == "budget" and s["epochs"] == 2 and len(s["members"]) == 3
+  assert [m["seed"] for m in s["members"]] == [0, 1, 2]
+  saved = json.loads((out / "config.json").read_text())
+  assert saved["sweep"]["seeds"] == [0, 1, 2]
+  assert checkpoints.latest_checkpoint(out).name == "epoch_000002"  # the stacked state
+  for i in range(3):
+    d = sweep.member_dir(out, i)
+    rows = [json.loads(line) for line in (d / "metrics.jsonl").read_text().splitlines()]
+    assert [r["epoch"] for r in rows] == [1, 2]
+    assert all(np.isfinite(r["critic_loss"]) for r in rows)
+    assert (d / "tb").is_dir() and (d / "learning_curve.png").is_file()
+    assert checkpoints.latest_checkpoint(d).name == "epoch_000002"
+    meta = checkpoints.policy_meta(d)
+    assert meta["sweep_member"]["seed"] == i and meta["epoch"] == 2
+  for name in ("members.csv", "summary.md", "summary.csv", "summary.json"):
+    assert (out / name).is_file(), name
 
-  plain, _ = run_epochs(tr, tr.init(jax.random.PRNGKey(0)), 1)
+  plain, _ = run_epochs(tr, tr.init(jax.random.PRNGKey(0)), 2)
   obs = random_obs(tr)
   ref = np.asarray(losses.policy_mode(tr.nets, plain.sac.actor, plain.sac.normalizer, obs))
   acts = []
-  for i, seed in enumerate((0, 3)):
-    nets, params, meta = checkpoints.load_policy(tmp_path / f"member_{i:02d}")
-    assert meta["sweep_member"]["seed"] == seed and meta["epoch"] == 1
-    assert checkpoints.latest_checkpoint(tmp_path / f"member_{i:02d}").name == "epoch_000001"
+  for i in range(3):
+    nets, params, _ = checkpoints.load_policy(sweep.member_dir(out, i))
     acts.append(np.asarray(losses.policy_mode(nets, params[0], params[1], obs)))
   np.testing.assert_allclose(acts[0], ref, rtol=0, atol=1e-4)  # vmapped vs plain arithmetic
-  assert np.abs(acts[0] - acts[1]).max() > 1e-2
+  assert np.abs(acts[0] - acts[1]).max() > 1e-2 and np.abs(acts[1] - acts[2]).max() > 1e-2
+
+  s = loop.train(
+    two, out, resume=True, progress=False, resume_limits={"max_env_steps": 3 * cfg.epoch_env_steps}
+  )
+  assert s["status"] == "budget" and s["epochs"] == 3
+  rows = [json.loads(x) for x in (sweep.member_dir(out, 2) / "metrics.jsonl").read_text().split()]
+  assert [r["epoch"] for r in rows] == [1, 2, 3]
+  with pytest.raises(FileExistsError, match="--force"):
+    loop.train(two, out, sweep=config.SweepConfig(seeds=(0, 1, 2)), progress=False)
 
 
 def test_sweep_members_start_from_their_own_sources_and_keep_the_sweeps_settings(tr, tmp_path):
@@ -558,8 +579,8 @@ def test_ctrl_c_stops_after_the_epoch_and_nan_keeps_the_last_good_checkpoint(
     return ts, m
 
   class Faulty(trainer_lib.Trainer):
-    def __init__(self, c, devices=None):
-      super().__init__(c, devices)
+    def __init__(self, c, devices=None, members=None):
+      super().__init__(c, devices, members)
       self.epoch = types.SimpleNamespace(
         lower=lambda ts: types.SimpleNamespace(compile=lambda: run)
       )
@@ -576,7 +597,7 @@ def test_ctrl_c_stops_after_the_epoch_and_nan_keeps_the_last_good_checkpoint(
   faults[2] = "sigint"
   before = signal.getsignal(signal.SIGINT)  # SIG_IGN when pytest runs as a background job
   s = loop.train(c, out, progress=False)
-  assert s == {"status": "interrupted", "env_steps": 2 * c.epoch_env_steps, "epochs": 2}
+  assert (s["status"], s["env_steps"], s["epochs"]) == ("interrupted", 2 * c.epoch_env_steps, 2)
   assert checkpoints.latest_checkpoint(out).name == "epoch_000002"
   assert (out / "policy.msgpack").exists()
   assert signal.getsignal(signal.SIGINT) is before  # the previous handler is restored

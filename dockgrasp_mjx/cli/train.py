@@ -108,8 +108,14 @@ def main(argv: list[str], sweep: bool) -> int:
   source = (
     f"the run in {first.resume}" if first.resume is not None else f"--preset {scale} --task {task}"
   )
+  other = (
+    "Several seeds or hyperparameters in one vmapped program: `dockgrasp sweep` (python train.py "
+    "sweep), the same flags plus --sweep.*."
+    if not sweep
+    else "Each member is a full run; a sweep folder holds member_NN/ per member."
+  )
   description = (
-    f"{cls.__doc__}\n\nThe defaults shown are those of {source}.\n\n{presets.help_text()}"
+    f"{cls.__doc__} {other}\n\nThe defaults shown are those of {source}.\n\n{presets.help_text()}"
   )
   args = tyro.cli(
     cls, default=default, args=argv, prog=f"dockgrasp {name}", description=description

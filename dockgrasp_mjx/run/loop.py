@@ -25,7 +25,8 @@ import jax
 import numpy as np
 
 from dockgrasp_mjx import config
-from dockgrasp_mjx.evaluation import rollouts
+from dockgrasp_mjx.evaluation import evaluate, tables
+from dockgrasp_mjx.evaluation.policies import actor_policy
 from dockgrasp_mjx.run import (
   checkpoints,
   distributed,
@@ -241,8 +242,12 @@ def train(
     if primary:
       _update_config_json(run_dir, init_from=sources)
   t_c = time.time()
+  if progress:  # on a CPU this takes minutes, and nothing else shows meanwhile
+    print("compiling the training epoch ...", flush=True)
   epoch_fn = tr.epoch.lower(ts).compile()
   compile_s = time.time() - t_c
+  if progress:
+    print(f"compiled in {compile_s:.0f} s; training", flush=True)
   n_rows = 1 if members is None else len(members)
   member_dirs = (
     [run_dir] if members is None else [sweep_lib.member_dir(run_dir, i) for i in range(n_rows)]
@@ -408,7 +413,7 @@ def train(
     print(f"interrupted: saved {path}; continue with --resume {run_dir}")
   elif final_eval and cfg.final_eval_episodes > 0:
     summary["final_eval"] = final_evaluation(tr, ts, cfg)
-    print(rollouts.format_table(summary["final_eval"], label="policy"))
+    print(tables.console_table(summary["final_eval"], lift_m=cfg.env.reward.success_lift_m))
   checkpoints.write_json(run_dir / "summary.json", summary)
   for logger in loggers:
     logger.close()
@@ -416,35 +421,23 @@ def train(
 
 
 def final_evaluation(tr: trainer_lib.Trainer, ts, cfg: config.TrainConfig) -> list[dict]:
-  """The trained deterministic policy on the dock at each final-eval sea state (mbzirc waves)."""
-  policy = trainer_lib.actor_policy(tr.nets)
+  """The trained deterministic policy (each member of a sweep, side by side on the same
+  episodes) on the dock at each of cfg.final_eval_sea_states, with the run's own wave model
+  (cfg.env.sim.waves.model), episodes seeded by cfg.seed + 7."""
+  policy = actor_policy(tr.nets)
   # Host copies: the rollout then runs on this process's devices alone (multi-process safe).
   params = jax.device_get((ts.sac.actor, ts.sac.normalizer))
-  sea_states = tuple(cfg.final_eval_sea_states)
-  keys = dict(zip(sea_states, jax.random.split(jax.random.PRNGKey(cfg.seed + 7), len(sea_states))))
-  n_pol = 0 if tr.members is None else tr.members
-  eps = rollouts.run_sea_states(
-    cfg.env,
-    policy,
-    sea_states,
-    "mbzirc",
-    cfg.final_eval_episodes,
-    cfg.final_eval_seconds,
-    keys,
-    params=params,
-    n_policies=n_pol,
+  spec = evaluate.EvalSpec(
+    env=cfg.env,
+    sea_states=tuple(cfg.final_eval_sea_states),
+    wave_model=cfg.env.sim.waves.model,
+    episodes=cfg.final_eval_episodes,
+    seconds=cfg.final_eval_seconds,
+    seed=cfg.seed + 7,
   )
-  rows = []
-  for i, e in enumerate([eps] if not n_pol else eps):
-    for ss in sea_states:
-      row = {
-        "scene": "dock",
-        "sea_state": ss,
-        "wave_model": "mbzirc",
-        "seconds": cfg.final_eval_seconds,
-      }
-      if n_pol:
-        row["member"] = i
-      row.update(rollouts.summarize(e[ss]))
-      rows.append(row)
-  return rows
+  if tr.members is None:
+    agents = [evaluate.Agent("policy", policy, params)]
+  else:
+    names = [sweep_lib.MEMBER_DIR.format(i) for i in range(tr.members)]
+    agents = evaluate.stacked_agents(names, policy, params)
+  return evaluate.evaluate(spec, agents).rows

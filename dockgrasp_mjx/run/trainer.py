@@ -30,6 +30,7 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
 
 from dockgrasp_mjx import config
 from dockgrasp_mjx.evaluation import rollouts
+from dockgrasp_mjx.evaluation.policies import actor_policy
 from dockgrasp_mjx.physics import randomization
 from dockgrasp_mjx.sac import losses, replay as replay_lib
 from dockgrasp_mjx.task.env import DockGraspEnv
@@ -52,16 +53,6 @@ class TrainerState:
   key: jax.Array
   env_steps: jax.Array
   epoch: jax.Array
-
-
-def actor_policy(nets: losses.Nets):
-  """Deterministic actor as an evaluation policy; params = (actor params, normalizer)."""
-
-  def policy(params, env, state):
-    actor, normalizer = params
-    return losses.policy_mode(nets, actor, normalizer, state.obs)
-
-  return policy
 
 
 class Trainer:

@@ -1,0 +1,140 @@
+"""Config has one owner: presets from one registry, stored configs round-trip through config.py
+(older ones through its one shim), solver overrides reach the model, and the command line
+validates before it writes anything."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import pathlib
+import re
+import subprocess
+import sys
+
+import pytest
+
+from dockgrasp_mjx import config, presets
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+DATA = pathlib.Path(__file__).resolve().parent / "data"
+
+
+def test_configs_stored_by_version_0_1_load_as_the_presets_of_their_names():
+  """tests/data/presets_0.1.json: `dataclasses.asdict` of every preset as version 0.1 defined it
+  (with EnvConfig.cube_half_size_m, since read from cube.xml). The shim drops that field, and the
+  new scale x task registry gives back the same configs under the old names."""
+  old = json.loads((DATA / "presets_0.1.json").read_text())
+  assert len(old) == 11
+  for name, d in old.items():
+    assert d["env"]["cube_half_size_m"] == 0.05
+    assert config.from_dict(config.TrainConfig, d) == presets.train_preset(name), name
+
+
+def test_presets_compose_a_scale_with_a_task_from_one_registry():
+  assert presets.resolve("cpu", "waves_mbzirc") == ("cpu", "waves_mbzirc")
+  assert presets.resolve("cpu_waves_mbzirc") == ("cpu", "waves_mbzirc")
+  assert presets.train_preset("cpu", "waves_mbzirc") == presets.train_preset("cpu_waves_mbzirc")
+  fw = presets.train_preset("fast", "waves_spectral")
+  assert fw.curriculum_env_steps == presets.SCALES["fast"].curriculum_env_steps == 4_000_000
+  assert fw.env.sim.randomize.sea_states == (0, 1, 2, 3, 4) and fw.num_envs == 2048
+  assert presets.train_preset("smoke", "waves_mbzirc_30s").env.horizon == 300
+  assert presets.train_preset("smoke").env.horizon == 10
+  text = presets.help_text()
+  for name in (*presets.SCALES, *presets.TASKS, *presets.ALIASES):
+    assert name in text
+  for scale in presets.SCALES:
+    for task in presets.TASKS:
+      presets.train_preset(scale, task).validate()
+  with pytest.raises(ValueError, match="unknown preset 'nope'; scales: paper, fast, cpu, smoke"):
+    presets.resolve("nope")
+  with pytest.raises(ValueError, match="unknown task 'calm'"):
+    presets.resolve("cpu", "calm")
+  with pytest.raises(ValueError, match="is --preset cpu --task waves_mbzirc"):
+    presets.resolve("cpu_waves_mbzirc", "static")
+
+
+def test_stored_config_with_unknown_fields_is_refused_by_name():
+  d = dataclasses.asdict(presets.train_preset("smoke"))
+  d["sac"]["momentum"] = 0.9
+  with pytest.raises(ValueError, match=r"stored SACConfig has unknown fields \['momentum'\]"):
+    config.from_dict(config.TrainConfig, d)
+
+
+def test_sweep_members_and_their_validation():
+  sac = config.SACConfig()
+  sw = config.SweepConfig(seeds=(0, 1), learning_rates=(1e-4, 3e-4))
+  assert sw.members(sac) == [
+    (1e-4, 0.98, 0.005, 0),
+    (1e-4, 0.98, 0.005, 1),
+    (3e-4, 0.98, 0.005, 0),
+    (3e-4, 0.98, 0.005, 1),
+  ]
+  assert config.from_dict(config.SweepConfig, json.loads(json.dumps(dataclasses.asdict(sw)))) == sw
+  with pytest.raises(ValueError, match="gamma must be in"):
+    config.SweepConfig(gammas=(1.5,)).validate(sac)
+  with pytest.raises(ValueError, match="sweep.seeds has repeats"):
+    config.SweepConfig(seeds=(1, 1)).validate(sac)
+
+
+def test_solver_overrides_reach_the_model_and_bad_ones_name_the_fix():
+  from dockgrasp_mjx.physics import sim as sim_lib
+
+  base = sim_lib.Sim(config.SimConfig(scene="static"))
+  assert (base.m.opt.iterations, base.m.opt.ls_iterations) == (8, 4)  # assets/mjcf/common.xml
+  solver = config.SolverConfig(iterations=5, ls_iterations=3, tolerance=1e-6)
+  s = sim_lib.Sim(config.SimConfig(scene="static", solver=solver))
+  assert (s.m.opt.iterations, s.m.opt.ls_iterations, s.m.opt.tolerance) == (5, 3, 1e-6)
+  assert (int(s.mx.opt.iterations), int(s.mx.opt.ls_iterations)) == (5, 3)
+  with pytest.raises(ValueError, match="solver.iterations must be an integer >= 1"):
+    config.SolverConfig(iterations=0).validate()
+
+
+def _train(*args, cwd=REPO):
+  env = dict(os.environ, JAX_PLATFORMS="cpu")
+  return subprocess.run(
+    [sys.executable, str(REPO / "train.py"), *args],
+    cwd=cwd,
+    env=env,
+    capture_output=True,
+    text=True,
+    timeout=300,
+  )
+
+
+def test_a_rejected_flag_writes_nothing(tmp_path):
+  out = tmp_path / "runs" / "smoke"
+  r = _train("--preset", "smoke", "--num-envs", "-4", "--out", str(out))
+  assert r.returncode == 2
+  errors = [ln for ln in r.stderr.splitlines() if ln.startswith("error:")]
+  assert errors == ["error: num_envs (-4) must be a positive multiple of num_groups (1)"]
+  assert not out.exists() and not (tmp_path / "runs").exists()
+
+
+def test_resume_changes_only_the_limits(tmp_path):
+  run = tmp_path / "run"
+  run.mkdir()
+  cfg = presets.train_preset("smoke")
+  (run / "config.json").write_text(json.dumps({"config": dataclasses.asdict(cfg)}))
+  before = (run / "config.json").read_text()
+  r = _train("--resume", str(run), "--num-envs", "16")
+  assert r.returncode == 2
+  assert "only --max_env_steps, --max_wall_s, --target_success may change, not num_envs" in r.stderr
+  assert (run / "config.json").read_text() == before
+  r = _train("--resume", str(tmp_path / "nowhere"))
+  assert r.returncode == 2 and "is not a training run (no config.json)" in r.stderr
+
+
+def test_help_shows_the_chosen_preset_the_registry_and_the_sweep_command():
+  r = _train("--preset", "cpu", "--task", "waves_mbzirc", "--help")
+  assert r.returncode == 0, r.stderr[-2000:]
+  text = " ".join(r.stdout.split())
+  assert "The defaults shown are those of --preset cpu --task waves_mbzirc" in text
+  assert "dockgrasp sweep" in text
+  for name in (*presets.SCALES, *presets.TASKS, *presets.ALIASES):
+    assert name in text
+  flag = re.search(
+    r"--num-envs INT[ │]+parallel environments \(global, over all devices\)[ │]+\(default: (\d+)\)",
+    text,
+  )
+  assert flag and flag.group(1) == "64"  # the cpu scale's, not the paper's 4096
