@@ -65,7 +65,7 @@ class HullConfig:
   current_direction_period_s: float = 120.0
   """period of the current direction variation, s"""
   buoyancy_samples: int = 2
-  """buoyancy sample points per hull, evenly spaced along its 6 m (the simulator's num_samples: 2, at x = +-1.5 m). Two points see waves of ~3 m length (spectral sea state 1) at full strength and pump heave and pitch; more points average them over the hull (docs/results.md)"""
+  """buoyancy sample points per hull, evenly spaced along its 6 m (the simulator's num_samples: 2, at x = +-1.5 m). Two points see waves of ~3 m length (spectral sea state 1) at full strength and pump heave and pitch; more points average them over the hull (docs/physics_validation.md)"""
 
   @property
   def current_varies(self) -> bool:

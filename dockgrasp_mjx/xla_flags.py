@@ -1,6 +1,6 @@
 """XLA flags that the CLIs and tests set before jax is imported (this module never imports jax).
 
-jaxlib 0.10's XLA:CPU fusion emitters make MJX ~100x slower (DESIGN §7; measured 12 vs 8,734
+jaxlib 0.10's XLA:CPU fusion emitters make MJX ~100x slower (docs/design.md §7; measured 12 vs 8,734
 physics steps/s at 64 envs); `--xla_cpu_use_fusion_emitters=false` turns them off. jaxlib 0.11
 no longer knows the flag and aborts on it, so it is only set for jaxlib 0.10.
 

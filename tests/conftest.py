@@ -1,4 +1,4 @@
-"""Test setup: XLA flags must be set before jax is imported (DESIGN §7)."""
+"""Test setup: XLA flags must be set before jax is imported (docs/design.md §7)."""
 
 import os
 

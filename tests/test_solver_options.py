@@ -1,5 +1,5 @@
 """benchmarks/with_solver_options.py: a CLI run with the scenes' MJX solver options overridden,
-and the line-search cap that session 15 lowered (assets/mjcf/common.xml)."""
+and the line-search cap lowered from 8 to 4 on 2026-12-16 (assets/mjcf/common.xml, docs/solver.md)."""
 
 import subprocess
 import sys

@@ -1,4 +1,4 @@
-"""Loading the MJCF scenes and placing them in one task frame (DESIGN §2).
+"""Loading the MJCF scenes and placing them in one task frame (docs/design.md §2).
 
 `load_scene(name)` returns the compiled C model with:
   - the arm at its home pose (grasp centre above the cube region, pointing down, fingers open),
