@@ -17,12 +17,13 @@ policy's policy.json first, so every override left out keeps the policy's traini
 
 Ctrl-C stops an evaluation within about a second: the conditions already done are printed and
 the command exits with 130 (the episodes run in a worker thread, so that a long compiled call does
-not hold the signal back).
+not hold the signal back; the process then exits at once, leaving that call unfinished).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import os
 import pathlib
 import sys
 import threading
@@ -36,6 +37,7 @@ from dockgrasp_mjx import config, resources, xla_flags
 
 PROG = "dockgrasp eval"
 INTERRUPTED = 130  # the shell's code for a command stopped by SIGINT
+_WORKERS: list[threading.Event] = []  # run_interruptibly's workers not yet waited for
 
 # Flags of earlier versions (commands recorded in docs/results.md) -> the config fields they set.
 LEGACY_FLAGS = {
@@ -230,22 +232,40 @@ def legacy_flags(argv: list[str]) -> list[str]:
 def run_interruptibly(fn: Callable[[], Any]) -> Any:
   """fn() in a daemon thread, the main thread waiting in short steps: Ctrl-C raises
   KeyboardInterrupt here within ~0.1 s even while fn is inside a long compiled call (which holds
-  Python's signal handling back in the thread that makes it). fn's exception is raised here."""
+  Python's signal handling back in the thread that makes it). fn's exception is raised here.
+
+  The wait is on an Event, not Thread.join: a join that Ctrl-C interrupts marks the thread as
+  stopped on Python 3.11 while it still runs (and `stop` must know that it does)."""
   box: dict = {}
+  finished = threading.Event()
 
   def target():
     try:
       box["value"] = fn()
     except BaseException as e:  # re-raised in the main thread
       box["error"] = e
+    finally:
+      finished.set()
 
-  worker = threading.Thread(target=target, name="evaluation", daemon=True)
-  worker.start()
-  while worker.is_alive():
-    worker.join(0.1)
+  _WORKERS.append(finished)
+  threading.Thread(target=target, name="evaluation", daemon=True).start()
+  while not finished.wait(0.1):
+    pass
+  _WORKERS.remove(finished)
   if "error" in box:
     raise box["error"]
   return box["value"]
+
+
+def stop(code: int) -> int:
+  """After Ctrl-C: exits the process at once with `code` (os._exit, output flushed) while an
+  abandoned worker of run_interruptibly still runs, since XLA, in the middle of a call, aborts the
+  process at interpreter shutdown; returns `code` where no worker is left."""
+  if any(not finished.is_set() for finished in _WORKERS):
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+  return code
 
 
 def _interrupted(rows: list[dict], total: int, names: list[str], lift_m: float) -> int:
@@ -329,7 +349,7 @@ def run_motion(args: Motion) -> int:
       f"interrupted: {len(rows)} of {len(args.sea_states)} sea states done; nothing written",
       file=sys.stderr,
     )
-    return INTERRUPTED
+    return stop(INTERRUPTED)
   bar.close()
   print(tables.motion_table(rows))
   print(f"({args.envs} envs x {args.seconds:.0f} s per sea state, {time.time() - t0:.1f} s wall)")
@@ -390,7 +410,7 @@ def _evaluate_and_report(spec, agents, args, provenance: dict | None = None):
     bar.close()
     names = [a.name for a in agents]
     total = spec.n_conditions * len(agents)
-    return _interrupted(done, total, names, spec.env.reward.success_lift_m), None
+    return stop(_interrupted(done, total, names, spec.env.reward.success_lift_m)), None
   except ValueError as e:
     bar.close()
     return error(e), None
