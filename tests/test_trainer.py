@@ -308,7 +308,7 @@ def test_train_config_round_trips_through_json(cfg):
 TWO_DEVICE_SCRIPT = textwrap.dedent("""
     import dataclasses, sys
     import jax, numpy as np
-    from dockgrasp_mjx import config
+    from dockgrasp_mjx import presets
     from dockgrasp_mjx.run import trainer
     assert len(jax.devices()) == 2, jax.devices()
     base = dataclasses.replace(presets.train_preset("smoke"), num_groups=2)
