@@ -300,7 +300,8 @@ def _check_video(path: pathlib.Path | None) -> None:
     raise ValueError(f"--video must end in .mp4 or .gif, got {path.name}")
 
 
-def _videos(label: str, spec, policy, path: pathlib.Path, params=None) -> None:
+def _video(label: str, spec, policy, path: pathlib.Path, params=None) -> int:
+  """One episode per sea state rendered to `path` (Ctrl-C: exit 130 at once)."""
   from dockgrasp_mjx.evaluation import rollouts, video
 
   cfgs = [
@@ -310,7 +311,15 @@ def _videos(label: str, spec, policy, path: pathlib.Path, params=None) -> None:
     )
     for ss in spec.sea_states
   ]
-  print(f"wrote {video.policy_video(cfgs, policy, path, seed=spec.seed, params=params)}")
+  try:
+    out = run_interruptibly(
+      lambda: video.policy_video(cfgs, policy, path, seed=spec.seed, params=params)
+    )
+  except KeyboardInterrupt:
+    print(f"interrupted: no video written to {path}", file=sys.stderr)
+    return stop(INTERRUPTED)
+  print(f"wrote {out}")
+  return 0
 
 
 # -- subcommands -----------------------------------------------------------------------------------
@@ -387,14 +396,14 @@ def run_scripted(args: Scripted) -> int:
     if code:
       return code
   if args.video is not None:
-    _videos("scripted", spec, scripted.policy(), args.video)
+    return _video("scripted", spec, scripted.policy(), args.video)
   return 0
 
 
-def _evaluate_and_report(spec, agents, args, provenance: dict | None = None):
-  """Runs `evaluate` (Ctrl-C: prints the conditions done), prints the console table and writes
-  --json (rows, `provenance`'s items, device, wall time, seed, task config), --md and --csv if
-  asked. Returns (exit code, Result or None)."""
+def _evaluate_and_report(spec, agents, args, provenance: dict | None = None, note: str = ""):
+  """Runs `evaluate` (Ctrl-C: prints the conditions done), prints the console table (and `note`
+  beside the wall time) and writes --json (rows, `provenance`'s items, device, wall time, seed,
+  task config), --md and --csv if asked. Returns (exit code, Result or None)."""
   import jax
   from tqdm import tqdm
 
@@ -417,7 +426,7 @@ def _evaluate_and_report(spec, agents, args, provenance: dict | None = None):
   bar.close()
   device = jax.devices()[0]
   print(tables.console_table(result.rows, lift_m=spec.env.reward.success_lift_m))
-  print(f"({result.wall_s:.1f} s wall on {device.platform})")
+  print(f"({result.wall_s:.1f} s wall on {device.platform}{note})")
   if args.json is not None:
     _write_json(
       args.json,
@@ -519,10 +528,9 @@ def run_policy(args: Policy, base: config.EnvConfig | None = None) -> int:
       for a, p, (_, _, m) in zip(trained, paths, loaded)
     },
   }
-  code, result = _evaluate_and_report(spec, agents, args, provenance)
+  code, result = _evaluate_and_report(spec, agents, args, provenance, f"; policy {paths[0]}")
   if code:
     return code
-  print(f"(policy {paths[0]})")
   if args.plot is not None:
     curves = {
       f"sea state {ss}": ep.distance[:8] for ss, ep in result.episodes[trained[0].name].items()
@@ -545,7 +553,7 @@ def run_policy(args: Policy, base: config.EnvConfig | None = None) -> int:
       title=f"{args.wave_model} waves, {args.episodes} episodes",
     )
   if args.video is not None:
-    _videos("policy", spec, trained[0].policy, args.video, params=trained[0].params)
+    return _video("policy", spec, trained[0].policy, args.video, params=trained[0].params)
   return 0
 
 

@@ -2,8 +2,8 @@
 conditions (the static training scene, the dock at each sea state of one wave model).
 
   spec = EvalSpec(env=base, sea_states=(0, 1, 2), episodes=1000)
-  result = evaluate(spec, [Agent("policy", actor_policy(nets), params), Agent("scripted",
-                                                                               scripted.policy())])
+  agents = [Agent("policy", actor_policy(nets), params), Agent("scripted", scripted.policy())]
+  result = evaluate(spec, agents)
   print(tables.console_table(result.rows))
 
 Every agent runs the same episodes (cube poses and waves from `spec.seed`). Trained agents of one

@@ -540,10 +540,3 @@ def sea_state_env(
   cfg = dataclasses.replace(base, sim=sim_cfg, horizon=horizon)
   cfg.validate()
   return cfg
-
-
-def format_table(rows: list[dict], label: str = "scripted") -> str:
-  """tables.format_table (kept here for run/loop.py until it prints tables.format_table)."""
-  from dockgrasp_mjx.evaluation import tables
-
-  return tables.format_table(rows, label)

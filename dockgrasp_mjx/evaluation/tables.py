@@ -2,8 +2,7 @@
 condition's, as `evaluate` returns them) is here.
 
 - `console_table(rows)`: aligned plain text for a terminal (what `dockgrasp eval policy` prints).
-- `comparison_table(rows)`: the same as markdown (`--md`); `format_table(rows)`: one agent's rows
-  as markdown (a training run's final evaluation); `write_csv(path, rows)`.
+- `comparison_table(rows)`: the same as markdown (`--md`); `write_csv(path, rows)`.
 - `ablation_table(rows, groups)`: agents in groups (static seeds, wave-trained seeds, ...), and per
   condition each group's success per agent, mean +- std over its agents and the pooled rate with
   its 95% Wilson interval (`dockgrasp eval table`).
@@ -322,22 +321,6 @@ def comparison_table(rows: list[dict]) -> str:
       + " | "
       + " | ".join(cells_t)
       + f" | {_paper(r)} |"
-    )
-  return "\n".join(lines)
-
-
-def format_table(rows: list[dict], label: str = "scripted") -> str:
-  """Markdown, one agent's rows (e.g. a training run's final evaluation; label names it)."""
-  lines = [
-    f"| sea state | {label} success [95% CI] | time to grasp median [IQR] (s) "
-    "| final lift median (m) | paper (15 trials) |",
-    "|---|---|---|---|---|",
-  ]
-  for r in rows:
-    lines.append(
-      f"| {r.get('scene', 'dock')} {r.get('wave_model', '')} {r['sea_state']} "
-      f"| {_success(r)} (n={r['episodes']}) | {_grasp_time(r)} "
-      f"| {num(r['final_lift_median_m'])} | {_paper(r)} |"
     )
   return "\n".join(lines)
 
