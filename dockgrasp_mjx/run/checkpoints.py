@@ -10,10 +10,15 @@ Run folder layout:
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
 import dataclasses
 import json
+import logging
 import pathlib
 import re
+import warnings
+from collections.abc import Callable
 
 import jax
 import jax.numpy as jnp
@@ -56,9 +61,9 @@ def save(run_dir: pathlib.Path, ts, with_replay: bool, keep: int = 3) -> pathlib
   distributed.barrier(f"checkpoint {path.name}")
   if exists:
     return path
-  ckpt = ocp.StandardCheckpointer()
-  ckpt.save(path, _payload(ts, with_replay))
-  ckpt.wait_until_finished()
+  with ocp.StandardCheckpointer() as ckpt:  # close(): waits for the write, ends its threads
+    ckpt.save(path, _payload(ts, with_replay))
+    ckpt.wait_until_finished()
   if distributed.is_primary():
     atomic_write(
       _sidecar(path),
@@ -94,6 +99,49 @@ def _complete_checkpoint(path: pathlib.Path) -> tuple[pathlib.Path, dict]:
   return path, json.loads(side.read_text())
 
 
+# Orbax runs each restore in a fresh asyncio event loop and closes it as soon as the restore
+# returns or raises. When one array fails to load (a truncated file, a shape that does not fit),
+# the reads of the other arrays are still in flight; tensorstore then completes them into the
+# closed loop: "RuntimeError: Event loop is closed" once per array (an unraisable exception, a
+# PytestUnraisableExceptionWarning in the tests), plus "Future exception was never retrieved".
+# Restores here run with event loops that let pending tasks finish before they close.
+_DRAIN_S = 10.0  # the longest a closing loop waits for the reads still in flight, s
+
+
+class _DrainingEventLoop(asyncio.SelectorEventLoop):
+  """An event loop that, closed with tasks pending, first runs them to completion (or until
+  _DRAIN_S, then cancels the rest)."""
+
+  def close(self) -> None:
+    if not self.is_running() and not self.is_closed():
+      pending = [t for t in asyncio.all_tasks(self) if not t.done()]
+      if pending:
+        _, late = self.run_until_complete(asyncio.wait(pending, timeout=_DRAIN_S))
+        for t in late:
+          t.cancel()
+        if late:
+          self.run_until_complete(asyncio.wait(late, timeout=_DRAIN_S))
+        for t in pending:
+          if t.done() and not t.cancelled():
+            t.exception()  # retrieved: no "exception was never retrieved" when collected
+    super().close()
+
+
+class _DrainingEventLoopPolicy(asyncio.DefaultEventLoopPolicy):
+  _loop_factory = _DrainingEventLoop
+
+
+@contextlib.contextmanager
+def _draining_event_loops():
+  """Event loops created meanwhile (orbax's, one per restore) drain before they close."""
+  old = asyncio.get_event_loop_policy()
+  asyncio.set_event_loop_policy(_DrainingEventLoopPolicy())
+  try:
+    yield
+  finally:
+    asyncio.set_event_loop_policy(old)
+
+
 def restore(path: pathlib.Path, ts_template):
   """Restores a checkpoint into the structure (and shardings) of `ts_template`.
 
@@ -103,13 +151,142 @@ def restore(path: pathlib.Path, ts_template):
   path, side = _complete_checkpoint(path)
   with_replay = bool(side["with_replay"])
   target = jax.tree.map(ocp.utils.to_shape_dtype_struct, _payload(ts_template, with_replay))
-  got = ocp.StandardCheckpointer().restore(path, target)
+  with _draining_event_loops(), ocp.StandardCheckpointer() as ckpt:
+    got = ckpt.restore(path, target)
   ts = ts_template.replace(
     sac=got["sac"], key=got["key"], env_steps=got["env_steps"], epoch=got["epoch"]
   )
   if with_replay:
     ts = ts.replace(replay=got["replay"])
   return ts, with_replay
+
+
+# The libraries under orbax's restore, whose loggers are silenced while a checkpoint is tried.
+_QUIET_LOGGERS = ("absl", "orbax", "tensorstore", "asyncio")
+_QUIET_MODULES = r"(absl|orbax|tensorstore|asyncio)(\.|$)"
+_REASON_CHARS = 240  # the most of an error message quoted in a one-line report
+# Parts of tensorstore's messages that repeat what the report says already: its driver stack, the
+# checkpoint's path, the spec; a data file is named by its last two path parts (d/<hash>).
+_TENSORSTORE_NOISE = (
+  (r'Error opening "\w+" driver: ', ""),
+  (r' in OCDBT database at local file "[^"]*"', ""),
+  (r'local file "(?:[^"]*/)?([^"/]+/[^"/]+)"', r'file "\1"'),
+  (r" \[tensorstore_spec.*$", ""),
+)
+
+
+@contextlib.contextmanager
+def _quiet_libraries():
+  """Silences the loggers (and Python warnings) of orbax, absl, tensorstore and asyncio; restores
+  their levels afterwards. Messages of this package are not affected."""
+  names = [
+    n
+    for n in list(logging.root.manager.loggerDict)
+    if any(n == q or n.startswith(q + ".") for q in _QUIET_LOGGERS)
+  ]
+  loggers = [logging.getLogger(n) for n in sorted(set(names) | set(_QUIET_LOGGERS))]
+  levels = [lg.level for lg in loggers]
+  for lg in loggers:
+    lg.setLevel(logging.CRITICAL + 1)
+  try:
+    with warnings.catch_warnings():
+      warnings.filterwarnings("ignore", module=_QUIET_MODULES)
+      yield
+  finally:
+    for lg, level in zip(loggers, levels):
+      lg.setLevel(level)
+
+
+def _reason(e: BaseException) -> str:
+  """One line about an error: the first line of its root cause (orbax wraps tensorstore's error
+  in a message that prints the whole TensorStore spec), with its type unless that is a plain
+  ValueError / RuntimeError / Exception, shortened to _REASON_CHARS."""
+  root, seen = e, {id(e)}
+  while True:
+    nxt = root.__cause__ or root.__context__
+    if nxt is None or id(nxt) in seen:
+      break
+    root = nxt
+    seen.add(id(root))
+  lines = str(root).strip().splitlines()
+  line = lines[0].split(" See full TensorStore details")[0] if lines else ""
+  for pattern, repl in _TENSORSTORE_NOISE:
+    line = re.sub(pattern, repl, line)
+  if type(root) not in (Exception, ValueError, RuntimeError) or not line:  # e.g. KeyError: 'x'
+    line = f"{type(root).__name__}: {line}" if line else type(root).__name__
+  return line if len(line) <= _REASON_CHARS else line[: _REASON_CHARS - 3] + "..."
+
+
+def restore_latest(
+  run_dir: pathlib.Path, ts_template, log: Callable[[str], object] = print
+) -> tuple[object, pathlib.Path, bool]:
+  """Restores the newest checkpoint of a run that loads, newest first (resume).
+
+  A checkpoint that fails to load (a truncated or missing file, no sidecar) is reported in one
+  line through `log` and the next older one is tried; orbax, absl and tensorstore are kept quiet
+  meanwhile. When an older one loads, one line says which.
+
+  Args:
+    run_dir: the run folder (holding checkpoints/epoch_NNNNNN).
+    ts_template: a TrainerState of the run's config (structure, shapes and shardings).
+    log: where the one-line reports go.
+
+  Returns:
+    (ts, the checkpoint folder loaded, whether its replay buffer was restored).
+
+  Raises:
+    FileNotFoundError: no checkpoint of the run loads (or there is none); one line with the fix.
+  """
+  run_dir = pathlib.Path(run_dir)
+  found = list_checkpoints(run_dir)
+  fix = (
+    f"start the run again (train.py --out {run_dir} --force) or a new one --init-from another run"
+  )
+  if not found:
+    raise FileNotFoundError(f"no checkpoint in {run_dir / CKPT_DIR} to resume from; {fix}")
+  damaged = 0
+  for path in reversed(found):
+    try:
+      with _quiet_libraries():
+        ts, had_replay = restore(path, ts_template)
+    except Exception as e:  # noqa: BLE001 - orbax, tensorstore, json, msgpack: any damage
+      damaged += 1
+      side = _sidecar(path)
+      why = _reason(e) if side.exists() else f"no {side.name}: it was not finished"
+      more = "trying an earlier one" if damaged < len(found) else "no earlier one"
+      log(f"checkpoint {path} is damaged ({why}); {more}")
+      continue
+    if damaged:
+      log(f"resuming from {path}, the newest checkpoint that loads ({damaged} newer damaged)")
+    return ts, path, had_replay
+  raise FileNotFoundError(
+    f"none of the {len(found)} checkpoints in {run_dir / CKPT_DIR} loads; {fix}"
+  )
+
+
+def _key_name(k) -> str:
+  """One step of a pytree path as orbax names it (attribute, dict key or index)."""
+  for attr in ("name", "key", "idx"):
+    if hasattr(k, attr):
+      return str(getattr(k, attr))
+  return str(k)
+
+
+def _shape_misfit(ckpt, path: pathlib.Path, target) -> str | None:
+  """The first array of `target` whose shape differs from the checkpoint's, in words (None: all
+  fit, or the checkpoint's metadata cannot tell)."""
+  try:
+    tree = ckpt.metadata(path).item_metadata.tree
+    stored = {
+      m.name: tuple(m.shape) for m in ocp.tree.to_flat_dict(tree).values() if hasattr(m, "shape")
+    }
+  except Exception:  # noqa: BLE001 - no usable metadata: the restore itself checks
+    return None
+  for keys, leaf in jax.tree_util.tree_flatten_with_path(target)[0]:
+    name = ".".join(_key_name(k) for k in keys)
+    if name in stored and stored[name] != tuple(leaf.shape):
+      return f"{name} is {stored[name]} there, {tuple(leaf.shape)} here"
+  return None
 
 
 def restore_networks(path: pathlib.Path, ts_template):
@@ -129,21 +306,29 @@ def restore_networks(path: pathlib.Path, ts_template):
     path = last
   path, side = _complete_checkpoint(path)
   target = jax.tree.map(ocp.utils.to_shape_dtype_struct, {"sac": ts_template.sac})
-  try:
-    got = ocp.PyTreeCheckpointer().restore(
-      path,
-      args=ocp.args.PyTreeRestore(
-        item=target,
-        restore_args=ocp.checkpoint_utils.construct_restore_args(target),
-        partial_restore=True,
-      ),
-    )
-  except ValueError as e:
-    raise ValueError(
-      f"the networks of {path} do not fit this config ({str(e).splitlines()[0]}); "
+
+  def misfit(why: str) -> ValueError:
+    return ValueError(
+      f"the networks of {path} do not fit this config ({why}); "
       "use the source run's --sac.actor-hidden / --sac.critic-hidden and its "
       "observation"
-    ) from None
+    )
+
+  with _draining_event_loops(), ocp.PyTreeCheckpointer() as ckpt:
+    why = _shape_misfit(ckpt, path, target)  # before any read: a restore that fails leaves
+    if why is not None:  # reads in flight
+      raise misfit(why)
+    try:
+      got = ckpt.restore(
+        path,
+        args=ocp.args.PyTreeRestore(
+          item=target,
+          restore_args=ocp.checkpoint_utils.construct_restore_args(target),
+          partial_restore=True,
+        ),
+      )
+    except ValueError as e:
+      raise misfit(str(e).splitlines()[0]) from None
   return ts_template.replace(sac=got["sac"]), int(side["env_steps"])
 
 
@@ -222,6 +407,31 @@ def env_config_from_dict(d: dict) -> config.EnvConfig:
   return config.EnvConfig(sim=sim_cfg, reward=config.RewardConfig(**d["reward"]), **rest)
 
 
+# What load_policy and the evaluation need from policy.json.
+POLICY_KEYS = ("obs_size", "action_size", "actor_hidden", "normalize_obs", "env")
+
+
+def _damaged_policy(path: pathlib.Path, reason: str) -> str:
+  """One line: the damaged file of an exported policy, why, and how to write it again."""
+  run = path.parent
+  if (run / "config.json").exists():  # a run folder: its newest checkpoint re-exports it
+    last = latest_checkpoint(run)
+    try:
+      steps = json.loads(_sidecar(last).read_text())["env_steps"]
+    except (AttributeError, OSError, ValueError, KeyError, TypeError):
+      steps = "N"
+    fix = (
+      f"re-export it: python train.py --resume {run} --max-env-steps {steps} (trains no "
+      "further), or use the run's checkpoints"
+    )
+  else:
+    fix = (
+      "re-export it from its run (python train.py --resume RUN --max-env-steps N, N its env "
+      "steps), or git checkout it if it is a shipped policy"
+    )
+  return f"policy file {path} is damaged ({reason}); {fix}"
+
+
 def _policy_path(path: pathlib.Path) -> pathlib.Path:
   path = pathlib.Path(path)
   return path / "policy.msgpack" if path.is_dir() else path
@@ -236,7 +446,15 @@ def policy_meta(path: pathlib.Path) -> dict:
       f"no exported policy at {path} (needs policy.msgpack and policy.json); pass --checkpoint "
       "with a run folder written by train.py"
     )
-  return json.loads(meta_path.read_text())
+  try:
+    meta = json.loads(meta_path.read_text())
+  except (ValueError, UnicodeDecodeError) as e:  # JSONDecodeError is a ValueError
+    why = (str(e).splitlines() or [type(e).__name__])[0]
+    raise ValueError(_damaged_policy(meta_path, f"not JSON: {why}")) from None
+  missing = [k for k in POLICY_KEYS if not isinstance(meta, dict) or k not in meta]
+  if missing:
+    raise ValueError(_damaged_policy(meta_path, f"no {', '.join(missing)}"))
+  return meta
 
 
 def load_policy(path: pathlib.Path, obs_size: int | None = None, action_size: int | None = None):
@@ -263,6 +481,13 @@ def load_policy(path: pathlib.Path, obs_size: int | None = None, action_size: in
     "actor": nets.actor.init(jax.random.PRNGKey(0), obs),
     "normalizer": networks.Normalizer.create(int(meta["obs_size"])),
   }
-  got = serialization.from_bytes(template, path.read_bytes())
-  got = jax.tree.map(lambda x: jnp.asarray(np.asarray(x)), got)
+  try:
+    got = serialization.from_bytes(template, path.read_bytes())
+    got = jax.tree.map(lambda x: jnp.asarray(np.asarray(x)), got)
+    if [np.shape(x) for x in jax.tree.leaves(got)] != [
+      np.shape(x) for x in jax.tree.leaves(template)
+    ]:
+      raise ValueError("its arrays do not have the sizes that policy.json gives")
+  except Exception as e:  # noqa: BLE001 - msgpack's and flax's errors: a damaged file
+    raise ValueError(_damaged_policy(path, _reason(e))) from None
   return nets, (got["actor"], got["normalizer"]), meta
