@@ -219,8 +219,8 @@ def train(
     ts = tr.init_members(members)
   sources = None
   if resume:
-    last = checkpoints.latest_checkpoint(run_dir)
-    ts, had_replay = checkpoints.restore(last, ts)
+    log = print if primary else (lambda line: None)
+    ts, last, had_replay = checkpoints.restore_latest(run_dir, ts, log=log)
     ts = tr.place(ts) if members is None else jax.device_put(ts, devices[0])
     print(
       f"resumed {last} at {int(np.max(ts.env_steps)):,} env steps"
