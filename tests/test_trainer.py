@@ -514,7 +514,9 @@ def test_sweep_is_the_one_loop_with_a_members_axis(tr, cfg, tmp_path):
     two, out, resume=True, progress=False, resume_limits={"max_env_steps": 3 * cfg.epoch_env_steps}
   )
   assert s["status"] == "budget" and s["epochs"] == 3
-  rows = [json.loads(x) for x in (sweep.member_dir(out, 2) / "metrics.jsonl").read_text().split()]
+  rows = [
+    json.loads(x) for x in (sweep.member_dir(out, 2) / "metrics.jsonl").read_text().splitlines()
+  ]
   assert [r["epoch"] for r in rows] == [1, 2, 3]
   with pytest.raises(FileExistsError, match="--force"):
     loop.train(two, out, sweep=config.SweepConfig(seeds=(0, 1, 2)), progress=False)

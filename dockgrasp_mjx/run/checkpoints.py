@@ -54,8 +54,9 @@ def _payload(ts, with_replay: bool) -> dict:
 
 
 def save(run_dir: pathlib.Path, ts, with_replay: bool, keep: int = 3) -> pathlib.Path:
-  """Saves TrainerState `ts` as checkpoints/epoch_NNNNNN (keeps the newest `keep`)."""
-  path = (pathlib.Path(run_dir) / CKPT_DIR / f"epoch_{int(ts.epoch):06d}").resolve()
+  """Saves TrainerState `ts` as checkpoints/epoch_NNNNNN (keeps the newest `keep`); a sweep's
+  stacked state (its members in step) is saved whole."""
+  path = (pathlib.Path(run_dir) / CKPT_DIR / f"epoch_{int(np.max(ts.epoch)):06d}").resolve()
   exists = path.exists()
   # Several processes: all must look before any writes, and all take part in orbax's save.
   distributed.barrier(f"checkpoint {path.name}")
@@ -67,7 +68,7 @@ def save(run_dir: pathlib.Path, ts, with_replay: bool, keep: int = 3) -> pathlib
   if distributed.is_primary():
     atomic_write(
       _sidecar(path),
-      json.dumps({"with_replay": with_replay, "env_steps": int(ts.env_steps)}).encode(),
+      json.dumps({"with_replay": with_replay, "env_steps": int(np.max(ts.env_steps))}).encode(),
     )
     for old in list_checkpoints(run_dir)[:-keep]:
       _rmtree(old)
