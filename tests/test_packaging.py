@@ -74,6 +74,11 @@ def test_wheel_holds_the_scenes_and_the_shipped_policies(wheel):
   for folder in ("static_sac_cpu", "wave_sac_spectral_cpu_3seeds/seed_00"):
     assert f"dockgrasp_mjx/policies/{folder}/policy.msgpack" in names
     assert f"dockgrasp_mjx/policies/{folder}/policy.json" in names
+  # Every module of the source tree is in the wheel (a subpackage missing from pyproject's
+  # packages list would be left out silently).
+  pkg = ROOT / "dockgrasp_mjx"
+  for py in pkg.rglob("*.py"):
+    assert f"dockgrasp_mjx/{py.relative_to(pkg).as_posix()}" in names, py
   # Only the exported policies travel, not training checkpoints or metrics.
   assert not [n for n in names if "/checkpoints/" in n or n.endswith("metrics.jsonl")]
   entry = next(n for n in names if n.endswith("entry_points.txt"))
@@ -105,6 +110,19 @@ def test_installed_wheel_loads_scenes_and_policy_from_outside_the_checkout(wheel
   assert lines[0].startswith("static ") and lines[1].startswith("dock ")
   assert lines[0].split()[2] == "0.05" == lines[1].split()[2]  # the cube's half edge, from cube.xml
   assert lines[2] == "policy 30 5 dockgrasp_mjx/policies/static_sac_cpu"
+  # The command line starts from the installed package.
+  cli = subprocess.run(
+    [sys.executable, "-m", "dockgrasp_mjx", "train", "--preset", "smoke", "--help"],
+    capture_output=True,
+    text=True,
+    timeout=300,
+    cwd=tmp_path,
+    env=env,
+  )
+  assert cli.returncode == 0, cli.stderr[-3000:]
+  assert "The defaults shown are those of --preset smoke --task static" in " ".join(
+    cli.stdout.split()
+  )
   # A quiet start: mujoco-mjx's notes about its optional Warp backend are filtered at the import.
   assert "Failed to import warp" not in run.stdout + run.stderr
   assert "Failed to import mujoco_warp" not in run.stdout + run.stderr
