@@ -16,20 +16,25 @@ DEFAULT_POLICY = "static_sac_cpu"
 WAVE_POLICY = "wave_sac_spectral_cpu_3seeds/seed_00"
 
 
-def _package_dir(package: str) -> pathlib.Path:
-  # Both are plain folders on disk (the wheel is installed unzipped), so a Path serves MuJoCo's
-  # XML loader, which resolves <include> files relative to the scene's own folder.
-  return pathlib.Path(str(importlib.resources.files(package)))
+def _package_dir(package: str, folder: str) -> pathlib.Path:
+  """The folder of a package-data package; `folder` (the repository's top-level folder it maps
+  to) where the package is not installed, e.g. the checkout on PYTHONPATH."""
+  try:
+    # A plain folder on disk (the wheel is installed unzipped), so a Path serves MuJoCo's XML
+    # loader, which resolves <include> files relative to the scene's own folder.
+    return pathlib.Path(str(importlib.resources.files(package)))
+  except ModuleNotFoundError:
+    return pathlib.Path(__file__).resolve().parents[1] / folder
 
 
 def mjcf_dir() -> pathlib.Path:
   """The folder of the MJCF scenes (assets/mjcf)."""
-  return _package_dir("dockgrasp_mjx.assets") / "mjcf"
+  return _package_dir("dockgrasp_mjx.assets", "assets") / "mjcf"
 
 
 def policy_dir(name: str = DEFAULT_POLICY) -> pathlib.Path:
   """The folder of a shipped policy (policy.msgpack + policy.json), by its path under policies/."""
-  path = _package_dir("dockgrasp_mjx.policies") / name
+  path = _package_dir("dockgrasp_mjx.policies", "policies") / name
   if not (path / "policy.msgpack").is_file():
     raise FileNotFoundError(
       f"no shipped policy {name!r} at {path}; shipped: {DEFAULT_POLICY}, {WAVE_POLICY}"
