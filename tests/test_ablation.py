@@ -1,11 +1,13 @@
-"""Ablation tables (dockgrasp_mjx/tables.py, `eval.py table`) against hand-worked values."""
+"""Ablation tables (dockgrasp_mjx/evaluation/tables.py, `dockgrasp eval table`) against hand-worked
+values."""
 
 import json
 import math
 
 import pytest
 
-from dockgrasp_mjx.evaluation import tables
+from dockgrasp_mjx.cli import eval as eval_cli
+from dockgrasp_mjx.evaluation import plots, tables
 
 
 def _row(agent, ss, successes, episodes=1000, **kw):
@@ -23,7 +25,7 @@ def _row(agent, ss, successes, episodes=1000, **kw):
 
 
 def test_group_stats_by_hand():
-  # session 7's static seeds at mbzirc 0: 888, 883, 950 of 1000 (docs/results.md: 0.907 +- 0.037)
+  # three static seeds at mbzirc 0: 888, 883, 950 of 1000 (docs/results.md: 0.907 +- 0.037)
   rows = [_row("seed_00", 0, 888), _row("seed_01", 0, 883), _row("seed_02", 0, 950)]
   [(label, stats)] = tables.table_rows(rows, {"static": "seed_*"})
   s = stats["static"]
@@ -76,7 +78,7 @@ def test_markdown_leaves_a_group_out_where_it_did_not_run():
     _row("member_00", 3, 10, 100, wave_model="spectral"),
     _row("seed_00", 0, 990),
   ]
-  md = tables.markdown(rows, {"static": "seed_*", "waves": "member_*"}).splitlines()
+  md = tables.ablation_table(rows, {"static": "seed_*", "waves": "member_*"}).splitlines()
   assert len(md) == 4
   assert md[2].startswith("| spectral 3 | 0.000 [0.000, 0.004] | 0.100 [")
   assert md[3].endswith("| - |")
@@ -92,8 +94,6 @@ def test_bad_groups_name_the_fix():
 
 
 def test_cli_table(tmp_path, capsys):
-  import eval as eval_cli
-
   path = tmp_path / "r.json"
   path.write_text(json.dumps({"rows": [_row("seed_00", 1, 900), _row("seed_01", 1, 800)]}))
   out = tmp_path / "t.md"
@@ -111,7 +111,6 @@ def test_cli_table_keeps_alike_folders_of_two_files_apart(tmp_path):
   """Two files whose agents share a folder name (a wave set's seed_00 and a static set's seed_00)
   on the same condition: `eval.py table` names them by the paths the files record, and groups
   pick them by path."""
-  import eval as eval_cli
 
   def write(name, set_name, successes):
     rows = [_row(f"seed_0{i}", 2, s, episodes=100) for i, s in enumerate(successes)]
@@ -132,13 +131,23 @@ def test_cli_table_keeps_alike_folders_of_two_files_apart(tmp_path):
 
 def test_success_plots_write_pngs(tmp_path):
   """Both success figures (per sea state; per ablation condition) write PNG files."""
-  from dockgrasp_mjx.run import reporting
-
   rows = [{"sea_state": s, "success_rate": 0.9, "success_ci95": [0.8, 0.95]} for s in (0, 1, 2)]
-  a = reporting.plot_success_vs_sea_state(
+  a = plots.plot_success_vs_sea_state(
     {"policy": rows}, tmp_path / "s.png", paper={0: 0.933, 1: 0.87, 2: 0.80}
   )
   body = tables.table_rows([_row("seed_00", 2, 900), _row("seed_01", 2, 800)], {"s": "seed_*"})
-  b = reporting.plot_ablation(body, tmp_path / "a.png", names=["s"])
+  b = plots.plot_ablation(body, tmp_path / "a.png", names=["s"])
   for png in (a, b):
     assert png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_cli_table_prints_what_it_writes(tmp_path, capsys):
+  """`eval.py table` (the shim) prints the grouped table and writes the same to --md."""
+  path = tmp_path / "r.json"
+  path.write_text(json.dumps({"rows": [_row("seed_00", 0, 990), _row("seed_01", 0, 970)]}))
+  out = tmp_path / "t.md"
+  assert eval_cli.main(["table", str(path), "--group", "s=seed_*", "--md", str(out)]) == 0
+  printed = capsys.readouterr().out
+  assert out.read_text() in printed and "0.980 ± 0.014" in printed
+  assert eval_cli.main(["table", str(path), "--group", "s"]) == 2
+  assert capsys.readouterr().err.startswith("error: --group wants NAME=PATTERN")

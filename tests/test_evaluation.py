@@ -1,5 +1,8 @@
-"""Evaluation: Wilson intervals, a tiny end-to-end evaluation, and the CLIs' one-line errors."""
+"""Evaluation: Wilson intervals, a tiny end-to-end evaluation, evaluate() over agents side by side,
+the waves evaluation draws beside reset, the CLI (overrides, one-line errors, Ctrl-C)."""
 
+import dataclasses
+import functools
 import json
 import os
 import pathlib
@@ -11,11 +14,31 @@ import numpy as np
 import pytest
 
 from dockgrasp_mjx import config
-from dockgrasp_mjx.evaluation import rollouts
+from dockgrasp_mjx.cli import eval as eval_cli
+from dockgrasp_mjx.evaluation import evaluate as ev, policies, rollouts, tables
 from dockgrasp_mjx.task import scripted
 from dockgrasp_mjx.task.env import DockGraspEnv
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def cache():
+  """Compiled rollouts shared by this module's tests (conditions repeat between them)."""
+  return rollouts.RolloutCache()
+
+
+@functools.cache
+def _shipped_actor():
+  """The shipped policy: (its training EnvConfig, policy function, params); one policy function
+  for every test, so that the module's cache serves them all."""
+  from dockgrasp_mjx.run import checkpoints
+  from dockgrasp_mjx.task.env import ACTION_SIZE, observation_size
+
+  path = ROOT / "policies" / "static_sac_cpu"
+  base = config.from_dict(config.EnvConfig, checkpoints.policy_meta(path)["env"])
+  nets, params, _ = checkpoints.load_policy(path, observation_size(base), ACTION_SIZE)
+  return base, policies.actor_policy(nets), params
 
 
 @pytest.mark.parametrize(
@@ -69,7 +92,7 @@ def test_tiny_end_to_end_scripted_evaluation():
   rows = [
     dict(rollouts.summarize(ep), agent="scripted", scene="static", wave_model="none", sea_state=0)
   ]
-  table = rollouts.comparison_table(rows)
+  table = tables.comparison_table(rows)
   assert "1.000" in table and "static" in table
   with pytest.raises(ValueError, match="episodes must be >= 1"):
     rollouts.run_episodes(env, scripted.policy(), 0, 100, jax.random.PRNGKey(0))
@@ -86,14 +109,12 @@ def test_paper_numbers_stand_beside_the_papers_conditions_only():
 def test_shipped_policies_load_with_their_task():
   """The default policy is trained on today's task (current workspace box, the paper's 30
   observations); the older GPU policy loads with the legacy box it was trained in."""
-  sys.path.insert(0, str(ROOT))
-  import eval as eval_cli  # noqa: E402  (the CLI module names the default)
   from dockgrasp_mjx.run import checkpoints
   from dockgrasp_mjx.task.env import ACTION_SIZE, OBS_SIZE
 
-  assert eval_cli.SHIPPED_POLICY.name == "static_sac_cpu"
-  nets, params, meta = checkpoints.load_policy(eval_cli.SHIPPED_POLICY, OBS_SIZE, ACTION_SIZE)
-  env = checkpoints.env_config_from_dict(meta["env"])
+  assert eval_cli.default_policy().name == "static_sac_cpu"  # the CLI module names the default
+  nets, params, meta = checkpoints.load_policy(eval_cli.default_policy(), OBS_SIZE, ACTION_SIZE)
+  env = config.from_dict(config.EnvConfig, meta["env"])
   default = config.EnvConfig()
   assert (env.workspace_x, env.workspace_y, env.workspace_z_top_m) == (
     default.workspace_x,
@@ -101,22 +122,21 @@ def test_shipped_policies_load_with_their_task():
     default.workspace_z_top_m,
   )
   assert tuple(meta["actor_hidden"]) == (128, 128, 128) and meta["env_steps"] == 371_200
-  old = checkpoints.env_config_from_dict(
-    checkpoints.load_policy(ROOT / "policies" / "static_sac", OBS_SIZE, ACTION_SIZE)[2]["env"]
+  old = config.from_dict(
+    config.EnvConfig,
+    checkpoints.load_policy(ROOT / "policies" / "static_sac", OBS_SIZE, ACTION_SIZE)[2]["env"],
   )
-  assert old.workspace_x == checkpoints.LEGACY_WORKSPACE["workspace_x"]
+  assert old.workspace_x == config.LEGACY_WORKSPACE["workspace_x"]
 
 
 def test_shipped_cpu_policy_keeps_its_sac_state_for_init_from():
   """policies/static_sac_cpu/checkpoints/epoch_000058 (networks, alpha, optimisers, normaliser; no
   replay) is the state whose actor was exported: `train.py --init-from policies/static_sac_cpu`
   fine-tunes the shipped policy itself."""
-  import dataclasses
-
-  from dockgrasp_mjx.run import checkpoints, loop, trainer
+  from dockgrasp_mjx.run import checkpoints, trainer
 
   path = ROOT / "policies" / "static_sac_cpu"
-  cfg = dataclasses.replace(loop.load_run_config(path), replay_size=1024)
+  cfg = dataclasses.replace(config.load_run(path)[0], replay_size=1024)
   template = trainer.Trainer(cfg).init(jax.random.PRNGKey(0))
   got, steps = checkpoints.restore_networks(path, template)
   assert steps == 371_200
@@ -132,8 +152,6 @@ def test_shipped_cpu_policy_keeps_its_sac_state_for_init_from():
 def test_three_gpu_seeds_load_and_same_named_folders_get_distinct_columns():
   """policies/static_sac_gpu_3seeds holds three seeds of the paper's experiment (docs/results.md);
   folders named alike (two sweeps' member_00) become distinct table columns."""
-  sys.path.insert(0, str(ROOT))
-  import eval as eval_cli  # noqa: E402
   from dockgrasp_mjx.run import checkpoints
   from dockgrasp_mjx.task.env import ACTION_SIZE, OBS_SIZE
 
@@ -211,7 +229,15 @@ def test_cli_missing_checkpoint(tmp_path):
 def test_cli_mismatched_policy(tmp_path):
   (tmp_path / "policy.msgpack").write_bytes(b"")
   (tmp_path / "policy.json").write_text(
-    json.dumps({"obs_size": 20, "action_size": 5, "actor_hidden": [8], "normalize_obs": False})
+    json.dumps(
+      {
+        "obs_size": 20,
+        "action_size": 5,
+        "actor_hidden": [8],
+        "normalize_obs": False,
+        "env": dataclasses.asdict(config.EnvConfig()),
+      }
+    )
   )
   line = _error_line(_run("eval.py", "policy", "--checkpoint", str(tmp_path), "--episodes", "1"))
   assert "observation/action size 20/5" in line and "30/5" in line
@@ -270,13 +296,7 @@ def test_grasps_do_not_launch_the_cube():
   episodes of `eval.py policy --static`."""
   import jax.numpy as jnp
 
-  from dockgrasp_mjx.run import checkpoints, trainer
-  from dockgrasp_mjx.task.env import ACTION_SIZE, observation_size
-
-  path = ROOT / "policies" / "static_sac_cpu"
-  base = checkpoints.env_config_from_dict(checkpoints.policy_meta(path)["env"])
-  nets, params, _ = checkpoints.load_policy(path, observation_size(base), ACTION_SIZE)
-  policy = trainer.actor_policy(nets)
+  base, policy, params = _shipped_actor()
   env = DockGraspEnv(rollouts.sea_state_env(base, 0, "mbzirc", 10.0, scene="static"))
   dof = env.scene.cube_dof
 
@@ -292,21 +312,20 @@ def test_grasps_do_not_launch_the_cube():
   assert np.all(speeds < 0.6), np.sort(speeds)[-5:]
 
 
-def test_policies_side_by_side_match_one_at_a_time():
+def test_policies_side_by_side_match_one_at_a_time(cache):
   """condition_rows_many (two actors of one shape stacked, P x B envs per batch) = condition_rows
   of each alone on the same episodes: the shipped actor and a copy with its weights scaled by 0.8
   (a different policy), 2 sea states x 3 episodes, batches padded differently."""
-  from dockgrasp_mjx.run import checkpoints, trainer
-  from dockgrasp_mjx.task.env import ACTION_SIZE, observation_size
-
-  path = ROOT / "policies" / "static_sac_cpu"
-  base = checkpoints.env_config_from_dict(checkpoints.policy_meta(path)["env"])
-  nets, params, _ = checkpoints.load_policy(path, observation_size(base), ACTION_SIZE)
-  policy = trainer.actor_policy(nets)
+  base, policy, params = _shipped_actor()
   actor, normalizer = params
   both = [params, (jax.tree.map(lambda a: 0.8 * a, actor), normalizer)]
   kw = dict(
-    sea_states=(1, 2), wave_model="mbzirc", episodes=3, seconds=1.0, key=jax.random.PRNGKey(4)
+    sea_states=(1, 2),
+    wave_model="mbzirc",
+    episodes=3,
+    seconds=1.0,
+    key=jax.random.PRNGKey(4),
+    cache=cache,
   )
   many = rollouts.condition_rows_many(
     base, policy, both, batch=4, extras=[{"agent": "a"}, {"agent": "b"}], **kw
@@ -334,3 +353,236 @@ def test_default_batch_shares_the_envs_between_policies():
   assert rollouts.default_batch(5, 4, policies=8) == 1  # at least one episode
   with pytest.raises(ValueError, match="batch must be >= 1"):
     rollouts.default_batch(5, 0)
+
+
+def test_evaluate_runs_agents_side_by_side_as_each_alone(cache):
+  """evaluate() with two trained agents of one shape (one batch of 2 x B envs) and the scripted
+  controller = evaluate() of each agent alone on the same spec: the same rows (bitwise, wall
+  times aside) and dock episodes; on_condition reports every row as its condition finishes."""
+  base, policy, params = _shipped_actor()
+  actor, normalizer = params
+  a = ev.Agent("a", policy, params)
+  b = ev.Agent("b", policy, (jax.tree.map(lambda x: 0.8 * x, actor), normalizer), {"member": 1})
+  s = ev.Agent("scripted", scripted.policy())
+  spec = ev.EvalSpec(env=base, sea_states=(1, 2), episodes=3, seconds=1.0, seed=4, batch=4)
+  seen, done = [], []
+  together = ev.evaluate(spec, [a, b, s], seen.append, cache=cache, on_condition=done.extend)
+  assert [(r["agent"], r["sea_state"]) for r in together.rows] == [
+    (n, ss) for n in ("a", "b", "scripted") for ss in (1, 2)
+  ]
+  assert sum(seen) == 3 * 2 * 3
+  assert sorted(map(id, done)) == sorted(map(id, together.rows))
+  assert together.rows[2]["member"] == 1 and "member" not in together.rows[0]
+  assert all(r["policies_in_batch"] == 2 for r in together.rows[:4])
+  for agent in (a, b, s):
+    compiled = len(cache)
+    alone = ev.evaluate(spec, [agent], cache=cache)
+    if agent is s:  # alone in both: its compiled rollouts served again
+      assert len(cache) == compiled
+    mine = [r for r in together.rows if r["agent"] == agent.name]
+    for r1, r2 in zip(alone.rows, mine, strict=True):
+      skip = {"wall_s_all_sea_states", "policies_in_batch"}
+      assert {k: v for k, v in r1.items() if k not in skip} == {
+        k: v for k, v in r2.items() if k not in skip
+      }
+    for ss in (1, 2):
+      e1, e2 = alone.episodes[agent.name][ss], together.episodes[agent.name][ss]
+      np.testing.assert_array_equal(e1.distance, e2.distance)
+      np.testing.assert_array_equal(e1.success, e2.success)
+  with pytest.raises(ValueError, match="names must be distinct"):
+    ev.evaluate(spec, [a, a])
+  with pytest.raises(ValueError, match="valid codes"):
+    ev.evaluate(dataclasses.replace(spec, sea_states=(3,)), [s])
+
+
+def test_stacked_agents_are_the_members():
+  params = {"w": np.arange(6.0).reshape(3, 2)}
+  agents = ev.stacked_agents(["m0", "m1", "m2"], None, params, [{"seed": i} for i in range(3)])
+  assert [a.name for a in agents] == ["m0", "m1", "m2"] and agents[2].info == {"seed": 2}
+  np.testing.assert_array_equal(agents[1].params["w"], [2.0, 3.0])
+  with pytest.raises(ValueError, match="stack 3 members but 2 names"):
+    ev.stacked_agents(["m0", "m1"], None, params)
+
+
+def test_evaluation_draws_the_waves_that_reset_draws():
+  """env.reset_keys owns reset's split: the waves evaluation draws beside reset (and passes into
+  one rollout for all sea states) are, bitwise, those reset itself draws from each episode key."""
+  base = config.EnvConfig()
+  base = dataclasses.replace(
+    base, sim=dataclasses.replace(base.sim, waves=config.WaveConfig(random_direction=True))
+  )
+  cfg = rollouts.sea_state_env(base, 3, "spectral", 1.0)
+  key = jax.random.PRNGKey(5)
+  ep_keys, waves = rollouts._draw_episodes((cfg.sim.waves,), key[None], 4)
+  states = jax.jit(jax.vmap(DockGraspEnv(cfg).reset))(ep_keys)
+  np.testing.assert_array_equal(ep_keys, jax.random.split(key, 4))
+  for x, y in zip(jax.tree.leaves(states.pipeline_state.wave), jax.tree.leaves(waves), strict=True):
+    np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+  assert np.unique(np.asarray(jax.tree.leaves(waves)[0]), axis=0).shape[0] == 4  # all differ
+
+
+def _table_rows():
+  def row(agent, scene, ss, successes, grasp_s, lift_m):
+    n = 64
+    return {
+      "agent": agent,
+      "scene": scene,
+      "wave_model": "none" if scene == "static" else "mbzirc",
+      "sea_state": ss,
+      "seconds": 30.0,
+      "episodes": n,
+      "successes": successes,
+      "success_rate": successes / n,
+      "success_ci95": list(rollouts.wilson_interval(successes, n)),
+      "time_to_grasp_median_s": grasp_s,
+      "time_to_grasp_iqr_s": [grasp_s - 0.3, grasp_s + 0.4],
+      "success_within_rate": successes / n,
+      "final_lift_median_m": lift_m,
+    }
+
+  nan = float("nan")
+  return [
+    row("static_sac_cpu", "static", 0, 63, 3.1, 0.31),
+    row("static_sac_cpu", "dock", 0, 0, nan, -0.00001),  # never grasped, cube just below rest
+    row("scripted", "static", 0, 64, 2.9, 0.30),
+    row("scripted", "dock", 0, 60, 3.3, 0.29),
+  ]
+
+
+def test_console_table_is_plain_aligned_text_with_a_legend():
+  rows = _table_rows()
+  short = tables.console_table([dict(r, agent=r["agent"][:8]) for r in rows]).splitlines()
+  assert max(map(len, short[:-1])) <= 80  # agent names of up to 8 characters: 80 columns
+  text = tables.console_table(rows)
+  lines = text.splitlines()
+  assert max(map(len, lines)) <= 120
+  assert "nan" not in text and "-0.000" not in text and "|" not in text
+  assert lines[-1].startswith("at the end: grasped and >= 20 cm above the support")
+  assert "within: at some step (the paper's criterion)" in lines[-1]
+  assert "64 episodes per condition and agent" in text
+  never = next(ln for ln in lines if ln.startswith("mbzirc 0"))
+  assert never.split()[3:6] == ["0.000", "[0.000,", "0.057]"] and " - " in never
+  assert never.rstrip().endswith("0.933")  # the paper's rate beside its condition
+  cols = [ln.index("[") for ln in lines[2:6]]  # the CI column starts at one place on each line
+  assert len(set(cols)) == 1
+  md = tables.comparison_table(rows)
+  assert "nan" not in md and "-0.000" not in md and "| - |" in md
+
+
+def test_number_formatting_for_tables():
+  assert tables.num(float("nan")) == "-" and tables.num(None) == "-"
+  assert tables.num(-0.0001) == "0.000" and tables.num(-0.01, 1) == "0.0"
+  assert tables.num(0.12345) == "0.123" and tables.num(2.25, 1) == "2.2"
+
+
+def test_cli_overrides_reach_the_env_config():
+  """`eval policy`'s overrides are the env's own dataclasses, their defaults the policy's training
+  config: what is given reaches the EnvConfig, what is left out keeps the training value."""
+  train = config.from_dict(
+    config.EnvConfig,
+    json.loads((ROOT / "policies" / "static_sac_cpu" / "policy.json").read_text())["env"],
+  )
+  train = dataclasses.replace(
+    train,
+    sim=dataclasses.replace(
+      train.sim,
+      hull=dataclasses.replace(train.sim.hull, buoyancy_samples=24, keep_damping_xy=1500.0),
+      waves=dataclasses.replace(train.sim.waves, n_spectral=48),
+    ),
+  )
+  argv = eval_cli.legacy_flags(
+    ["policy", "--current", "0.5", "--current-drift-rad=0.3", "--hull.current-random-direction"]
+    + ["--solver.iterations", "4", "--waves.spectrum", "jonswap", "--speed-scale", "1.5"]
+  )
+  assert argv[1:5] == [
+    "--hull.current-speed",
+    "0.5",
+    "--hull.current-direction-drift-rad=0.3",
+    "--hull.current-random-direction",
+  ]
+  args = eval_cli.parse(eval_cli._commands(eval_cli.policy_default(train)), argv)
+  env = eval_cli.task_config(train, args)
+  hull = env.sim.hull
+  assert (hull.current_speed, hull.current_direction_drift_rad, hull.current_random_direction) == (
+    0.5,
+    0.3,
+    True,
+  )
+  assert (hull.buoyancy_samples, hull.keep_damping_xy) == (24, 1500.0)  # the training config's
+  assert env.sim.solver == config.SolverConfig(iterations=4)
+  assert (env.sim.waves.spectrum, env.sim.waves.n_spectral) == ("jonswap", 48)
+  assert env.speed_scale == 1.5 and env.workspace_x == train.workspace_x
+  # Nothing given: the training config itself.
+  args = eval_cli.parse(eval_cli._commands(eval_cli.policy_default(train)), ["policy"])
+  assert eval_cli.task_config(train, args) == train
+  row = ev.condition_fields(env)
+  assert row["solver_iterations"] == 4 and row["speed_scale"] == 1.5 and row["current_m_s"] == 0.5
+  assert tables.condition_label({"wave_model": "mbzirc", "sea_state": 1, **row}) == (
+    "mbzirc 1 + 0.5 m/s current (24 buoyancy points per hull) (speed scale 1.5) (solver "
+    "iterations 4)"
+  )
+
+
+def test_parse_errors_are_one_line(capsys):
+  with pytest.raises(SystemExit) as e:
+    eval_cli.parse(eval_cli._commands(eval_cli.Policy()), ["policy", "--episode", "3"])
+  assert e.value.code == 2
+  err = capsys.readouterr().err.strip().splitlines()
+  assert err == [
+    "error: Unrecognized options: --episode, 3; perhaps you meant --episodes; "
+    "see `dockgrasp eval policy --help`"
+  ]
+
+
+def test_run_interruptibly_stops_a_blocked_worker_at_once():
+  """Ctrl-C reaches the main thread while the worker sits in a long call that holds no GIL (as
+  XLA's compiled calls do)."""
+  import signal
+  import threading
+  import time
+
+  threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT)).start()
+  t0 = time.time()
+  with pytest.raises(KeyboardInterrupt):
+    eval_cli.run_interruptibly(lambda: time.sleep(3))
+  assert time.time() - t0 < 1.5
+  assert eval_cli.run_interruptibly(lambda: 7) == 7
+  with pytest.raises(ValueError, match="boom"):
+    eval_cli.run_interruptibly(lambda: (_ for _ in ()).throw(ValueError("boom")))
+
+
+def test_interrupted_prints_the_conditions_done(capsys):
+  rows = _table_rows()
+  assert eval_cli._interrupted([rows[3], rows[0]], 6, ["static_sac_cpu", "scripted"], 0.2) == 130
+  out, err = capsys.readouterr()
+  assert out.index("static_sac_cpu") < out.index("scripted")  # agent order
+  assert "interrupted: 2 of 6 conditions" in err and "nothing written" in err
+
+
+def test_cli_ctrl_c_exits_promptly_with_130():
+  """SIGINT to `eval.py scripted` while it traces and compiles (no condition done yet): it stops
+  within ~2 s, says so and exits with 130."""
+  import signal
+  import time
+
+  env = dict(os.environ, XLA_FLAGS="--xla_cpu_use_fusion_emitters=false", JAX_PLATFORMS="cpu")
+  p = subprocess.Popen(
+    [sys.executable, "eval.py", "scripted", "--episodes", "2", "--sea-states", "0", "--no-static"],
+    cwd=ROOT,
+    stderr=subprocess.PIPE,
+    stdout=subprocess.PIPE,
+    text=True,
+    env=dict(env, JAX_ENABLE_COMPILATION_CACHE="false"),
+  )
+  buf = ""
+  while "episodes:" not in buf:  # tqdm's bar: the evaluation has started
+    ch = p.stderr.read(1)
+    assert ch, buf
+    buf += ch
+  time.sleep(2.0)
+  t0 = time.time()
+  p.send_signal(signal.SIGINT)
+  out, err = p.communicate(timeout=60)
+  assert time.time() - t0 < 3.0
+  assert p.returncode == 130, (out, err)
+  assert "interrupted: 0 of 1 conditions" in err

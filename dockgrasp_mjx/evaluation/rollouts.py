@@ -188,7 +188,8 @@ def _run_keys(
   with the Episodes of the first p episodes as soon as they are done, for each p of `prefixes`."""
   n = keys.shape[0]
   batch = default_batch(n, batch, max(1, n_policies))
-  rollout = (cache or RolloutCache()).rollout(env, policy, n_steps, n_policies)
+  cache = cache if cache is not None else RolloutCache()  # (an empty cache is falsy)
+  rollout = cache.rollout(env, policy, n_steps, n_policies)
   keys, wave = jax.device_get((keys, wave))  # batches cut on the host: no eager gathers to compile
   dt = env.cfg.ctrl_dt
   pending = sorted(prefixes)
@@ -418,7 +419,7 @@ def _condition_rows(
   on_condition,
 ):
   many = n_policies > 0
-  cache = cache or RolloutCache()
+  cache = cache if cache is not None else RolloutCache()
   rows = [[] for _ in extras]
   shared = {"policies_in_batch": n_policies} if many else {}
 
