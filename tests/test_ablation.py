@@ -25,7 +25,7 @@ def _row(agent, ss, successes, episodes=1000, **kw):
 
 
 def test_group_stats_by_hand():
-  # three static seeds at mbzirc 0: 888, 883, 950 of 1000 (docs/results.md: 0.907 +- 0.037)
+  # three static seeds at mbzirc 0: 888, 883, 950 of 1000 (docs/paper_reproduction.md: 0.907 +- 0.037)
   rows = [_row("seed_00", 0, 888), _row("seed_01", 0, 883), _row("seed_02", 0, 950)]
   [(label, stats)] = tables.table_rows(rows, {"static": "seed_*"})
   s = stats["static"]

@@ -150,7 +150,7 @@ def test_shipped_cpu_policy_keeps_its_sac_state_for_init_from():
 
 
 def test_three_gpu_seeds_load_and_same_named_folders_get_distinct_columns():
-  """policies/static_sac_gpu_3seeds holds three seeds of the paper's experiment (docs/results.md);
+  """policies/static_sac_gpu_3seeds holds three seeds of the paper's experiment (docs/paper_reproduction.md);
   folders named alike (two sweeps' member_00) become distinct table columns."""
   from dockgrasp_mjx.run import checkpoints
   from dockgrasp_mjx.task.env import ACTION_SIZE, OBS_SIZE
@@ -179,7 +179,7 @@ def test_three_gpu_seeds_load_and_same_named_folders_get_distinct_columns():
 )
 def test_three_wave_seeds_load_and_are_fine_tunes_of_the_shipped_policy(folder, preset, sea_states):
   """policies/wave_sac_*cpu_3seeds: the shipped static policy fine-tuned under waves and currents
-  with three seeds (issue #7's ablation, docs/results.md)."""
+  with three seeds (issue #7's ablation, docs/waves_and_currents.md)."""
   from dockgrasp_mjx.run import checkpoints
   from dockgrasp_mjx.task.env import ACTION_SIZE, OBS_SIZE
 
@@ -288,7 +288,7 @@ def test_grasps_do_not_launch_the_cube():
   """Regression: with 4 constraint-solver iterations (the scenes' option before) the stiff pad
   contacts were left unconverged while the policy closed on a slightly tilted cube, and the
   solver kicked the 1 kg cube out of the fingers at 2-7 m/s (static success 0.90 -> 0.98 on 192
-  episodes with 8 iterations, docs/results.md). A lifted cube moves at ~0.2 m/s; with 4
+  episodes with 8 iterations, docs/solver.md). A lifted cube moves at ~0.2 m/s; with 4
   iterations 10 of 192 grasps exceeded 1 m/s, with 8 none exceeded 0.3 m/s. Checked: with
   `env.sim.mx.opt.iterations` set back to 4, 6 of these 64 episodes exceed 0.6 m/s.
 

@@ -3,7 +3,7 @@
 A policy is a function `policy(params, env, state) -> action (5,)` for one environment (the
 scripted controller ignores params; a trained actor reads `state.obs`; policies.py). Params are a
 jit argument, so one compiled rollout serves every evaluation of a training run. Episodes run for a
-fixed number of control steps without resets; success is read at the last step (DESIGN §4).
+fixed number of control steps without resets; success is read at the last step (docs/design.md §4).
 
 Compiled rollouts are kept in a `RolloutCache` that the caller holds (and passes to every call
 that should reuse them); without one, a call compiles its rollouts afresh. `evaluate.py` is the
@@ -28,7 +28,7 @@ from dockgrasp_mjx.task.env import DockGraspEnv, reset_keys
 
 # The paper's success rates (15 trials each) at WMO sea states 0 / 1 / 2.
 PAPER_SUCCESS = {0: 0.933, 1: 0.87, 2: 0.80}
-# Wave models that are readings of the paper's seas (DESIGN §6); spectral seas are ours.
+# Wave models that are readings of the paper's seas (docs/design.md §6); spectral seas are ours.
 PAPER_WAVE_MODELS = ("mbzirc", "regular")
 
 
@@ -518,7 +518,7 @@ def summarize(ep: Episodes) -> dict:
     "time_to_grasp_iqr_s": [float(q[0]), float(q[2])],
     "grasped_fraction": float(t.size / n),
     # The paper's test criterion (§4.2): grasped and lifted >= 20 cm at some time within the
-    # episode; `success_rate` above is the stricter DESIGN one (still so at the episode's end).
+    # episode; `success_rate` above is the stricter one of docs/design.md §4 (still so at the episode's end).
     "success_within_rate": float(np.isfinite(ep.time_to_success_s).mean()),
     "final_lift_median_m": float(np.median(ep.final_lift_m)),
   }
