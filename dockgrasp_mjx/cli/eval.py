@@ -76,6 +76,9 @@ class Task:
 
 
 TaskArg = Annotated[Task, tyro.conf.arg(name="")]
+Batch = Annotated[
+  int | None, tyro.conf.arg(help_behavior_hint="(default: 16384 on an accelerator, 64 on CPU)")
+]
 
 
 def task_config(base: config.EnvConfig, args: Policy | Scripted) -> config.EnvConfig:
@@ -115,14 +118,16 @@ class Scripted:
   """WMO sea-state codes of the dock scene"""
   wave_model: str = "mbzirc"
   """mbzirc | regular | spectral"""
-  episodes: int | None = None
-  """episodes per condition (default 1000; 0 with --video = only the video)"""
+  episodes: Annotated[
+    int | None, tyro.conf.arg(help_behavior_hint="(default: 1000; 0 with --video: the video only)")
+  ] = None
+  """episodes per condition"""
   seconds: float = 30.0
   """simulated seconds per dock episode"""
   static: bool = True
   """also run the static scene with the training horizon (100 control steps)"""
-  batch: int | None = None
-  """environments stepped in parallel (default: 16384 on an accelerator, 64 on CPU, where larger batches gain nothing and XLA:CPU 0.10 was seen to hang at >= 256)"""
+  batch: Batch = None
+  """environments stepped in parallel (on CPU larger batches gain nothing, and XLA:CPU 0.10 was seen to hang at >= 256)"""
   seed: int = 0
   """seed of the episodes (cube poses and waves)"""
   json: pathlib.Path | None = None
@@ -158,8 +163,8 @@ class Policy:
   """also evaluate the scripted baseline on the same episodes"""
   static: bool = False
   """also evaluate the static training scene (100-step episodes)"""
-  batch: int | None = None
-  """environments stepped in parallel (default: 16384 on an accelerator, 64 on CPU); policies of one network shape run the same episodes side by side in these"""
+  batch: Batch = None
+  """environments stepped in parallel; policies of one network shape run the same episodes side by side in these"""
   seed: int = 0
   """seed of the episodes (cube poses and waves), the same for every agent"""
   json: pathlib.Path | None = None
