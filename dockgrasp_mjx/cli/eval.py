@@ -39,7 +39,8 @@ PROG = "dockgrasp eval"
 INTERRUPTED = 130  # the shell's code for a command stopped by SIGINT
 _WORKERS: list[threading.Event] = []  # run_interruptibly's workers not yet waited for
 
-# Flags of earlier versions (commands recorded in docs/results.md) -> the config fields they set.
+# Flags of earlier versions (commands recorded in docs/ and PROVENANCE.md files) -> the config
+# fields they set.
 LEGACY_FLAGS = {
   "--current": "--hull.current-speed",
   "--current-drift-rad": "--hull.current-direction-drift-rad",
@@ -416,10 +417,18 @@ def _evaluate_and_report(spec, agents, args, provenance: dict | None = None, not
 
   done: list[dict] = []
   bar = tqdm(total=spec.episodes * spec.n_conditions * len(agents), desc="episodes", unit="ep")
+
+  def report(rows: list[dict]) -> None:  # the first numbers as soon as a condition is done
+    done.extend(rows)
+    for r in rows:
+      lo, hi = r["success_ci95"]
+      bar.write(
+        f"{tables.condition_label(r)}, {r.get('agent', '')}: success at the end "
+        f"{r['success_rate']:.3f} [{lo:.3f}, {hi:.3f}] of {r['episodes']}"
+      )
+
   try:
-    result = run_interruptibly(
-      lambda: ev.evaluate(spec, agents, bar.update, on_condition=done.extend)
-    )
+    result = run_interruptibly(lambda: ev.evaluate(spec, agents, bar.update, on_condition=report))
   except KeyboardInterrupt:
     bar.close()
     names = [a.name for a in agents]
