@@ -452,7 +452,10 @@ def test_train_config_validation():
 
 
 def test_unknown_preset_names_valid_ones():
-  with pytest.raises(ValueError, match=r"unknown preset 'nope'; valid: paper, fast, cpu, smoke"):
+  with pytest.raises(
+    ValueError,
+    match=r"unknown preset 'nope'; scales: paper, fast, cpu, smoke \(older names: fast_waves, ",
+  ):
     presets.train_preset("nope")
 
 
