@@ -377,37 +377,6 @@ def write_json(path: pathlib.Path, obj) -> None:
   atomic_write(pathlib.Path(path), (json.dumps(obj, indent=2) + "\n").encode())
 
 
-# The gripper-target box of policies exported before EnvConfig had workspace_* fields.
-LEGACY_WORKSPACE = {
-  "workspace_x": (0.45, 1.05),
-  "workspace_y": (-0.5, 0.5),
-  "workspace_z_top_m": 0.6,
-}
-
-
-def lists_to_tuples(d: dict, skip: tuple[str, ...] = ()) -> dict:
-  """A config's JSON dict with its lists back as tuples (the dataclasses' sequence type), without
-  the keys in `skip` (nested configs rebuilt separately)."""
-  return {k: (tuple(v) if isinstance(v, list) else v) for k, v in d.items() if k not in skip}
-
-
-def env_config_from_dict(d: dict) -> config.EnvConfig:
-  """Rebuilds an EnvConfig from its asdict() form."""
-  sim = d["sim"]
-  rnd = lists_to_tuples(sim.get("randomize", {}))
-  sim_cfg = config.SimConfig(
-    scene=sim["scene"],
-    sim_dt=sim["sim_dt"],
-    waves=config.WaveConfig(**sim["waves"]),
-    hull=config.HullConfig(**sim["hull"]),
-    randomize=config.RandomizationConfig(**rnd),
-  )
-  rest = lists_to_tuples(d, skip=("sim", "reward"))
-  if "workspace_x" not in rest:  # written before the workspace box was configurable
-    rest.update(LEGACY_WORKSPACE)
-  return config.EnvConfig(sim=sim_cfg, reward=config.RewardConfig(**d["reward"]), **rest)
-
-
 # What load_policy and the evaluation need from policy.json.
 POLICY_KEYS = ("obs_size", "action_size", "actor_hidden", "normalize_obs", "env")
 

@@ -35,8 +35,6 @@ from dockgrasp_mjx.run import (
   trainer as trainer_lib,
 )
 
-RESUME_LIMITS = config.RESUME_LIMITS
-
 
 class TrainingDiverged(RuntimeError):
   """A loss became non-finite; the run folder keeps the last good checkpoint."""
@@ -68,21 +66,8 @@ class StopRequest:
       signal.signal(signal.SIGINT, old)
 
 
-def prepare_run_dir(run_dir: pathlib.Path, force: bool) -> pathlib.Path:
-  run_dir = pathlib.Path(run_dir)
-  if run_dir.exists() and any(run_dir.iterdir()):
-    if not force:
-      raise FileExistsError(
-        f"run folder {run_dir} already exists; pass --force to overwrite it or "
-        f"--resume {run_dir} to continue it"
-      )
-    shutil.rmtree(run_dir)
-  run_dir.mkdir(parents=True, exist_ok=True)
-  return run_dir
-
-
 def check_new_run_dir(run_dir: pathlib.Path, force: bool) -> None:
-  """The error prepare_run_dir would raise, raised before anything is written."""
+  """Raises what a new run cannot be written into (before anything is written)."""
   run_dir = pathlib.Path(run_dir)
   if run_dir.exists() and not run_dir.is_dir():
     raise FileExistsError(f"{run_dir} is a file, not a run folder; pass another --out")
@@ -91,6 +76,16 @@ def check_new_run_dir(run_dir: pathlib.Path, force: bool) -> None:
       f"run folder {run_dir} already exists; pass --force to overwrite it or "
       f"--resume {run_dir} to continue it"
     )
+
+
+def prepare_run_dir(run_dir: pathlib.Path, force: bool) -> pathlib.Path:
+  """An empty run folder at run_dir (an existing one emptied only with force)."""
+  run_dir = pathlib.Path(run_dir)
+  check_new_run_dir(run_dir, force)
+  if run_dir.exists() and any(run_dir.iterdir()):
+    shutil.rmtree(run_dir)
+  run_dir.mkdir(parents=True, exist_ok=True)
+  return run_dir
 
 
 def git_sha() -> str:
@@ -155,7 +150,7 @@ def train(
     sweep: the members of a sweep (None: a single run). Every member is a full run; the loop
       stops at target_success once every member has reached it.
     resume: continue the run in run_dir from its newest intact checkpoint, with its saved config
-      except for `resume_limits` (keys of RESUME_LIMITS), which are written back to config.json.
+      except for `resume_limits` (keys of config.RESUME_LIMITS), which are written back to config.json.
     init_from: a new run only: start from the SAC state of that run's newest checkpoint
       (checkpoints.restore_networks; for a sweep, sweep.start_members_from) with fresh env steps,
       epochs and replay (the gradient-step count is part of the SAC state and goes on).
@@ -172,10 +167,10 @@ def train(
   if resume:
     cfg, sweep = config.load_run(run_dir)
     if resume_limits:
-      unknown = set(resume_limits) - set(RESUME_LIMITS)
+      unknown = set(resume_limits) - set(config.RESUME_LIMITS)
       if unknown:
         raise ValueError(
-          f"a resumed run keeps its config; only {', '.join(RESUME_LIMITS)} may "
+          f"a resumed run keeps its config; only {', '.join(config.RESUME_LIMITS)} may "
           f"change, not {', '.join(sorted(unknown))}"
         )
       cfg = dataclasses.replace(cfg, **resume_limits)
