@@ -9,6 +9,12 @@ builds the same program (same env config, batch and horizon) skips XLA's compile
 `eval.py policy` (jax still traces). Off with JAX_ENABLE_COMPILATION_CACHE=false, elsewhere with
 JAX_COMPILATION_CACHE_DIR=PATH.
 
+XLA:CPU runs one jitted program on one core, so the CLIs and tests also split the host into as
+many XLA devices as the process may use (`--xla_force_host_platform_device_count`, from the CPU
+affinity; DOCKGRASP_CPU_DEVICES=N overrides it, 1 turns it off); training and evaluation spread
+their batch over them with `shard_map` (run/trainer.py, evaluation/rollouts.py). On a GPU
+machine the host devices are unused.
+
 `eval.py` also turns XLA's GPU autotuning off (`set_eval_flags`): on the H100 the shipped
 policy's cold 1000 x 3-sea-state evaluation took 55.6 s without it and 58.8 s with it, and
 23.8 vs 23.7 s once compiled (2026-12-15, commit cd36746; docs/benchmarks.md). Training keeps XLA's default.
@@ -30,13 +36,32 @@ def cpu_flag_supported() -> bool:
   return version.startswith("0.10.")
 
 
+DEVICES_ENV = "DOCKGRASP_CPU_DEVICES"
+
+
+def cpu_device_count() -> int:
+  """XLA CPU devices to make: DOCKGRASP_CPU_DEVICES if set, else the cores this process may run
+  on (its CPU affinity)."""
+  value = os.environ.get(DEVICES_ENV)
+  if value is not None:
+    if not value.isdigit() or int(value) < 1:
+      raise ValueError(f"{DEVICES_ENV} must be a whole number >= 1, got {value!r}; e.g. 2")
+    return int(value)
+  try:
+    return max(1, len(os.sched_getaffinity(0)))
+  except AttributeError:  # no sched_getaffinity (macOS)
+    return max(1, os.cpu_count() or 1)
+
+
 def set_cpu_flags() -> None:
-  """Appends CPU_FLAG to XLA_FLAGS where this jaxlib has it (call before importing jax)."""
-  if not cpu_flag_supported():
-    return
+  """Appends CPU_FLAG to XLA_FLAGS where this jaxlib has it, and the host device count unless
+  XLA_FLAGS sets one (call before importing jax)."""
   flags = os.environ.get("XLA_FLAGS", "")
-  if "xla_cpu_use_fusion_emitters" not in flags:
-    os.environ["XLA_FLAGS"] = (flags + " " + CPU_FLAG).strip()
+  if cpu_flag_supported() and "xla_cpu_use_fusion_emitters" not in flags:
+    flags = flags + " " + CPU_FLAG
+  if "xla_force_host_platform_device_count" not in flags:
+    flags = flags + f" --xla_force_host_platform_device_count={cpu_device_count()}"
+  os.environ["XLA_FLAGS"] = flags.strip()
 
 
 GPU_EVAL_FLAG = "--xla_gpu_autotune_level=0"

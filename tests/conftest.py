@@ -4,6 +4,9 @@ import os
 
 from dockgrasp_mjx import xla_flags
 
+# One XLA CPU device per test process (pytest-xdist runs one process per core); the tests of
+# several devices start their own processes with --xla_force_host_platform_device_count.
+os.environ.setdefault(xla_flags.DEVICES_ENV, "1")
 # MJX on the CPU: the fusion emitters of XLA:CPU (jaxlib 0.10) make it ~100x slower.
 xla_flags.set_cpu_flags()
 os.environ.setdefault("JAX_PLATFORMS", "cpu")

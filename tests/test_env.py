@@ -78,6 +78,7 @@ def test_reset_observation_matches_the_state(env, reset_b):
   assert np.all(np.abs(obs[:, 9]) <= np.pi / 4 + 1e-6)  # cube yaw modulo pi/2
 
 
+@pytest.mark.slow
 def test_reset_without_a_full_forward_changes_nothing(env, reset_b, step_b, monkeypatch):
   """sim.reset runs mjx.kinematics, not mjx.forward: the observation and the next two steps are
   those of the same reset with a full forward, to float32 rounding (XLA fuses the two programs
@@ -127,6 +128,7 @@ def test_reset_distribution_inside_region(env, reset_b):
   assert np.ptp(yaw) > 1.2  # covers most of [-pi/4, pi/4)
 
 
+@pytest.mark.slow
 def test_stacking_and_flags_over_an_episode(env, reset_b, step_b):
   keys = jax.random.split(jax.random.PRNGKey(2), 2)
   st = reset_b(keys)
@@ -169,6 +171,7 @@ def test_different_keys_different_cubes(env, reset_b):
   assert not np.allclose(np.asarray(st.obs[0, :3]), np.asarray(st.obs[1, :3]))
 
 
+@pytest.mark.slow
 def test_ik_tracks_random_targets_in_calm_water():
   """IK on the (calm) floating hull + the servos: steady-state error < 5 mm and < 1 deg."""
   e = env_lib.DockGraspEnv(config.EnvConfig(sim=config.SimConfig(scene="dock")))
@@ -269,6 +272,7 @@ def _hull_roll_deg(qpos: np.ndarray) -> np.ndarray:
   return np.degrees(np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)))
 
 
+@pytest.mark.slow
 def test_scripted_holds_the_cube_for_30_s_on_the_calm_floating_hull():
   """Regression: with the simulator's roll/pitch damping (100 N m s/rad, damping ratio ~0.004) the
   arm's 10 Hz servo loop pumped the ~2 Hz roll mode while holding the cube, the roll grew to ~2 deg

@@ -258,6 +258,7 @@ def test_cli_bad_input(args, match):
   assert match in _error_line(_run("eval.py", *args))
 
 
+@pytest.mark.slow
 def test_sea_states_in_one_rollout_match_separate_rollouts():
   """run_sea_states (waves drawn per sea state and passed in, one compiled rollout that scans a
   vmapped step) = each episode reset and scanned alone (vmap over a per-episode scan of env.step,
@@ -284,6 +285,7 @@ def test_sea_states_in_one_rollout_match_separate_rollouts():
   assert not np.allclose(eps[1].distance, eps[2].distance, atol=1e-3)
 
 
+@pytest.mark.slow
 def test_grasps_do_not_launch_the_cube():
   """Regression: with 4 constraint-solver iterations (the scenes' option before) the stiff pad
   contacts were left unconverged while the policy closed on a slightly tilted cube, and the
@@ -312,6 +314,7 @@ def test_grasps_do_not_launch_the_cube():
   assert np.all(speeds < 0.6), np.sort(speeds)[-5:]
 
 
+@pytest.mark.slow
 def test_policies_side_by_side_match_one_at_a_time(cache):
   """condition_rows_many (two actors of one shape stacked, P x B envs per batch) = condition_rows
   of each alone on the same episodes: the shipped actor and a copy with its weights scaled by 0.8
@@ -355,6 +358,7 @@ def test_default_batch_shares_the_envs_between_policies():
     rollouts.default_batch(5, 0)
 
 
+@pytest.mark.slow
 def test_evaluate_runs_agents_side_by_side_as_each_alone(cache):
   """evaluate() with two trained agents of one shape (one batch of 2 x B envs) and the scripted
   controller = evaluate() of each agent alone on the same spec: the same rows (bitwise, wall

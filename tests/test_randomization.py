@@ -339,6 +339,7 @@ GOLDEN_ACTION = jnp.array([0.5, -0.3, -1.0, 0.2, 1.0])
 TOL_GOLDEN = 1e-5  # XLA version / fusion differences only; a changed key or force moves it more
 
 
+@pytest.mark.slow
 def test_randomisation_off_keeps_todays_numbers_and_hull_velocity_obs():
   """Randomisation off: the paper part of the observation after 3 dock steps (mbzirc sea state 2,
   0.3 m/s current) equals the numbers of before. The same env appends the hull velocity (task

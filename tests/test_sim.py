@@ -255,6 +255,7 @@ def test_mjx_matches_c_mujoco(sims, rollout):
   assert joint_err < TOL_MJX_C_JOINT_RAD, joint_err
 
 
+@pytest.mark.slow
 def test_batched_reset_and_step(sims, rollout, home_ctrl):
   s = sims[2]
   h = s.scene.hull_qpos

@@ -20,6 +20,7 @@ import time
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.sharding import Mesh, PartitionSpec as P
 
 from dockgrasp_mjx import config
 from dockgrasp_mjx.evaluation.policies import Policy
@@ -77,17 +78,24 @@ def _first_time(flags: np.ndarray, dt: float) -> np.ndarray:
   return np.where(hit, (idx + 1) * dt, np.nan)
 
 
-def make_rollout(env: DockGraspEnv, policy: Policy, n_steps: int, n_policies: int = 0):
+def make_rollout(
+  env: DockGraspEnv, policy: Policy, n_steps: int, n_policies: int = 0, devices=None
+):
   """jit(fn(params, keys (B, 2), waves)) -> per-step (success, held-and-lifted, lift_m, distance),
   each (B, T). `waves` (a batched WaveParams or None) replaces the waves drawn at reset, so one
   compiled rollout serves every sea state of a wave model (only the parameters differ); the
   state's info["sea_state"] then still names the config's code, not that of `waves`.
 
   With n_policies = P >= 1, `params` carry a leading axis of P policies (of one network shape)
-  that all run the same B episodes in one batch of P x B environments; outputs are (P, B, T)."""
+  that all run the same B episodes in one batch of P x B environments; outputs are (P, B, T).
+
+  devices (default: this process's, `jax.local_devices()`): with D > 1 the B episodes are split
+  over them with `shard_map` (padded to a multiple of D), each device stepping its share; the
+  episodes are independent, so the numbers are those of one device."""
   if n_steps <= 0:
     raise ValueError(f"the episode needs >= 1 control step, got {n_steps}")
   lift_min = env.cfg.reward.lift_min_m
+  devices = list(devices) if devices is not None else jax.local_devices()
 
   def one_step(params, state):
     state = env.step(state, policy(params, env, state))
@@ -113,19 +121,46 @@ def make_rollout(env: DockGraspEnv, policy: Policy, n_steps: int, n_policies: in
     _, out = jax.lax.scan(lambda s, _: step(params, s), state, None, length=n_steps)
     return tuple(jnp.moveaxis(a, 0, -1) for a in out)  # time last
 
-  return jax.jit(rollout)
+  if len(devices) == 1:
+    return jax.jit(rollout)
+  mesh = Mesh(np.array(devices), ("b",))
+  d = len(devices)
+  out_spec = P(None, "b") if n_policies else P("b")
+
+  def sharded(params, keys, waves):
+    b = keys.shape[0]
+    idx = jnp.arange(-(-b // d) * d) % b  # pad to a multiple of the devices
+    keys, waves = jax.tree.map(lambda a: a[idx], (keys, waves))
+    if waves is None:
+      f = jax.shard_map(
+        lambda p, k: rollout(p, k, None),
+        mesh=mesh,
+        in_specs=(P(), P("b")),
+        out_specs=out_spec,
+        check_vma=False,
+      )
+      out = f(params, keys)
+    else:
+      f = jax.shard_map(
+        rollout, mesh=mesh, in_specs=(P(), P("b"), P("b")), out_specs=out_spec, check_vma=False
+      )
+      out = f(params, keys, waves)
+    return tuple(a[..., :b, :] for a in out)
+
+  return jax.jit(sharded)
 
 
 def default_batch(episodes: int, batch: int | None = None, policies: int = 1) -> int:
   """Episodes per batch, for `policies` policies that each run every episode of the batch, so
   that batch x policies environments step in parallel: `batch` of them if given, else 16384 on
-  an accelerator (the env's throughput still grows up to there, docs/benchmarks.md) and 64 on
-  CPU, where larger batches gain nothing and XLA:CPU (jaxlib 0.10.2) was seen to hang at >= 256
-  envs. At least one episode per batch; the batches as even as that allows (the last one is
-  padded to the same shape)."""
+  an accelerator (the env's throughput still grows up to there, docs/benchmarks.md) and 64 per
+  CPU device, where larger batches gain nothing and XLA:CPU (jaxlib 0.10.2) was seen to hang at
+  >= 256 envs on one device. At least one episode per batch; the batches as even as that allows
+  (the last one is padded to the same shape)."""
   if batch is not None and batch <= 0:
     raise ValueError(f"batch must be >= 1, got {batch}")
-  envs = batch if batch is not None else (64 if jax.devices()[0].platform == "cpu" else 16384)
+  cpu = jax.local_devices()[0].platform == "cpu"
+  envs = batch if batch is not None else (64 * jax.local_device_count() if cpu else 16384)
   most = max(1, min(episodes, envs // max(1, policies)))
   return -(-episodes // -(-episodes // most))  # ceil(episodes / number of batches)
 

@@ -178,10 +178,16 @@ def train(
     cfg = dataclasses.replace(cfg, num_groups=1)
     sweep.validate(cfg.sac)
     members = sweep.members(cfg.sac)
-    devices = jax.local_devices()[:1]
+    devices = trainer_lib.usable_devices(cfg, len(members))
+    cfg.validate(1)
   else:
-    members, devices = None, jax.devices()
-  cfg.validate(len(devices))
+    members = None
+    if resume and cfg.num_groups is None:  # stored before the group count was recorded
+      cfg = dataclasses.replace(cfg, num_groups=1 if jax.process_count() == 1 else None)
+    devices = trainer_lib.usable_devices(cfg)
+    cfg.validate(len(devices))
+    # The run is defined by its group count (not by the devices that hold it): record it.
+    cfg = dataclasses.replace(cfg, num_groups=cfg.num_groups or len(devices))
   if init_from is not None:
     init_from = pathlib.Path(init_from)
     if members is not None:
@@ -216,7 +222,7 @@ def train(
   if resume:
     log = print if primary else (lambda line: None)
     ts, last, had_replay = checkpoints.restore_latest(run_dir, ts, log=log)
-    ts = tr.place(ts) if members is None else jax.device_put(ts, devices[0])
+    ts = tr.place(ts)
     print(
       f"resumed {last} at {int(np.max(ts.env_steps)):,} env steps"
       + ("" if had_replay else " (no replay saved: buffer starts empty)")
@@ -232,6 +238,7 @@ def train(
       )
     else:
       ts, srcs = sweep_lib.start_members_from(init_from, ts, len(members))
+      ts = tr.place(ts)
       sources = [str(pathlib.Path(p).resolve()) for p in srcs]
       print(f"members start from {', '.join(dict.fromkeys(str(p) for p in srcs))}")
     if primary:
@@ -357,7 +364,7 @@ def train(
     "compile_s": compile_s,
     "device": str(jax.devices()[0]),
     "processes": jax.process_count(),
-    "devices": jax.device_count(),
+    "devices": len(tr.devices),
     "run_dir": str(run_dir),
   }
   if members is not None:

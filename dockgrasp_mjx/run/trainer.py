@@ -14,13 +14,25 @@ mean drawn sea state and current, and per sea state the share of episodes and th
 
 Parallelism: environments and replay are split into `num_groups` groups (leading axis G), each
 sampling its share of every minibatch from its own buffer; the loss is the mean over the whole
-(G x b) batch. The G axis is sharded over all devices (of every process, see distributed.py) with
-`jax.sharding`, so XLA averages gradients across devices. A run is defined by G and the seed, not
-by how many devices hold it: one- and two-device runs agree up to floating-point rounding (4.5e-8 in actor params after two
-smoke epochs without obs normalisation; the closed loop amplifies rounding to ~2e-4 with it).
+(G x b) batch. With D > 1 devices (of every process, see distributed.py; on the CPU, the host's
+cores as XLA devices, xla_flags.set_cpu_flags) the epoch is a `shard_map` over them: each device
+steps the envs of its G / D groups, inserts into and samples from their buffers, and computes the
+gradient of its share of the batch; the shares are summed (psum) into the gradient of the whole
+batch, so the networks stay replicated. The random draws (resets, exploration noise, replay
+indices) are made for all G groups on every device and sliced, and the observation normaliser
+is updated from the gathered batch: a run is defined by G and the seed, not by how many devices
+hold it, and one- and D-device runs agree up to floating-point rounding in the summed gradients
+(tests/test_trainer.py). (`jax.jit` of the same epoch with a `NamedSharding` of the groups was
+20x slower than one device on a 2-core CPU; shard_map 1.75x faster.)
+
+A sweep's members (leading axis M, `init_members`) are one vmapped epoch; with D devices that
+divide M, a shard_map over the members puts M / D members on each device (no collectives).
 """
 
 from __future__ import annotations
+
+import functools
+import types
 
 import jax
 import jax.numpy as jnp
@@ -59,14 +71,25 @@ class Trainer:
   """Builds the jitted epoch and evaluation of a TrainConfig."""
 
   def __init__(self, cfg: config.TrainConfig, devices=None, members: int | None = None):
-    """members: None for one run; M >= 1 for a sweep, whose state has a leading axis of M
-    members (`init_members`) advanced by one vmapped epoch on the first device."""
+    """devices: those that hold the run (default: `usable_devices`). members: None for one
+    run; M >= 1 for a sweep, whose state has a leading axis of M members (`init_members`),
+    spread over the devices (their number must divide M) with num_groups=1."""
     # All devices of all processes (== local devices unless jax.distributed is initialised).
-    devices = list(devices) if devices is not None else jax.devices()
-    cfg.validate(len(devices))
+    devices = list(devices) if devices is not None else usable_devices(cfg, members)
     self.cfg = cfg
     self.devices = devices
-    self.G = cfg.num_groups or len(devices)
+    self.members = members
+    if members is not None:
+      if (cfg.num_groups or 1) != 1 or members % len(devices):
+        raise ValueError(
+          f"a sweep spreads its {members} members over devices whose number divides it, with "
+          f"num_groups=1; got {len(devices)} devices and num_groups={cfg.num_groups}"
+        )
+      cfg.validate(1)
+      self.G = 1
+    else:
+      cfg.validate(len(devices))
+      self.G = cfg.num_groups or len(devices)
     self.n_per = cfg.num_envs // self.G
     self.b_per = cfg.sac.batch_size // self.G
     self.cap_per = cfg.replay_size // self.G
@@ -74,22 +97,42 @@ class Trainer:
     self.obs_size = self.env.observation_size
     self.act_size = self.env.action_size
     self.nets = losses.make_nets(cfg.sac, self.act_size)
-    self._update = losses.make_update(self.nets)
     self.mesh = Mesh(np.array(devices), ("g",))
     free = _device_free_bytes(devices[0])
+    held = members if members is not None else 1
     self.replay_bytes = replay_lib.check_fits(
-      cfg.replay_size // len(devices), self.obs_size, self.act_size, free
+      cfg.replay_size * held // len(devices), self.obs_size, self.act_size, free
     )
-    self.members = members
-    if members is not None and (len(devices) != 1 or self.G != 1):
-      raise ValueError(
-        f"a sweep runs its {members} members on one device with num_groups=1; got "
-        f"{len(devices)} devices and num_groups={self.G}"
-      )
-    one_epoch = self._epoch if members is None else jax.vmap(self._epoch)
-    self.epoch = jax.jit(one_epoch, donate_argnums=0)
+    self.epoch = jax.jit(self._build_epoch(), donate_argnums=0)
     self._eval_members = None
-    self._eval_rollout = rollouts.make_rollout(self.env, actor_policy(self.nets), cfg.env.horizon)
+    self._eval_rollout = rollouts.make_rollout(
+      self.env, actor_policy(self.nets), cfg.env.horizon, devices=devices
+    )
+    self._eval_rollout_1 = rollouts.make_rollout(
+      self.env, actor_policy(self.nets), cfg.env.horizon, devices=devices[:1]
+    )
+
+  def _build_epoch(self):
+    D = len(self.devices)
+    if self.members is not None:
+      one = jax.vmap(functools.partial(self._epoch, axis=None))
+      if D == 1:
+        return one
+      return jax.shard_map(one, mesh=self.mesh, in_specs=P("g"), out_specs=P("g"), check_vma=False)
+    if D == 1:
+      return functools.partial(self._epoch, axis=None)
+
+    def sharded(ts):
+      specs = self._specs(ts)
+      return jax.shard_map(
+        functools.partial(self._epoch, axis="g"),
+        mesh=self.mesh,
+        in_specs=(specs,),
+        out_specs=(specs, P()),
+        check_vma=False,
+      )(ts)
+
+    return sharded
 
   # ---------------------------------------------------------------------------------------------
   def init(self, key: jax.Array, learning_rate=None) -> TrainerState:
@@ -110,7 +153,7 @@ class Trainer:
       gamma=jnp.array([m[1] for m in members], jnp.float32),
       tau=jnp.array([m[2] for m in members], jnp.float32),
     )
-    return ts.replace(sac=ts.sac.replace(hyper=hyper))
+    return self.place(ts.replace(sac=ts.sac.replace(hyper=hyper)))
 
   def init_state(self, key: jax.Array, learning_rate=None) -> TrainerState:
     """Pure (vmappable) initial state; learning_rate may be a traced scalar."""
@@ -126,24 +169,41 @@ class Trainer:
       epoch=jnp.zeros((), jnp.int32),
     )
 
-  def shardings(self, ts: TrainerState):
-    """Replay leaves sharded on their group axis, everything else replicated."""
-    rep = NamedSharding(self.mesh, P())
-    grp = NamedSharding(self.mesh, P("g"))
+  def _specs(self, ts: TrainerState):
+    """PartitionSpecs: a sweep's leaves split on their member axis; otherwise the replay's on
+    their group axis and everything else replicated."""
+    if self.members is not None:
+      return jax.tree.map(lambda _: P("g"), ts)
     return TrainerState(
-      sac=jax.tree.map(lambda _: rep, ts.sac),
-      replay=jax.tree.map(lambda _: grp, ts.replay),
-      key=rep,
-      env_steps=rep,
-      epoch=rep,
+      sac=jax.tree.map(lambda _: P(), ts.sac),
+      replay=jax.tree.map(lambda _: P("g"), ts.replay),
+      key=P(),
+      env_steps=P(),
+      epoch=P(),
     )
+
+  def shardings(self, ts: TrainerState):
+    return jax.tree.map(lambda spec: NamedSharding(self.mesh, spec), self._specs(ts))
 
   def place(self, ts: TrainerState) -> TrainerState:
     return jax.device_put(ts, self.shardings(ts))
 
   # ---------------------------------------------------------------------------------------------
-  def _epoch(self, ts: TrainerState):
+  def _epoch(self, ts: TrainerState, axis: str | None):
+    """One epoch of the groups in `ts` (all G, or under shard_map over `axis` a device's share,
+    whose draws are sliced from those of all G groups)."""
     cfg, env, G, n = self.cfg, self.env, self.G, self.n_per
+    g_here = jax.tree.leaves(ts.replay)[0].shape[0]
+    if axis is None:
+      local, gather, mean = (lambda x: x), (lambda x: x), (lambda x: x)
+    else:
+      first = jax.lax.axis_index(axis) * g_here
+
+      def local(x):  # this device's groups of an array with a leading axis of all G groups
+        return jax.lax.dynamic_slice_in_dim(x, first, g_here)
+
+      gather = functools.partial(jax.lax.all_gather, axis_name=axis, tiled=True)
+      mean = functools.partial(jax.lax.pmean, axis_name=axis)
     key, k_reset, k_loop = jax.random.split(ts.key, 3)
     difficulty, reset = None, env.reset
     if cfg.curriculum_env_steps:
@@ -151,19 +211,17 @@ class Trainer:
         ts.env_steps, cfg.curriculum_env_steps, cfg.curriculum_start
       )
       reset = lambda k: env.reset(k, difficulty)  # noqa: E731
-    env_state = jax.vmap(jax.vmap(reset))(jax.random.split(k_reset, G * n).reshape(G, n, -1))
-    env_state = jax.lax.with_sharding_constraint(
-      env_state, jax.tree.map(lambda _: NamedSharding(self.mesh, P("g")), env_state)
-    )
+    env_state = jax.vmap(jax.vmap(reset))(local(jax.random.split(k_reset, G * n).reshape(G, n, -1)))
     warmup = cfg.warmup_steps * cfg.num_envs
     n_upd = cfg.updates_per_step
+    update = losses.make_update(self.nets, axis)
 
     def do_updates(s, replay, k):
       def one(s, k):
         ks = jax.random.split(k, G + 1)
-        b = jax.vmap(replay_lib.sample, in_axes=(0, 0, None))(replay, ks[:G], self.b_per)
-        b = jax.tree.map(lambda x: x.reshape((G * self.b_per,) + x.shape[2:]), b)
-        return self._update(s, b, ks[G])
+        b = jax.vmap(replay_lib.sample, in_axes=(0, 0, None))(replay, local(ks[:G]), self.b_per)
+        b = jax.tree.map(lambda x: x.reshape((g_here * self.b_per,) + x.shape[2:]), b)
+        return update(s, b, ks[G])
 
       s, m = jax.lax.scan(one, s, jax.random.split(k, n_upd))
       return s, jax.tree.map(jnp.mean, m)
@@ -180,8 +238,10 @@ class Trainer:
       s, replay, es, key, steps = carry
       key, k_act, k_rand, k_upd = jax.random.split(key, 4)
       obs = es.obs
-      a_pol, _ = losses.policy_sample(self.nets, s, obs, k_act)
-      a_rand = jax.random.uniform(k_rand, a_pol.shape, minval=-1.0, maxval=1.0)
+      shape = (G, n, self.act_size)
+      eps = local(jax.random.normal(k_act, shape))
+      a_pol, _ = losses.policy_sample(self.nets, s, obs, eps=eps)
+      a_rand = local(jax.random.uniform(k_rand, shape, minval=-1.0, maxval=1.0))
       a = jnp.where(steps < warmup, a_rand, a_pol)
       nxt = jax.vmap(jax.vmap(env.step))(es, a)
       terminal = nxt.done * (1.0 - nxt.info["truncation"])
@@ -194,7 +254,7 @@ class Trainer:
         mask=1.0 - es.done,
       )
       replay = jax.vmap(replay_lib.insert)(replay, trans)
-      s = s.replace(normalizer=s.normalizer.update(obs))
+      s = s.replace(normalizer=s.normalizer.update(gather(obs)))
       steps = steps + cfg.num_envs
       if n_upd:
         learning = steps > warmup
@@ -206,7 +266,8 @@ class Trainer:
         )
       else:
         m, learning = {}, steps > warmup
-      m = dict(m, reward=jnp.mean(nxt.reward * trans.mask), learning=learning.astype(jnp.float32))
+      reward = mean(jnp.mean(nxt.reward * trans.mask))
+      m = dict(m, reward=reward, learning=learning.astype(jnp.float32))
       return (s, replay, nxt, key, steps), m
 
     (s, replay, es, _, steps), m = jax.lax.scan(
@@ -217,10 +278,11 @@ class Trainer:
     metrics = {k: jnp.sum(v * w) / jnp.maximum(jnp.sum(w), 1.0) for k, v in m.items()}
     metrics["reward"] = jnp.mean(reward)
     metrics["episode_return"] = jnp.sum(reward)
-    metrics["train_success"] = jnp.mean(es.metrics["success"])
-    metrics["train_lift_m"] = jnp.mean(es.metrics["lift_m"])
+    end = types.SimpleNamespace(**gather({"metrics": es.metrics, "info": es.info}))
+    metrics["train_success"] = jnp.mean(end.metrics["success"])
+    metrics["train_lift_m"] = jnp.mean(end.metrics["lift_m"])
     if cfg.env.sim.randomize.active:
-      metrics.update(randomization_metrics(cfg.env.sim.randomize, es, difficulty))
+      metrics.update(randomization_metrics(cfg.env.sim.randomize, end, difficulty))
     ts = TrainerState(sac=s, replay=replay, key=key, env_steps=steps, epoch=ts.epoch + 1)
     return ts, metrics
 
@@ -234,12 +296,18 @@ class Trainer:
       succ, *_ = self._eval_rollout(params, keys, None)
       return float(jnp.mean(succ[:, -1]))
     if self._eval_members is None:
-      self._eval_members = jax.jit(jax.vmap(self.eval_success, in_axes=(0, None)))
+      f = jax.vmap(self.eval_success, in_axes=(0, None))
+      if len(self.devices) > 1:
+        f = jax.shard_map(
+          f, mesh=self.mesh, in_specs=(P("g"), P()), out_specs=P("g"), check_vma=False
+        )
+      self._eval_members = jax.jit(f)
     return np.asarray(self._eval_members(params, keys))
 
   def eval_success(self, params, keys: jax.Array) -> jax.Array:
-    """Success rate of the deterministic policy with params (actor, normalizer) on keys (B, 2)."""
-    succ, *_ = self._eval_rollout(params, keys, None)
+    """Success rate of the deterministic policy with params (actor, normalizer) on keys (B, 2),
+    on one device (a sweep spreads its members instead)."""
+    succ, *_ = self._eval_rollout_1(params, keys, None)
     return jnp.mean(succ[:, -1])
 
   def eval_key(self, epoch: int) -> jax.Array:
@@ -272,3 +340,23 @@ def _device_free_bytes(device) -> int | None:
   if not stats or "bytes_limit" not in stats:
     return None
   return int(stats["bytes_limit"] - stats.get("bytes_in_use", 0))
+
+
+def usable_devices(cfg: config.TrainConfig, members: int | None = None) -> list:
+  """The devices a run uses by default: all of them (of every process) where the run splits
+  evenly over them, else the most that do (at least one): their number divides num_groups if
+  set, else num_envs, batch_size and replay_size; for a sweep, its member count. A run over
+  several processes uses all their devices."""
+  devices = jax.devices()
+  if jax.process_count() > 1:
+    return devices
+  if members is not None:
+    sizes = (members,)
+  elif cfg.num_groups is not None:
+    sizes = (cfg.num_groups,)
+  else:
+    sizes = (cfg.num_envs, cfg.sac.batch_size, cfg.replay_size)
+  d = len(devices)
+  while d > 1 and any(x % d for x in sizes):
+    d -= 1
+  return devices[:d]

@@ -124,14 +124,22 @@ def init(
   )
 
 
-def _masked_mean(x: jax.Array, mask: jax.Array) -> jax.Array:
-  return jnp.sum(x * mask) / jnp.maximum(jnp.sum(mask), 1.0)
+def _masked_mean(x: jax.Array, mask: jax.Array, axis_name: str | None = None) -> jax.Array:
+  """Mean of x over mask; with axis_name, this device's share of the mean over all devices'
+  batches (psum the shares to get it)."""
+  count = jnp.sum(mask)
+  if axis_name is not None:
+    count = jax.lax.psum(count, axis_name)
+  return jnp.sum(x * mask) / jnp.maximum(count, 1.0)
 
 
-def policy_sample(nets: Nets, state: SACState, obs: jax.Array, key: jax.Array):
-  """Stochastic action and log-prob for raw observations."""
+def policy_sample(nets: Nets, state: SACState, obs: jax.Array, key=None, eps=None):
+  """Stochastic action and log-prob for raw observations, from `key` or from the standard
+  normal draws `eps` (of the actions' shape)."""
   mean, log_std = nets.actor.apply(state.actor, state.normalizer(obs, nets.normalize))
-  return networks.sample_tanh_gaussian(mean, log_std, key)
+  if eps is None:
+    eps = jax.random.normal(key, mean.shape)
+  return networks.tanh_gaussian(mean, log_std, eps)
 
 
 def policy_mode(nets: Nets, actor_params, normalizer: networks.Normalizer, obs: jax.Array):
@@ -140,8 +148,20 @@ def policy_mode(nets: Nets, actor_params, normalizer: networks.Normalizer, obs: 
   return jnp.tanh(mean)
 
 
-def make_losses(nets: Nets):
-  """Returns (critic_loss, actor_loss, alpha_loss) closures over the modules."""
+def make_losses(nets: Nets, axis_name: str | None = None):
+  """Returns (critic_loss, actor_loss, alpha_loss) closures over the modules. With axis_name
+  (under shard_map), each is this device's share of the loss over all devices' batches."""
+
+  def _mm(x, mask):
+    return _masked_mean(x, mask, axis_name)
+
+  def sample(mean, log_std, key):  # this device's rows of the draws for all devices' batches
+    if axis_name is None:
+      return networks.sample_tanh_gaussian(mean, log_std, key)
+    rows = mean.shape[0]
+    eps = jax.random.normal(key, (jax.lax.axis_size(axis_name) * rows,) + mean.shape[1:])
+    eps = jax.lax.dynamic_slice_in_dim(eps, jax.lax.axis_index(axis_name) * rows, rows)
+    return networks.tanh_gaussian(mean, log_std, eps)
 
   def critic_loss(critic, state: SACState, batch: Transition, key):
     h = state.hyper
@@ -149,46 +169,54 @@ def make_losses(nets: Nets):
     obs = state.normalizer(batch.obs, nets.normalize)
     nxt = state.normalizer(batch.next_obs, nets.normalize)
     mean, log_std = nets.actor.apply(state.actor, nxt)
-    a2, logp2 = networks.sample_tanh_gaussian(mean, log_std, key)
+    a2, logp2 = sample(mean, log_std, key)
     q_next = jnp.min(nets.critic.apply(state.target, nxt, a2), axis=-1) - alpha * logp2
     y = h.reward_scale * batch.reward + h.gamma * batch.discount * q_next
     y = jax.lax.stop_gradient(y)
     q = nets.critic.apply(critic, obs, batch.action)
     err = jnp.sum((q - y[..., None]) ** 2, axis=-1)
-    return 0.5 * _masked_mean(err, batch.mask), _masked_mean(jnp.mean(q, axis=-1), batch.mask)
+    return 0.5 * _mm(err, batch.mask), _mm(jnp.mean(q, axis=-1), batch.mask)
 
   def actor_loss(actor, state: SACState, batch: Transition, key):
     alpha = jnp.exp(state.log_alpha)
     obs = state.normalizer(batch.obs, nets.normalize)
     mean, log_std = nets.actor.apply(actor, obs)
-    a, logp = networks.sample_tanh_gaussian(mean, log_std, key)
+    a, logp = sample(mean, log_std, key)
     q = jnp.min(nets.critic.apply(state.critic, obs, a), axis=-1)
-    return _masked_mean(alpha * logp - q, batch.mask), logp
+    return _mm(alpha * logp - q, batch.mask), logp
 
   def alpha_loss(log_alpha, state: SACState, logp, mask):
     ent = jax.lax.stop_gradient(logp + state.hyper.target_entropy)
-    return _masked_mean(-log_alpha * ent, mask)
+    return _mm(-log_alpha * ent, mask)
 
   return critic_loss, actor_loss, alpha_loss
 
 
-def make_update(nets: Nets):
-  """Returns update(state, batch, key) -> (state, metrics): critic, actor, alpha, then targets."""
-  critic_loss, actor_loss, alpha_loss = make_losses(nets)
+def make_update(nets: Nets, axis_name: str | None = None):
+  """Returns update(state, batch, key) -> (state, metrics): critic, actor, alpha, then targets.
+  With axis_name (under shard_map, each device holding a share of the batch), the gradients and
+  metrics are summed over the devices: every device takes the same step, that of the whole
+  batch."""
+  critic_loss, actor_loss, alpha_loss = make_losses(nets, axis_name)
   opt = nets.optimizer
+
+  def total(tree):
+    return tree if axis_name is None else jax.lax.psum(tree, axis_name)
 
   def update(state: SACState, batch: Transition, key: jax.Array):
     kc, ka = jax.random.split(key)
     (lc, q_mean), gc = jax.value_and_grad(critic_loss, has_aux=True)(state.critic, state, batch, kc)
+    lc, q_mean, gc = total((lc, q_mean, gc))
     upd, critic_opt = opt.update(gc, state.critic_opt, state.critic)
     critic = optax.apply_updates(state.critic, upd)
     state = state.replace(critic=critic, critic_opt=critic_opt)
 
     (la, logp), ga = jax.value_and_grad(actor_loss, has_aux=True)(state.actor, state, batch, ka)
+    la, ga = total((la, ga))
     upd, actor_opt = opt.update(ga, state.actor_opt, state.actor)
     actor = optax.apply_updates(state.actor, upd)
 
-    lt, gt = jax.value_and_grad(alpha_loss)(state.log_alpha, state, logp, batch.mask)
+    lt, gt = total(jax.value_and_grad(alpha_loss)(state.log_alpha, state, logp, batch.mask))
     upd, alpha_opt = opt.update(gt, state.alpha_opt, state.log_alpha)
     log_alpha = optax.apply_updates(state.log_alpha, upd)
 
@@ -208,7 +236,7 @@ def make_update(nets: Nets):
       "alpha_loss": lt,
       "alpha": jnp.exp(log_alpha),
       "q_mean": q_mean,
-      "entropy": -_masked_mean(logp, batch.mask),
+      "entropy": -total(_masked_mean(logp, batch.mask, axis_name)),
     }
     return state, metrics
 

@@ -53,8 +53,13 @@ class TwinCritic(nn.Module):
 
 def sample_tanh_gaussian(mean: jax.Array, log_std: jax.Array, key: jax.Array):
   """Reparameterised tanh-Gaussian sample and its log-probability (summed over action dims)."""
+  return tanh_gaussian(mean, log_std, jax.random.normal(key, mean.shape))
+
+
+def tanh_gaussian(mean: jax.Array, log_std: jax.Array, eps: jax.Array):
+  """tanh(mean + std * eps) and its log-probability (summed over action dims) for standard
+  normal draws eps."""
   std = jnp.exp(log_std)
-  eps = jax.random.normal(key, mean.shape)
   u = mean + std * eps
   a = jnp.tanh(u)
   logp = -0.5 * (eps**2 + 2 * log_std + jnp.log(2 * jnp.pi))
