@@ -6,7 +6,8 @@
 For every (num_envs, updates_per_step) pair: builds the preset's Trainer with those two values,
 compiles one epoch ahead of time (reset all envs + a lax.scan over the horizon of act, step,
 insert and k gradient updates), runs it once to warm up, then times `--epochs` epochs. Prints a
-table and appends one JSON line per pair. Time to 93% training success is measured by
+table and appends one JSON line per pair. On the CPU, DOCKGRASP_CPU_DEVICES=1 vs the default (one
+XLA device per core) compares one device with all. Time to 93% training success is measured by
 `train.py` itself (its summary and metrics.jsonl), not here.
 """
 
@@ -54,8 +55,7 @@ def main(args) -> int:
         warmup_steps=0,
         replay_size=max(base.replay_size, n * base.env.horizon),
       )
-      cfg.validate(len(jax.local_devices()))
-      tr = trainer_lib.Trainer(cfg)
+      tr = trainer_lib.Trainer(cfg)  # over the devices the sizes split evenly over
       ts = tr.init(jax.random.PRNGKey(0))
       t0 = time.time()
       epoch = tr.epoch.lower(ts).compile()
@@ -80,6 +80,8 @@ def main(args) -> int:
           "horizon": cfg.env.horizon,
           "substeps": cfg.env.n_substeps,
           "scene": cfg.env.sim.scene,
+          "devices": len(tr.devices),
+          "num_groups": tr.G,
         },
         "epochs": args.epochs,
         "compile_s": round(compile_s, 2),

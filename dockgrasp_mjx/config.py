@@ -343,8 +343,19 @@ class SACConfig:
   """multiplies rewards in the critic target"""
   normalize_obs: bool = True
   """running mean/std normalisation of observations"""
+  critic_layer_norm: bool = False
+  """LayerNorm after each hidden layer of the critics"""
+  actor_every: int = 1
+  """update the actor and temperature on every this-many-th gradient step (1 = every step)"""
+  n_step: int = 1
+  """n-step returns: each stored transition sums n rewards and bootstraps from gamma^n Q"""
 
   def validate(self) -> None:
+    if self.actor_every < 1 or self.n_step < 1:
+      raise ValueError(
+        f"actor_every and n_step must be >= 1, got {self.actor_every} and {self.n_step}; "
+        "1 = plain SAC"
+      )
     if not 0 < self.gamma < 1:
       raise ValueError(f"gamma must be in (0, 1), got {self.gamma}; the paper uses 0.98")
     if self.learning_rate <= 0 or self.init_alpha <= 0:

@@ -127,3 +127,20 @@ def test_check_fits():
   assert "--replay-size" in str(e.value)
   with pytest.raises(ValueError, match=r"needs 2\.53 GiB"):
     replay.check_fits(10_000_000, 30, 5, 4 * 2**30)
+
+
+def test_n_step_transition_by_hand():
+  """Rewards 1, 2, 3 with gamma 0.5: no terminal -> 1 + 0.5 * 2 + 0.25 * 3 = 2.75, discount
+  0.25 (the target adds gamma * 0.25 * Q = gamma^3 Q); a terminal at the second step -> 1 + 0.5 *
+  2 = 2, discount 0; obs/action/mask of the first step, next_obs of the last."""
+  w = jax.tree.map(lambda x: x[:, None], batch([1.0, 2.0, 3.0]))  # 3 steps of 1 env
+  w = w.replace(reward=jnp.array([[1.0], [2.0], [3.0]]))
+  t = replay.n_step(w, jnp.float32(0.5))
+  assert float(t.reward[0]) == 2.75 and float(t.discount[0]) == 0.25
+  np.testing.assert_array_equal(t.obs, w.obs[0])
+  np.testing.assert_array_equal(t.action, w.action[0])
+  np.testing.assert_array_equal(t.next_obs, w.next_obs[2])
+  ended = replay.n_step(w.replace(discount=jnp.array([[1.0], [0.0], [1.0]])), jnp.float32(0.5))
+  assert float(ended.reward[0]) == 2.0 and float(ended.discount[0]) == 0.0
+  one = replay.n_step(jax.tree.map(lambda x: x[:1], w), jnp.float32(0.5))
+  assert float(one.reward[0]) == 1.0 and float(one.discount[0]) == 1.0  # k = 1: the transition

@@ -463,3 +463,44 @@ def test_smoke_preset_numbers():
   cfg = presets.train_preset("smoke")
   assert cfg.epoch_env_steps == cfg.num_envs * cfg.env.horizon == 80
   assert dataclasses.replace(cfg, num_groups=2).sac.batch_size % 2 == 0
+
+
+def test_delayed_actor_steps_on_every_kth_update_and_the_critic_on_every_one():
+  _, nets, state = setup(3, 2, actor_every=3)
+  obs = jnp.full((16, 3), 0.3)
+  batch = Transition(obs, jnp.zeros((16, 2)), jnp.ones(16), jnp.ones(16), obs, jnp.ones(16))
+  update = jax.jit(losses.make_update(nets))
+  seen = [state]
+  for i in range(4):
+    s, m = update(seen[-1], batch, jax.random.PRNGKey(i))
+    seen.append(s)
+    assert np.isnan(float(m["actor_loss"])) == (i % 3 != 0)  # skipped steps report NaN
+
+  def same(a, b):
+    return all(np.array_equal(x, y) for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)))
+
+  moved = [not same(seen[i].actor, seen[i + 1].actor) for i in range(4)]
+  assert moved == [True, False, False, True]
+  assert all(not same(seen[i].critic, seen[i + 1].critic) for i in range(4))
+  assert [float(seen[i + 1].log_alpha != seen[i].log_alpha) for i in range(4)] == [1, 0, 0, 1]
+
+
+def test_layer_norm_critic_has_its_scales_and_still_learns_q_equals_reward():
+  obs_size, act_size, n = 3, 2, 64
+  _, nets, state = setup(obs_size, act_size, critic_layer_norm=True)
+  assert "LayerNorm_0" in state.critic["params"]["q1"]
+  obs = jnp.full((n, obs_size), 0.3)
+
+  def make_batch(s, k):
+    a = uniform_actions(k, n, act_size)
+    return Transition(obs, a, jnp.ones(n), jnp.zeros(n), obs, jnp.ones(n))
+
+  state, m = run_updates(nets, state, make_batch, 1000, jax.random.PRNGKey(1))
+  q = q_values(nets, state, obs, uniform_actions(jax.random.PRNGKey(9), n, act_size))
+  np.testing.assert_allclose(q, 1.0, atol=0.05)
+
+
+def test_recipe_options_validate():
+  for bad in (dict(actor_every=0), dict(n_step=0)):
+    with pytest.raises(ValueError, match="actor_every and n_step must be >= 1"):
+      config.SACConfig(**bad).validate()

@@ -614,3 +614,28 @@ def test_learning_curve_wall_clock_adds_resumed_segments():
   rows = [{"wall_s": 10.0}, {"wall_s": 20.0}, {"wall_s": 5.0}, {"wall_s": 8.0}, {"wall_s": 1.0}]
   assert reporting.run_wall_clock(rows) == [10.0, 20.0, 25.0, 28.0, 29.0]
   assert reporting.run_wall_clock([]) == []
+
+
+@pytest.mark.slow
+def test_n_step_replay_holds_the_discounted_sums_of_the_one_step_rewards(cfg):
+  """No gradient steps, so the n = 1 and n = 3 runs of one seed take the same actions: the
+  n = 3 buffer (after the two masked starts of the window) holds, for every start t of the
+  epoch, sum_i gamma^i r_(t+i) over the steps left in the episode, in the same order."""
+  base = dataclasses.replace(cfg, updates_per_step=0)
+  gamma = base.sac.gamma
+  bufs = {}
+  for n in (1, 3):
+    c = dataclasses.replace(base, sac=dataclasses.replace(base.sac, n_step=n))
+    t = trainer_lib.Trainer(c)
+    ts, _ = t.epoch(t.init(jax.random.PRNGKey(0)))
+    bufs[n] = host(ts.replay.data)
+  T, E = cfg.env.horizon, cfg.num_envs
+  r1 = bufs[1].reward[0, : T * E].reshape(T, E)
+  assert np.all(bufs[3].mask[0, : 2 * E] == 0)  # the window's empty starts
+  r3 = bufs[3].reward[0, 2 * E : 2 * E + T * E].reshape(T, E)
+  want = np.stack([sum(gamma**i * r1[t + i] for i in range(min(3, T - t))) for t in range(T)])
+  np.testing.assert_allclose(r3, want, rtol=1e-5, atol=1e-6)
+  d3 = bufs[3].discount[0, 2 * E : 2 * E + T * E].reshape(T, E)
+  want_d = np.array([gamma ** (min(3, T - t) - 1) for t in range(T)])
+  np.testing.assert_allclose(d3, np.broadcast_to(want_d[:, None], (T, E)), rtol=1e-6)
+  np.testing.assert_array_equal(bufs[3].obs[0, 2 * E : 2 * E + T * E], bufs[1].obs[0, : T * E])

@@ -224,7 +224,7 @@ class Trainer:
         return update(s, b, ks[G])
 
       s, m = jax.lax.scan(one, s, jax.random.split(k, n_upd))
-      return s, jax.tree.map(jnp.mean, m)
+      return s, jax.tree.map(jnp.nanmean, m)  # NaN: the actor's metrics of steps it skipped
 
     zero_metrics = (
       jax.eval_shape(
@@ -234,8 +234,18 @@ class Trainer:
       else {}
     )
 
+    # n-step returns: the last n - 1 transitions ride in the carry (`window`, masked at the start
+    # of the epoch); each step stores the n-step transition of the oldest, and the epoch's end
+    # stores its last n - 1 starts with the steps left.
+    n_step = cfg.sac.n_step
+    window = None
+    if n_step > 1:
+      zeros = lambda *tail: jnp.zeros((n_step - 1, g_here, n) + tail)  # noqa: E731
+      o, act = self.obs_size, self.act_size
+      window = replay_lib.Transition(zeros(o), zeros(act), zeros(), zeros(), zeros(o), zeros())
+
     def step(carry, _):
-      s, replay, es, key, steps = carry
+      s, replay, es, key, steps, window = carry
       key, k_act, k_rand, k_upd = jax.random.split(key, 4)
       obs = es.obs
       shape = (G, n, self.act_size)
@@ -253,7 +263,12 @@ class Trainer:
         next_obs=nxt.obs,
         mask=1.0 - es.done,
       )
-      replay = jax.vmap(replay_lib.insert)(replay, trans)
+      if window is None:
+        replay = jax.vmap(replay_lib.insert)(replay, trans)
+      else:
+        full = jax.tree.map(lambda w, x: jnp.concatenate([w, x[None]]), window, trans)
+        replay = jax.vmap(replay_lib.insert)(replay, replay_lib.n_step(full, s.hyper.gamma))
+        window = jax.tree.map(lambda x: x[1:], full)
       s = s.replace(normalizer=s.normalizer.update(gather(obs)))
       steps = steps + cfg.num_envs
       if n_upd:
@@ -268,14 +283,20 @@ class Trainer:
         m, learning = {}, steps > warmup
       reward = mean(jnp.mean(nxt.reward * trans.mask))
       m = dict(m, reward=reward, learning=learning.astype(jnp.float32))
-      return (s, replay, nxt, key, steps), m
+      return (s, replay, nxt, key, steps, window), m
 
-    (s, replay, es, _, steps), m = jax.lax.scan(
-      step, (ts.sac, ts.replay, env_state, k_loop, ts.env_steps), None, length=cfg.env.horizon
+    (s, replay, es, _, steps, window), m = jax.lax.scan(
+      step,
+      (ts.sac, ts.replay, env_state, k_loop, ts.env_steps, window),
+      None,
+      length=cfg.env.horizon,
     )
+    for j in range(n_step - 1):  # the last starts, with fewer steps
+      part = jax.tree.map(lambda x: x[j:], window)  # noqa: B023 (used at once)
+      replay = jax.vmap(replay_lib.insert)(replay, replay_lib.n_step(part, s.hyper.gamma))
     w = m.pop("learning")
     reward = m.pop("reward")
-    metrics = {k: jnp.sum(v * w) / jnp.maximum(jnp.sum(w), 1.0) for k, v in m.items()}
+    metrics = {k: _weighted_nanmean(v, w) for k, v in m.items()}
     metrics["reward"] = jnp.mean(reward)
     metrics["episode_return"] = jnp.sum(reward)
     end = types.SimpleNamespace(**gather({"metrics": es.metrics, "info": es.info}))
@@ -314,6 +335,12 @@ class Trainer:
     """Evaluation key of an epoch (a function of the config's seed and the epoch: resume-exact;
     a sweep's members share it, so they are compared on the same episodes)."""
     return jax.random.fold_in(jax.random.PRNGKey(self.cfg.seed + 1_000_003), int(epoch))
+
+
+def _weighted_nanmean(v: jax.Array, w: jax.Array) -> jax.Array:
+  """Mean of v with weights w, NaN entries left out (all out: 0)."""
+  w = w * ~jnp.isnan(v)
+  return jnp.sum(jnp.where(jnp.isnan(v), 0.0, v) * w) / jnp.maximum(jnp.sum(w), 1.0)
 
 
 def randomization_metrics(rcfg: config.RandomizationConfig, es, difficulty) -> dict:

@@ -69,15 +69,17 @@ class Nets:
   critic: networks.TwinCritic
   optimizer: optax.GradientTransformation
   normalize: bool
+  actor_every: int = 1
 
 
 def make_nets(cfg: SACConfig, action_size: int) -> Nets:
   opt = optax.inject_hyperparams(optax.adam)(learning_rate=cfg.learning_rate)
   return Nets(
     networks.Actor(tuple(cfg.actor_hidden), action_size),
-    networks.TwinCritic(tuple(cfg.critic_hidden)),
+    networks.TwinCritic(tuple(cfg.critic_hidden), cfg.critic_layer_norm),
     opt,
     cfg.normalize_obs,
+    cfg.actor_every,
   )
 
 
@@ -211,32 +213,42 @@ def make_update(nets: Nets, axis_name: str | None = None):
     critic = optax.apply_updates(state.critic, upd)
     state = state.replace(critic=critic, critic_opt=critic_opt)
 
-    (la, logp), ga = jax.value_and_grad(actor_loss, has_aux=True)(state.actor, state, batch, ka)
-    la, ga = total((la, ga))
-    upd, actor_opt = opt.update(ga, state.actor_opt, state.actor)
-    actor = optax.apply_updates(state.actor, upd)
+    def actor_and_alpha(state):
+      (la, logp), ga = jax.value_and_grad(actor_loss, has_aux=True)(state.actor, state, batch, ka)
+      la, ga = total((la, ga))
+      upd, actor_opt = opt.update(ga, state.actor_opt, state.actor)
+      actor = optax.apply_updates(state.actor, upd)
+      lt, gt = total(jax.value_and_grad(alpha_loss)(state.log_alpha, state, logp, batch.mask))
+      upd, alpha_opt = opt.update(gt, state.alpha_opt, state.log_alpha)
+      log_alpha = optax.apply_updates(state.log_alpha, upd)
+      entropy = -total(_masked_mean(logp, batch.mask, axis_name))
+      new = state.replace(
+        actor=actor, actor_opt=actor_opt, log_alpha=log_alpha, alpha_opt=alpha_opt
+      )
+      return new, (la, lt, entropy)
 
-    lt, gt = total(jax.value_and_grad(alpha_loss)(state.log_alpha, state, logp, batch.mask))
-    upd, alpha_opt = opt.update(gt, state.alpha_opt, state.log_alpha)
-    log_alpha = optax.apply_updates(state.log_alpha, upd)
+    if nets.actor_every == 1:
+      state, (la, lt, entropy) = actor_and_alpha(state)
+    else:  # delayed: actor and temperature step on every actor_every-th gradient step
+
+      def skip(state):
+        aux = jax.eval_shape(lambda s: actor_and_alpha(s)[1], state)
+        return state, jax.tree.map(lambda z: jnp.full(z.shape, jnp.nan, z.dtype), aux)
+
+      state, (la, lt, entropy) = jax.lax.cond(
+        state.grad_steps % nets.actor_every == 0, actor_and_alpha, skip, state
+      )
 
     tau = state.hyper.tau
     target = jax.tree.map(lambda t, c: (1 - tau) * t + tau * c, state.target, critic)
-    state = state.replace(
-      actor=actor,
-      actor_opt=actor_opt,
-      log_alpha=log_alpha,
-      alpha_opt=alpha_opt,
-      target=target,
-      grad_steps=state.grad_steps + 1,
-    )
+    state = state.replace(target=target, grad_steps=state.grad_steps + 1)
     metrics = {
       "critic_loss": lc,
       "actor_loss": la,
       "alpha_loss": lt,
-      "alpha": jnp.exp(log_alpha),
+      "alpha": jnp.exp(state.log_alpha),
       "q_mean": q_mean,
-      "entropy": -total(_masked_mean(logp, batch.mask, axis_name)),
+      "entropy": entropy,
     }
     return state, metrics
 

@@ -13,15 +13,20 @@ LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0
 
 
 class MLP(nn.Module):
-  """ReLU multilayer perceptron with a linear output layer."""
+  """ReLU multilayer perceptron with a linear output layer; layer_norm: LayerNorm after each
+  hidden Dense, before the ReLU."""
 
   hidden: Sequence[int]
   out: int
+  layer_norm: bool = False
 
   @nn.compact
   def __call__(self, x):
     for h in self.hidden:
-      x = nn.relu(nn.Dense(h)(x))
+      x = nn.Dense(h)(x)
+      if self.layer_norm:
+        x = nn.LayerNorm()(x)
+      x = nn.relu(x)
     return nn.Dense(self.out)(x)
 
 
@@ -42,12 +47,13 @@ class TwinCritic(nn.Module):
   """Two independent Q(s, a) networks; returns (..., 2)."""
 
   hidden: Sequence[int]
+  layer_norm: bool = False
 
   @nn.compact
   def __call__(self, obs, action):
     x = jnp.concatenate([obs, action], axis=-1)
-    q1 = MLP(self.hidden, 1, name="q1")(x)
-    q2 = MLP(self.hidden, 1, name="q2")(x)
+    q1 = MLP(self.hidden, 1, self.layer_norm, name="q1")(x)
+    q2 = MLP(self.hidden, 1, self.layer_norm, name="q2")(x)
     return jnp.concatenate([q1, q2], axis=-1)
 
 

@@ -20,7 +20,8 @@ class Transition:
     obs: observation, (..., obs_size).
     action: action in [-1, 1], (..., action_size).
     reward: reward, (...).
-    discount: 1 - terminal (0 where the episode ended in a terminal state; time-outs keep 1).
+    discount: 1 - terminal (0 where the episode ended in a terminal state; time-outs keep 1);
+      of an n-step transition (`n_step`), gamma^(n-1) times that of its n steps.
     next_obs: observation after the step (pre-reset), (..., obs_size).
     mask: 1 for a real transition, 0 for padding (e.g. steps after a terminal).
   """
@@ -31,6 +32,27 @@ class Transition:
   discount: jax.Array
   next_obs: jax.Array
   mask: jax.Array
+
+
+def n_step(window: Transition, gamma: jax.Array) -> Transition:
+  """The k-step transition from the first of k consecutive ones (leading axis k, oldest first):
+  reward sum_i gamma^i r_i over the steps before a terminal, discount gamma^(k-1) times 1 - any
+  terminal, next_obs after the last step; obs, action and mask of the first. The critic target
+  r + gamma * discount * Q(next_obs) is then the k-step return."""
+  k = window.reward.shape[0]
+  ret = jnp.zeros_like(window.reward[0])
+  alive = jnp.ones_like(ret)
+  for i in range(k):
+    ret = ret + gamma**i * alive * window.reward[i]
+    alive = alive * window.discount[i]
+  return Transition(
+    obs=window.obs[0],
+    action=window.action[0],
+    reward=ret,
+    discount=alive * gamma ** (k - 1),
+    next_obs=window.next_obs[-1],
+    mask=window.mask[0],
+  )
 
 
 @struct.dataclass
