@@ -14,3 +14,25 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 # No persistent compilation cache in tests (the CLIs' default, xla_flags.set_compile_cache): it
 # gained nothing over the suite (588 vs 597 s) and would write under ~/.cache.
 os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", "")
+
+
+# -- shared fixtures (imported after the environment set-up above) --------------------------------
+import jax  # noqa: E402
+import pytest  # noqa: E402
+
+from dockgrasp_mjx import presets  # noqa: E402
+from dockgrasp_mjx.run import trainer as trainer_lib  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def cfg():
+  return presets.train_preset("smoke")
+
+
+@pytest.fixture(scope="module")
+def tr(cfg):
+  """One Trainer of the smoke preset per test module, its epoch compiled (~70 s on 2 cores)."""
+  t = trainer_lib.Trainer(cfg)
+  ts = t.init(jax.random.PRNGKey(0))
+  t.epoch.lower(ts).compile()  # warms the jit cache that t.epoch(...) uses
+  return t

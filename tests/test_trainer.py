@@ -12,7 +12,6 @@ import os
 import pathlib
 import subprocess
 import sys
-import textwrap
 
 import jax
 import jax.numpy as jnp
@@ -24,19 +23,6 @@ from dockgrasp_mjx.run import checkpoints, loop, trainer as trainer_lib
 from dockgrasp_mjx.sac import losses
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
-
-
-@pytest.fixture(scope="module")
-def cfg():
-  return presets.train_preset("smoke")
-
-
-@pytest.fixture(scope="module")
-def tr(cfg):
-  t = trainer_lib.Trainer(cfg)
-  ts = t.init(jax.random.PRNGKey(0))
-  t.epoch.lower(ts).compile()  # warms the jit cache that t.epoch(...) uses
-  return t
 
 
 def run_epochs(tr, ts, n):
@@ -296,87 +282,6 @@ def test_train_config_round_trips_through_json(cfg):
 
 
 # -------------------------------------------------------------------------------------------------
-# One vs two devices (subprocess with two host devices)
-#
-# num_groups = 2 on one device and on two (the epoch a shard_map over the devices, the draws of all
-# groups made on every device and sliced, the gradient shares summed): the smoke preset, with
-# observation normalisation, whose input gains (20-1000 per dim) feed any difference back through
-# the policy and the contact dynamics.
-
-TWO_DEVICE_SCRIPT = textwrap.dedent("""
-    import dataclasses, sys
-    import jax, numpy as np
-    from dockgrasp_mjx import presets
-    from dockgrasp_mjx.run import trainer
-    assert len(jax.devices()) == 2, jax.devices()
-    cfg = dataclasses.replace(presets.train_preset("smoke"), num_groups=2)
-    for name, devs in (("one", jax.devices()[:1]), ("two", jax.devices())):
-      tr = trainer.Trainer(cfg, devices=devs)
-      ts = tr.init(jax.random.PRNGKey(0))
-      for _ in range(2):
-        ts, m = tr.epoch(ts)
-      if name == "two":
-        assert ts.replay.data.obs.sharding.num_devices == 2
-      leaves = jax.tree.leaves(jax.device_get(ts.sac.actor))
-      # The evaluation rollout over the same devices, 7 episodes (padded to 8 on two).
-      from dockgrasp_mjx.evaluation import rollouts
-      from dockgrasp_mjx.evaluation.policies import actor_policy
-      roll = rollouts.make_rollout(tr.env, actor_policy(tr.nets), 10, devices=devs)
-      out = roll((ts.sac.actor, ts.sac.normalizer), jax.random.split(jax.random.PRNGKey(3), 7), None)
-      np.savez(sys.argv[1] + f"/{name}.npz", *leaves, lift=np.asarray(out[2]),
-               dist=np.asarray(out[3]),
-               grad_steps=int(ts.sac.grad_steps), obs=np.asarray(ts.replay.data.obs),
-               action=np.asarray(ts.replay.data.action), count=float(ts.sac.normalizer.count),
-               critic_loss=float(m["critic_loss"]), train_success=float(m["train_success"]))
-""")
-
-
-@pytest.fixture(scope="module")
-def two_device_runs(tmp_path_factory):
-  out = tmp_path_factory.mktemp("devices")
-  env = dict(
-    os.environ,
-    JAX_PLATFORMS="cpu",
-    XLA_FLAGS="--xla_cpu_use_fusion_emitters=false --xla_force_host_platform_device_count=2",
-  )
-  r = subprocess.run(
-    [sys.executable, "-c", TWO_DEVICE_SCRIPT, str(out)],
-    env=env,
-    cwd=REPO,
-    capture_output=True,
-    text=True,
-    timeout=1200,
-  )
-  assert r.returncode == 0, r.stderr[-3000:]
-  return {n: np.load(out / f"{n}.npz") for n in ("one", "two")}
-
-
-def test_one_and_two_devices_same_streams_and_the_same_run(two_device_runs):
-  one, two = two_device_runs["one"], two_device_runs["two"]
-  assert int(one["grad_steps"]) == int(two["grad_steps"]) == 36
-  assert one["obs"].shape == two["obs"].shape == (2, 1000, 30)
-  # The per-group draws do not depend on the devices: the reset observations and the uniform
-  # warm-up actions (first 2 steps x 4 envs of each group) are bitwise equal.
-  np.testing.assert_array_equal(one["obs"][:, :4], two["obs"][:, :4])
-  np.testing.assert_array_equal(one["action"][:, :8], two["action"][:, :8])
-  assert float(one["count"]) == float(two["count"]) == 2 * 10 * 8  # normaliser: all groups
-  keys = [k for k in one.files if k.startswith("arr_")]
-  assert len(keys) == 6  # 3 Dense layers x (kernel, bias)
-  diff = max(float(np.abs(one[k] - two[k]).max()) for k in keys)
-  print(f"one vs two devices: max |actor param difference| = {diff:.3g}")  # seen: 8.9e-8
-  for k in keys:
-    np.testing.assert_allclose(one[k], two[k], rtol=1e-5, atol=1e-6, err_msg=k)
-  np.testing.assert_allclose(one["obs"], two["obs"], rtol=0, atol=1e-5)
-  np.testing.assert_allclose(one["critic_loss"], two["critic_loss"], rtol=1e-5)
-  assert one["train_success"] == two["train_success"]
-  # Evaluation: the episodes are independent, so the devices change nothing but the last bits.
-  assert one["lift"].shape == two["lift"].shape == (7, 10)
-  np.testing.assert_allclose(one["lift"], two["lift"], rtol=0, atol=1e-5)
-  np.testing.assert_allclose(one["dist"], two["dist"], rtol=0, atol=1e-5)
-  assert (one["lift"][:, -1] > 0.05).sum() == (two["lift"][:, -1] > 0.05).sum()
-
-
-# -------------------------------------------------------------------------------------------------
 # The CLI end to end
 
 
@@ -441,96 +346,6 @@ def test_smoke_cli_end_to_end(tmp_path):
   for k in ("critic_loss", "actor_loss", "alpha", "reward", "eval_success"):
     assert rows[3][k] == rows[2][k], k
   assert (run / "policy.msgpack").read_bytes() == policy_1
-
-
-def test_sweep_is_the_one_loop_with_a_members_axis(tr, cfg, tmp_path):
-  """A vmapped 3-member CPU sweep (seeds 0, 1, 2) trains two epochs through the same host loop as
-  a single run: every member gets metrics.jsonl, TensorBoard, its policy and SAC state; member 0
-  is the plain seed-0 run; the members differ; a resumed sweep trains on from its checkpoint.
-
-  This is also the check that the CPU sweep does not hang: its first epoch includes the vmapped
-  epoch's compile (minutes on 2 cores) and the warm-up's gradient steps, which under vmap run in
-  every epoch (a batched lax.cond computes both branches); the loop now compiles ahead of time
-  and says so before the first epoch."""
-  from dockgrasp_mjx.run import sweep
-
-  out = tmp_path / "sweep"
-  two = dataclasses.replace(cfg, max_env_steps=2 * cfg.epoch_env_steps, final_eval_episodes=0)
-  s = loop.train(two, out, sweep=config.SweepConfig(seeds=(0, 1, 2)), progress=False)
-  assert s["status"] == "budget" and s["epochs"] == 2 and len(s["members"]) == 3
-  assert [m["seed"] for m in s["members"]] == [0, 1, 2]
-  saved = json.loads((out / "config.json").read_text())
-  assert saved["sweep"]["seeds"] == [0, 1, 2]
-  assert checkpoints.latest_checkpoint(out).name == "epoch_000002"  # the stacked state
-  for i in range(3):
-    d = sweep.member_dir(out, i)
-    rows = [json.loads(line) for line in (d / "metrics.jsonl").read_text().splitlines()]
-    assert [r["epoch"] for r in rows] == [1, 2]
-    assert all(np.isfinite(r["critic_loss"]) for r in rows)
-    assert (d / "tb").is_dir() and (d / "learning_curve.png").is_file()
-    assert checkpoints.latest_checkpoint(d).name == "epoch_000002"
-    meta = checkpoints.policy_meta(d)
-    assert meta["sweep_member"]["seed"] == i and meta["epoch"] == 2
-  for name in ("members.csv", "summary.md", "summary.csv", "summary.json"):
-    assert (out / name).is_file(), name
-
-  plain, _ = run_epochs(tr, tr.init(jax.random.PRNGKey(0)), 2)
-  obs = random_obs(tr)
-  ref = np.asarray(losses.policy_mode(tr.nets, plain.sac.actor, plain.sac.normalizer, obs))
-  acts = []
-  for i in range(3):
-    nets, params, _ = checkpoints.load_policy(sweep.member_dir(out, i))
-    acts.append(np.asarray(losses.policy_mode(nets, params[0], params[1], obs)))
-  np.testing.assert_allclose(acts[0], ref, rtol=0, atol=1e-4)  # vmapped vs plain arithmetic
-  assert np.abs(acts[0] - acts[1]).max() > 1e-2 and np.abs(acts[1] - acts[2]).max() > 1e-2
-
-  s = loop.train(
-    two, out, resume=True, progress=False, resume_limits={"max_env_steps": 3 * cfg.epoch_env_steps}
-  )
-  assert s["status"] == "budget" and s["epochs"] == 3
-  rows = [
-    json.loads(x) for x in (sweep.member_dir(out, 2) / "metrics.jsonl").read_text().splitlines()
-  ]
-  assert [r["epoch"] for r in rows] == [1, 2, 3]
-  with pytest.raises(FileExistsError, match="--force"):
-    loop.train(two, out, sweep=config.SweepConfig(seeds=(0, 1, 2)), progress=False)
-
-
-def test_sweep_members_start_from_their_own_sources_and_keep_the_sweeps_settings(tr, tmp_path):
-  """--init-from a sweep folder: member i gets member_NN's networks, temperature and normaliser,
-  but this sweep's learning rate, gamma and its own fresh key; one run folder serves all members;
-  a member-count mismatch or a missing folder is an error naming the fix."""
-  from dockgrasp_mjx.run import sweep
-
-  srcs = []
-  for i, seed in enumerate((5, 6)):
-    src = tr.init(jax.random.PRNGKey(seed))
-    src = src.replace(sac=src.sac.replace(log_alpha=src.sac.log_alpha + 0.25 * (i + 1)))
-    checkpoints.save(tmp_path / "src" / f"member_{i:02d}", src, with_replay=False)
-    srcs.append(host(src))
-  keys = jnp.stack([jax.random.PRNGKey(0), jax.random.PRNGKey(1)])
-  fresh = jax.jit(jax.vmap(tr.init_state))(keys, jnp.array([1e-3, 2e-3], jnp.float32))
-  fresh = fresh.replace(
-    sac=fresh.sac.replace(hyper=fresh.sac.hyper.replace(gamma=jnp.array([0.9, 0.95], jnp.float32)))
-  )
-  ts, used = sweep.start_members_from(tmp_path / "src", fresh, 2)
-  assert [p.name for p in used] == ["member_00", "member_01"]
-  for i in range(2):
-    got = host(jax.tree.map(lambda a, i=i: a[i], ts))
-    for part in ("actor", "critic", "target", "log_alpha", "normalizer"):
-      assert_trees_equal(getattr(got.sac, part), getattr(srcs[i].sac, part))
-    assert float(got.sac.actor_opt.hyperparams["learning_rate"]) == np.float32((1e-3, 2e-3)[i])
-    assert float(got.sac.critic_opt.hyperparams["learning_rate"]) == np.float32((1e-3, 2e-3)[i])
-    assert float(got.sac.hyper.gamma) == np.float32((0.9, 0.95)[i])
-    np.testing.assert_array_equal(got.key, np.asarray(fresh.key[i]))
-  assert not np.array_equal(np.asarray(ts.sac.log_alpha[0]), np.asarray(ts.sac.log_alpha[1]))
-
-  one = tmp_path / "src" / "member_01"
-  assert sweep.member_sources(one, 3) == [one] * 3
-  with pytest.raises(ValueError, match="has 2 members, this sweep has 3"):
-    sweep.member_sources(tmp_path / "src", 3)
-  with pytest.raises(FileNotFoundError, match="does not exist"):
-    sweep.member_sources(tmp_path / "nope", 2)
 
 
 def test_ctrl_c_stops_after_the_epoch_and_nan_keeps_the_last_good_checkpoint(

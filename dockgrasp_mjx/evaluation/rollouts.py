@@ -90,8 +90,11 @@ def make_rollout(
   that all run the same B episodes in one batch of P x B environments; outputs are (P, B, T).
 
   devices (default: this process's, `jax.local_devices()`): with D > 1 the B episodes are split
-  over them with `shard_map` (padded to a multiple of D), each device stepping its share; the
-  episodes are independent, so the numbers are those of one device."""
+  over them with `shard_map` (padded to a multiple of D), each device stepping its share. The
+  episodes are independent, but the per-device program is compiled apart from the one-device
+  one, and the physics amplifies its last-bit differences: a few contact-sensitive episodes end
+  differently (64 episodes of the shipped CPU policy at mbzirc 0-2: 63/63/63 successes on one
+  device, 63/62/63 on two), so rates agree within their intervals, episodes not bitwise."""
   if n_steps <= 0:
     raise ValueError(f"the episode needs >= 1 control step, got {n_steps}")
   lift_min = env.cfg.reward.lift_min_m
