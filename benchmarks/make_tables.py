@@ -251,6 +251,7 @@ TABLES = {
       ("batch", lambda r: fmt(cfg(r, "batch_size"))),
       ("scene", lambda r: cfg(r, "scene", "-")),
       ("solver it / ls", solver),
+      ("XLA devices", lambda r: fmt(cfg(r, "devices", 1))),
       ("compile s", lambda r: fmt(r.get("compile_s"), ".1f")),
       ("env steps/s", lambda r: fmt(r.get("env_steps_per_s"))),
       ("gradient steps/s", lambda r: fmt(r.get("grad_steps_per_s"), ",.1f")),
