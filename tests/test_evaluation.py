@@ -541,14 +541,21 @@ def test_parse_errors_are_one_line(capsys):
 def test_run_interruptibly_stops_a_blocked_worker_at_once():
   """Ctrl-C reaches the main thread while the worker sits in a long call that holds no GIL (as
   XLA's compiled calls do)."""
+  import gc
   import signal
   import threading
   import time
 
-  threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT)).start()
-  t0 = time.time()
-  with pytest.raises(KeyboardInterrupt):
-    eval_cli.run_interruptibly(lambda: time.sleep(3))
+  # No garbage collection meanwhile: jax's gc callback would otherwise be the Python code that the
+  # signal interrupts (an "exception ignored" warning instead of the KeyboardInterrupt).
+  gc.disable()
+  try:
+    threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT)).start()
+    t0 = time.time()
+    with pytest.raises(KeyboardInterrupt):
+      eval_cli.run_interruptibly(lambda: time.sleep(3))
+  finally:
+    gc.enable()
   assert time.time() - t0 < 1.5
   assert eval_cli.run_interruptibly(lambda: 7) == 7
   with pytest.raises(ValueError, match="boom"):

@@ -17,7 +17,7 @@ from dockgrasp_mjx.sac import losses
 def test_sweep_is_the_one_loop_with_a_members_axis(tr, cfg, tmp_path):
   """A vmapped 3-member CPU sweep (seeds 0, 1, 2) trains two epochs through the same host loop as
   a single run: every member gets metrics.jsonl, TensorBoard, its policy and SAC state; member 0
-  is the plain seed-0 run; the members differ; a resumed sweep trains on from its checkpoint.
+  is the plain seed-0 run; the members differ (resume: the slow test below).
 
   This is also the check that the CPU sweep does not hang: its first epoch includes the vmapped
   epoch's compile (minutes on 2 cores) and the warm-up's gradient steps, which under vmap run in
@@ -55,14 +55,6 @@ def test_sweep_is_the_one_loop_with_a_members_axis(tr, cfg, tmp_path):
   np.testing.assert_allclose(acts[0], ref, rtol=0, atol=1e-4)  # vmapped vs plain arithmetic
   assert np.abs(acts[0] - acts[1]).max() > 1e-2 and np.abs(acts[1] - acts[2]).max() > 1e-2
 
-  s = loop.train(
-    two, out, resume=True, progress=False, resume_limits={"max_env_steps": 3 * cfg.epoch_env_steps}
-  )
-  assert s["status"] == "budget" and s["epochs"] == 3
-  rows = [
-    json.loads(x) for x in (sweep.member_dir(out, 2) / "metrics.jsonl").read_text().splitlines()
-  ]
-  assert [r["epoch"] for r in rows] == [1, 2, 3]
   with pytest.raises(FileExistsError, match="--force"):
     loop.train(two, out, sweep=config.SweepConfig(seeds=(0, 1, 2)), progress=False)
 
@@ -102,3 +94,21 @@ def test_sweep_members_start_from_their_own_sources_and_keep_the_sweeps_settings
     sweep.member_sources(tmp_path / "src", 3)
   with pytest.raises(FileNotFoundError, match="does not exist"):
     sweep.member_sources(tmp_path / "nope", 2)
+
+
+@pytest.mark.slow
+def test_a_resumed_sweep_trains_on_from_its_checkpoint(cfg, tmp_path):
+  """A 3-member sweep of two epochs, resumed with a larger budget, trains its third epoch; every
+  member's metrics.jsonl goes on."""
+  from dockgrasp_mjx.run import sweep
+
+  out = tmp_path / "sweep"
+  two = dataclasses.replace(cfg, max_env_steps=2 * cfg.epoch_env_steps, final_eval_episodes=0)
+  loop.train(two, out, sweep=config.SweepConfig(seeds=(0, 1, 2)), progress=False)
+  s = loop.train(
+    two, out, resume=True, progress=False, resume_limits={"max_env_steps": 3 * cfg.epoch_env_steps}
+  )
+  assert s["status"] == "budget" and s["epochs"] == 3
+  for i in range(3):
+    rows = sweep.member_dir(out, i) / "metrics.jsonl"
+    assert [json.loads(x)["epoch"] for x in rows.read_text().splitlines()] == [1, 2, 3]
