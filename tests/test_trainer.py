@@ -348,6 +348,7 @@ def test_smoke_cli_end_to_end(tmp_path):
   assert (run / "policy.msgpack").read_bytes() == policy_1
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_after_the_epoch_and_nan_keeps_the_last_good_checkpoint(
   tr, cfg, tmp_path, monkeypatch
 ):
