@@ -22,8 +22,9 @@ batch, so the networks stay replicated. The random draws (resets, exploration no
 indices) are made for all G groups on every device and sliced, and the observation normaliser
 is updated from the gathered batch: a run is defined by G and the seed, not by how many devices
 hold it, and one- and D-device runs agree up to floating-point rounding in the summed gradients
-(tests/test_trainer.py). (`jax.jit` of the same epoch with a `NamedSharding` of the groups was
-20x slower than one device on a 2-core CPU; shard_map 1.75x faster.)
+(tests/test_devices.py: 9e-8 in the actor after two smoke epochs). On a 2-core CPU the `cpu`
+preset's epoch takes 35 s on two devices, 64 s on one (docs/training.md); a `jax.jit` of the
+batch with a `NamedSharding` over the same two devices was 20x slower than one device.
 
 A sweep's members (leading axis M, `init_members`) are one vmapped epoch; with D devices that
 divide M, a shard_map over the members puts M / D members on each device (no collectives).
