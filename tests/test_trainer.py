@@ -321,7 +321,9 @@ def test_smoke_cli_end_to_end(tmp_path):
   assert [row["epoch"] for row in rows] == [1, 2, 3]
   assert [row["env_steps"] for row in rows] == [80, 160, 240]
   saved = json.loads((run / "config.json").read_text())
-  assert config.from_dict(config.TrainConfig, saved["config"]) == presets.train_preset("smoke")
+  # The run records the group count it ran with (one per device; one device in the tests).
+  want = dataclasses.replace(presets.train_preset("smoke"), num_groups=1)
+  assert config.from_dict(config.TrainConfig, saved["config"]) == want
   assert "--preset smoke" in saved["command"]
   policy_1 = (run / "policy.msgpack").read_bytes()
 
@@ -454,4 +456,7 @@ def test_n_step_replay_holds_the_discounted_sums_of_the_one_step_rewards(cfg):
   d3 = bufs[3].discount[0, 2 * E : 2 * E + T * E].reshape(T, E)
   want_d = np.array([gamma ** (min(3, T - t) - 1) for t in range(T)])
   np.testing.assert_allclose(d3, np.broadcast_to(want_d[:, None], (T, E)), rtol=1e-6)
-  np.testing.assert_array_equal(bufs[3].obs[0, 2 * E : 2 * E + T * E], bufs[1].obs[0, : T * E])
+  # (two programs: their physics agree but for the last bits)
+  np.testing.assert_allclose(
+    bufs[3].obs[0, 2 * E : 2 * E + T * E], bufs[1].obs[0, : T * E], rtol=0, atol=1e-4
+  )

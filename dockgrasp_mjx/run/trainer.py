@@ -106,11 +106,13 @@ class Trainer:
     )
     self.epoch = jax.jit(self._build_epoch(), donate_argnums=0)
     self._eval_members = None
+    # Evaluation runs on this process's devices (each process evaluates the same episodes).
+    local = [d for d in devices if d.process_index == jax.process_index()]
     self._eval_rollout = rollouts.make_rollout(
-      self.env, actor_policy(self.nets), cfg.env.horizon, devices=devices
+      self.env, actor_policy(self.nets), cfg.env.horizon, devices=local
     )
     self._eval_rollout_1 = rollouts.make_rollout(
-      self.env, actor_policy(self.nets), cfg.env.horizon, devices=devices[:1]
+      self.env, actor_policy(self.nets), cfg.env.horizon, devices=local[:1]
     )
 
   def _build_epoch(self):
@@ -314,6 +316,8 @@ class Trainer:
     for a sweep a numpy array of one rate per member (all on the same episodes)."""
     keys = jax.random.split(key, self.cfg.eval_envs)
     params = (ts.sac.actor, ts.sac.normalizer)
+    if jax.process_count() > 1:  # this process's copy: the rollout runs on its own devices
+      params = jax.tree.map(lambda x: np.asarray(x.addressable_data(0)), params)
     if self.members is None:
       succ, *_ = self._eval_rollout(params, keys, None)
       return float(jnp.mean(succ[:, -1]))
@@ -373,10 +377,10 @@ def _device_free_bytes(device) -> int | None:
 def usable_devices(cfg: config.TrainConfig, members: int | None = None) -> list:
   """The devices a run uses by default: all of them (of every process) where the run splits
   evenly over them, else the most that do (at least one): their number divides num_groups if
-  set, else num_envs, batch_size and replay_size; for a sweep, its member count. A run over
-  several processes uses all their devices."""
-  devices = jax.devices()
-  if jax.process_count() > 1:
+  set, else num_envs, batch_size and replay_size; for a sweep (on this process's devices), its
+  member count. A run over several processes uses all their devices."""
+  devices = jax.devices() if members is None else jax.local_devices()
+  if jax.process_count() > 1 and members is None:
     return devices
   if members is not None:
     sizes = (members,)
