@@ -106,13 +106,14 @@ class Trainer:
     )
     self.epoch = jax.jit(self._build_epoch(), donate_argnums=0)
     self._eval_members = None
-    # Evaluation runs on this process's devices (each process evaluates the same episodes).
+    # Evaluation runs on this process's devices (each process evaluates the same episodes); a
+    # sweep's on one of them per member group (the members are spread over the devices).
     local = [d for d in devices if d.process_index == jax.process_index()]
     self._eval_rollout = rollouts.make_rollout(
-      self.env, actor_policy(self.nets), cfg.env.horizon, devices=local
-    )
-    self._eval_rollout_1 = rollouts.make_rollout(
-      self.env, actor_policy(self.nets), cfg.env.horizon, devices=local[:1]
+      self.env,
+      actor_policy(self.nets),
+      cfg.env.horizon,
+      devices=local[:1] if members is not None else local,
     )
 
   def _build_epoch(self):
@@ -333,7 +334,7 @@ class Trainer:
   def eval_success(self, params, keys: jax.Array) -> jax.Array:
     """Success rate of the deterministic policy with params (actor, normalizer) on keys (B, 2),
     on one device (a sweep spreads its members instead)."""
-    succ, *_ = self._eval_rollout_1(params, keys, None)
+    succ, *_ = self._eval_rollout(params, keys, None)
     return jnp.mean(succ[:, -1])
 
   def eval_key(self, epoch: int) -> jax.Array:
