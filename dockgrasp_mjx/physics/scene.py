@@ -151,7 +151,7 @@ def _dock_equilibrium(home_q: np.ndarray) -> tuple[mujoco.MjModel, tuple[float, 
 def _load(name: str) -> Scene:
   # The scene's few jax computations (home-pose IK) run on the CPU: on a GPU each would be a GPU
   # program compiled at startup for a result that is numpy anyway.
-  with jax.default_device(jax.devices("cpu")[0]):
+  with jax.default_device(jax.local_devices(backend="cpu")[0]):
     return _build(name)
 
 
