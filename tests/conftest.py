@@ -9,6 +9,10 @@ from dockgrasp_mjx import xla_flags
 os.environ.setdefault(xla_flags.DEVICES_ENV, "1")
 # MJX on the CPU: the fusion emitters of XLA:CPU (jaxlib 0.10) make it ~100x slower.
 xla_flags.set_cpu_flags()
+# The suite is compile-bound (MJX programs compile for 10-70 s and run for less): LLVM at -O0
+# compiles them sooner (tests/test_env.py alone: 114 vs 172 s on 2 cores). The CLIs keep XLA's
+# default optimisation; subprocesses of the tests inherit this.
+os.environ["XLA_FLAGS"] += " --xla_backend_optimization_level=0"
 os.environ.setdefault("JAX_PLATFORMS", "cpu")
 os.environ.setdefault("MUJOCO_GL", "egl")
 # No persistent compilation cache in tests (the CLIs' default, xla_flags.set_compile_cache): it

@@ -206,7 +206,7 @@ def test_sea_state_env_validates():
 
 
 def _run(*args):
-  env = dict(os.environ, XLA_FLAGS="--xla_cpu_use_fusion_emitters=false", JAX_PLATFORMS="cpu")
+  env = dict(os.environ, JAX_PLATFORMS="cpu")
   return subprocess.run(
     [sys.executable, *args], cwd=ROOT, capture_output=True, text=True, env=env, timeout=300
   )
@@ -576,7 +576,7 @@ def test_cli_ctrl_c_exits_promptly_with_130():
   import signal
   import time
 
-  env = dict(os.environ, XLA_FLAGS="--xla_cpu_use_fusion_emitters=false", JAX_PLATFORMS="cpu")
+  env = dict(os.environ, JAX_PLATFORMS="cpu")
   p = subprocess.Popen(
     [sys.executable, "eval.py", "scripted", "--episodes", "2", "--sea-states", "0", "--no-static"],
     cwd=ROOT,

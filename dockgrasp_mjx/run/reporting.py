@@ -118,3 +118,40 @@ def plot_learning_curve(
   fig.suptitle(title)
   fig.tight_layout()
   return _save(plt, fig, out)
+
+
+def plot_learning_curves(
+  runs: dict[str, list[list[dict]]], out: pathlib.Path, title: str = "", target: float | None = None
+) -> pathlib.Path:
+  """Deterministic evaluation success of several runs vs wall clock (compile included) and env
+  steps: `runs` maps a label to the metrics rows of each of its runs (one colour per label)."""
+  plt = _pyplot()
+
+  fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+  colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+  for c, (label, group) in enumerate(runs.items()):
+    for i, rows in enumerate(group):
+      rows = [r for r in rows if math.isfinite(r.get("eval_success", math.nan))]
+      wall = run_wall_clock(rows)
+      for ax, xs in ((axes[0], wall), (axes[1], [r["env_steps"] for r in rows])):
+        ax.plot(
+          xs,
+          [r["eval_success"] for r in rows],
+          "o-",
+          ms=3,
+          color=colours[c % len(colours)],
+          alpha=0.8,
+          label=f"{label} ({len(group)} runs)" if i == 0 else None,
+        )
+  axes[1].set_xscale("log")
+  for ax, xlabel in zip(axes, ("wall clock (s, compile included)", "environment steps (log)")):
+    if target is not None:
+      ax.axhline(target, color="gray", ls="--", lw=1)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("evaluation success (deterministic)")
+    ax.set_ylim(-0.02, 1.02)
+    ax.grid(alpha=0.3)
+  axes[0].legend(loc="lower right", fontsize=8)
+  fig.suptitle(title)
+  fig.tight_layout()
+  return _save(plt, fig, out)
