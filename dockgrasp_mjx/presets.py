@@ -54,8 +54,11 @@ def _fast() -> TrainConfig:
 
 
 def _cpu() -> TrainConfig:
-  # 2-core CPU: gradient steps dominate the epoch there (3 x 256 nets: ~70 ms per update at
-  # batch 256), so 3 x 128 networks with 16 updates per step, evaluated every other epoch.
+  # 2-core CPU: 256 envs with 32 updates per step (3 x 128 networks, batch 256): every env step
+  # brings 256 transitions for 32 gradient steps. The H200 study (docs/training.md) reached 0.95
+  # with this recipe in 128k-154k env steps per seed; on 2 cores an epoch takes ~80 s. The run
+  # stops once a 64-episode evaluation (every other epoch) reaches 0.98, or after the epoch that
+  # passes 780 s (so that it ends within 15 min, compile included).
   return TrainConfig(
     sac=SACConfig(
       learning_rate=3e-4,
@@ -63,15 +66,30 @@ def _cpu() -> TrainConfig:
       actor_hidden=(128, 128, 128),
       critic_hidden=(128, 128, 128),
     ),
+    num_envs=256,
+    replay_size=300_000,
+    updates_per_step=32,
+    eval_envs=64,
+    eval_every=2,
+    target_success=0.98,
+    max_env_steps=1_000_000,
+    max_wall_s=780.0,
+    checkpoint_every=2,
+    final_eval_episodes=64,
+  )
+
+
+def _cpu64() -> TrainConfig:
+  # The `cpu` scale before 0.7.0 (64 envs, 16 updates per step): the recipe of the shipped CPU
+  # policies and of the cpu_waves_* names in their PROVENANCE. 0.19 static success at 14 min.
+  return dataclasses.replace(
+    _cpu(),
     num_envs=64,
     replay_size=200_000,
     updates_per_step=16,
-    eval_envs=64,
-    eval_every=2,
-    max_env_steps=1_000_000,
+    target_success=0.93,
     max_wall_s=840.0,
     checkpoint_every=10,
-    final_eval_episodes=64,
   )
 
 
@@ -96,7 +114,15 @@ SCALES: dict[str, Scale] = {
     "the paper's SAC: 4096 envs, 3 x 256 networks, lr 1e-4, batch 256", _paper, 8_192_000
   ),
   "fast": Scale("one GPU: 2048 envs, batch 1024, 16 updates per step, lr 3e-4", _fast, 4_000_000),
-  "cpu": Scale("a 2-core CPU: 64 envs, 3 x 128 networks, stops after 14 min", _cpu, 128_000),
+  "cpu": Scale(
+    "a 2-core CPU: 256 envs, 32 updates per step, 3 x 128 networks; stops at 0.98 on a "
+    "64-episode evaluation or after the epoch past 13 min",
+    _cpu,
+    512_000,
+  ),
+  "cpu64": Scale(
+    "the cpu scale before 0.7.0: 64 envs, 16 updates per step; stops after 14 min", _cpu64, 128_000
+  ),
   "smoke": Scale("end to end in about a minute: 8 envs, 10-step episodes, 3 epochs", _smoke, 160),
 }
 
@@ -169,10 +195,10 @@ TASKS: dict[str, Task] = {
 ALIASES: dict[str, tuple[str, str]] = {
   "fast_waves": ("fast", "waves_spectral"),
   "fast_waves_mbzirc": ("fast", "waves_mbzirc"),
-  "cpu_waves_mbzirc": ("cpu", "waves_mbzirc"),
-  "cpu_waves_mbzirc_30s": ("cpu", "waves_mbzirc_30s"),
-  "cpu_waves_spectral_30s": ("cpu", "waves_spectral_30s"),
-  "cpu_waves_mixed_30s": ("cpu", "waves_mixed_30s"),
+  "cpu_waves_mbzirc": ("cpu64", "waves_mbzirc"),
+  "cpu_waves_mbzirc_30s": ("cpu64", "waves_mbzirc_30s"),
+  "cpu_waves_spectral_30s": ("cpu64", "waves_spectral_30s"),
+  "cpu_waves_mixed_30s": ("cpu64", "waves_mixed_30s"),
   "smoke_waves": ("smoke", "waves_spectral"),
 }
 

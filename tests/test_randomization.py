@@ -208,9 +208,9 @@ def test_curriculum_config_errors_and_presets():
   r = fw.env.sim.randomize
   assert fw.env.sim.scene == "dock" and fw.env.sim.waves.model == "spectral"
   assert r.sea_states == (0, 1, 2, 3, 4) and r.current_max_m_s == 0.5
-  cw, cpu = presets.train_preset("cpu_waves_mbzirc"), presets.train_preset("cpu")
+  cw, cpu = presets.train_preset("cpu_waves_mbzirc"), presets.train_preset("cpu64")
   cw.validate()
-  assert dataclasses.replace(cw, env=cpu.env) == cpu  # cpu + the paper's seas and a current
+  assert dataclasses.replace(cw, env=cpu.env) == cpu  # cpu64 + the paper's seas and a current
   assert cw.env.sim.waves.model == "mbzirc" and cw.env.sim.randomize.sea_states == (0, 1, 2)
   cw30 = presets.train_preset("cpu_waves_mbzirc_30s")
   cw30.validate()
@@ -218,7 +218,7 @@ def test_curriculum_config_errors_and_presets():
   cs30 = presets.train_preset("cpu_waves_spectral_30s")
   cs30.validate()
   assert dataclasses.replace(cs30.env, horizon=100) == fw.env and cs30.env.horizon == 300
-  assert dataclasses.replace(cs30, env=cpu.env) == cpu  # cpu + fast_waves' seas, 30 s
+  assert dataclasses.replace(cs30, env=cpu.env) == cpu  # cpu64 + fast_waves' seas, 30 s
   mixed = presets.train_preset("cpu_waves_mixed_30s")
   mixed.validate()
   assert mixed.env.sim.randomize.mbzirc_fraction == 0.5

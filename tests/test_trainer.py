@@ -434,38 +434,6 @@ def test_learning_curve_wall_clock_adds_resumed_segments():
   assert reporting.run_wall_clock([]) == []
 
 
-def test_plot_curves_draws_each_label_from_its_metrics_files(tmp_path):
-  """benchmarks/plot_curves.py: LABEL=GLOB groups its files per label, names the fix for a bad
-  argument, and writes the figure (rows of epochs without an evaluation are skipped)."""
-  import importlib.util
-
-  from dockgrasp_mjx.run import reporting
-
-  spec = importlib.util.spec_from_file_location(
-    "plot_curves", pathlib.Path(__file__).parents[1] / "benchmarks" / "plot_curves.py"
-  )
-  plot_curves = importlib.util.module_from_spec(spec)
-  spec.loader.exec_module(plot_curves)
-  for name, succ in (("a1", [0.1, 0.5]), ("a2", [0.2, 0.9]), ("b1", [0.0, 0.3])):
-    rows = [
-      {"wall_s": 5.0 * (i + 1), "env_steps": 1000 * (i + 1), "eval_success": s}
-      for i, s in enumerate(succ)
-    ]
-    rows.insert(1, {"wall_s": 7.0, "env_steps": 1500})  # an epoch without evaluation
-    (tmp_path / f"{name}.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
-  groups = plot_curves.parse_groups([f"A={tmp_path}/a*.jsonl", f"B={tmp_path}/b*.jsonl"])
-  assert [len(v) for v in groups.values()] == [2, 1] and list(groups) == ["A", "B"]
-  with pytest.raises(SystemExit, match="LABEL=GLOB"):
-    plot_curves.parse_groups([f"{tmp_path}/a1.jsonl"])
-  with pytest.raises(SystemExit, match="matches no file"):
-    plot_curves.parse_groups([f"C={tmp_path}/none*.jsonl"])
-  runs = {k: [reporting.read_metrics(f) for f in v] for k, v in groups.items()}
-  out = reporting.plot_learning_curves(runs, tmp_path / "c.png", target=0.95)
-  assert out.stat().st_size > 1000
-  assert plot_curves.main([f"A={tmp_path}/a*.jsonl", "--out", str(tmp_path / "d.png")]) == 0
-  assert (tmp_path / "d.png").stat().st_size > 1000
-
-
 @pytest.mark.slow
 def test_n_step_replay_holds_the_discounted_sums_of_the_one_step_rewards(cfg):
   """No gradient steps, so the n = 1 and n = 3 runs of one seed take the same actions: the

@@ -34,7 +34,7 @@ class EvalSpec:
     env: base task config (a policy's training config with any overrides); each condition
       replaces its scene, wave model, sea state and horizon and turns randomisation off
       (rollouts.sea_state_env).
-    sea_states: WMO codes of the dock conditions.
+    sea_states: WMO codes of the dock conditions (empty: the static scene alone).
     wave_model: mbzirc | regular | spectral.
     episodes: episodes per condition (the same ones for every agent).
     seconds: simulated seconds of a dock episode (the static scene keeps env.horizon).
@@ -54,8 +54,11 @@ class EvalSpec:
 
   def validate(self) -> None:
     self.env.validate()
-    if not self.sea_states:
-      raise ValueError("sea_states is empty; give at least one WMO code, e.g. 0 1 2")
+    if not self.sea_states and not self.static:
+      raise ValueError(
+        "sea_states is empty; give at least one WMO code, e.g. 0 1 2 (or --static: the static "
+        "scene alone)"
+      )
     if len(set(self.sea_states)) != len(self.sea_states):
       raise ValueError(f"sea_states has repeats {self.sea_states}; list each code once")
     if not (isinstance(self.episodes, int) and self.episodes >= 1):

@@ -498,6 +498,8 @@ def _condition_rows(
         for e, x in zip(ep if many else [ep], extras)
       ]
     )
+  if not sea_states:  # the static scene alone
+    return [(r, {}) for r in rows]
   dock = []
 
   def sea_state_done(ss, ep):

@@ -267,6 +267,7 @@ def train(
   curves: list[list[float]] = [[] for _ in range(n_rows)]
   reached: list[tuple[int, float] | None] = [None] * n_rows
   eval_success = np.full(n_rows, math.nan)
+  eval_total_s = 0.0
   status = "budget"
   stop = StopRequest()
 
@@ -306,8 +307,11 @@ def train(
         or distributed.any_process(stop.requested)
       )
       evaluated = epoch % cfg.eval_every == 0 or last_epoch
+      t_eval = time.time()
       if evaluated:
         finish_epoch(epoch)
+      eval_s = time.time() - t_eval
+      eval_total_s += eval_s
       wall = time.time() - t_start
       steps = int(np.max(ts.env_steps))
       grad = np.atleast_1d(jax.device_get(ts.sac.grad_steps))
@@ -323,6 +327,7 @@ def train(
             "grad_steps": int(grad[i]),
             "wall_s": wall,
             "epoch_s": epoch_s,
+            "eval_s": eval_s,  # the evaluation after this epoch (0 without one)
             "env_steps_per_s": cfg.epoch_env_steps / epoch_s,
             # NaN in epochs without an evaluation (eval_every > 1): the log holds measurements only
             "eval_success": e_i,
@@ -362,6 +367,7 @@ def train(
     "eval_success": float(eval_success[0]) if members is None else eval_success.tolist(),
     "wall_s": wall_s,
     "compile_s": compile_s,
+    "eval_s": eval_total_s,
     "device": str(jax.devices()[0]),
     "processes": jax.process_count(),
     "devices": len(tr.devices),
