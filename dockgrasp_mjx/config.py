@@ -349,8 +349,22 @@ class SACConfig:
   """update the actor and temperature on every this-many-th gradient step (1 = every step)"""
   n_step: int = 1
   """n-step returns: each stored transition sums n rewards and bootstraps from gamma^n Q"""
+  critic_atoms: int = 0
+  """0: scalar critics; >= 2: categorical (distributional) critics over this many atoms evenly spaced on [critic_v_min, critic_v_max], trained by cross-entropy to the projected target distribution (C51; FastTD3 / FastSAC use 101)"""
+  critic_v_min: float = 0.0
+  """lowest atom of a categorical critic (returns below are clipped to it)"""
+  critic_v_max: float = 500.0
+  """highest atom of a categorical critic: the task's rewards are >= 0 and at most 9.5 per step, so returns stay below 9.5 / (1 - 0.98) = 475 at reward_scale 1"""
 
   def validate(self) -> None:
+    if self.critic_atoms == 1 or self.critic_atoms < 0:
+      raise ValueError(
+        f"critic_atoms must be 0 (scalar critics) or >= 2, got {self.critic_atoms}; e.g. 101"
+      )
+    if self.critic_atoms and not self.critic_v_min < self.critic_v_max:
+      raise ValueError(
+        f"critic_v_min ({self.critic_v_min}) must be below critic_v_max ({self.critic_v_max})"
+      )
     if self.actor_every < 1 or self.n_step < 1:
       raise ValueError(
         f"actor_every and n_step must be >= 1, got {self.actor_every} and {self.n_step}; "

@@ -454,7 +454,7 @@ def test_train_config_validation():
 def test_unknown_preset_names_valid_ones():
   with pytest.raises(
     ValueError,
-    match=r"unknown preset 'nope'; scales: paper, fast, cpu, smoke \(older names: fast_waves, ",
+    match=r"unknown preset 'nope'; scales: paper, fast, cpu, cpu64, smoke \(older names: fast_waves, ",
   ):
     presets.train_preset("nope")
 
@@ -504,3 +504,74 @@ def test_recipe_options_validate():
   for bad in (dict(actor_every=0), dict(n_step=0)):
     with pytest.raises(ValueError, match="actor_every and n_step must be >= 1"):
       config.SACConfig(**bad).validate()
+
+
+def test_categorical_projection_by_hand():
+  """Support 0, 1, 2, 3: mass at 1.25 splits 0.75 / 0.25 between atoms 1 and 2; an atom on the
+  support keeps its mass; points beyond the ends go to the ends; the total stays 1."""
+  z = jnp.array([0.0, 1.0, 2.0, 3.0])
+  pts = jnp.array([[1.25, 2.0, -4.0, 7.0]])
+  probs = jnp.array([[0.4, 0.3, 0.2, 0.1]])
+  m = networks.project_categorical(pts, probs, z)
+  np.testing.assert_allclose(m, [[0.2, 0.4 * 0.75, 0.4 * 0.25 + 0.3, 0.1]], atol=1e-7)
+  np.testing.assert_allclose(jnp.sum(m), 1.0, atol=1e-7)
+
+
+def categorical_q(nets, state, obs, act):
+  return np.asarray(nets.q(state.critic, state.normalizer(obs, nets.normalize), act))
+
+
+def test_categorical_critic_probe_one_step_terminal_mean_equals_reward():
+  """Q = r = 1 lies between two atoms of [-2, 2] (51 atoms, 0.08 apart): the learned
+  distribution splits its mass between them and its mean is 1."""
+  obs_size, act_size, n = 3, 2, 64
+  _, nets, state = setup(obs_size, act_size, critic_atoms=51, critic_v_min=-2.0, critic_v_max=2.0)
+  logits = nets.critic.apply(state.critic, jnp.zeros((1, obs_size)), jnp.zeros((1, act_size)))
+  assert logits.shape == (1, 2, 51)
+  obs = jnp.full((n, obs_size), 0.3)
+
+  def make_batch(s, k):
+    a = uniform_actions(k, n, act_size)
+    return Transition(obs, a, jnp.ones(n), jnp.zeros(n), obs, jnp.ones(n))
+
+  state, m = run_updates(nets, state, make_batch, 1500, jax.random.PRNGKey(1))
+  q = categorical_q(nets, state, obs, uniform_actions(jax.random.PRNGKey(9), n, act_size))
+  assert q.shape == (n, 2)
+  np.testing.assert_allclose(q, 1.0, atol=0.05)
+  # the cross-entropy's floor is the entropy of the two-atom target (0.5 / 0.5 at r = 1)
+  z = np.linspace(-2, 2, 51)
+  b = (1.0 + 2.0) / (z[1] - z[0])
+  w = b - np.floor(b)
+  h = -(w * np.log(w) + (1 - w) * np.log(1 - w)) if 0 < w < 1 else 0.0
+  assert float(m["critic_loss"][-1]) == pytest.approx(2 * h, abs=0.05)
+
+
+def test_categorical_critic_probe_two_step_chain_discounts_next_value():
+  obs_size, act_size, n, gamma = 2, 2, 64, 0.9
+  kw = dict(gamma=gamma, tau=0.02, critic_atoms=41, critic_v_min=0.0, critic_v_max=4.0)
+  _, nets, state = setup(obs_size, act_size, **kw)
+  state = freeze_alpha(state)
+  A, B = jnp.array([1.0, 0.0]), jnp.array([0.0, 1.0])
+  half = n // 2
+  obs = jnp.concatenate([jnp.tile(A, (half, 1)), jnp.tile(B, (half, 1))])
+  nxt = jnp.concatenate([jnp.tile(B, (half, 1)), jnp.tile(A, (half, 1))])
+  reward = jnp.concatenate([jnp.full(half, 1.0), jnp.full(half, 2.0)])
+  discount = jnp.concatenate([jnp.ones(half), jnp.zeros(half)])
+
+  def make_batch(s, k):
+    a = uniform_actions(k, n, act_size)
+    return Transition(obs, a, reward, discount, nxt, jnp.ones(n))
+
+  state, _ = run_updates(nets, state, make_batch, 2500, jax.random.PRNGKey(2))
+  a = uniform_actions(jax.random.PRNGKey(7), 128, act_size)
+  np.testing.assert_allclose(categorical_q(nets, state, jnp.tile(B, (128, 1)), a), 2.0, atol=0.1)
+  qa = categorical_q(nets, state, jnp.tile(A, (128, 1)), a)
+  np.testing.assert_allclose(qa, 1.0 + gamma * 2.0, atol=0.1)
+
+
+def test_categorical_critic_options_validate():
+  with pytest.raises(ValueError, match="critic_atoms must be 0 .* or >= 2, got 1"):
+    config.SACConfig(critic_atoms=1).validate()
+  with pytest.raises(ValueError, match="critic_v_min .* must be below critic_v_max"):
+    config.SACConfig(critic_atoms=51, critic_v_min=5.0, critic_v_max=5.0).validate()
+  config.SACConfig(critic_atoms=101).validate()

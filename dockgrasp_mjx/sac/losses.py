@@ -11,6 +11,7 @@ import dataclasses
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 import optax
 from flax import struct
 
@@ -70,16 +71,30 @@ class Nets:
   optimizer: optax.GradientTransformation
   normalize: bool
   actor_every: int = 1
+  support: tuple[float, ...] | None = None  # atoms of a categorical critic (None: scalar)
+
+  def q(self, critic_params, obs: jax.Array, action: jax.Array) -> jax.Array:
+    """Q of both critics, (..., 2): the critics' outputs, or a categorical critic's means."""
+    out = self.critic.apply(critic_params, obs, action)
+    if self.support is None:
+      return out
+    return jnp.sum(jax.nn.softmax(out, axis=-1) * jnp.asarray(self.support), axis=-1)
 
 
 def make_nets(cfg: SACConfig, action_size: int) -> Nets:
   opt = optax.inject_hyperparams(optax.adam)(learning_rate=cfg.learning_rate)
+  support = None
+  if cfg.critic_atoms:
+    support = tuple(
+      float(z) for z in np.linspace(cfg.critic_v_min, cfg.critic_v_max, cfg.critic_atoms)
+    )
   return Nets(
     networks.Actor(tuple(cfg.actor_hidden), action_size),
-    networks.TwinCritic(tuple(cfg.critic_hidden), cfg.critic_layer_norm),
+    networks.TwinCritic(tuple(cfg.critic_hidden), cfg.critic_layer_norm, cfg.critic_atoms),
     opt,
     cfg.normalize_obs,
     cfg.actor_every,
+    support,
   )
 
 
@@ -172,19 +187,37 @@ def make_losses(nets: Nets, axis_name: str | None = None):
     nxt = state.normalizer(batch.next_obs, nets.normalize)
     mean, log_std = nets.actor.apply(state.actor, nxt)
     a2, logp2 = sample(mean, log_std, key)
+    r = h.reward_scale * batch.reward
+    g = h.gamma * batch.discount
+    if nets.support is not None:
+      return categorical_critic_loss(critic, state, obs, batch, nxt, a2, alpha * logp2, r, g)
     q_next = jnp.min(nets.critic.apply(state.target, nxt, a2), axis=-1) - alpha * logp2
-    y = h.reward_scale * batch.reward + h.gamma * batch.discount * q_next
-    y = jax.lax.stop_gradient(y)
+    y = jax.lax.stop_gradient(r + g * q_next)
     q = nets.critic.apply(critic, obs, batch.action)
     err = jnp.sum((q - y[..., None]) ** 2, axis=-1)
     return 0.5 * _mm(err, batch.mask), _mm(jnp.mean(q, axis=-1), batch.mask)
+
+  def categorical_critic_loss(critic, state, obs, batch, nxt, a2, entropy_term, r, g):
+    # The target twin of the lower mean (clipped double Q), its atoms moved to
+    # r + g (z - alpha log pi) and projected back onto the support; both critics fit it by
+    # cross-entropy.
+    z = jnp.asarray(nets.support)
+    p_next = jax.nn.softmax(nets.critic.apply(state.target, nxt, a2), axis=-1)  # (B, 2, K)
+    lower = jnp.argmin(jnp.sum(p_next * z, axis=-1), axis=-1)  # (B,)
+    p_min = jnp.take_along_axis(p_next, lower[:, None, None], axis=1)[:, 0]  # (B, K)
+    tz = r[:, None] + g[:, None] * (z - entropy_term[:, None])
+    m = jax.lax.stop_gradient(networks.project_categorical(tz, p_min, z))
+    logp = jax.nn.log_softmax(nets.critic.apply(critic, obs, batch.action), axis=-1)
+    ce = -jnp.sum(m[:, None, :] * logp, axis=(-1, -2))  # both twins
+    q = jnp.sum(jnp.exp(logp) * z, axis=-1)
+    return _mm(ce, batch.mask), _mm(jnp.mean(q, axis=-1), batch.mask)
 
   def actor_loss(actor, state: SACState, batch: Transition, key):
     alpha = jnp.exp(state.log_alpha)
     obs = state.normalizer(batch.obs, nets.normalize)
     mean, log_std = nets.actor.apply(actor, obs)
     a, logp = sample(mean, log_std, key)
-    q = jnp.min(nets.critic.apply(state.critic, obs, a), axis=-1)
+    q = jnp.min(nets.q(state.critic, obs, a), axis=-1)
     return _mm(alpha * logp - q, batch.mask), logp
 
   def alpha_loss(log_alpha, state: SACState, logp, mask):

@@ -44,17 +44,33 @@ class Actor(nn.Module):
 
 
 class TwinCritic(nn.Module):
-  """Two independent Q(s, a) networks; returns (..., 2)."""
+  """Two independent Q(s, a) networks; returns (..., 2), or with atoms >= 2 the logits of two
+  categorical return distributions, (..., 2, atoms)."""
 
   hidden: Sequence[int]
   layer_norm: bool = False
+  atoms: int = 0
 
   @nn.compact
   def __call__(self, obs, action):
     x = jnp.concatenate([obs, action], axis=-1)
-    q1 = MLP(self.hidden, 1, self.layer_norm, name="q1")(x)
-    q2 = MLP(self.hidden, 1, self.layer_norm, name="q2")(x)
+    out = max(self.atoms, 1)
+    q1 = MLP(self.hidden, out, self.layer_norm, name="q1")(x)
+    q2 = MLP(self.hidden, out, self.layer_norm, name="q2")(x)
+    if self.atoms:
+      return jnp.stack([q1, q2], axis=-2)
     return jnp.concatenate([q1, q2], axis=-1)
+
+
+def project_categorical(atoms_z: jax.Array, probs: jax.Array, support: jax.Array) -> jax.Array:
+  """C51 projection: the distribution with mass `probs` (..., K) at the points `atoms_z` (..., K)
+  spread onto the evenly spaced `support` (K,) by linear interpolation between its two nearest
+  atoms (points outside the support go to its ends). Returns (..., K) probabilities."""
+  dz = support[1] - support[0]
+  b = (jnp.clip(atoms_z, support[0], support[-1]) - support[0]) / dz  # (..., K) in [0, K-1]
+  i = jnp.arange(support.shape[0], dtype=b.dtype)
+  hat = jnp.maximum(0.0, 1.0 - jnp.abs(b[..., :, None] - i))  # (..., K source, K target)
+  return jnp.sum(probs[..., :, None] * hat, axis=-2)
 
 
 def sample_tanh_gaussian(mean: jax.Array, log_std: jax.Array, key: jax.Array):
