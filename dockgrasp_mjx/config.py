@@ -29,7 +29,9 @@ class WaveConfig:
   spectrum: Literal["pm", "jonswap"] = "pm"
   """spectrum of the spectral model"""
   random_direction: bool = False
-  """draw the mean wave direction uniformly per environment (default: along +x, as the simulator)"""
+  """draw the mean wave direction uniformly per environment (default: mean_direction_rad)"""
+  mean_direction_rad: float = 0.0
+  """mean wave propagation direction in the world xy plane, rad counter-clockwise from +x (the hull's bow at rest; the dock lies along +y). 0 = along +x, as the simulator; ignored with random_direction"""
   ramp_tau_s: float = 2.0
   """wave ramp-in time constant, s (the simulator's tau)"""
 
@@ -38,6 +40,11 @@ class WaveConfig:
     sea_states.num_components(self.model, self.n_spectral)
     if self.spectrum not in ("pm", "jonswap"):
       raise ValueError(f"unknown spectrum {self.spectrum!r}; valid: pm, jonswap")
+    if not math.isfinite(self.mean_direction_rad):
+      raise ValueError(
+        f"waves.mean_direction_rad must be a finite angle in rad, got {self.mean_direction_rad}; "
+        "e.g. 0 (along +x) or 1.5708 (along +y)"
+      )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -185,6 +192,43 @@ class SolverConfig:
 
 
 @dataclasses.dataclass(frozen=True)
+class SceneParamsConfig:
+  """The support height (a tide) and the cube's edge, mass and friction, applied per run to a copy of the scene's model (physics/scene_params.py); every default keeps the MJCF's scene."""
+
+  support_offset_m: float = 0.0
+  """height of the support surface (dock top; the static scene's plane) above the MJCF's, m. In the dock scene the dock is fixed to the world and the hull floats at its calm draft, so this is a tide (negative: the dock top lower relative to the arm base); the static scene moves its plane the same. The cube rests on the moved support; the gripper's target z range (workspace_z_top_m) and the lift of rewards and success are measured from it; the arm's home pose stays"""
+  cube_edge_m: float | None = None
+  """cube edge, m (None: the MJCF's, 0.10 in assets/mjcf/cube.xml). Sets the box geom's size and bounds, the rest height and the inertia (m e^2 / 6, a solid cube of the mass cube_mass_kg)"""
+  cube_mass_kg: float | None = None
+  """cube mass, kg (None: the MJCF's, 1.0); the inertia becomes a solid cube's m e^2 / 6"""
+  cube_friction: float | None = None
+  """sliding friction coefficient between the cube and the gripper: both tangential entries of the contact pairs pad_left_cube, pad_right_cube and palm_cube (assets/mjcf/contacts.xml; an explicit pair's friction replaces the geoms' own, so this is the effective cube-pad friction). None: the MJCF's 1.0. The cube-support pair keeps its own (1.0)"""
+
+  @property
+  def is_default(self) -> bool:
+    """True when every parameter is the MJCF's (the scene is used as loaded)."""
+    return self == SceneParamsConfig()
+
+  def validate(self) -> None:
+    o = self.support_offset_m
+    if not math.isfinite(o):
+      raise ValueError(
+        f"scene_params.support_offset_m must be a finite height in m, got {o}; 0 = the MJCF's"
+      )
+    for name, unit, hint in (
+      ("cube_edge_m", "m", "e.g. 0.1"),
+      ("cube_mass_kg", "kg", "e.g. 1.0"),
+      ("cube_friction", "(a friction coefficient)", "e.g. 1.0"),
+    ):
+      v = getattr(self, name)
+      if v is not None and not (math.isfinite(v) and v > 0):
+        raise ValueError(
+          f"scene_params.{name} must be a finite number > 0 {unit} or None (the MJCF's), "
+          f"got {v}; {hint}"
+        )
+
+
+@dataclasses.dataclass(frozen=True)
 class SimConfig:
   """Physics of one environment: scene, time step, waves, hull forcing."""
 
@@ -200,9 +244,12 @@ class SimConfig:
   """per-episode randomisation of sea state and current (training)"""
   solver: SolverConfig = SolverConfig()
   """overrides of the MJCF's constraint-solver options"""
+  scene_params: SceneParamsConfig = SceneParamsConfig()
+  """support height (tide) and the cube's edge, mass and friction (default: the MJCF's)"""
 
   def validate(self) -> None:
     self.solver.validate()
+    self.scene_params.validate()
     if self.scene not in SCENES:
       raise ValueError(f"unknown scene {self.scene!r}; valid: {', '.join(SCENES)}")
     if not (0 < self.sim_dt <= 0.005):
@@ -251,7 +298,8 @@ class RewardConfig:
 
 @dataclasses.dataclass(frozen=True)
 class EnvConfig:
-  """The dock-grasp task (docs/design.md §4); the cube's size is the MJCF's (assets/mjcf/cube.xml)."""
+  """The dock-grasp task (docs/design.md §4); the cube and the support are the MJCF's
+  (assets/mjcf/) unless sim.scene_params changes them."""
 
   sim: SimConfig = SimConfig(scene="static")
   """physics: scene, time step, waves, hull"""
@@ -531,7 +579,8 @@ class DistributedConfig:
 # Stored configs ----------------------------------------------------------------------------------
 # Fields that older run folders and policies hold but this version no longer has, with why.
 _DROPPED = {
-  # the cube's size is read from assets/mjcf/cube.xml (physics/scene.py)
+  # the cube's size is read from assets/mjcf/cube.xml (physics/scene.py); every stored value was
+  # that file's 0.05. A different size is SimConfig.scene_params.cube_edge_m.
   "EnvConfig": ("cube_half_size_m",),
 }
 # The gripper-target box of policies exported before EnvConfig had workspace_* fields.

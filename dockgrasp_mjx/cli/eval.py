@@ -4,13 +4,17 @@ tabulate ablations.
   dockgrasp eval policy --sea-states 0 1 2 --episodes 1000 --md results.md --plot plots/
   dockgrasp eval policy --checkpoint runs/fast --wave-model regular --video policy.mp4
   dockgrasp eval policy --episodes 64 --hull.current-speed 0.5 --hull.buoyancy-samples 24
+  dockgrasp eval scripted --scene-params.support-offset-m -0.1 --scene-params.cube-mass-kg 2
   dockgrasp eval scripted --sea-states 0 1 2 --episodes 1000 --json scripted.json
   dockgrasp eval motion --sea-states 0 1 2 --wave-model mbzirc --seconds 60 --json motion.json
   dockgrasp eval table a.json b.json --group static='seed_*' --group waves='member_*' --md t.md
 
 The overrides of the task are the env's own config dataclasses: `--waves.*` (config.WaveConfig;
-its model and sea state are --wave-model and --sea-states), `--hull.*` (config.HullConfig: current,
-buoyancy points, station keeping) and `--solver.*` (config.SolverConfig). `eval policy` reads the
+its model and sea state are --wave-model and --sea-states; the mean direction
+--waves.mean-direction-rad), `--hull.*` (config.HullConfig: current and its direction
+--hull.current-direction-rad, buoyancy points, station keeping), `--solver.*`
+(config.SolverConfig) and `--scene-params.*` (config.SceneParamsConfig: support height offset,
+cube edge, mass and friction; docs/scene_parameters.md). `eval policy` reads the
 policy's policy.json first, so every override left out keeps the policy's training config (and
 --help shows it). Older flags (--current, --current-drift-rad, --current-period-s,
 --current-random-direction, --buoyancy-samples) are read as their --hull.* fields.
@@ -83,9 +87,14 @@ Batch = Annotated[
 
 
 def task_config(base: config.EnvConfig, args: Policy | Scripted) -> config.EnvConfig:
-  """`base` with the overrides of a subcommand's arguments (its task, waves, hull and solver)."""
+  """`base` with the overrides of a subcommand's arguments (its task, waves, hull, solver and
+  scene parameters)."""
   sim = dataclasses.replace(
-    base.sim, waves=args.waves.wave_config(), hull=args.hull, solver=args.solver
+    base.sim,
+    waves=args.waves.wave_config(),
+    hull=args.hull,
+    solver=args.solver,
+    scene_params=args.scene_params,
   )
   return dataclasses.replace(base, speed_scale=args.task.speed_scale, sim=sim)
 
@@ -141,6 +150,7 @@ class Scripted:
   waves: Sea = Sea()
   hull: config.HullConfig = config.HullConfig()
   solver: config.SolverConfig = config.SolverConfig()
+  scene_params: config.SceneParamsConfig = config.SceneParamsConfig()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -182,6 +192,7 @@ class Policy:
   waves: Sea = Sea()
   hull: config.HullConfig = config.HullConfig()
   solver: config.SolverConfig = config.SolverConfig()
+  scene_params: config.SceneParamsConfig = config.SceneParamsConfig()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -485,6 +496,7 @@ def policy_default(base: config.EnvConfig | None) -> Policy:
     waves=Sea.of(base.sim.waves),
     hull=base.sim.hull,
     solver=base.sim.solver,
+    scene_params=base.sim.scene_params,
   )
 
 

@@ -145,6 +145,10 @@ def main(argv: list[str], sweep: bool) -> int:
 
   try:
     distributed.initialize(args.dist)
+    if args.run.resume is None:  # the scene parameters against the model, before any writing
+      from dockgrasp_mjx.task import env as env_lib
+
+      env_lib.check_scene(args.cfg.env)
   except ValueError as e:
     print(f"error: {e}", file=sys.stderr)
     return 2

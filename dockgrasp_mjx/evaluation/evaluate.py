@@ -24,6 +24,7 @@ import jax
 from dockgrasp_mjx import config
 from dockgrasp_mjx.evaluation import rollouts
 from dockgrasp_mjx.evaluation.policies import Policy
+from dockgrasp_mjx.task import env as env_lib
 
 
 @dataclasses.dataclass(frozen=True)
@@ -66,6 +67,12 @@ class EvalSpec:
       raise ValueError(f"--batch must be >= 1 (or left out: the default), got {self.batch}")
     for ss in self.sea_states:  # also checks the wave model
       rollouts.sea_state_env(self.env, ss, self.wave_model, self.seconds)
+    # The scene parameters against the arm and gripper of each scene run (model-dependent).
+    scenes = ("static", "dock") if self.static else ("dock",)
+    for scene in scenes:
+      env_lib.check_scene(
+        dataclasses.replace(self.env, sim=dataclasses.replace(self.env.sim, scene=scene))
+      )
 
   @property
   def n_conditions(self) -> int:
@@ -107,8 +114,10 @@ class Result:
 
 def condition_fields(env: config.EnvConfig) -> dict:
   """The rows' fields that tell conditions apart beyond scene, waves and length: the current,
-  buoyancy points, joint speed scale, and solver overrides where set (tables.condition_key)."""
-  h = env.sim.hull
+  buoyancy points, joint speed scale, and where set solver overrides, scene parameters
+  (`scene_<field>`), a fixed wave direction and a current's fixed direction other than 0
+  (tables.condition_key)."""
+  h, w = env.sim.hull, env.sim.waves
   out = {
     "current_m_s": h.current_speed,
     "current_drift_rad": h.current_direction_drift_rad,
@@ -116,10 +125,19 @@ def condition_fields(env: config.EnvConfig) -> dict:
     "buoyancy_samples": h.buoyancy_samples,
     "speed_scale": env.speed_scale,
   }
+  if h.current_speed and not h.current_random_direction and h.current_direction_rad:
+    out["current_direction_rad"] = h.current_direction_rad
+  if not w.random_direction and w.mean_direction_rad:
+    out["wave_direction_rad"] = w.mean_direction_rad
   for f in dataclasses.fields(env.sim.solver):
     value = getattr(env.sim.solver, f.name)
     if value is not None:
       out[f"solver_{f.name}"] = value
+  p = env.sim.scene_params
+  for f in dataclasses.fields(p):
+    value = getattr(p, f.name)
+    if value is not None and value != f.default:
+      out[f"scene_{f.name}"] = value
   return out
 
 

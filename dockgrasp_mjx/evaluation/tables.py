@@ -53,6 +53,8 @@ def _grasp_time(r: dict) -> str:
 
 
 def _paper(r: dict) -> str:
+  if any(k.startswith("scene_") for k in r):  # another cube or dock height: not the paper's task
+    return ""
   paper = rollouts.paper_success(r.get("scene", "dock"), r.get("wave_model", ""), r["sea_state"])
   return "" if paper is None else num(paper)
 
@@ -82,9 +84,18 @@ def condition_key(row: dict) -> tuple:
   )
 
 
+# Row fields that only rows of a non-default condition have (evaluate.condition_fields).
+_OPTIONAL_FIELDS = ("current_direction_rad", "wave_direction_rad")
+
+
 def _other_fields(row: dict) -> tuple:
-  """(name, value) of the row's non-default joint speed scale and solver overrides."""
-  out = tuple(sorted((k, v) for k, v in row.items() if k.startswith("solver_")))
+  """(name, value) of the row's non-default joint speed scale, solver overrides, scene parameters
+  and fixed wave / current directions."""
+  out = tuple(
+    sorted(
+      (k, v) for k, v in row.items() if k.startswith(("solver_", "scene_")) or k in _OPTIONAL_FIELDS
+    )
+  )
   if float(row.get("speed_scale", 2.0)) != 2.0:
     out = (("speed_scale", float(row["speed_scale"])),) + out
   return out

@@ -1,6 +1,7 @@
 """The batched MJX stepping core: one scene, its waves and hull forcing, `n` physics substeps.
 
-`Sim` builds the `mjx.Model` once. `reset(key)` and `step(state, ctrl, n_substeps)` are pure and
+`Sim` builds the `mjx.Model` once, from the scene with SimConfig.scene_params applied
+(scene_params.py: support height, cube edge, mass and friction). `reset(key)` and `step(state, ctrl, n_substeps)` are pure and
 work for one environment; `jax.vmap` them for a batch. Before every physics substep the hull wrench
 (hydro.py, against the wave elevation at `data.time`) is written to the hull's `xfrc_applied`
 inside one `lax.scan` over substeps.
@@ -23,7 +24,14 @@ import numpy as np
 from flax import struct
 
 from dockgrasp_mjx import config
-from dockgrasp_mjx.physics import hydro, precision, randomization, scene as scene_lib, waves
+from dockgrasp_mjx.physics import (
+  hydro,
+  precision,
+  randomization,
+  scene as scene_lib,
+  scene_params,
+  waves,
+)
 from dockgrasp_mjx.physics.mjx_import import mjx
 
 
@@ -70,6 +78,7 @@ def sample_waves(cfg: config.WaveConfig, key: jax.Array) -> waves.WaveParams:
     cfg.sea_state,
     n_spectral=cfg.n_spectral,
     spectrum=cfg.spectrum,
+    mean_direction_rad=cfg.mean_direction_rad,
     random_direction=cfg.random_direction,
     ramp_tau_s=cfg.ramp_tau_s,
   )
@@ -81,7 +90,8 @@ class Sim:
   def __init__(self, cfg: config.SimConfig = config.SimConfig()):
     cfg.validate()
     self.cfg = cfg
-    self.scene = scene_lib.load_scene(cfg.scene)
+    # The scene with SimConfig.scene_params applied (the loaded scene itself at their defaults).
+    self.scene = scene_params.load(cfg.scene, cfg.scene_params)
     m = copy.copy(self.scene.m)
     m.opt.timestep = cfg.sim_dt
     for name in ("iterations", "ls_iterations", "tolerance"):  # None keeps the MJCF's option
@@ -128,6 +138,7 @@ class Sim:
         idx,
         n_spectral=w.n_spectral,
         spectrum=w.spectrum,
+        mean_direction_rad=w.mean_direction_rad,
         random_direction=w.random_direction,
         ramp_tau_s=w.ramp_tau_s,
       )
@@ -140,7 +151,13 @@ class Sim:
     m_idx = jax.random.randint(k_code, (), 0, len(codes))
     m_wave = waves.pad(
       waves.sample_among(
-        k_wave, "mbzirc", codes, m_idx, random_direction=w.random_direction, ramp_tau_s=w.ramp_tau_s
+        k_wave,
+        "mbzirc",
+        codes,
+        m_idx,
+        mean_direction_rad=w.mean_direction_rad,
+        random_direction=w.random_direction,
+        ramp_tau_s=w.ramp_tau_s,
       ),
       w.n_spectral,
     )

@@ -29,7 +29,13 @@ import jax.numpy as jnp
 from brax.envs import base as brax_base
 
 from dockgrasp_mjx import config
-from dockgrasp_mjx.physics import kinematics, precision, scene as scene_lib, sim as sim_lib
+from dockgrasp_mjx.physics import (
+  kinematics,
+  precision,
+  scene as scene_lib,
+  scene_params,
+  sim as sim_lib,
+)
 from dockgrasp_mjx.task import rewards
 
 # Layout of one observation frame; the stacked observation is [frame_t, frame_t-1, frame_t-2].
@@ -79,6 +85,19 @@ def reset_keys(rng: jax.Array) -> tuple[jax.Array, jax.Array]:
   return k_cube, k_sea
 
 
+def check_scene(cfg: config.EnvConfig) -> None:
+  """The model-dependent checks of cfg.sim.scene_params (scene_params.check: the cube against the
+  gripper's opening, the support offset against the arm's reach over the cube region and the
+  success lift); ValueError with one line that names the fix. Nothing is loaded at the defaults."""
+  scene_params.check(
+    cfg.sim.scene,
+    cfg.sim.scene_params,
+    cfg.cube_region_x,
+    cfg.cube_region_y,
+    cfg.reward.success_lift_m,
+  )
+
+
 def wrap(angle: jax.Array, period: float) -> jax.Array:
   """Wraps to [-period/2, period/2)."""
   return (angle + period / 2) % period - period / 2
@@ -89,14 +108,17 @@ class DockGraspEnv(brax_base.Env):
 
   def __init__(self, cfg: config.EnvConfig = config.EnvConfig()):
     cfg.validate()
+    check_scene(cfg)
     self.cfg = cfg
-    self.sim = sim_lib.Sim(cfg.sim)
+    self.sim = sim_lib.Sim(cfg.sim)  # its scene has cfg.sim.scene_params applied
     s = self.sim.scene
     self.scene = s
     self._task_pos = jnp.asarray(s.task_pos)
     self._task_rot = jnp.asarray(s.task_rot)
     self._vmax = jnp.asarray(kinematics.ARM_VELOCITY_LIMITS) * cfg.speed_scale
     self._finger_vmax = kinematics.FINGER_VELOCITY_LIMIT * cfg.speed_scale
+    # The support height and cube of the scene with cfg.sim.scene_params applied: the cube's rest
+    # height, the lift of rewards and success and the target box follow them.
     self._support_z = s.support_z_task
     half = s.cube_half_m
     # Workspace box of the gripper target in the task frame (m): keeps IK targets reachable and

@@ -3,7 +3,7 @@
 Stateless: the phase is read from the current state (task frame, true cube pose), so it re-plans
 every control step and follows a moving base:
   align    hover `hover_m` above the cube, turn the gripper to the cube's yaw (mod pi/2), open to
-           `open_rad`;
+           `open_rad` (wider for a cube too large for it: `opening_rad`);
   descend  once aligned, go down to the cube's centre height;
   close    once low and still aligned, close (g = -1);
   lift     once both pads touch and the finger targets have closed below `squeeze_rad`, go up.
@@ -17,7 +17,7 @@ import dataclasses
 import jax
 import jax.numpy as jnp
 
-from dockgrasp_mjx.physics import kinematics
+from dockgrasp_mjx.physics import kinematics, scene_params
 from dockgrasp_mjx.task.env import DockGraspEnv, wrap
 
 
@@ -36,11 +36,23 @@ class ScriptedConfig:
   keep_xy_m: float = 0.025
   """alignment kept while closing (looser: the closing pads may nudge the cube), m"""
   open_rad: float = 0.5
-  """finger opening while approaching, rad (pad separation ~0.15 m for a 0.10 m cube)"""
+  """finger opening while approaching, rad (pads 0.13 m apart, free width, for the 0.10 m cube)"""
+  open_clearance_m: float = 0.025
+  """least free width between the approaching pads beyond the cube's edge, m: a larger cube (SimConfig.scene_params.cube_edge_m) opens the fingers wider than open_rad"""
   squeeze_rad: float = 0.12
   """a touched cube counts as gripped once the finger servo targets are below this, rad"""
   lift_m: float = 0.38
   """lift target above the cube's rest height, m (margin over 0.20 m for the hull's heave)"""
+
+
+def opening_rad(env: DockGraspEnv, cfg: ScriptedConfig = ScriptedConfig()) -> float:
+  """The approach's finger angle, rad: cfg.open_rad, or the smallest angle whose pads leave
+  cfg.open_clearance_m around the env's cube where open_rad's do not (from the model)."""
+  s = env.scene
+  need = 2.0 * s.cube_half_m + cfg.open_clearance_m
+  if scene_params.finger_gap_m(s, cfg.open_rad) >= need:
+    return cfg.open_rad
+  return scene_params.opening_for(s, need)
 
 
 def action(env: DockGraspEnv, state, cfg: ScriptedConfig = ScriptedConfig()) -> jax.Array:
@@ -59,7 +71,7 @@ def action(env: DockGraspEnv, state, cfg: ScriptedConfig = ScriptedConfig()) -> 
   low = p_g[2] < p_c[2] + cfg.low_m
   closing = low & (horiz < cfg.keep_xy_m) & (m["g_state"] < 0.9)
 
-  g_open = 2.0 * cfg.open_rad / kinematics.FINGER_OPEN_RAD - 1.0
+  g_open = 2.0 * opening_rad(env, cfg) / kinematics.FINGER_OPEN_RAD - 1.0
   rest_z = env.scene.support_z_task + env.scene.cube_half_m
   z_target = jnp.where(
     gripped, rest_z + cfg.lift_m, jnp.where(aligned | closing, p_c[2], p_c[2] + cfg.hover_m)
