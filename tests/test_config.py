@@ -141,4 +141,4 @@ def test_help_shows_the_chosen_preset_the_registry_and_the_sweep_command():
     r"--num-envs INT[ │]+parallel environments \(global, over all devices\)[ │]+\(default: (\d+)\)",
     text,
   )
-  assert flag and flag.group(1) == "64"  # the cpu scale's, not the paper's 4096
+  assert flag and flag.group(1) == "256"  # the cpu scale's, not the paper's 4096
