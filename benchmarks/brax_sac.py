@@ -196,7 +196,7 @@ class StopTraining(Exception):
 
 def build_parser() -> argparse.ArgumentParser:
   p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-  p.add_argument("--preset", default="fast", help="train preset the defaults come from")
+  p.add_argument("--preset", default="fast2048", help="train preset the defaults come from")
   p.add_argument("--num-envs", type=int, default=None, help="parallel envs (default: preset)")
   p.add_argument(
     "--env-steps",

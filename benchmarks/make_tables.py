@@ -181,6 +181,19 @@ def compile_parts(r: dict) -> str:
   return f"{p['trace_s']:.1f} / {p['lower_s']:.1f} / {p['backend_compile_s']:.1f}"
 
 
+def reached(r: dict) -> str:
+  """`target` at `wall_s` s, `env_steps` env steps of the first in-training eval at the target."""
+  hit = r.get("first_at_target")
+  if hit is None:
+    return f"not {cfg(r, 'target')}"
+  return f"{cfg(r, 'target')} at {hit['wall_s']:,.0f} s, {hit['env_steps']:,} steps"
+
+
+def static_success(r: dict) -> str:
+  lo, hi = r["static_success_ci95"]
+  return f"{r['static_success']:.3f} [{lo:.3f}, {hi:.3f}] ({r['static_episodes']} ep.)"
+
+
 def threshold(r: dict, thr: str) -> str:
   hit = (r.get("thresholds") or {}).get(thr)
   return "-" if hit is None else f"{hit['wall_s']:.0f} s, {hit['env_steps'] / 1e6:.2f}M"
@@ -278,6 +291,23 @@ TABLES = {
       ("repeats agree", lambda r: {True: "yes", False: "no"}.get(r.get("repeats_agree"), "-")),
     ],
     sort=lambda r: (r["device"]["platform"] == "cpu", when(r)),
+  ),
+  "learn": Table(
+    "time_to_target",
+    [
+      ("preset", lambda r: f"`{cfg(r, 'preset')}`"),
+      ("seed", lambda r: fmt(cfg(r, "seed"))),
+      ("envs x updates / step", lambda r: f"{cfg(r, 'num_envs')} x {cfg(r, 'updates_per_step')}"),
+      ("eval during training", lambda r: f"{cfg(r, 'eval_envs')} ep. every {cfg(r, 'eval_every')}"),
+      ("first eval >= target", reached),
+      ("env steps", lambda r: fmt(r.get("env_steps"))),
+      ("gradient steps", lambda r: fmt(r.get("grad_steps"))),
+      ("run wall s", lambda r: fmt(r.get("wall_s"), ",.0f")),
+      ("compile s", lambda r: fmt(r.get("compile_s"), ",.0f")),
+      ("eval share", lambda r: fmt((r.get("eval_s") or 0) / r["wall_s"], ".0%")),
+      ("static success, 1000 ep. [95% CI]", static_success),
+    ],
+    sort=lambda r: (r["device"]["platform"] == "cpu", cfg(r, "preset"), when(r)[:10]),
   ),
   "brax": Table(
     "brax_sac",

@@ -91,13 +91,14 @@ def _c(script, *args, timeout_s, **kw) -> Command:
   return Command(script, tuple(str(a) for a in args), timeout_s, **kw)
 
 
-PHYSICS, ENV, TRAIN, EVAL, PROFILE, BRAX = (
+PHYSICS, ENV, TRAIN, EVAL, PROFILE, BRAX, LEARN = (
   "physics_throughput.py",
   "env_throughput.py",
   "train_throughput.py",
   "eval_throughput.py",
   "step_breakdown.py",
   "brax_sac.py",
+  "time_to_target.py",
 )
 # step_breakdown's solver and precision variants: the env step and mjx.forward only.
 _VARIANTS = (
@@ -144,9 +145,11 @@ SUITES: dict[str, tuple[str, dict[str, list[Command]]]] = {
         _c(TRAIN, "--preset", "smoke", "--envs", 8, "--updates", 2, "--epochs", 1, timeout_s=400)
       ],
       "cpu": [
-        _c(TRAIN, "--preset", "cpu", "--envs", 64, "--updates", 8, 16, "--epochs", 1, timeout_s=900)
+        _c(TRAIN, "--preset", "cpu", "--envs", 256, "--updates", 32, "--epochs", 1, timeout_s=900),
+        _c(TRAIN, "--preset", "cpu", "--envs", 64, "--updates", 16, "--epochs", 1, timeout_s=900),
       ],
       "gpu": [
+        _c(TRAIN, "--preset", "fast", "--envs", 256, "--updates", 32, "--epochs", 4, timeout_s=300),
         _c(
           TRAIN, "--preset", "fast", "--envs", 2048, "--updates", 16, "--epochs", 2, timeout_s=300
         ),
@@ -237,6 +240,38 @@ SUITES: dict[str, tuple[str, dict[str, list[Command]]]] = {
       ],
     },
   ),
+  "learn": (
+    "time to the target per preset: train each seed as a user would, then 1000 static episodes",
+    {
+      "tiny": [
+        _c(
+          LEARN,
+          *("--preset", "smoke", "--seeds", 0, "--target", 0.5, "--episodes", 8),
+          *("--out-dir", f"{TMP}/ttt"),
+          timeout_s=900,
+          envs_flag=None,
+        )
+      ],
+      "cpu": [
+        _c(
+          LEARN,
+          *("--preset", "cpu", "--seeds", 0, 1, 2, "--target", 0.95, "--episodes", 1000),
+          *("--out-dir", f"{TMP}/ttt"),
+          timeout_s=3600,
+          envs_flag=None,
+        )
+      ],
+      "gpu": [
+        _c(
+          LEARN,
+          *("--preset", "fast", "--seeds", 0, 1, 2, 3, 4, "--target", 0.95, "--episodes", 1000),
+          *("--out-dir", f"{TMP}/ttt"),
+          timeout_s=1800,
+          envs_flag=None,
+        )
+      ],
+    },
+  ),
   "brax": (
     "brax's SAC beside ours on the same task: wall time and env steps to 50 / 80 / 93% success",
     {
@@ -278,7 +313,7 @@ DEFAULT_SUITES = ("physics", "env", "train", "eval", "profile")
 def build_parser() -> argparse.ArgumentParser:
   p = argparse.ArgumentParser(
     description=__doc__.split("\n\n")[0],
-    epilog="suites: " + ", ".join(SUITES) + f"; 'all' = {' '.join(DEFAULT_SUITES)} brax",
+    epilog="suites: " + ", ".join(SUITES) + f"; 'all' = {' '.join(DEFAULT_SUITES)} learn brax",
   )
   p.add_argument("suites", nargs="*", help=f"suites to run (default: {' '.join(DEFAULT_SUITES)})")
   p.add_argument("--scale", choices=("auto", *SCALES), default="auto", help="sizes (see above)")
@@ -368,7 +403,7 @@ def main(argv: list[str] | None = None) -> int:
     return 0
   suites = args.suites or list(DEFAULT_SUITES)
   if "all" in suites:
-    suites = [*DEFAULT_SUITES, "brax"]
+    suites = [*DEFAULT_SUITES, "learn", "brax"]
   unknown = [s for s in suites if s not in SUITES]
   if unknown:
     print(f"error: unknown suite(s) {unknown}; known: {', '.join(SUITES)}", file=sys.stderr)

@@ -43,8 +43,23 @@ def _paper() -> TrainConfig:
 
 
 def _fast() -> TrainConfig:
-  # 16 updates per batched step of 2048 envs: 93% training success at 5.7M env steps on the H100;
-  # 64 per step had not one training success after 2.9M env steps (docs/training.md).
+  # One GPU: 256 envs with 32 updates per step, batch 1024. On an H200 all three seeds of a
+  # sweep reached 0.95 on a 256-episode evaluation at 128k env steps, 95 s for the sweep with
+  # compile (docs/training.md, "Fewer envs, more updates"); 2048 envs with 16 updates per step
+  # (fast2048) needed 5.73M env steps and ~5.4 min on an H100.
+  return TrainConfig(
+    sac=SACConfig(learning_rate=3e-4, batch_size=1024),
+    num_envs=256,
+    updates_per_step=32,
+    replay_size=1_000_000,
+    eval_envs=256,
+    target_success=0.95,
+  )
+
+
+def _fast2048() -> TrainConfig:
+  # The `fast` scale before 0.7.0: 93% training success at 5.7M env steps on the H100; 64
+  # updates per step had not one training success after 2.9M env steps (docs/training.md).
   return TrainConfig(
     sac=SACConfig(learning_rate=3e-4, batch_size=1024),
     num_envs=2048,
@@ -113,7 +128,15 @@ SCALES: dict[str, Scale] = {
   "paper": Scale(
     "the paper's SAC: 4096 envs, 3 x 256 networks, lr 1e-4, batch 256", _paper, 8_192_000
   ),
-  "fast": Scale("one GPU: 2048 envs, batch 1024, 16 updates per step, lr 3e-4", _fast, 4_000_000),
+  "fast": Scale(
+    "one GPU: 256 envs, batch 1024, 32 updates per step, lr 3e-4; stops at 0.95 on a 256-episode "
+    "evaluation",
+    _fast,
+    512_000,
+  ),
+  "fast2048": Scale(
+    "the fast scale before 0.7.0: 2048 envs, batch 1024, 16 updates per step", _fast2048, 4_000_000
+  ),
   "cpu": Scale(
     "a 2-core CPU: 256 envs, 32 updates per step, 3 x 128 networks; stops at 0.98 on a "
     "64-episode evaluation or after the epoch past 13 min",
@@ -193,8 +216,8 @@ TASKS: dict[str, Task] = {
 
 # Older one-word preset names -> (scale, task).
 ALIASES: dict[str, tuple[str, str]] = {
-  "fast_waves": ("fast", "waves_spectral"),
-  "fast_waves_mbzirc": ("fast", "waves_mbzirc"),
+  "fast_waves": ("fast2048", "waves_spectral"),
+  "fast_waves_mbzirc": ("fast2048", "waves_mbzirc"),
   "cpu_waves_mbzirc": ("cpu64", "waves_mbzirc"),
   "cpu_waves_mbzirc_30s": ("cpu64", "waves_mbzirc_30s"),
   "cpu_waves_spectral_30s": ("cpu64", "waves_spectral_30s"),

@@ -23,13 +23,14 @@ DATA = pathlib.Path(__file__).resolve().parent / "data"
 def test_configs_stored_by_version_0_1_load_as_the_presets_of_their_names():
   """tests/data/presets_0.1.json: `dataclasses.asdict` of every preset as version 0.1 defined it
   (with EnvConfig.cube_half_size_m, since read from cube.xml). The shim drops that field, and the
-  new scale x task registry gives back the same configs under the old names (the `cpu` scale of
-  then is `cpu64` since 0.7.0; the cpu_waves_* names still resolve to it)."""
+  new scale x task registry gives back the same configs under the old names (the `cpu` and `fast`
+  scales of then are `cpu64` and `fast2048` since 0.7.0; the cpu_waves_* and fast_waves* names
+  still resolve to them)."""
   old = json.loads((DATA / "presets_0.1.json").read_text())
   assert len(old) == 11
   for name, d in old.items():
     assert d["env"]["cube_half_size_m"] == 0.05
-    now = "cpu64" if name == "cpu" else name
+    now = {"cpu": "cpu64", "fast": "fast2048"}.get(name, name)
     assert config.from_dict(config.TrainConfig, d) == presets.train_preset(now), name
 
 
@@ -37,8 +38,8 @@ def test_presets_compose_a_scale_with_a_task_from_one_registry():
   assert presets.resolve("cpu", "waves_mbzirc") == ("cpu", "waves_mbzirc")
   assert presets.resolve("cpu_waves_mbzirc") == ("cpu64", "waves_mbzirc")
   assert presets.train_preset("cpu64", "waves_mbzirc") == presets.train_preset("cpu_waves_mbzirc")
-  fw = presets.train_preset("fast", "waves_spectral")
-  assert fw.curriculum_env_steps == presets.SCALES["fast"].curriculum_env_steps == 4_000_000
+  fw = presets.train_preset("fast2048", "waves_spectral")
+  assert fw.curriculum_env_steps == presets.SCALES["fast2048"].curriculum_env_steps == 4_000_000
   assert fw.env.sim.randomize.sea_states == (0, 1, 2, 3, 4) and fw.num_envs == 2048
   assert presets.train_preset("smoke", "waves_mbzirc_30s").env.horizon == 300
   assert presets.train_preset("smoke").env.horizon == 10
@@ -49,7 +50,7 @@ def test_presets_compose_a_scale_with_a_task_from_one_registry():
     for task in presets.TASKS:
       presets.train_preset(scale, task).validate()
   with pytest.raises(
-    ValueError, match="unknown preset 'nope'; scales: paper, fast, cpu, cpu64, smoke"
+    ValueError, match="unknown preset 'nope'; scales: paper, fast, fast2048, cpu, cpu64, smoke"
   ):
     presets.resolve("nope")
   with pytest.raises(ValueError, match="unknown task 'calm'"):

@@ -202,7 +202,7 @@ def test_curriculum_config_errors_and_presets():
     dataclasses.replace(smoke, curriculum_env_steps=100).validate()
   with pytest.raises(ValueError, match=r"curriculum_start must be in \[0, 1\]"):
     dataclasses.replace(presets.train_preset("smoke_waves"), curriculum_start=1.5).validate()
-  fw, fast = presets.train_preset("fast_waves"), presets.train_preset("fast")
+  fw, fast = presets.train_preset("fast_waves"), presets.train_preset("fast2048")
   fw.validate()
   assert dataclasses.replace(fw, env=fast.env, curriculum_env_steps=0) == fast  # fast + waves
   r = fw.env.sim.randomize

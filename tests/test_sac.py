@@ -403,7 +403,7 @@ def test_same_key_is_bitwise_deterministic_different_keys_differ():
 def test_default_configs_validate():
   config.SACConfig().validate()
   config.TrainConfig().validate()
-  for name in ("paper", "fast", "cpu", "smoke"):
+  for name in presets.SCALES:
     presets.train_preset(name).validate()
 
 
@@ -454,7 +454,7 @@ def test_train_config_validation():
 def test_unknown_preset_names_valid_ones():
   with pytest.raises(
     ValueError,
-    match=r"unknown preset 'nope'; scales: paper, fast, cpu, cpu64, smoke \(older names: fast_waves, ",
+    match=r"unknown preset 'nope'; scales: paper, fast, fast2048, cpu, cpu64, smoke \(older names: fast_waves, ",
   ):
     presets.train_preset("nope")
 

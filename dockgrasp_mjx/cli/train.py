@@ -23,7 +23,7 @@ class RunOptions:
   """Where the run goes and what it starts from."""
 
   preset: str = "paper"
-  """the scale (paper, fast, cpu, cpu64, smoke) or an older one-word name; chosen before the other flags apply (see the list above)"""
+  """the scale (paper, fast, fast2048, cpu, cpu64, smoke) or an older one-word name; chosen before the other flags apply (see the list above)"""
   task: str | None = None
   """what is trained (static, waves_spectral, waves_mbzirc, ...; default static); see the list above"""
   out: pathlib.Path | None = None
