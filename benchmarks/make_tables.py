@@ -306,6 +306,7 @@ TABLES = {
       ("compile s", lambda r: fmt(r.get("compile_s"), ",.0f")),
       ("eval share", lambda r: fmt((r.get("eval_s") or 0) / r["wall_s"], ".0%")),
       ("static success, 1000 ep. [95% CI]", static_success),
+      ("trained at", lambda r: f"`{cfg(r, 'train_git_sha')}`"),
     ],
     sort=lambda r: (r["device"]["platform"] == "cpu", cfg(r, "preset"), when(r)[:10]),
   ),

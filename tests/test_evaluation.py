@@ -170,6 +170,21 @@ def test_three_gpu_seeds_load_and_same_named_folders_get_distinct_columns():
   assert eval_cli.agent_names([pathlib.Path("x/s/m"), pathlib.Path("y/s/m")]) == ["x/s/m", "y/s/m"]
 
 
+def test_three_cpu_preset_seeds_load_with_the_cpu_recipe():
+  """policies/static_sac_cpu_3seeds: the `cpu` preset's three seeds (docs/training.md), trained
+  in the static scene by `dockgrasp train --preset cpu --seed N`."""
+  from dockgrasp_mjx.run import checkpoints
+  from dockgrasp_mjx.task.env import ACTION_SIZE, OBS_SIZE
+
+  seeds = sorted((ROOT / "policies" / "static_sac_cpu_3seeds").glob("seed_0?"))
+  assert [p.name for p in seeds] == ["seed_00", "seed_01", "seed_02"]
+  for i, p in enumerate(seeds):
+    _, _, meta = checkpoints.load_policy(p, OBS_SIZE, ACTION_SIZE)
+    assert meta["env"]["sim"]["scene"] == "static" and meta["actor_hidden"] == [128, 128, 128]
+    assert f"--preset cpu --seed {i} " in meta["command"]
+    assert meta["train_summary"]["status"] == "target"
+
+
 @pytest.mark.parametrize(
   "folder, preset, sea_states",
   [

@@ -141,9 +141,10 @@ def plot_learning_curves(
           ms=3,
           color=colours[c % len(colours)],
           alpha=0.8,
-          label=f"{label} ({len(group)} runs)" if i == 0 else None,
+          label=f"{label} ({len(group)} run{'s' if len(group) > 1 else ''})" if i == 0 else None,
         )
   axes[1].set_xscale("log")
+  axes[1].xaxis.set_minor_formatter(plt.NullFormatter())  # decades only: minor labels overlap
   for ax, xlabel in zip(axes, ("wall clock (s, compile included)", "environment steps (log)")):
     if target is not None:
       ax.axhline(target, color="gray", ls="--", lw=1)
