@@ -1,4 +1,4 @@
-"""The command line: `dockgrasp train | sweep | eval {policy, scripted, motion, table}`.
+"""The command line: `dockgrasp train | sweep | eval {policy, scripted, motion, table, robustness}`.
 
   dockgrasp train --preset smoke                       # end to end in about a minute, CPU
   dockgrasp train --preset cpu --out runs/cpu          # a 2-core CPU, stops after 14 min
@@ -21,7 +21,7 @@ USAGE = """usage: dockgrasp {train,sweep,eval} ...
 
   train   train SAC on the dock-grasp task (one run)
   sweep   train several seeds / hyperparameters in one vmapped program (the same loop)
-  eval    evaluate: policy | scripted | motion | table
+  eval    evaluate: policy | scripted | motion | table | robustness
 
 `dockgrasp COMMAND --help` for each command's flags."""
 

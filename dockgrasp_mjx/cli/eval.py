@@ -1,5 +1,5 @@
 """`dockgrasp eval`: evaluate trained policies and the scripted controller, report sea motion,
-tabulate ablations.
+tabulate ablations, tabulate robustness over a grid of scene parameters.
 
   dockgrasp eval policy --sea-states 0 1 2 --episodes 1000 --md results.md --plot plots/
   dockgrasp eval policy --checkpoint runs/fast --wave-model regular --video policy.mp4
@@ -8,6 +8,8 @@ tabulate ablations.
   dockgrasp eval scripted --sea-states 0 1 2 --episodes 1000 --json scripted.json
   dockgrasp eval motion --sea-states 0 1 2 --wave-model mbzirc --seconds 60 --json motion.json
   dockgrasp eval table a.json b.json --group static='seed_*' --group waves='member_*' --md t.md
+  dockgrasp eval robustness --sea-states 0 1 2 --episodes 256 --json r.json --md r.md --plot r/
+  dockgrasp eval robustness --no-policy --grid.parameters cube_mass_kg --grid.cube-mass-kg 0.5 2
 
 The overrides of the task are the env's own config dataclasses: `--waves.*` (config.WaveConfig;
 its model and sea state are --wave-model and --sea-states; the mean direction
@@ -38,8 +40,10 @@ from typing import Annotated, Any
 import tyro
 
 from dockgrasp_mjx import config, resources, xla_flags
+from dockgrasp_mjx.evaluation import robustness
 
 PROG = "dockgrasp eval"
+SUBCOMMANDS = ("policy", "scripted", "motion", "table", "robustness")
 INTERRUPTED = 130  # the shell's code for a command stopped by SIGINT
 _WORKERS: list[threading.Event] = []  # run_interruptibly's workers not yet waited for
 
@@ -86,7 +90,7 @@ Batch = Annotated[
 ]
 
 
-def task_config(base: config.EnvConfig, args: Policy | Scripted) -> config.EnvConfig:
+def task_config(base: config.EnvConfig, args: Policy | Scripted | Robustness) -> config.EnvConfig:
   """`base` with the overrides of a subcommand's arguments (its task, waves, hull, solver and
   scene parameters)."""
   sim = dataclasses.replace(
@@ -207,6 +211,45 @@ class Table:
   """also write the table here"""
   plot: pathlib.Path | None = None
   """also plot it here (.png): each group's pooled success and interval per condition"""
+
+
+@dataclasses.dataclass(frozen=True)
+class Robustness:
+  """Robustness table: success at each sea state over a grid of scene parameters (support offset, cube edge, mass, friction, wave and current direction), one at a time with the others at the default, for the policies and the scripted baseline on the same episodes; the default cell once, shared (docs/scene_parameters.md#robustness-table)."""
+
+  checkpoint: Annotated[
+    tuple[pathlib.Path, ...],
+    tyro.conf.arg(help_behavior_hint="(default: policies/static_sac_cpu)"),
+  ] = ()
+  """run folders or policy.msgpack files written by `dockgrasp train`; the first one's training config is the default cell (with the overrides below); policies of one network shape run side by side"""
+  policy: bool = True
+  """evaluate the policies of --checkpoint (--no-policy: the scripted baseline alone, on config.EnvConfig())"""
+  baseline: bool = True
+  """also evaluate the scripted baseline on the same episodes"""
+  sea_states: tuple[int, ...] = (0, 1, 2)
+  """WMO sea-state codes"""
+  wave_model: str = "mbzirc"
+  """mbzirc | regular | spectral"""
+  episodes: int = 256
+  """episodes per cell and sea state (the same episodes in every cell, for every agent)"""
+  seconds: float = 30.0
+  """simulated seconds per episode"""
+  batch: Batch = None
+  """environments stepped in parallel"""
+  seed: int = 0
+  """seed of the episodes (cube poses and waves), the same for every cell and agent"""
+  json: pathlib.Path | None = None
+  """write the rows (parameter, value, sea state, agent, success, interval, episodes, ...), the defaults, the grid and the per-cell cost as JSON here; Ctrl-C writes the cells done to NAME.partial.json beside it instead"""
+  md: pathlib.Path | None = None
+  """write the tables (one per parameter) as markdown here"""
+  plot: pathlib.Path | None = None
+  """folder for robustness.png (one panel per parameter)"""
+  grid: robustness.Grid = robustness.Grid()
+  task: TaskArg = Task()
+  waves: Sea = Sea()
+  hull: config.HullConfig = config.HullConfig()
+  solver: config.SolverConfig = config.SolverConfig()
+  scene_params: config.SceneParamsConfig = config.SceneParamsConfig()
 
 
 # -- helpers ---------------------------------------------------------------------------------------
@@ -487,11 +530,12 @@ def _policy_base(argv: list[str]) -> tuple[list[pathlib.Path], config.EnvConfig 
   return paths, (config.from_dict(config.EnvConfig, meta["env"]) if "env" in meta else None)
 
 
-def policy_default(base: config.EnvConfig | None) -> Policy:
-  """`eval policy`'s defaults: the overrides at the values of the training config `base`."""
+def policy_default(base: config.EnvConfig | None, cls: type = Policy):
+  """`eval policy`'s (or `cls`'s: Robustness) defaults: the overrides at the values of the
+  training config `base`."""
   if base is None:
-    return Policy()
-  return Policy(
+    return cls()
+  return cls(
     task=Task(speed_scale=base.speed_scale),
     waves=Sea.of(base.sim.waves),
     hull=base.sim.hull,
@@ -500,26 +544,58 @@ def policy_default(base: config.EnvConfig | None) -> Policy:
   )
 
 
+def _load_policies(paths, base: config.EnvConfig | None):
+  """(the first policy's training config, [(nets, params, meta)] of every path); `base`: that
+  config if already read (None: read here)."""
+  from dockgrasp_mjx.run import checkpoints
+  from dockgrasp_mjx.task.env import ACTION_SIZE, OBS_SIZE, observation_size
+
+  if base is None:
+    first = checkpoints.policy_meta(paths[0])  # the task (and observation variant) of the run
+    base = config.from_dict(config.EnvConfig, first["env"]) if "env" in first else None
+  obs_size = observation_size(base) if base is not None else OBS_SIZE
+  loaded = [checkpoints.load_policy(p, obs_size, ACTION_SIZE) for p in paths]
+  if base is None:
+    raise ValueError(
+      f"{paths[0]}: its policy.json has no 'env' (the task it was trained on); export the "
+      "policy again with this version of dockgrasp_mjx"
+    )
+  return base, loaded
+
+
+def _trained_agents(paths, loaded) -> tuple[list, dict]:
+  """One evaluate.Agent per loaded policy (named "policy" if alone, else by agent_names) and the
+  provenance items of the JSON (policy, policy_meta, policies)."""
+  from dockgrasp_mjx.evaluation import evaluate as ev, policies
+
+  fns = {}  # one policy function per network shape: params are jit arguments, so policies of
+  agents = []  # the same shape share one compiled rollout and run side by side
+  for name, (nets, prm, m) in zip(["policy"] if len(paths) == 1 else agent_names(paths), loaded):
+    shape = (tuple(m["actor_hidden"]), m["normalize_obs"])
+    fns.setdefault(shape, policies.actor_policy(nets))
+    agents.append(ev.Agent(name, fns[shape], prm))
+  keep = ("command", "git_sha", "env_steps", "grad_steps", "train_summary", "sweep_member")
+  meta = loaded[0][2]
+  provenance = {
+    "policy": str(paths[0]),
+    "policy_meta": {k: meta.get(k) for k in keep},
+    "policies": {
+      a.name: {"path": str(p), **{k: m.get(k) for k in keep}}
+      for a, p, (_, _, m) in zip(agents, paths, loaded)
+    },
+  }
+  return agents, provenance
+
+
 def run_policy(args: Policy, base: config.EnvConfig | None = None) -> int:
   """`eval policy`; `base`: the training config of the first checkpoint (read again if None)."""
-  from dockgrasp_mjx.evaluation import evaluate as ev, plots, policies, rollouts
-  from dockgrasp_mjx.run import checkpoints
+  from dockgrasp_mjx.evaluation import evaluate as ev, plots, rollouts
   from dockgrasp_mjx.task import scripted
-  from dockgrasp_mjx.task.env import ACTION_SIZE, OBS_SIZE, observation_size
 
   paths = list(args.checkpoint) or [default_policy()]
   try:
     _check_video(args.video)
-    if base is None:
-      first = checkpoints.policy_meta(paths[0])  # the task (and observation variant) of the run
-      base = config.from_dict(config.EnvConfig, first["env"]) if "env" in first else None
-    obs_size = observation_size(base) if base is not None else OBS_SIZE
-    loaded = [checkpoints.load_policy(p, obs_size, ACTION_SIZE) for p in paths]
-    if base is None:
-      raise ValueError(
-        f"{paths[0]}: its policy.json has no 'env' (the task it was trained on); export the "
-        "policy again with this version of dockgrasp_mjx"
-      )
+    base, loaded = _load_policies(paths, base)
     env = task_config(base, args)
     spec = ev.EvalSpec(
       env=env,
@@ -534,26 +610,10 @@ def run_policy(args: Policy, base: config.EnvConfig | None = None) -> int:
     spec.validate()
   except (ValueError, FileNotFoundError, KeyError) as e:
     return error(e)
-  fns = {}  # one policy function per network shape: params are jit arguments, so policies of
-  agents = []  # the same shape share one compiled rollout and run side by side
-  for name, (nets, prm, m) in zip(["policy"] if len(paths) == 1 else agent_names(paths), loaded):
-    shape = (tuple(m["actor_hidden"]), m["normalize_obs"])
-    fns.setdefault(shape, policies.actor_policy(nets))
-    agents.append(ev.Agent(name, fns[shape], prm))
-  trained = list(agents)
+  trained, provenance = _trained_agents(paths, loaded)
+  agents = list(trained)
   if args.baseline:
     agents.append(ev.Agent("scripted", scripted.policy()))
-  keep = ("command", "git_sha", "env_steps", "grad_steps", "train_summary", "sweep_member")
-  meta = loaded[0][2]
-
-  provenance = {
-    "policy": str(paths[0]),
-    "policy_meta": {k: meta.get(k) for k in keep},
-    "policies": {
-      a.name: {"path": str(p), **{k: m.get(k) for k in keep}}
-      for a, p, (_, _, m) in zip(trained, paths, loaded)
-    },
-  }
   code, result = _evaluate_and_report(spec, agents, args, provenance, f"; policy {paths[0]}")
   if code:
     return code
@@ -580,6 +640,154 @@ def run_policy(args: Policy, base: config.EnvConfig | None = None) -> int:
     )
   if args.video is not None:
     return _video("policy", spec, trained[0].policy, args.video, params=trained[0].params)
+  return 0
+
+
+def _check_output(flag: str, path: pathlib.Path | None, suffix: str) -> None:
+  if path is not None and path.suffix.lower() != suffix:
+    raise ValueError(f"{flag} must end in {suffix}, got {path.name}")
+
+
+def partial_path(path: pathlib.Path) -> pathlib.Path:
+  """Where an interrupted `eval robustness --json PATH` writes its cells done: NAME.partial.json."""
+  return path.with_name(path.stem + ".partial" + path.suffix)
+
+
+def run_robustness(args: Robustness, base: config.EnvConfig | None = None) -> int:
+  """`eval robustness`; `base`: the training config of the first checkpoint (read again if None)."""
+  import jax
+  from tqdm import tqdm
+
+  from dockgrasp_mjx.evaluation import evaluate as ev, plots, rollouts, tables
+  from dockgrasp_mjx.task import scripted
+
+  paths = (list(args.checkpoint) or [default_policy()]) if args.policy else []
+  try:
+    if not args.policy and not args.baseline:
+      raise ValueError("nothing to evaluate: give --policy (the default) and/or --baseline")
+    if args.checkpoint and not args.policy:
+      raise ValueError("--checkpoint with --no-policy: leave out one of them")
+    _check_output("--json", args.json, ".json")
+    _check_output("--md", args.md, ".md")
+    trained, provenance = [], {}
+    if paths:
+      base, loaded = _load_policies(paths, base)
+      trained, provenance = _trained_agents(paths, loaded)
+    else:
+      base = config.EnvConfig()
+    env = task_config(base, args)
+    spec = ev.EvalSpec(
+      env=env,
+      sea_states=tuple(args.sea_states),
+      wave_model=args.wave_model,
+      episodes=args.episodes,
+      seconds=args.seconds,
+      seed=args.seed,
+      batch=args.batch,
+    )
+    spec.validate()
+    cells = robustness.grid_cells(env, args.grid)
+    robustness.check_cells(spec, cells)  # every cell's scene before anything compiles
+  except (ValueError, FileNotFoundError, KeyError) as e:
+    return error(e)
+  agents = trained + ([ev.Agent("scripted", scripted.policy())] if args.baseline else [])
+  names = [a.name for a in agents]
+  n_ss = len(spec.sea_states)
+  per_agent = len(cells) * n_ss * spec.episodes
+  steps = rollouts.sea_state_env(env, spec.sea_states[0], spec.wave_model, spec.seconds).horizon
+  compiles = robustness.expected_compiles(cells, spec, agents)
+  print(
+    f"robustness: {len(cells)} cells (the default once + {len(cells) - 1}) x {n_ss} sea states x "
+    f"{spec.episodes} episodes = {per_agent} episodes of {steps} control steps per agent; "
+    f"{len(agents)} agents ({', '.join(names)}): {per_agent * len(agents)} episodes; "
+    f"{compiles} rollout compiles ({len(ev.agent_groups(agents))} side-by-side groups; "
+    "wave-direction cells reuse the default cell's)"
+  )
+  done: list[tuple[list[dict], dict]] = []  # (rows, cost) per cell done, appended whole
+  bar = tqdm(total=len(cells), desc="cells", unit="cell")
+  bar.set_postfix_str(cells[0].label)
+
+  def on_cell(cell, rows, entry):
+    done.append((rows, entry))
+    for r in rows:
+      lo, hi = r["success_ci95"]
+      bar.write(
+        f"{cell.label}, {r['wave_model']} {r['sea_state']}, {r['agent']}: "
+        f"{r['success_rate']:.3f} [{lo:.3f}, {hi:.3f}] of {r['episodes']}"
+      )
+    bar.write(f"  ({entry['wall_s']:.1f} s, {entry['compiled']} rollouts compiled)")
+    bar.update(1)
+    if bar.n < len(cells):
+      bar.set_postfix_str(cells[bar.n].label)
+
+  def payload(rows, cell_info, complete: bool) -> dict:
+    device = jax.devices()[0]
+    return {
+      "rows": rows,
+      "complete": complete,
+      "cells_done": len(cell_info),
+      "cells_total": len(cells),
+      "defaults": robustness.defaults(env, args.grid),
+      "grid": dataclasses.asdict(args.grid),
+      "cells": cell_info,
+      **provenance,
+      "agents": names,
+      "device": str(device),
+      "eval_seed": spec.seed,
+      "env": dataclasses.asdict(env),
+    }
+
+  cache = rollouts.RolloutCache()
+  try:
+    result = run_interruptibly(
+      lambda: robustness.run(spec, args.grid, agents, cache=cache, on_cell=on_cell, cells=cells)
+    )
+  except KeyboardInterrupt:
+    bar.close()
+    snapshot = list(done)  # the worker may still be adding
+    rows = [r for cell_rows, _ in snapshot for r in cell_rows]
+    info = [entry for _, entry in snapshot]
+    if rows:
+      print(tables.robustness_tables(rows, robustness.defaults(env, args.grid)))
+    msg = f"interrupted: {len(info)} of {len(cells)} cells done" + (", shown above" if rows else "")
+    if rows and args.json is not None:
+      out = partial_path(args.json)
+      _write_json(out, payload(rows, info, complete=False))
+      msg += f'; wrote them to {out} ("complete": false); --json, --md and --plot not written'
+    else:
+      msg += "; nothing written"
+    print(msg, file=sys.stderr)
+    return stop(INTERRUPTED)
+  except ValueError as e:
+    bar.close()
+    return error(e)
+  bar.close()
+  md = tables.robustness_tables(result.rows, result.defaults)
+  print(md)
+  compiled = sum(c["compiled"] for c in result.cells)
+  print(
+    f"({result.wall_s:.1f} s wall on {jax.devices()[0].platform}; {compiled} rollouts compiled "
+    f"over {len(cells)} cells)"
+  )
+  if args.json is not None:
+    obj = payload(result.rows, result.cells, complete=True)
+    obj["wall_s"] = result.wall_s
+    _write_json(args.json, obj)
+    print(f"wrote {args.json}")
+  if args.md is not None:
+    _write_md(args.md, md)
+    print(f"wrote {args.md}")
+  if args.plot is not None:
+    try:
+      png = plots.plot_robustness(
+        result.rows,
+        result.defaults,
+        args.plot / "robustness.png",
+        title=f"{args.wave_model} waves, {spec.episodes} episodes per cell",
+      )
+    except ValueError as e:
+      return error(e)
+    print(f"wrote {png}")
   return 0
 
 
@@ -638,7 +846,7 @@ def parse(commands, argv: list[str]):
       )
   except SystemExit as e:
     if e.code not in (0, None):
-      sub = argv[0] if argv and argv[0] in ("policy", "scripted", "motion", "table") else ""
+      sub = argv[0] if argv and argv[0] in SUBCOMMANDS else ""
       print(tyro_error_line(captured.getvalue(), f"{PROG} {sub}".strip()), file=sys.stderr)
       raise SystemExit(2) from None
     sys.stderr.write(captured.getvalue())
@@ -680,13 +888,15 @@ def tyro_error_line(text: str, prog: str) -> str:
   return f"error: {'; '.join(parts)}; see `{prog} --help`"
 
 
-def _commands(policy: Policy):
-  """The subcommands, `eval policy`'s defaults those of the policy's training config."""
+def _commands(policy: Policy, robust: Robustness | None = None):
+  """The subcommands, the defaults of `eval policy` (and `eval robustness`) those of the policy's
+  training config."""
   return (
     Annotated[Policy, tyro.conf.subcommand("policy", default=policy)]
     | Annotated[Scripted, tyro.conf.subcommand("scripted", default=Scripted())]
     | Annotated[Motion, tyro.conf.subcommand("motion", default=Motion())]
     | Annotated[Table, tyro.conf.subcommand("table")]
+    | Annotated[Robustness, tyro.conf.subcommand("robustness", default=robust or Robustness())]
   )
 
 
@@ -699,17 +909,22 @@ def main(argv: list[str] | None = None) -> int:
   if "--video" in argv:
     xla_flags.set_headless_gl()
   base = None
-  if argv and argv[0] == "policy":
+  policies = argv and (
+    argv[0] == "policy" or (argv[0] == "robustness" and "--no-policy" not in argv)
+  )
+  if policies:
     try:
       _, base = _policy_base(argv[1:])
     except (FileNotFoundError, ValueError, KeyError) as e:
       return error(e)
   try:
-    cmd = parse(_commands(policy_default(base)), argv)
+    cmd = parse(_commands(policy_default(base), policy_default(base, Robustness)), argv)
   except SystemExit as e:
     return e.code if isinstance(e.code, int) else 2
   if isinstance(cmd, Policy):
     return run_policy(cmd, base)
+  if isinstance(cmd, Robustness):
+    return run_robustness(cmd, base if cmd.policy else None)
   if isinstance(cmd, Scripted):
     return run_scripted(cmd)
   if isinstance(cmd, Motion):

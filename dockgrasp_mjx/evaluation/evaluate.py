@@ -167,6 +167,15 @@ def _group_key(agent: Agent):
   return (id(agent.policy), treedef, tuple((x.shape, str(x.dtype)) for x in leaves))
 
 
+def agent_groups(agents: Sequence[Agent]) -> list[list[Agent]]:
+  """The agents in side-by-side groups (one compiled rollout each), in the order first met: trained
+  agents of one policy function and params' shapes together, the scripted controller alone."""
+  groups: dict = {}
+  for agent in agents:
+    groups.setdefault(_group_key(agent), []).append(agent)
+  return list(groups.values())
+
+
 def evaluate(
   spec: EvalSpec,
   agents: Sequence[Agent],
@@ -197,9 +206,7 @@ def evaluate(
   if len(set(names)) != len(names):
     raise ValueError(f"agent names must be distinct, got {names}")
   cache = cache if cache is not None else rollouts.RolloutCache()
-  groups: dict = {}
-  for agent in agents:
-    groups.setdefault(_group_key(agent), []).append(agent)
+  groups = agent_groups(agents)
   fields = condition_fields(spec.env)
   key = jax.random.PRNGKey(spec.seed)  # the same for each agent: same cubes and waves
   cond = dict(
@@ -216,7 +223,7 @@ def evaluate(
   )
   t0 = time.time()
   results = {}  # agent name -> (rows, Episodes per sea state)
-  for group in groups.values():
+  for group in groups:
     extras = [{"agent": a.name, **a.info, **fields} for a in group]
     if len(group) == 1:
       a = group[0]

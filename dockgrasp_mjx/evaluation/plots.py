@@ -1,6 +1,7 @@
 """The evaluation's figures: distance vs time (the paper's figure), success vs sea state, the
-ablation's success per condition; and the matplotlib helpers run/reporting.py's learning curve
-uses too (headless Agg backend, imported on first use).
+ablation's success per condition, the robustness table's success vs each scene parameter; and
+the matplotlib helpers run/reporting.py's learning curve uses too (headless Agg backend, imported
+on first use).
 """
 
 from __future__ import annotations
@@ -113,3 +114,76 @@ def plot_ablation(
   return _finish_success_plot(
     plt, fig, ax, "success rate (pooled, 95% CI; dots: agents)", "best", title, out
   )
+
+
+def plot_robustness(
+  rows: list[dict], defaults: dict, out: pathlib.Path, title: str = "robustness"
+) -> pathlib.Path:
+  """The robustness table as a figure: one panel per parameter, success vs its value, one line per
+  agent (colour) and sea state (line style) with its 95% Wilson band; the default cell at its
+  value on each axis that has it (a dotted line across a panel where it has not: a current
+  direction, whose default has no such current). rows, defaults: robustness.run's."""
+  plt = _pyplot()
+  import math
+
+  from dockgrasp_mjx.evaluation import robustness, tables
+
+  present = {r.get("parameter") for r in rows}
+  params = [p for p in robustness.PARAMETERS if p in present]
+  if not params:
+    raise ValueError("no parameter cells to plot (only the default cell was run)")
+  default = [r for r in rows if r.get("parameter") == robustness.DEFAULT]
+  agents = list(dict.fromkeys(r["agent"] for r in rows))
+  states = list(dict.fromkeys(r["sea_state"] for r in rows))
+  styles = ["-", "--", ":", "-."]
+  colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+  ncols = min(3, len(params))
+  nrows = math.ceil(len(params) / ncols)
+  fig, axes = plt.subplots(
+    nrows, ncols, figsize=(4.4 * ncols, 3.4 * nrows + 0.6), squeeze=False, sharey=True
+  )
+  for ax, p in zip(axes.flat, params):
+    d_value = defaults.get(p)
+    for i, a in enumerate(agents):
+      for j, ss in enumerate(states):
+        pick = [
+          r for r in rows if r.get("parameter") == p and r["agent"] == a and r["sea_state"] == ss
+        ]
+        base = [r for r in default if r["agent"] == a and r["sea_state"] == ss]
+        if d_value is not None:
+          pick += [{**r, "value": d_value} for r in base]
+        pick.sort(key=lambda r: r["value"])
+        xs = [r["value"] for r in pick]
+        kw = dict(color=colours[i % len(colours)], ls=styles[j % len(styles)])
+        ax.plot(
+          xs,
+          [r["success_rate"] for r in pick],
+          marker="o",
+          ms=3,
+          label=f"{a}, sea state {ss}",
+          **kw,
+        )
+        ax.fill_between(
+          xs,
+          [r["success_ci95"][0] for r in pick],
+          [r["success_ci95"][1] for r in pick],
+          color=kw["color"],
+          alpha=0.12,
+          lw=0,
+        )
+        if d_value is None and base:
+          ax.axhline(base[0]["success_rate"], color=kw["color"], ls=":", lw=0.8, alpha=0.7)
+    if d_value is not None:
+      ax.axvline(d_value, color="0.6", lw=0.8, ls="--")
+    ax.set_xlabel(tables.robustness_heading(p, rows))
+    ax.set_ylim(-0.02, 1.05)
+    ax.grid(alpha=0.3)
+  for ax in axes.flat[len(params) :]:
+    ax.set_visible(False)
+  for ax in axes[:, 0]:
+    ax.set_ylabel("success rate (95% CI)")
+  handles, labels = axes.flat[0].get_legend_handles_labels()
+  fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 4), fontsize=8)
+  fig.suptitle(title)
+  fig.tight_layout(rect=(0, 0.06 + 0.02 * ((len(labels) - 1) // 4), 1, 1))
+  return _save(plt, fig, out)

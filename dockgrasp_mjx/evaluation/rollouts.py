@@ -297,6 +297,19 @@ def _draw_episodes(wave_cfgs: tuple, keys: jax.Array, episodes: int):
   return jnp.concatenate(ep_keys), jax.tree.map(lambda *a: jnp.concatenate(a), *wave_list)
 
 
+def rollout_config(cfg: config.EnvConfig) -> config.EnvConfig:
+  """The config that `run_sea_states` compiles its rollout for: `cfg` with the mean wave direction
+  at 0 and no random direction. The rollout's waves are drawn outside it (from `cfg`'s waves) and
+  passed in, replacing the ones its reset draws, so the direction only enters those arguments:
+  conditions that differ only in the wave direction share one compiled rollout in a
+  RolloutCache (the robustness table's wave-direction cells)."""
+  w = cfg.sim.waves
+  if w.mean_direction_rad == 0.0 and not w.random_direction:
+    return cfg
+  waves_cfg = dataclasses.replace(w, mean_direction_rad=0.0, random_direction=False)
+  return dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, waves=waves_cfg))
+
+
 def run_sea_states(
   base: config.EnvConfig,
   policy: Policy,
@@ -324,7 +337,7 @@ def run_sea_states(
     raise ValueError(f"episodes must be >= 1, got {episodes}")
   sea_states = tuple(sea_states)
   cfgs = {ss: sea_state_env(base, ss, wave_model, seconds) for ss in sea_states}
-  env = DockGraspEnv(cfgs[sea_states[0]])
+  env = DockGraspEnv(rollout_config(cfgs[sea_states[0]]))
   ep_keys, wave = _draw_episodes(
     tuple(cfgs[ss].sim.waves for ss in sea_states),
     jnp.stack([keys[ss] for ss in sea_states]),

@@ -7,6 +7,8 @@ condition's, as `evaluate` returns them) is here.
   condition each group's success per agent, mean +- std over its agents and the pooled rate with
   its 95% Wilson interval (`dockgrasp eval table`).
 - `motion_table(rows)`: the sea-motion report (motion.py's rows).
+- `robustness_tables(rows, defaults)`: one table per scene parameter (robustness.py), rows the
+  parameter's values, columns agent x sea state (`dockgrasp eval robustness`).
 
 Tables round for display (a missing time to grasp prints "-", never nan; no -0.000); JSON keeps
 the rows' full precision.
@@ -372,3 +374,121 @@ def motion_table(rows: list[dict]) -> str:
       f"| {num(r['arm_base_p2p_m'])} |"
     )
   return "\n".join(lines)
+
+
+# Robustness table (robustness.py's rows) ---------------------------------------------------------
+def robustness_value(parameter: str, value: float, default: bool = False) -> str:
+  """A grid value for display: rad also in degrees ("0.785 (45°)"), others as given; `default`
+  marks the default cell's ("1 (default)", "0.000 (0°, default)")."""
+  if parameter.endswith("_rad"):
+    return f"{num(value, 3)} ({math.degrees(value):.0f}°{', default' if default else ''})"
+  return f"{value:g}" + (" (default)" if default else "")
+
+
+def robustness_heading(parameter: str, rows: list[dict] | None = None) -> str:
+  """A parameter's name and unit; a current direction's with the current's speed (from rows)."""
+  from dockgrasp_mjx.evaluation import robustness
+
+  label, unit = robustness.PARAMETERS[parameter]
+  text = f"{label} ({unit})" if unit else label
+  if parameter == "current_direction_rad" and rows:
+    speeds = {r["current_m_s"] for r in rows if r.get("parameter") == parameter}
+    if len(speeds) == 1:
+      text += f", current {next(iter(speeds)):g} m/s"
+  return text
+
+
+def _robustness_columns(rows: list[dict]) -> list[tuple[str, int]]:
+  """(agent, sea state) in the order first met, agent by agent."""
+  agents = list(dict.fromkeys(r["agent"] for r in rows))
+  states = list(dict.fromkeys(r["sea_state"] for r in rows))
+  return [(a, s) for a in agents for s in states]
+
+
+def robustness_table(rows: list[dict], defaults: dict, parameter: str) -> str:
+  """One parameter's markdown table: a row per value (ascending; the default cell's marked
+  "(default)", or first as "default (...)" where it is not on this axis: a current direction
+  where the default has no such current), a column per agent x sea state, cells
+  "0.95 [0.92, 0.97]" (success at the end and its 95% Wilson interval, 2 decimals).
+
+  rows: robustness.run's rows (evaluate's with "parameter" and "value"); defaults:
+  robustness.defaults (parameter -> the default cell's value or None)."""
+  from dockgrasp_mjx.evaluation import robustness
+
+  mine = [r for r in rows if r.get("parameter") == parameter]
+  default = [r for r in rows if r.get("parameter") == robustness.DEFAULT]
+  columns = _robustness_columns(mine + default)
+  wave = next((r["wave_model"] for r in mine + default), "")
+  by_value: dict = {}
+  for r in mine:
+    by_value.setdefault(float(r["value"]), {})[(r["agent"], r["sea_state"])] = r
+  body = []
+  d_value = defaults.get(parameter)
+  if default and d_value is None:
+    speed = default[0].get("current_m_s", 0.0)
+    note = "no current" if not speed else f"current {speed:g} m/s at its own direction"
+    body.append((f"default ({note})", {(r["agent"], r["sea_state"]): r for r in default}))
+  elif default:
+    by_value.setdefault(float(d_value), {}).update(
+      {(r["agent"], r["sea_state"]): r for r in default}
+    )
+  for v in sorted(by_value):
+    is_default = bool(default) and d_value is not None and abs(v - d_value) < 1e-9
+    body.append((robustness_value(parameter, v, is_default), by_value[v]))
+  head = robustness_heading(parameter, rows)
+  lines = [
+    f"| {head} | " + " | ".join(f"{a}, {wave} {s}" for a, s in columns) + " |",
+    "|---" * (len(columns) + 1) + "|",
+  ]
+  for label, cells in body:
+    out = []
+    for col in columns:
+      r = cells.get(col)
+      out.append(
+        "-" if r is None else f"{num(r['success_rate'], 2)} {interval(*r['success_ci95'], 2)}"
+      )
+    lines.append(f"| {label} | " + " | ".join(out) + " |")
+  return "\n".join(lines) + "\n"
+
+
+def robustness_tables(rows: list[dict], defaults: dict) -> str:
+  """Every parameter's robustness_table (those with rows, in robustness.PARAMETERS order), each
+  under a bold heading, then a line with the episodes per cell."""
+  from dockgrasp_mjx.evaluation import robustness
+
+  present = {r.get("parameter") for r in rows}
+  parts = [
+    f"**{robustness_heading(p, rows)}**\n\n{robustness_table(rows, defaults, p)}"
+    for p in robustness.PARAMETERS
+    if p in present
+  ]
+  if not parts and robustness.DEFAULT in present:  # the default cell alone (an interrupted run)
+    parts = [f"**default cell**\n\n{_default_only(rows)}"]
+  counts = sorted({r["episodes"] for r in rows})
+  n = " / ".join(str(c) for c in counts)
+  parts.append(
+    f"{n} episodes per cell, agent and sea state (the same episodes in every cell); success at "
+    "the end [95% Wilson interval]; every other parameter at the default cell's value."
+  )
+  return "\n".join(parts) + "\n"
+
+
+def _default_only(rows: list[dict]) -> str:
+  from dockgrasp_mjx.evaluation import robustness
+
+  default = [r for r in rows if r.get("parameter") == robustness.DEFAULT]
+  columns = _robustness_columns(default)
+  wave = default[0]["wave_model"]
+  cells = {(r["agent"], r["sea_state"]): r for r in default}
+  return (
+    "| cell | "
+    + " | ".join(f"{a}, {wave} {s}" for a, s in columns)
+    + " |\n"
+    + "|---" * (len(columns) + 1)
+    + "|\n| default | "
+    + " | ".join(
+      f"{num(cells[c]['success_rate'], 2)} {interval(*cells[c]['success_ci95'], 2)}"
+      for c in columns
+    )
+    + " |\n"
+  )

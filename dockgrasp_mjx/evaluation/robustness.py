@@ -1,0 +1,305 @@
+"""The robustness table: success over a grid of scene parameters, one parameter at a time with the
+others at the default, at each sea state, for several agents on the same episodes.
+
+  grid = Grid(parameters=("cube_mass_kg",), cube_mass_kg=(0.5, 1.0, 2.0))
+  cells = grid_cells(base, grid)          # the default cell once, then one cell per other value
+  result = run(spec, grid, agents)        # spec: sea states, episodes, seed (its env the default)
+  print(tables.robustness_tables(result.rows, result.defaults))
+
+A cell is one EnvConfig: the base (a policy's training config with any overrides) with one
+parameter changed: the support offset, cube edge, mass or friction (SceneParamsConfig), the mean
+wave direction (WaveConfig), or the direction of a current of Grid.current_speed_m_s
+(HullConfig). A grid value equal to the default's (for edge, mass and friction: the MJCF's where
+the base leaves them at None) is the default cell, run once and shared by every parameter's table.
+Every cell runs `evaluate.evaluate` on the same episodes (the seed's cube poses and waves), so
+the cells differ only in the parameter; each cell's rows are evaluate's, with "parameter" and
+"value" (the default cell's: "default" and None).
+
+Cost: scene parameters and the current are constants of the compiled model and step, so each cell
+with another value compiles its rollout anew (one per side-by-side group of agents:
+evaluate.agent_groups); the wave direction only enters the waves that the evaluation draws and
+passes in (rollouts.rollout_config), so wave-direction cells run the default cell's compiled
+rollout from the shared cache. `expected_compiles` counts them before anything runs.
+
+This module imports only the config at import time (the CLI builds its flags from Grid).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from dockgrasp_mjx import config
+
+# The parameters of a grid, in table order: name -> (label, unit).
+PARAMETERS = {
+  "support_offset_m": ("support offset", "m"),
+  "cube_edge_m": ("cube edge", "m"),
+  "cube_mass_kg": ("cube mass", "kg"),
+  "cube_friction": ("cube-gripper friction", ""),
+  "wave_direction_rad": ("mean wave direction", "rad"),
+  "current_direction_rad": ("current direction", "rad"),
+}
+SCENE_FIELDS = ("support_offset_m", "cube_edge_m", "cube_mass_kg", "cube_friction")
+DEFAULT = "default"  # the "parameter" of the default cell's rows
+_SAME = 1e-9  # a grid value this close to the default's is the default
+
+
+@dataclasses.dataclass(frozen=True)
+class Grid:
+  """Values of each scene parameter that the robustness table tries, one parameter at a time with the others at the default."""
+
+  parameters: tuple[str, ...] = tuple(PARAMETERS)
+  """the parameters to vary, in table order (support_offset_m cube_edge_m cube_mass_kg cube_friction wave_direction_rad current_direction_rad; '-' may stand for '_')"""
+  support_offset_m: tuple[float, ...] = (-0.15, -0.075, 0.0, 0.075, 0.15)
+  """support (dock top) heights above the MJCF's, m (scene_params.support_offset_m)"""
+  cube_edge_m: tuple[float, ...] = (0.06, 0.08, 0.10, 0.12)
+  """cube edges, m (scene_params.cube_edge_m; the MJCF's is 0.10)"""
+  cube_mass_kg: tuple[float, ...] = (0.3, 0.6, 1.0, 1.5, 2.0)
+  """cube masses, kg (scene_params.cube_mass_kg; the MJCF's is 1)"""
+  cube_friction: tuple[float, ...] = (0.6, 0.8, 1.0, 1.2)
+  """cube-gripper sliding friction coefficients (scene_params.cube_friction; the MJCF's is 1)"""
+  wave_direction_rad: tuple[float, ...] = (0.0, math.pi / 4, math.pi / 2, 3 * math.pi / 4, math.pi)
+  """mean wave directions, rad from world +x (waves.mean_direction_rad; the dock lies along +y)"""
+  current_direction_rad: tuple[float, ...] = (0.0, math.pi / 2, math.pi, 3 * math.pi / 2)
+  """directions of a current of current_speed_m_s, rad from world +x (hull.current_direction_rad)"""
+  current_speed_m_s: float = 0.3
+  """speed of the current in the current-direction cells, m/s (every other cell keeps the base's current)"""
+
+  @property
+  def selected(self) -> tuple[str, ...]:
+    """`parameters` with '-' read as '_'."""
+    return tuple(p.replace("-", "_") for p in self.parameters)
+
+  def values(self, parameter: str) -> tuple[float, ...]:
+    return tuple(float(v) for v in getattr(self, parameter))
+
+  def validate(self) -> None:
+    names = self.selected
+    if not names:
+      raise ValueError(f"--grid.parameters is empty; give one or more of: {', '.join(PARAMETERS)}")
+    for p in names:
+      if p not in PARAMETERS:
+        raise ValueError(
+          f"--grid.parameters: unknown parameter {p!r}; valid: {', '.join(PARAMETERS)}"
+        )
+    if len(set(names)) != len(names):
+      raise ValueError(f"--grid.parameters has repeats {names}; list each parameter once")
+    for p in names:
+      flag = f"--grid.{p.replace('_', '-')}"
+      values = self.values(p)
+      if not values:
+        raise ValueError(
+          f"{flag} is empty; give one or more values (or drop {p} from --grid.parameters)"
+        )
+      if not all(math.isfinite(v) for v in values):
+        raise ValueError(f"{flag} must be finite numbers, got {values}")
+      if len(set(values)) != len(values):
+        raise ValueError(f"{flag} has repeats {values}; list each value once")
+      if p in ("cube_edge_m", "cube_mass_kg", "cube_friction") and min(values) <= 0:
+        raise ValueError(f"{flag} values must be > 0, got {values}")
+    if "current_direction_rad" in names and not (
+      math.isfinite(self.current_speed_m_s) and self.current_speed_m_s > 0
+    ):
+      raise ValueError(
+        f"--grid.current-speed-m-s must be > 0 for the current-direction cells, got "
+        f"{self.current_speed_m_s}; e.g. 0.3 (or drop current_direction_rad from --grid.parameters)"
+      )
+
+
+@dataclasses.dataclass(frozen=True)
+class Cell:
+  """One condition of the grid.
+
+  Attributes:
+    parameter: the parameter this cell changes (DEFAULT for the default cell).
+    value: its value as the grid gives it (None for the default cell).
+    env: the base config with that parameter changed.
+  """
+
+  parameter: str
+  value: float | None
+  env: config.EnvConfig
+
+  @property
+  def label(self) -> str:
+    if self.parameter == DEFAULT:
+      return "default"
+    return f"{self.parameter} {self.value:g}"
+
+
+def mjcf_values(scene: str = "dock") -> dict[str, float]:
+  """The MJCF's cube edge (m), mass (kg) and cube-gripper friction, which the scene parameters'
+  None stands for."""
+  from dockgrasp_mjx.physics import scene as scene_lib, scene_params
+
+  s = scene_lib.load_scene(scene)
+  pair = s.m.pair(scene_params.CUBE_GRIPPER_PAIRS[0]).id
+  return {
+    "cube_edge_m": 2.0 * float(s.cube_half_m),
+    "cube_mass_kg": float(s.m.body_mass[s.cube_body]),
+    "cube_friction": float(s.m.pair_friction[pair, 0]),
+  }
+
+
+def _with(base: config.EnvConfig, parameter: str, value: float, grid: Grid, mjcf: dict):
+  """`base` with `parameter` at `value` (edge, mass, friction at the MJCF's value: None)."""
+  sim = base.sim
+  if parameter in SCENE_FIELDS:
+    v = None if parameter in mjcf and abs(value - mjcf[parameter]) < _SAME else value
+    sim = dataclasses.replace(
+      sim, scene_params=dataclasses.replace(sim.scene_params, **{parameter: v})
+    )
+  elif parameter == "wave_direction_rad":
+    sim = dataclasses.replace(sim, waves=dataclasses.replace(sim.waves, mean_direction_rad=value))
+  elif parameter == "current_direction_rad":
+    hull = dataclasses.replace(
+      sim.hull, current_speed=grid.current_speed_m_s, current_direction_rad=value
+    )
+    sim = dataclasses.replace(sim, hull=hull)
+  else:
+    raise ValueError(f"unknown parameter {parameter!r}; valid: {', '.join(PARAMETERS)}")
+  return dataclasses.replace(base, sim=sim)
+
+
+def _check_axis(base: config.EnvConfig, parameter: str) -> None:
+  """The base must have a fixed wave / current direction for those axes to mean anything."""
+  if parameter == "wave_direction_rad" and base.sim.waves.random_direction:
+    raise ValueError(
+      "the wave-direction cells need a fixed wave direction: leave out --waves.random-direction "
+      "(or drop wave_direction_rad from --grid.parameters)"
+    )
+  if parameter == "current_direction_rad" and base.sim.hull.current_random_direction:
+    raise ValueError(
+      "the current-direction cells need a fixed current direction: leave out "
+      "--hull.current-random-direction (or drop current_direction_rad from --grid.parameters)"
+    )
+
+
+def defaults(base: config.EnvConfig, grid: Grid) -> dict[str, float | None]:
+  """Each selected parameter's value in the default cell (None where the default cell is not on
+  that parameter's axis: a current direction where the base has no current of the grid's speed)."""
+  mjcf = mjcf_values()
+  p, h = base.sim.scene_params, base.sim.hull
+  out: dict[str, float | None] = {}
+  for name in grid.selected:
+    if name in SCENE_FIELDS:
+      v = getattr(p, name)
+      out[name] = float(mjcf[name] if v is None else v)
+    elif name == "wave_direction_rad":
+      out[name] = float(base.sim.waves.mean_direction_rad)
+    else:
+      same = abs(h.current_speed - grid.current_speed_m_s) < _SAME and not h.current_varies
+      out[name] = float(h.current_direction_rad) if same else None
+  return out
+
+
+def grid_cells(base: config.EnvConfig, grid: Grid) -> list[Cell]:
+  """The default cell (the base), then per selected parameter each value whose config is not the
+  default's, in the grid's order. Validates the grid (not the cells' scene: `check_cells`)."""
+  grid.validate()
+  mjcf = mjcf_values()
+  cells = [Cell(DEFAULT, None, base)]
+  for name in grid.selected:
+    _check_axis(base, name)
+    for v in grid.values(name):
+      env = _with(base, name, v, grid, mjcf)
+      if env != base:
+        cells.append(Cell(name, v, env))
+  return cells
+
+
+def check_cells(spec, cells: Sequence[Cell]) -> None:
+  """Each cell's evaluation spec validated (config fields, sea states, and the scene parameters
+  against the gripper and the arm's reach: nothing compiles); the error names the grid flag."""
+  for c in cells:
+    try:
+      dataclasses.replace(spec, env=c.env).validate()
+    except ValueError as e:
+      if c.parameter == DEFAULT:
+        raise
+      flag = f"--grid.{c.parameter.replace('_', '-')}"
+      raise ValueError(f"{flag} value {c.value:g}: {e}") from None
+
+
+def expected_compiles(cells: Sequence[Cell], spec, agents) -> int:
+  """Rollouts the cells compile through one shared cache: one per side-by-side group of agents
+  and distinct compiled dock config (rollouts.rollout_config)."""
+  from dockgrasp_mjx.evaluation import evaluate as ev, rollouts
+
+  ss = spec.sea_states[0]
+  keys = {
+    rollouts.rollout_config(rollouts.sea_state_env(c.env, ss, spec.wave_model, spec.seconds))
+    for c in cells
+  }
+  return len(keys) * len(ev.agent_groups(agents))
+
+
+@dataclasses.dataclass(frozen=True)
+class Result:
+  """What `run` returns.
+
+  Attributes:
+    rows: evaluate's rows of every cell with "parameter" and "value", cell by cell.
+    defaults: `defaults(base, grid)`.
+    cells: per cell: parameter, value, wall_s (compile included) and compiled (rollouts it
+      compiled).
+    wall_s: wall-clock time of the whole grid, s.
+  """
+
+  rows: list[dict]
+  defaults: dict[str, float | None]
+  cells: list[dict]
+  wall_s: float
+
+
+def run(
+  spec,
+  grid: Grid,
+  agents,
+  *,
+  cache=None,
+  on_cell: Callable[[Cell, list[dict], dict], Any] | None = None,
+  cells: Sequence[Cell] | None = None,
+) -> Result:
+  """Evaluates the agents in every cell of the grid on the same episodes.
+
+  Args:
+    spec: evaluate.EvalSpec: sea states, wave model, episodes, seconds, seed, batch; its env is
+      the default cell (spec.static is not used: the dock only).
+    grid: the values per parameter.
+    agents: evaluate.Agent list (policies of one network shape run side by side).
+    cache: rollouts.RolloutCache shared by the cells (None: a new one for this call).
+    on_cell: called after each cell with (cell, its rows, its entry of Result.cells).
+    cells: grid_cells(spec.env, grid) if None (already checked: check_cells).
+
+  Returns:
+    Result.
+  """
+  from dockgrasp_mjx.evaluation import evaluate as ev, rollouts
+
+  spec = dataclasses.replace(spec, static=False)
+  if cells is None:
+    cells = grid_cells(spec.env, grid)
+    check_cells(spec, cells)
+  cache = cache if cache is not None else rollouts.RolloutCache()
+  rows, info = [], []
+  t0 = time.time()
+  for c in cells:
+    before, t1 = len(cache), time.time()
+    res = ev.evaluate(dataclasses.replace(spec, env=c.env), agents, cache=cache)
+    new = [{"parameter": c.parameter, "value": c.value, **r} for r in res.rows]
+    entry = {
+      "parameter": c.parameter,
+      "value": c.value,
+      "wall_s": time.time() - t1,
+      "compiled": len(cache) - before,
+    }
+    rows.extend(new)
+    info.append(entry)
+    if on_cell is not None:
+      on_cell(c, new, entry)
+  return Result(rows=rows, defaults=defaults(spec.env, grid), cells=info, wall_s=time.time() - t0)
