@@ -17,6 +17,11 @@ one of three kinds:
 - "ablation": the grouped table that `python eval.py table FILES --group NAME=PATTERN` prints
   (per group: mean +- std over agents, each agent, pooled 95% interval), run as a subprocess.
 - "motion": the sea-motion table of `eval.py motion --json` files.
+- "robustness": the tables of one `eval.py robustness --json` file ("file"), all parameters or
+  the one named by "parameter", as `dockgrasp eval robustness --md` writes them
+  (tables.robustness_tables); a file of an interrupted run ("complete": false) is refused. E.g.
+  "robustness_mass": {"kind": "robustness", "file": D + "NAME/robustness.json",
+  "parameter": "cube_mass_kg"} and the markers `<!-- table:robustness_mass -->` on a page.
 
 Usage (from anywhere):
 
@@ -538,7 +543,25 @@ def motion(spec: dict) -> str:
   return markdown(header, body)
 
 
-KINDS = {"comparison": comparison, "ablation": ablation, "motion": motion}
+def robustness(spec: dict) -> str:
+  """The tables of an `eval.py robustness --json` file (one parameter's with "parameter")."""
+  path = ROOT / spec["file"]
+  data = json.loads(path.read_text())
+  if data.get("complete") is not True or "defaults" not in data:
+    raise RuntimeError(
+      f"{spec['file']}: not a complete `eval.py robustness --json` file (interrupted runs write "
+      'NAME.partial.json with "complete": false); run the command again to its end'
+    )
+  if str(ROOT) not in sys.path:  # the package of this checkout, installed or not
+    sys.path.insert(0, str(ROOT))
+  from dockgrasp_mjx.evaluation import tables
+
+  if "parameter" in spec:
+    return tables.robustness_table(data["rows"], data["defaults"], spec["parameter"]).rstrip("\n")
+  return tables.robustness_tables(data["rows"], data["defaults"]).rstrip("\n")
+
+
+KINDS = {"comparison": comparison, "ablation": ablation, "motion": motion, "robustness": robustness}
 
 
 def render(name: str) -> str:

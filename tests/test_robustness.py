@@ -322,3 +322,19 @@ def test_wave_direction_rides_on_the_default_rollout():
   a, b = run(cfg), run(rollouts.rollout_config(cfg))
   np.testing.assert_array_equal(a.distance, b.distance)
   np.testing.assert_array_equal(a.final_lift_m, b.final_lift_m)
+
+
+def test_docs_tables_hook_renders_a_complete_robustness_file_only(tmp_path):
+  import importlib.util
+
+  spec = importlib.util.spec_from_file_location("generate_tables", ROOT / "docs/generate_tables.py")
+  gen = importlib.util.module_from_spec(spec)
+  spec.loader.exec_module(gen)
+  path = tmp_path / "robustness.json"
+  path.write_text(json.dumps({"rows": ROWS, "defaults": DEFAULTS, "complete": True}))
+  one = gen.robustness({"file": str(path), "parameter": "cube_mass_kg"})
+  assert one == tables.robustness_table(ROWS, DEFAULTS, "cube_mass_kg").rstrip("\n")
+  assert gen.robustness({"file": str(path)}).startswith("**cube mass (kg)**")
+  path.write_text(json.dumps({"rows": ROWS, "defaults": DEFAULTS, "complete": False}))
+  with pytest.raises(RuntimeError, match="not a complete"):
+    gen.robustness({"file": str(path)})
