@@ -110,11 +110,20 @@ class HullConfig:
 
 @dataclasses.dataclass(frozen=True)
 class RandomizationConfig:
-  """Per-episode domain randomisation of the dock scene, drawn at reset inside jit (off by default).
+  """Per-episode domain randomisation, drawn at reset inside jit (off by default): the dock
+  scene's sea state and current, and in either scene the scene parameters (SceneParamsConfig).
+
+  A scene range is (low, high) with low <= high, drawn uniformly per episode (low == high: that
+  value in every episode); None keeps the fixed SimConfig.scene_params value. While a range is
+  set it replaces that fixed value, which stays the centre of a curriculum and the scene of the
+  evaluations (they turn randomisation off). The drawn values change the episode's physics
+  model and the heights that the task measures from (cube rest height, lift, success, a fallen
+  cube, the gripper target's z range), not the observation.
 
   A training curriculum (TrainConfig.curriculum_env_steps) caps what is drawn with a difficulty
-  d in [0, 1]: sea states up to min + d * (max - min) of `sea_states` and current speeds up to
-  d * current_max_m_s.
+  d in [0, 1]: sea states up to min + d * (max - min) of `sea_states`, current speeds up to
+  d * current_max_m_s, and each scene range shrunk about its fixed value c to
+  [c + d (low - c), c + d (high - c)].
   """
 
   sea_states: tuple[int, ...] = ()
@@ -126,11 +135,64 @@ class RandomizationConfig:
   mbzirc_fraction: float = 0.0
   """in [0, 1], wave model spectral only: this share of episodes has the paper's mbzirc waves instead, at a code drawn uniformly from mbzirc's 0-2 (not capped by a curriculum), padded to the spectral model's components (waves.pad); info["sea_state"] is then the mbzirc code"""
 
+  support_offset_range_m: tuple[float, float] | None = None
+  """(low, high) m: the support (dock top) height offset, as scene_params.support_offset_m, uniform per episode (deployment: (-0.15, 0.15)); None: scene_params.support_offset_m"""
+  cube_edge_range_m: tuple[float, float] | None = None
+  """(low, high) m: the cube edge, as scene_params.cube_edge_m, uniform per episode (deployment: (0.06, 0.12)); None: scene_params.cube_edge_m"""
+  cube_mass_range_kg: tuple[float, float] | None = None
+  """(low, high) kg: the cube mass, as scene_params.cube_mass_kg, uniform per episode (deployment: (0.3, 2.0)); None: scene_params.cube_mass_kg"""
+  cube_friction_range: tuple[float, float] | None = None
+  """(low, high): the cube-gripper sliding friction, as scene_params.cube_friction, uniform per episode (deployment: (0.6, 1.2)); None: scene_params.cube_friction"""
+
   @property
   def active(self) -> bool:
+    """True when the sea state or the current is drawn per episode (needs the dock scene)."""
     return bool(self.sea_states) or self.current_max_m_s > 0 or self.mbzirc_fraction > 0
 
+  @property
+  def scene_ranges(self) -> dict[str, tuple[float, float]]:
+    """SceneParamsConfig field name -> (low, high) of every scene parameter drawn per episode."""
+    return {
+      name: r
+      for name, r in (
+        ("support_offset_m", self.support_offset_range_m),
+        ("cube_edge_m", self.cube_edge_range_m),
+        ("cube_mass_kg", self.cube_mass_range_kg),
+        ("cube_friction", self.cube_friction_range),
+      )
+      if r is not None
+    }
+
+  @property
+  def scene_active(self) -> bool:
+    """True when a scene parameter is drawn per episode (either scene)."""
+    return bool(self.scene_ranges)
+
   def validate(self, wave_model: str) -> None:
+    for field, positive, unit, hint in (
+      ("support_offset_range_m", False, " in m", "e.g. (-0.15, 0.15)"),
+      ("cube_edge_range_m", True, " in m", "e.g. (0.06, 0.12)"),
+      ("cube_mass_range_kg", True, " in kg", "e.g. (0.3, 2.0)"),
+      ("cube_friction_range", True, "", "e.g. (0.6, 1.2)"),
+    ):
+      r = getattr(self, field)
+      if r is None:
+        continue
+      kind = "numbers > 0" if positive else "numbers"
+      if not (
+        isinstance(r, tuple)
+        and len(r) == 2
+        and all(isinstance(x, (int, float)) and math.isfinite(x) for x in r)
+        and (not positive or min(r) > 0)
+      ):
+        raise ValueError(
+          f"randomize.{field} must be (low, high), two finite {kind}{unit}, or None "
+          f"(the fixed scene_params value), got {r!r}; {hint}"
+        )
+      if not r[0] <= r[1]:
+        raise ValueError(
+          f"randomize.{field} must be (low, high) with low <= high, got {r}; swap them"
+        )
     codes = self.sea_states
     for c in codes:
       try:
@@ -241,7 +303,7 @@ class SimConfig:
   hull: HullConfig = HullConfig()
   """station keeping, current and buoyancy of the hull"""
   randomize: RandomizationConfig = RandomizationConfig()
-  """per-episode randomisation of sea state and current (training)"""
+  """per-episode randomisation of sea state, current and scene parameters (training)"""
   solver: SolverConfig = SolverConfig()
   """overrides of the MJCF's constraint-solver options"""
   scene_params: SceneParamsConfig = SceneParamsConfig()
@@ -517,11 +579,12 @@ class TrainConfig:
       )
     if not 0 <= self.curriculum_start <= 1:
       raise ValueError(f"curriculum_start must be in [0, 1], got {self.curriculum_start}")
-    if self.curriculum_env_steps and not self.env.sim.randomize.active:
+    r = self.env.sim.randomize
+    if self.curriculum_env_steps and not (r.active or r.scene_active):
       raise ValueError(
         "curriculum_env_steps needs randomisation to act on: set "
         "env.sim.randomize.sea_states and/or env.sim.randomize.current_max_m_s "
-        "(e.g. --preset fast_waves)"
+        "(e.g. --preset fast_waves) or a scene range (env.sim.randomize.*_range*)"
       )
 
 

@@ -150,6 +150,28 @@ def wave_training_env(
   )
 
 
+# The deployment's scene ranges (issue #27): dock top +-0.15 m, cube edge 6-12 cm, mass 0.3-2 kg,
+# cube-gripper friction 0.6-1.2, each uniform per episode.
+DEPLOYMENT_SCENE_RANGES = dict(
+  support_offset_range_m=(-0.15, 0.15),
+  cube_edge_range_m=(0.06, 0.12),
+  cube_mass_range_kg=(0.3, 2.0),
+  cube_friction_range=(0.6, 1.2),
+)
+
+
+def scene_randomized_env(env: EnvConfig) -> EnvConfig:
+  """`env` with the deployment's scene ranges drawn per episode (DEPLOYMENT_SCENE_RANGES) and, in
+  the dock scene, a uniform mean wave direction per episode (the current's base direction is
+  uniform already wherever its speed is randomised)."""
+  sim = env.sim
+  r = dataclasses.replace(sim.randomize, **DEPLOYMENT_SCENE_RANGES)
+  waves = sim.waves
+  if sim.scene == "dock":
+    waves = dataclasses.replace(waves, random_direction=True)
+  return dataclasses.replace(env, sim=dataclasses.replace(sim, randomize=r, waves=waves))
+
+
 @dataclasses.dataclass(frozen=True)
 class Task:
   """What is trained: the scene, its seas and currents, the episode length.
@@ -188,6 +210,16 @@ TASKS: dict[str, Task] = {
   "waves_mixed_30s": Task(
     "waves_spectral_30s with half the episodes the paper's mbzirc seas 0-2 instead",
     lambda h: wave_training_env("spectral", (0, 1, 2, 3, 4), horizon=300, mbzirc_fraction=0.5),
+  ),
+  "static_randomized": Task(
+    "static with the deployment's scene drawn per episode: support height -0.15..+0.15 m, cube "
+    "edge 0.06-0.12 m, mass 0.3-2 kg, cube-gripper friction 0.6-1.2",
+    lambda h: scene_randomized_env(EnvConfig(horizon=h)),
+  ),
+  "waves_mbzirc_randomized": Task(
+    "waves_mbzirc with static_randomized's scene ranges and a uniform wave direction per episode "
+    "(the current's direction is uniform already)",
+    lambda h: scene_randomized_env(wave_training_env("mbzirc", (0, 1, 2), horizon=h)),
   ),
 }
 

@@ -6,7 +6,9 @@ Pure, jittable functions of a PRNG key and an optional traced difficulty d in [0
     the codes <= min + d * (max - min) of the set (the smallest code is always allowed);
   - the current: speed uniform in [0, d * current_max_m_s] m/s, base direction uniform in
     [0, 2 pi), or the fixed HullConfig current when current randomisation is off; the direction
-    drifts as HullConfig.current_direction_drift_rad / _period_s say, phase uniform per episode.
+    drifts as HullConfig.current_direction_drift_rad / _period_s say, phase uniform per episode;
+  - the scene parameters (SceneDraw): each with a range (low, high) uniform in
+    [c + d (low - c), c + d (high - c)], c its fixed value; the others at their fixed values.
 d = None is the full range (no curriculum).
 """
 
@@ -17,6 +19,7 @@ import math
 import jax
 import jax.numpy as jnp
 import numpy as np
+from flax import struct
 
 from dockgrasp_mjx import config
 from dockgrasp_mjx.physics import hydro
@@ -83,3 +86,49 @@ def curriculum_difficulty(
     return jnp.ones((), jnp.float32)
   frac = jnp.minimum(jnp.asarray(env_steps, jnp.float32) / float(ramp_env_steps), 1.0)
   return jnp.float32(start) + (1.0 - jnp.float32(start)) * frac
+
+
+@struct.dataclass
+class SceneDraw:
+  """One episode's scene parameters (float32 scalars; the fixed value where not drawn).
+
+  Attributes:
+    support_offset_m: support (dock top) height above the MJCF's, m.
+    cube_edge_m: cube edge, m.
+    cube_mass_kg: cube mass, kg.
+    cube_friction: cube-gripper sliding friction coefficient.
+  """
+
+  support_offset_m: jax.Array
+  cube_edge_m: jax.Array
+  cube_mass_kg: jax.Array
+  cube_friction: jax.Array
+
+
+SCENE_FIELDS = ("support_offset_m", "cube_edge_m", "cube_mass_kg", "cube_friction")
+
+
+def sample_scene(
+  cfg: config.RandomizationConfig,
+  fixed: dict[str, float],
+  key: jax.Array,
+  difficulty: jax.Array | None = None,
+) -> SceneDraw:
+  """One episode's SceneDraw: each parameter of cfg.scene_ranges uniform in its range (shrunk
+  about its fixed value by `difficulty`, see the module docstring), the others at `fixed`
+  (SCENE_FIELDS -> the run's value: its scene_params, else the MJCF's)."""
+  dt = _dtype()
+  ranges = cfg.scene_ranges
+  keys = jax.random.split(key, len(SCENE_FIELDS))
+  out = {}
+  for name, k in zip(SCENE_FIELDS, keys):
+    c = jnp.asarray(fixed[name], dt)
+    if name not in ranges:
+      out[name] = c
+      continue
+    lo, hi = (jnp.asarray(x, dt) for x in ranges[name])
+    if difficulty is not None:
+      d = jnp.clip(difficulty, 0.0, 1.0).astype(dt)
+      lo, hi = c + d * (lo - c), c + d * (hi - c)
+    out[name] = jax.random.uniform(k, (), dt, lo, hi)
+  return SceneDraw(**out)

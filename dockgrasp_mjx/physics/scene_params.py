@@ -348,12 +348,17 @@ def check(
   cube_region_x: tuple[float, float],
   cube_region_y: tuple[float, float],
   lift_m: float,
+  names: dict[str, str] | None = None,
 ) -> None:
   """Raises ValueError (one line that names the fix) where `p` does not fit the arm and gripper
   of the scene `name`: a cube wider than the open gripper or narrower than the closed one, a
-  support offset out of offset_range. Nothing to check (nothing loaded) when `p` is the MJCF's."""
+  support offset out of offset_range. Nothing to check (nothing loaded) when `p` is the MJCF's.
+  `names`: how the errors name a field (default "scene_params.<field>"; a range's end, say)."""
   if p.is_default:
     return
+  names = names or {}
+  edge_name = names.get("cube_edge_m", "scene_params.cube_edge_m")
+  offset_name = names.get("support_offset_m", "scene_params.support_offset_m")
   geo = geometry(name)
   half0 = scene_lib.load_scene(name).cube_half_m
   edge = 2.0 * half0 if p.cube_edge_m is None else p.cube_edge_m
@@ -361,13 +366,13 @@ def check(
     widest = geo.open_gap_m - OPEN_CLEARANCE_M
     if edge > widest:
       raise ValueError(
-        f"scene_params.cube_edge_m = {edge} m does not fit between the open finger pads "
+        f"{edge_name} = {edge} m does not fit between the open finger pads "
         f"({geo.open_gap_m:.3f} m apart at {kinematics.FINGER_OPEN_RAD:.3f} rad, from the model) "
         f"with {OPEN_CLEARANCE_M} m to spare; use an edge <= {widest:.3f} m"
       )
     if edge <= geo.closed_gap_m:
       raise ValueError(
-        f"scene_params.cube_edge_m = {edge} m is narrower than the closed finger pads' gap "
+        f"{edge_name} = {edge} m is narrower than the closed finger pads' gap "
         f"({geo.closed_gap_m:.4f} m, from the model): the gripper cannot squeeze it; use an edge "
         f"> {geo.closed_gap_m:.4f} m"
       )
@@ -377,11 +382,11 @@ def check(
     raise ValueError(f"the cube region cannot be reached: {lo_why}; move cube_region_x inwards")
   if o < lo:
     raise ValueError(
-      f"scene_params.support_offset_m = {o} m puts the cube out of the arm's reach: {lo_why} "
+      f"{offset_name} = {o} m puts the cube out of the arm's reach: {lo_why} "
       f"(a rough bound); use an offset >= {lo:.3f} m"
     )
   if o > hi:
     raise ValueError(
-      f"scene_params.support_offset_m = {o} m is too high for a {edge} m cube: {hi_why} (a rough "
+      f"{offset_name} = {o} m is too high for a {edge} m cube: {hi_why} (a rough "
       f"bound); use an offset <= {hi:.3f} m"
     )

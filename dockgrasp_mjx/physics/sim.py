@@ -11,11 +11,18 @@ from fold_in(key, 2); with randomize.mbzirc_fraction, whether the episode has mb
 and which, from fold_in(key, 3)) and its current from fold_in(key, 1), so the waves of a fixed sea
 state are those of the key alone. A current that varies (HullConfig.current_varies or randomize) is
 evaluated at `data.time` before every substep; a fixed one is the constant HullParams field.
+
+With scene ranges (randomize.scene_ranges) reset also draws the episode's scene parameters
+(`sample_scene`, from fold_in(key, 4)) into SimState.scene, and every step runs on `model(scene)`:
+the base mjx.Model with those parameters' fields replaced (scene_params.model_fields on traced
+values, so under vmap each environment has its own support height, cube size, mass and
+friction). Without them SimState.scene is None and the base model is used as it is.
 """
 
 from __future__ import annotations
 
 import copy
+import types
 
 import jax
 import jax.numpy as jnp
@@ -44,12 +51,14 @@ class SimState:
     wave: wave parameters sampled at reset (all-zero amplitudes in calm water / static scene).
     sea_state: int32 WMO code the waves were drawn for.
     current: the episode's current (speed, base direction, drift).
+    scene: the episode's scene parameters, or None when none is drawn (the run's fixed scene).
   """
 
   data: mjx.Data
   wave: waves.WaveParams
   sea_state: jax.Array
   current: hydro.CurrentParams
+  scene: randomization.SceneDraw | None = None
 
 
 def hull_params(cfg: config.HullConfig) -> hydro.HullParams:
@@ -116,6 +125,19 @@ class Sim:
     d.ctrl[:] = scene_lib.home_ctrl(self.scene)
     mujoco.mj_forward(m, d)
     self._data0 = mjx.put_data(m, d, device=dev, impl="jax")
+    # Per-episode scene parameters: the MJCF's scene (model_fields' reference) and the run's
+    # fixed value of each parameter (the fixed one of those not drawn, a curriculum's centre).
+    self._scene_ranges = cfg.randomize.scene_ranges
+    if self._scene_ranges:
+      s = self.scene
+      self._mjcf = scene_lib.load_scene(cfg.scene)
+      pad = self._mjcf.m.pair(scene_params.CUBE_GRIPPER_PAIRS[0]).id
+      self.scene_fixed = {
+        "support_offset_m": cfg.scene_params.support_offset_m,
+        "cube_edge_m": 2.0 * s.cube_half_m,
+        "cube_mass_kg": float(s.m.body_mass[s.cube_body]),
+        "cube_friction": float(s.m.pair_friction[pad, 0]),
+      }
 
   # ---------------------------------------------------------------------------------------------
   def sample_waves(self, key: jax.Array) -> waves.WaveParams:
@@ -165,12 +187,43 @@ class Sim:
     wave = jax.tree.map(lambda a, b: jnp.where(use, a, b), m_wave, wave)
     return jnp.where(use, jnp.asarray(codes, jnp.int32)[m_idx], code), wave
 
+  def sample_scene(
+    self, key: jax.Array, difficulty: jax.Array | None = None
+  ) -> randomization.SceneDraw | None:
+    """The scene parameters that `reset(key, difficulty=difficulty)` draws (None without scene
+    ranges)."""
+    if not self._scene_ranges:
+      return None
+    return randomization.sample_scene(
+      self.cfg.randomize, self.scene_fixed, jax.random.fold_in(key, 4), difficulty
+    )
+
+  def model(self, scene: randomization.SceneDraw | None = None):
+    """The mjx.Model of an episode with the drawn `scene` (None: the base model, self.mx)."""
+    if scene is None:
+      return self.mx
+    fixed = self.cfg.scene_params
+    p = {
+      name: getattr(scene, name) if name in self._scene_ranges else getattr(fixed, name)
+      for name in randomization.SCENE_FIELDS
+    }
+    fields = scene_params.model_fields(self.mx, self._mjcf, types.SimpleNamespace(**p))
+    return scene_params.set_mjx_fields(self.mx, fields)
+
   @precision.physics
   def reset(
-    self, key: jax.Array, qpos: jax.Array | None = None, difficulty: jax.Array | None = None
+    self,
+    key: jax.Array,
+    qpos: jax.Array | None = None,
+    difficulty: jax.Array | None = None,
+    scene: randomization.SceneDraw | None = None,
   ) -> SimState:
     """Home pose (hull at calm equilibrium) or the given qpos, zero velocity, fresh waves and
-    current; `difficulty` in [0, 1] caps the randomised sea state and current (None: no cap)."""
+    current; `difficulty` in [0, 1] caps the randomised sea state, current and scene parameters
+    (None: no cap). `scene`: the episode's scene parameters if already drawn (sample_scene(key,
+    difficulty)); drawn here when None and the config has scene ranges."""
+    if scene is None:
+      scene = self.sample_scene(key, difficulty)
     d = self._data0
     if qpos is not None:
       # Kinematics only (positions, frames), not mjx.forward: the first step's forward recomputes
@@ -178,12 +231,12 @@ class Sim:
       # float32 rounding (tests/test_env.py), and a rollout's program loses a whole forward
       # (collision + solver). The contact fields stay those of the home pose, where no pad
       # touches the cube, as at every reset pose.
-      d = mjx.kinematics(self.mx, d.replace(qpos=qpos))
+      d = mjx.kinematics(self.model(scene), d.replace(qpos=qpos))
     code, wave = self.sample_sea(key, difficulty)
     current = randomization.sample_current(
       self.cfg.hull, self.cfg.randomize, jax.random.fold_in(key, 1), difficulty
     )
-    return SimState(data=d, wave=wave, sea_state=code, current=current)
+    return SimState(data=d, wave=wave, sea_state=code, current=current, scene=scene)
 
   # ---------------------------------------------------------------------------------------------
   def hull_xfrc(
@@ -205,19 +258,25 @@ class Sim:
     return jnp.zeros((self.m.nbody, 6)).at[s.hull_body].set(wrench + cancel)
 
   def substep(
-    self, d: mjx.Data, wave: waves.WaveParams, current: hydro.CurrentParams | None = None
+    self,
+    d: mjx.Data,
+    wave: waves.WaveParams,
+    current: hydro.CurrentParams | None = None,
+    mx=None,
   ) -> mjx.Data:
+    """One physics step on `mx` (default: the base model)."""
     if self.scene.floating:
       d = d.replace(xfrc_applied=self.hull_xfrc(d, wave, current))
-    return mjx.step(self.mx, d)
+    return mjx.step(self.mx if mx is None else mx, d)
 
   @precision.physics
   def step(self, state: SimState, ctrl: jax.Array, n_substeps: int) -> SimState:
     """Sets `ctrl` and advances `n_substeps` physics steps of `sim_dt`."""
     d = state.data.replace(ctrl=ctrl)
+    mx = self.model(state.scene)
 
     def body(d, _):
-      return self.substep(d, state.wave, state.current), None
+      return self.substep(d, state.wave, state.current, mx), None
 
     d, _ = jax.lax.scan(body, d, None, length=n_substeps)
     return state.replace(data=d)

@@ -306,8 +306,9 @@ class Trainer:
     end = types.SimpleNamespace(**gather({"metrics": es.metrics, "info": es.info}))
     metrics["train_success"] = jnp.mean(end.metrics["success"])
     metrics["train_lift_m"] = jnp.mean(end.metrics["lift_m"])
-    if cfg.env.sim.randomize.active:
-      metrics.update(randomization_metrics(cfg.env.sim.randomize, end, difficulty))
+    r = cfg.env.sim.randomize
+    if r.active or r.scene_active:
+      metrics.update(randomization_metrics(r, end, difficulty))
     ts = TrainerState(sac=s, replay=replay, key=key, env_steps=steps, epoch=ts.epoch + 1)
     return ts, metrics
 
@@ -350,14 +351,21 @@ def _weighted_nanmean(v: jax.Array, w: jax.Array) -> jax.Array:
 
 
 def randomization_metrics(rcfg: config.RandomizationConfig, es, difficulty) -> dict:
-  """Epoch metrics of wave-aware training from the final env states `es` (any batch shape)."""
+  """Epoch metrics of randomised training from the final env states `es` (any batch shape): the
+  difficulty; with sea-state / current randomisation the mean drawn sea state and current and
+  per sea state the share of episodes and their success; with scene ranges the mean of each
+  drawn scene parameter (train_scene_mean/<field>)."""
+  out = {"difficulty": jnp.float32(1.0) if difficulty is None else difficulty}
+  for name in rcfg.scene_ranges:
+    out[f"train_scene_mean/{name}"] = jnp.mean(es.info[name])
+  if not rcfg.active:
+    return out
   ss = es.info["sea_state"]
   succ = es.metrics["success"]
-  out = {
-    "difficulty": jnp.float32(1.0) if difficulty is None else difficulty,
-    "train_sea_state_mean": jnp.mean(ss.astype(jnp.float32)),
-    "train_current_mean_m_s": jnp.mean(es.info["current_speed"]),
-  }
+  out.update(
+    train_sea_state_mean=jnp.mean(ss.astype(jnp.float32)),
+    train_current_mean_m_s=jnp.mean(es.info["current_speed"]),
+  )
   for c in rcfg.sea_states:
     hit = (ss == c).astype(jnp.float32)
     out[f"train_share/sea_state_{c}"] = jnp.mean(hit)

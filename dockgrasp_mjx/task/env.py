@@ -11,15 +11,22 @@ task frame) -> 16 x 3 = 48.
 Reward: rewards.py. Success: grasped and lifted >= 20 cm. Time-outs are truncations
 (info["truncation"] = 1 with done = 1); a cube knocked off the support or a non-finite state
 terminates (done = 1, truncation = 0).
-`reset(key, difficulty=None)`: `difficulty` in [0, 1] caps a randomised sea state and current
-(SimConfig.randomize; the trainer's curriculum); info["sea_state"], info["current_speed"] and
-info["current_direction_rad"] (its base direction) record what the episode drew.
+`reset(key, difficulty=None)`: `difficulty` in [0, 1] caps a randomised sea state, current and
+scene parameters (SimConfig.randomize; the trainer's curriculum); info["sea_state"],
+info["current_speed"] and info["current_direction_rad"] (its base direction) record what the
+episode drew. With scene ranges (randomize.scene_ranges) the episode's support offset, cube edge,
+mass and friction are drawn at reset into pipeline_state.scene (physics/sim.py steps on that
+episode's model) and copied to info (SCENE_INFO); the cube's reset height, the lift of rewards
+and success, the fallen-cube termination and the gripper target's z range follow the episode's
+support height and cube edge. The observation does not carry them (the paper's 30 numbers).
 
 Positions and contacts seen by an observation are those of the last physics substep's forward
 pass (5 ms before the end of the control step).
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 # mjx first: brax imports it too, and the quiet import must be the first (mjx_import.py).
 from dockgrasp_mjx.physics.mjx_import import mjx  # isort: skip
@@ -32,6 +39,7 @@ from dockgrasp_mjx import config
 from dockgrasp_mjx.physics import (
   kinematics,
   precision,
+  randomization,
   scene as scene_lib,
   scene_params,
   sim as sim_lib,
@@ -53,6 +61,8 @@ HULL_VELOCITY_FIELDS = (
   ("hull_ang_vel", 3),  # hull angular velocity, task frame, rad/s
 )
 FRAME_SIZE = sum(n for _, n in OBS_FIELDS)
+# info keys of the drawn scene parameters (with scene ranges only), as randomization.SceneDraw.
+SCENE_INFO = randomization.SCENE_FIELDS
 STACK = 3
 OBS_SIZE = FRAME_SIZE * STACK
 ACTION_SIZE = 5
@@ -88,14 +98,31 @@ def reset_keys(rng: jax.Array) -> tuple[jax.Array, jax.Array]:
 def check_scene(cfg: config.EnvConfig) -> None:
   """The model-dependent checks of cfg.sim.scene_params (scene_params.check: the cube against the
   gripper's opening, the support offset against the arm's reach over the cube region and the
-  success lift); ValueError with one line that names the fix. Nothing is loaded at the defaults."""
-  scene_params.check(
-    cfg.sim.scene,
-    cfg.sim.scene_params,
-    cfg.cube_region_x,
-    cfg.cube_region_y,
-    cfg.reward.success_lift_m,
-  )
+  success lift), and the same for the ends of randomize's support offset and cube edge ranges
+  (every combination of them: the bounds are linear in both, so the whole ranges then pass, and
+  so do a curriculum's shrunk ones); ValueError with one line that names the fix. Nothing is
+  loaded at the defaults."""
+  args = (cfg.cube_region_x, cfg.cube_region_y, cfg.reward.success_lift_m)
+  p = cfg.sim.scene_params
+  scene_params.check(cfg.sim.scene, p, *args)
+  ranges = cfg.sim.randomize.scene_ranges
+  if "support_offset_m" not in ranges and "cube_edge_m" not in ranges:
+    return
+  edge0 = p.cube_edge_m
+  if edge0 is None:
+    edge0 = 2.0 * scene_lib.load_scene(cfg.sim.scene).cube_half_m
+  names = {}
+  offsets, edges = (p.support_offset_m,), (edge0,)
+  if "support_offset_m" in ranges:
+    offsets = ranges["support_offset_m"]
+    names["support_offset_m"] = "an end of randomize.support_offset_range_m"
+  if "cube_edge_m" in ranges:
+    edges = ranges["cube_edge_m"]
+    names["cube_edge_m"] = "an end of randomize.cube_edge_range_m"
+  for o in offsets:
+    for e in edges:
+      corner = dataclasses.replace(p, support_offset_m=float(o), cube_edge_m=float(e))
+      scene_params.check(cfg.sim.scene, corner, *args, names=names)
 
 
 def wrap(angle: jax.Array, period: float) -> jax.Array:
@@ -128,6 +155,12 @@ class DockGraspEnv(brax_base.Env):
       [cfg.workspace_x[1], cfg.workspace_y[1], self._support_z + cfg.workspace_z_top_m]
     )
     self._rest_z = self._support_z + half
+    # Scene ranges: the support height and cube edge are the episode's (info / SceneDraw), the
+    # constants above those of the fixed scene_params they move from.
+    self._offset0 = cfg.sim.scene_params.support_offset_m
+    edges = (2.0 * half,) + cfg.sim.randomize.scene_ranges.get("cube_edge_m", ())
+    # The largest cube edge an episode can have, m (the scripted controller's opening).
+    self.cube_edge_max_m = max(edges)
     g = s.geom
     self._pad_l, self._pad_r, self._cube = g["pad_left"], g["pad_right"], g["cube"]
     self.obs_fields = obs_fields(cfg)
@@ -157,8 +190,24 @@ class DockGraspEnv(brax_base.Env):
     )
     return jnp.any(hit & (c.dist < self.cfg.reward.touch_margin_m))
 
-  def measure(self, d: mjx.Data) -> dict[str, jax.Array]:
-    """Task-frame quantities of one environment (privileged state)."""
+  def support_z(self, scene: randomization.SceneDraw | None = None):
+    """The support height of an episode in the task frame, m (`scene`: its pipeline_state.scene;
+    None: the run's fixed scene)."""
+    if scene is None:
+      return self._support_z
+    return self._support_z + (scene.support_offset_m - self._offset0)
+
+  def rest_z(self, scene: randomization.SceneDraw | None = None):
+    """The cube centre's rest height of an episode in the task frame, m (as support_z)."""
+    if scene is None:
+      return self._rest_z
+    return self.support_z(scene) + 0.5 * scene.cube_edge_m
+
+  def measure(
+    self, d: mjx.Data, scene: randomization.SceneDraw | None = None
+  ) -> dict[str, jax.Array]:
+    """Task-frame quantities of one environment (privileged state); `scene` is its episode's
+    pipeline_state.scene (the lift is measured from its rest height)."""
     s = self.scene
     p_g = self._to_task(d.site_xpos[s.grasp_site])
     r_g = self._task_rot.T @ d.site_xmat[s.grasp_site].reshape(3, 3)
@@ -175,7 +224,7 @@ class DockGraspEnv(brax_base.Env):
       "g_state": 2.0 * jnp.mean(q_f) / kinematics.FINGER_OPEN_RAD - 1.0,
       "touch_left": self._touch(d, self._pad_l),
       "touch_right": self._touch(d, self._pad_r),
-      "lift_m": p_c[2] - self._rest_z,
+      "lift_m": p_c[2] - self.rest_z(scene),
     }
 
   def hull_velocity(self, d: mjx.Data) -> dict[str, jax.Array]:
@@ -200,8 +249,11 @@ class DockGraspEnv(brax_base.Env):
     )
 
   # -- reset / step ------------------------------------------------------------------------------
-  def cube_pose(self, key: jax.Array) -> tuple[jax.Array, jax.Array]:
-    """Random cube centre (task frame, m) on the support and yaw (rad) in [-pi, pi)."""
+  def cube_pose(
+    self, key: jax.Array, scene: randomization.SceneDraw | None = None
+  ) -> tuple[jax.Array, jax.Array]:
+    """Random cube centre (task frame, m) on the support and yaw (rad) in [-pi, pi); `scene`:
+    the episode's drawn scene parameters (None: the run's fixed scene)."""
     kx, ky, kyaw = jax.random.split(key, 3)
     x = jax.random.uniform(
       kx, (), minval=self.cfg.cube_region_x[0], maxval=self.cfg.cube_region_x[1]
@@ -210,12 +262,14 @@ class DockGraspEnv(brax_base.Env):
       ky, (), minval=self.cfg.cube_region_y[0], maxval=self.cfg.cube_region_y[1]
     )
     yaw = jax.random.uniform(kyaw, (), minval=-jnp.pi, maxval=jnp.pi)
-    return jnp.array([x, y, self._rest_z - scene_lib.CUBE_START_PENETRATION_M]), yaw
+    z = self.rest_z(scene) - scene_lib.CUBE_START_PENETRATION_M
+    return jnp.array([x, y, z]), yaw
 
   @precision.physics
   def reset(self, rng: jax.Array, difficulty: jax.Array | None = None) -> brax_base.State:
     k_cube, k_wave = reset_keys(rng)
-    p_task, yaw = self.cube_pose(k_cube)
+    scene = self.sim.sample_scene(k_wave, difficulty)  # None without scene ranges
+    p_task, yaw = self.cube_pose(k_cube, scene)
     s = self.scene
     p_world = self._task_pos + self._task_rot @ p_task
     yaw_world = yaw + jnp.arctan2(self._task_rot[1, 0], self._task_rot[0, 0])
@@ -223,8 +277,8 @@ class DockGraspEnv(brax_base.Env):
     qpos = jnp.asarray(s.home_qpos, dtype=jnp.float32)
     qpos = qpos.at[s.cube_qpos : s.cube_qpos + 3].set(p_world)
     qpos = qpos.at[s.cube_qpos + 3 : s.cube_qpos + 7].set(quat)
-    ps = self.sim.reset(k_wave, qpos, difficulty)
-    meas = self.measure(ps.data)
+    ps = self.sim.reset(k_wave, qpos, difficulty, scene)
+    meas = self.measure(ps.data, scene)
     f = self.frame(meas, ps.data)
     zero = jnp.zeros(())
     metrics = {f"reward/{k}": jnp.zeros(()) for k in rewards.TERMS}
@@ -237,17 +291,26 @@ class DockGraspEnv(brax_base.Env):
       "current_speed": ps.current.speed_m_s,
       "current_direction_rad": ps.current.direction_rad,
     }
+    if scene is not None:
+      info.update({k: getattr(scene, k) for k in SCENE_INFO})
     return brax_base.State(
       pipeline_state=ps, obs=jnp.tile(f, STACK), reward=zero, done=zero, metrics=metrics, info=info
     )
 
-  def control(self, d: mjx.Data, action: jax.Array) -> jax.Array:
-    """(nu,) servo targets for `action` from the current data (IK on the current base pose)."""
+  def control(
+    self, d: mjx.Data, action: jax.Array, scene: randomization.SceneDraw | None = None
+  ) -> jax.Array:
+    """(nu,) servo targets for `action` from the current data (IK on the current base pose);
+    `scene`: the episode's drawn scene parameters (the target's z range follows its support)."""
     cfg, s = self.cfg, self.scene
     a = jnp.clip(action, -1.0, 1.0)
-    meas = self.measure(d)
+    meas = self.measure(d, scene)
     target = meas["p_gripper"] + cfg.beta * a[:3] * cfg.step_unit_m
-    target = jnp.clip(target, self._target_lo, self._target_hi)
+    lo, hi = self._target_lo, self._target_hi
+    if scene is not None:
+      dz = jnp.zeros(3).at[2].set(self.support_z(scene) - self._support_z)
+      lo, hi = lo + dz, hi + dz
+    target = jnp.clip(target, lo, hi)
     yaw = meas["psi_gripper"] + cfg.beta * a[3] * cfg.step_unit_rad
     r_task = kinematics.top_grasp_rotation(yaw)
     base_pos = d.xpos[s.arm_base_body]
@@ -266,9 +329,9 @@ class DockGraspEnv(brax_base.Env):
   def step(self, state: brax_base.State, action: jax.Array) -> brax_base.State:
     cfg = self.cfg
     ps = state.pipeline_state
-    ctrl = self.control(ps.data, action)
+    ctrl = self.control(ps.data, action, ps.scene)
     ps = self.sim.step(ps, ctrl, cfg.n_substeps)
-    meas = self.measure(ps.data)
+    meas = self.measure(ps.data, ps.scene)
     named = rewards.terms(
       cfg.reward,
       meas["distance"],
@@ -283,7 +346,7 @@ class DockGraspEnv(brax_base.Env):
     success = rewards.is_success(cfg.reward, both, meas["lift_m"]).astype(jnp.float32)
     steps = state.info["steps"] + 1
     finite = jnp.all(jnp.isfinite(ps.data.qpos)) & jnp.all(jnp.isfinite(ps.data.qvel))
-    fell = meas["p_cube"][2] < self._support_z - 0.2
+    fell = meas["p_cube"][2] < self.support_z(ps.scene) - 0.2
     terminal = jnp.logical_or(~finite, fell)
     timeout = steps >= cfg.horizon
     done = jnp.logical_or(terminal, timeout).astype(jnp.float32)

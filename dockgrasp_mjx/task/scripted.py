@@ -47,9 +47,10 @@ class ScriptedConfig:
 
 def opening_rad(env: DockGraspEnv, cfg: ScriptedConfig = ScriptedConfig()) -> float:
   """The approach's finger angle, rad: cfg.open_rad, or the smallest angle whose pads leave
-  cfg.open_clearance_m around the env's cube where open_rad's do not (from the model)."""
+  cfg.open_clearance_m around the env's cube where open_rad's do not (from the model). With a
+  cube edge drawn per episode, around the largest edge the env can draw (env.cube_edge_max_m)."""
   s = env.scene
-  need = 2.0 * s.cube_half_m + cfg.open_clearance_m
+  need = env.cube_edge_max_m + cfg.open_clearance_m
   if scene_params.finger_gap_m(s, cfg.open_rad) >= need:
     return cfg.open_rad
   return scene_params.opening_for(s, need)
@@ -58,7 +59,8 @@ def opening_rad(env: DockGraspEnv, cfg: ScriptedConfig = ScriptedConfig()) -> fl
 def action(env: DockGraspEnv, state, cfg: ScriptedConfig = ScriptedConfig()) -> jax.Array:
   """(5,) action for one environment's brax State."""
   ecfg = env.cfg
-  m = env.measure(state.pipeline_state.data)
+  scene = state.pipeline_state.scene  # the episode's drawn scene parameters (or None)
+  m = env.measure(state.pipeline_state.data, scene)
   p_g, p_c = m["p_gripper"], m["p_cube"]
   err = p_c - p_g
   horiz = jnp.linalg.norm(err[:2])
@@ -72,7 +74,7 @@ def action(env: DockGraspEnv, state, cfg: ScriptedConfig = ScriptedConfig()) -> 
   closing = low & (horiz < cfg.keep_xy_m) & (m["g_state"] < 0.9)
 
   g_open = 2.0 * opening_rad(env, cfg) / kinematics.FINGER_OPEN_RAD - 1.0
-  rest_z = env.scene.support_z_task + env.scene.cube_half_m
+  rest_z = env.rest_z(scene)
   z_target = jnp.where(
     gripped, rest_z + cfg.lift_m, jnp.where(aligned | closing, p_c[2], p_c[2] + cfg.hover_m)
   )
