@@ -6,7 +6,8 @@ curriculum shrinks the ranges about the fixed values; without ranges nothing is 
 state is the one of before; each validation error names its fix; the new tasks train.
 
 The pure draws are checked without MJX; one randomised static env is compiled (a batched reset,
-and 10 control steps to settle), the dock env's reset once (kinematics only).
+and its step, 24-73 s on 2 cores shared with other work), the dock env's reset once (kinematics
+only); one epoch of the smoke preset on the randomised dock task is `slow`.
 """
 
 from __future__ import annotations
@@ -188,7 +189,6 @@ def contact_normal_force_n(env, mx, d, geom_a, geom_b) -> jax.Array:
   return total
 
 
-@pytest.mark.slow  # compiles the randomised step: 73 s on 2 busy cores
 def test_a_drawn_cube_weighs_its_mass_and_rests_half_its_edge_up(static_env, static_reset):
   """After 1 s with the arm holding at home, each env's cube presses on its support with its own
   m g, and its centre rests half its drawn edge above its drawn support."""
