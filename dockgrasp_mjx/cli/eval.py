@@ -355,6 +355,25 @@ def _write_md(path: pathlib.Path, text: str) -> None:
   path.write_text(text)
 
 
+def _eval_spec(env: config.EnvConfig, args, static: bool = False, episodes: int | None = None):
+  """The validated EvalSpec of an `eval` subcommand's conditions (sea states, wave model,
+  episodes, length, seed, batch) on `env`."""
+  from dockgrasp_mjx.evaluation import evaluate as ev
+
+  spec = ev.EvalSpec(
+    env=env,
+    sea_states=tuple(args.sea_states),
+    wave_model=args.wave_model,
+    episodes=args.episodes if episodes is None else episodes,
+    seconds=args.seconds,
+    seed=args.seed,
+    static=static,
+    batch=args.batch,
+  )
+  spec.validate()
+  return spec
+
+
 def _check_video(path: pathlib.Path | None) -> None:
   if path is not None and path.suffix.lower() not in (".mp4", ".gif"):
     raise ValueError(f"--video must end in .mp4 or .gif, got {path.name}")
@@ -438,17 +457,7 @@ def run_scripted(args: Scripted) -> int:
       raise ValueError(f"--episodes must be >= 1, got {episodes}")
     _check_video(args.video)
     base = task_config(config.EnvConfig(), args)
-    spec = ev.EvalSpec(
-      env=base,
-      sea_states=tuple(args.sea_states),
-      wave_model=args.wave_model,
-      episodes=max(episodes, 1),
-      seconds=args.seconds,
-      seed=args.seed,
-      static=args.static,
-      batch=args.batch,
-    )
-    spec.validate()
+    spec = _eval_spec(base, args, static=args.static, episodes=max(episodes, 1))
   except ValueError as e:
     return error(e)
   if episodes > 0:
@@ -597,17 +606,7 @@ def run_policy(args: Policy, base: config.EnvConfig | None = None) -> int:
     _check_video(args.video)
     base, loaded = _load_policies(paths, base)
     env = task_config(base, args)
-    spec = ev.EvalSpec(
-      env=env,
-      sea_states=tuple(args.sea_states),
-      wave_model=args.wave_model,
-      episodes=args.episodes,
-      seconds=args.seconds,
-      seed=args.seed,
-      static=args.static,
-      batch=args.batch,
-    )
-    spec.validate()
+    spec = _eval_spec(env, args, static=args.static)
   except (ValueError, FileNotFoundError, KeyError) as e:
     return error(e)
   trained, provenance = _trained_agents(paths, loaded)
@@ -676,16 +675,7 @@ def run_robustness(args: Robustness, base: config.EnvConfig | None = None) -> in
     else:
       base = config.EnvConfig()
     env = task_config(base, args)
-    spec = ev.EvalSpec(
-      env=env,
-      sea_states=tuple(args.sea_states),
-      wave_model=args.wave_model,
-      episodes=args.episodes,
-      seconds=args.seconds,
-      seed=args.seed,
-      batch=args.batch,
-    )
-    spec.validate()
+    spec = _eval_spec(env, args)
     cells = robustness.grid_cells(env, args.grid)
     robustness.check_cells(spec, cells)  # every cell's scene before anything compiles
   except (ValueError, FileNotFoundError, KeyError) as e:
