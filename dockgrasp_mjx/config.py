@@ -290,6 +290,10 @@ class SceneParamsConfig:
         )
 
 
+# The scene parameters' names, in SceneParamsConfig's order (randomised ranges, robustness axes).
+SCENE_PARAMETERS = tuple(f.name for f in dataclasses.fields(SceneParamsConfig))
+
+
 @dataclasses.dataclass(frozen=True)
 class SimConfig:
   """Physics of one environment: scene, time step, waves, hull forcing."""

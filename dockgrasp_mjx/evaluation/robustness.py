@@ -43,7 +43,7 @@ PARAMETERS = {
   "wave_direction_rad": ("mean wave direction", "rad"),
   "current_direction_rad": ("current direction", "rad"),
 }
-SCENE_FIELDS = ("support_offset_m", "cube_edge_m", "cube_mass_kg", "cube_friction")
+SCENE_FIELDS = config.SCENE_PARAMETERS
 DEFAULT = "default"  # the "parameter" of the default cell's rows
 _SAME = 1e-9  # a grid value this close to the default's is the default
 
@@ -136,13 +136,7 @@ def mjcf_values(scene: str = "dock") -> dict[str, float]:
   None stands for."""
   from dockgrasp_mjx.physics import scene as scene_lib, scene_params
 
-  s = scene_lib.load_scene(scene)
-  pair = s.m.pair(scene_params.CUBE_GRIPPER_PAIRS[0]).id
-  return {
-    "cube_edge_m": 2.0 * float(s.cube_half_m),
-    "cube_mass_kg": float(s.m.body_mass[s.cube_body]),
-    "cube_friction": float(s.m.pair_friction[pair, 0]),
-  }
+  return scene_params.cube_values(scene_lib.load_scene(scene))
 
 
 def _with(base: config.EnvConfig, parameter: str, value: float, grid: Grid, mjcf: dict):

@@ -105,7 +105,7 @@ class SceneDraw:
   cube_friction: jax.Array
 
 
-SCENE_FIELDS = ("support_offset_m", "cube_edge_m", "cube_mass_kg", "cube_friction")
+SCENE_FIELDS = config.SCENE_PARAMETERS
 
 
 def sample_scene(

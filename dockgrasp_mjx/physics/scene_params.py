@@ -156,6 +156,17 @@ def set_mjx_fields(mx, fields: dict[str, Any]):
 
 
 # -- the scene -------------------------------------------------------------------------------------
+def cube_values(s: scene_lib.Scene) -> dict[str, float]:
+  """The cube edge (m), mass (kg) and cube-gripper sliding friction that the scene `s`'s model
+  holds (for the loaded scene: the MJCF's, which SceneParamsConfig's None stands for)."""
+  pair = s.m.pair(CUBE_GRIPPER_PAIRS[0]).id
+  return {
+    "cube_edge_m": 2.0 * float(s.cube_half_m),
+    "cube_mass_kg": float(s.m.body_mass[s.cube_body]),
+    "cube_friction": float(s.m.pair_friction[pair, 0]),
+  }
+
+
 def with_params(base: scene_lib.Scene, p: config.SceneParamsConfig) -> scene_lib.Scene:
   """`base` with the scene parameters `p`: a modified copy of its C model, the support height
   and cube half-edge it reports, and the cube's rest height in its home state. `base` itself when

@@ -129,14 +129,10 @@ class Sim:
     # fixed value of each parameter (the fixed one of those not drawn, a curriculum's centre).
     self._scene_ranges = cfg.randomize.scene_ranges
     if self._scene_ranges:
-      s = self.scene
       self._mjcf = scene_lib.load_scene(cfg.scene)
-      pad = self._mjcf.m.pair(scene_params.CUBE_GRIPPER_PAIRS[0]).id
       self.scene_fixed = {
         "support_offset_m": cfg.scene_params.support_offset_m,
-        "cube_edge_m": 2.0 * s.cube_half_m,
-        "cube_mass_kg": float(s.m.body_mass[s.cube_body]),
-        "cube_friction": float(s.m.pair_friction[pad, 0]),
+        **scene_params.cube_values(self.scene),
       }
 
   # ---------------------------------------------------------------------------------------------
