@@ -167,13 +167,8 @@ def main(argv=None) -> int:
   )
   periods = np.asarray(args.periods, np.float64)
 
-  def pack(rao):
-    return {
-      "heave": rao.heave,
-      "roll": rao.roll,
-      "pitch": rao.pitch,
-      "normalized": rao.normalized(),
-    }
+  def pack(rao):  # the dimensionless RAOs: heave / A, roll and pitch / (k A)
+    return {"normalized": rao.normalized()}
 
   lin, sim, long_wave = {}, {}, {}
   for n in models:
@@ -238,7 +233,7 @@ def main(argv=None) -> int:
   def tolist(x):
     if isinstance(x, dict):
       return {str(k): tolist(v) for k, v in x.items()}
-    return np.asarray(x).tolist()
+    return [float(f"{v:.5g}") for v in np.ravel(x)] if np.ndim(x) else float(f"{x:.5g}")
 
   dev = _common.device_info()
   out = pathlib.Path(args.out_dir)
@@ -262,7 +257,7 @@ def main(argv=None) -> int:
       "inertia_com_kg_m2": body.inertia_com.tolist(),
     },
     "bands_rad_s": tolist(bands),
-    "omega_rad_s": omega.tolist(),
+    "omega_rad_s": tolist(omega),
     "linear": tolist(lin),
     "simulated": tolist(sim),
     "long_wave": long_wave,
@@ -272,7 +267,7 @@ def main(argv=None) -> int:
     "recommended_points": recommended,
     "run_s": round(time.time() - t_start, 1),
   }
-  (out / "hull_response.json").write_text(json.dumps(record, indent=1) + "\n")
+  (out / "hull_response.json").write_text(json.dumps(record) + "\n")
   plot(out / "hull_response.png", lin, sim, omega, bands, periods)
   print(f"wrote {out / 'hull_response.json'} and {out / 'hull_response.png'} ({record['run_s']} s)")
   return 0
