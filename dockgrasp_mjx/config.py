@@ -108,6 +108,15 @@ class HullConfig:
       )
 
 
+# SceneParamsConfig field -> the RandomizationConfig field of its per-episode range.
+RANGE_FIELDS = {
+  "support_offset_m": "support_offset_range_m",
+  "cube_edge_m": "cube_edge_range_m",
+  "cube_mass_kg": "cube_mass_range_kg",
+  "cube_friction": "cube_friction_range",
+}
+
+
 @dataclasses.dataclass(frozen=True)
 class RandomizationConfig:
   """Per-episode domain randomisation, drawn at reset inside jit (off by default): the dock
@@ -152,16 +161,8 @@ class RandomizationConfig:
   @property
   def scene_ranges(self) -> dict[str, tuple[float, float]]:
     """SceneParamsConfig field name -> (low, high) of every scene parameter drawn per episode."""
-    return {
-      name: r
-      for name, r in (
-        ("support_offset_m", self.support_offset_range_m),
-        ("cube_edge_m", self.cube_edge_range_m),
-        ("cube_mass_kg", self.cube_mass_range_kg),
-        ("cube_friction", self.cube_friction_range),
-      )
-      if r is not None
-    }
+    ranges = {name: getattr(self, field) for name, field in RANGE_FIELDS.items()}
+    return {name: r for name, r in ranges.items() if r is not None}
 
   @property
   def scene_active(self) -> bool:
@@ -292,6 +293,7 @@ class SceneParamsConfig:
 
 # The scene parameters' names, in SceneParamsConfig's order (randomised ranges, robustness axes).
 SCENE_PARAMETERS = tuple(f.name for f in dataclasses.fields(SceneParamsConfig))
+assert SCENE_PARAMETERS == tuple(RANGE_FIELDS), "RANGE_FIELDS must name every scene parameter"
 
 
 @dataclasses.dataclass(frozen=True)

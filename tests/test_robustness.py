@@ -92,7 +92,7 @@ def test_grid_subset_and_a_base_with_the_grids_current():
   assert robustness.defaults(base, grid) == {"cube_mass_kg": 1.0, "current_direction_rad": 0.0}
 
 
-def test_compiles_of_a_grid_one_per_model_and_group_wave_directions_shared():
+def test_a_grid_compiles_one_rollout_per_group_on_an_env_spanning_its_cells():
   grid = robustness.Grid()
   cells = robustness.grid_cells(BASE, grid)
   spec = ev.EvalSpec(env=BASE, sea_states=(0, 1, 2), episodes=256)
@@ -100,9 +100,19 @@ def test_compiles_of_a_grid_one_per_model_and_group_wave_directions_shared():
   fake = lambda params, env, state: jnp.zeros(5) + params["w"]  # a trained agent's shape
   two = [ev.Agent(f"p{i}", fake, {"w": jnp.zeros(5)}) for i in range(2)]
   assert len(ev.agent_groups(two + scripted_only)) == 2  # the policies side by side
-  # 23 cells, the 4 wave-direction ones on the default cell's rollout: 19 distinct models.
-  assert robustness.expected_compiles(cells, spec, scripted_only) == 19
-  assert robustness.expected_compiles(cells, spec, two + scripted_only) == 38
+  assert robustness.expected_compiles(cells, spec, scripted_only) == 1
+  assert robustness.expected_compiles(cells, spec, two + scripted_only) == 2
+  env = robustness.grid_env(spec, cells)
+  # Ranges on every scene parameter spanning the grid's values (and the MJCF's), never drawn
+  # from; a current drawn per episode; the waves at direction 0 (the cells' waves passed in).
+  r = env.sim.randomize
+  assert r.support_offset_range_m == (-0.15, 0.15) and r.cube_edge_range_m == (0.06, 0.12)
+  assert r.cube_mass_range_kg == (0.3, 2.0) and r.cube_friction_range == (0.6, 1.2)
+  assert env.sim.hull.current_varies and env.sim.waves.mean_direction_rad == 0.0
+  # A grid of wave directions alone changes neither the scene nor the current.
+  only_waves = robustness.grid_cells(BASE, robustness.Grid(parameters=("wave_direction_rad",)))
+  env = robustness.grid_env(spec, only_waves)
+  assert not env.sim.randomize.scene_ranges and not env.sim.hull.current_varies
   waves = lambda d: rollouts.sea_state_env(
     _with_sim(BASE, waves=dataclasses.replace(BASE.sim.waves, mean_direction_rad=d)),
     1,
@@ -110,8 +120,19 @@ def test_compiles_of_a_grid_one_per_model_and_group_wave_directions_shared():
     30.0,
   )
   assert rollouts.rollout_config(waves(1.0)) == rollouts.rollout_config(waves(0.0)) == waves(0.0)
-  current = _with_sim(BASE, hull=dataclasses.replace(BASE.sim.hull, current_direction_rad=1.0))
-  assert rollouts.rollout_config(current) == current  # the current is the step's constant
+
+
+def test_rollout_overrides_need_an_env_that_can_take_them():
+  from dockgrasp_mjx.task.env import DockGraspEnv
+
+  env = DockGraspEnv(BASE)
+  with pytest.raises(ValueError, match="scene ranges on every scene parameter"):
+    rollouts.check_overrides(env, {"scene": None})
+  with pytest.raises(ValueError, match="current varies"):
+    rollouts.check_overrides(env, {"current": None})
+  with pytest.raises(ValueError, match="unknown rollout overrides"):
+    rollouts.check_overrides(env, {"waves": None})
+  rollouts.check_overrides(DockGraspEnv(rollouts.scene_override_config(BASE)), {"scene": None})
 
 
 @pytest.mark.parametrize(
@@ -264,8 +285,8 @@ def test_ctrl_c_keeps_the_cells_done_in_a_partial_file(tmp_path, monkeypatch, ca
   "complete": false; --json, --md and --plot themselves are not written."""
   done = [r for r in ROWS if r["parameter"] == "default" and r["agent"] == "scripted"]
 
-  def fake_run(spec, grid, agents, *, cache=None, on_cell=None, cells=None):
-    on_cell(cells[0], done, {"parameter": "default", "value": None, "wall_s": 1.0, "compiled": 1})
+  def fake_run(spec, grid, agents, *, cache=None, on_cell=None, cells=None, progress=None):
+    on_cell(cells[0], done, {"parameter": "default", "value": None, "wall_s": 1.0})
     raise KeyboardInterrupt
 
   monkeypatch.setattr(robustness, "run", fake_run)
@@ -286,7 +307,7 @@ def test_ctrl_c_keeps_the_cells_done_in_a_partial_file(tmp_path, monkeypatch, ca
 @pytest.mark.slow
 def test_tiny_robustness_run_end_to_end(tmp_path):
   """The scripted baseline, 2 episodes of 1 s at sea state 0, the cube mass at 0.5 and 1 kg (the
-  default): 2 cells, one rollout compiled each; JSON rows, markdown and figure written."""
+  default): 2 cells in one compiled rollout; JSON rows, markdown and figure written."""
   out = tmp_path / "r.json"
   p = _run(
     "robustness", "--no-policy", "--grid.parameters", "cube_mass_kg", "--grid.cube-mass-kg",
@@ -302,7 +323,8 @@ def test_tiny_robustness_run_end_to_end(tmp_path):
     ("cube_mass_kg", 0.5, "scripted", 2),
   ]
   assert data["rows"][1]["scene_cube_mass_kg"] == 0.5
-  assert [c["compiled"] for c in data["cells"]] == [1, 1]
+  assert [c["parameter"] for c in data["cells"]] == ["default", "cube_mass_kg"]
+  assert "1 rollouts compiled for 2 cells" in p.stdout
   assert "| 0.5 |" in (tmp_path / "r.md").read_text()
   assert (tmp_path / "plot" / "robustness.png").stat().st_size > 0
 
@@ -317,11 +339,38 @@ def test_wave_direction_rides_on_the_default_rollout():
   cfg = rollouts.sea_state_env(base, 2, "mbzirc", 1.0)
   keys, waves = rollouts._draw_episodes((cfg.sim.waves,), jax.random.PRNGKey(3)[None], 2)
   run = lambda c: rollouts._run_keys(
-    DockGraspEnv(c), scripted.policy(), keys, waves, cfg.horizon, 2, None, None
+    DockGraspEnv(c), scripted.policy(), keys, {"wave": waves}, cfg.horizon, 2, None, None
   )
   a, b = run(cfg), run(rollouts.rollout_config(cfg))
   np.testing.assert_array_equal(a.distance, b.distance)
   np.testing.assert_array_equal(a.final_lift_m, b.final_lift_m)
+
+
+@pytest.mark.slow
+def test_grid_cells_run_the_episodes_of_their_own_configs():
+  """All cells in one rollout (scene, current and waves passed in per episode) give each cell the
+  episodes an evaluation of its own config runs: the same successes and grasp times, lifts and
+  distances to float32 rounding of the model built inside the program."""
+  grid = robustness.Grid(
+    parameters=("cube_edge_m", "current_direction_rad"),
+    cube_edge_m=(0.12,),
+    current_direction_rad=(1.0,),
+  )
+  spec = ev.EvalSpec(env=BASE, sea_states=(1,), episodes=2, seconds=5.0, batch=6)
+  agents = [ev.Agent("scripted", scripted.policy())]
+  res = robustness.run(spec, grid, agents)
+  cells = robustness.grid_cells(BASE, grid)
+  assert [r["parameter"] for r in res.rows] == ["default", "cube_edge_m", "current_direction_rad"]
+  for c, row in zip(cells[1:], res.rows[1:]):  # the scene cell and the current cell
+    own = ev.evaluate(dataclasses.replace(spec, env=c.env), agents).rows[0]
+    assert row["successes"] == own["successes"] and row["episodes"] == own["episodes"] == 2
+    assert row["grasped_fraction"] == own["grasped_fraction"] > 0  # a grasp within 5 s
+    for f in ("scene_cube_edge_m", "current_m_s", "current_direction_rad"):
+      assert row.get(f) == own.get(f)
+    np.testing.assert_allclose(row["final_lift_median_m"], own["final_lift_median_m"], atol=1e-4)
+    assert row["time_to_grasp_median_s"] == pytest.approx(
+      own["time_to_grasp_median_s"], nan_ok=True
+    )
 
 
 def test_docs_tables_hook_renders_a_complete_robustness_file_only(tmp_path):

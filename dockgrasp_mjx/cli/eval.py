@@ -689,13 +689,11 @@ def run_robustness(args: Robustness, base: config.EnvConfig | None = None) -> in
   print(
     f"robustness: {len(cells)} cells (the default once + {len(cells) - 1}) x {n_ss} sea states x "
     f"{spec.episodes} episodes = {per_agent} episodes of {steps} control steps per agent; "
-    f"{len(agents)} agents ({', '.join(names)}): {per_agent * len(agents)} episodes; "
-    f"{compiles} rollout compiles ({len(ev.agent_groups(agents))} side-by-side groups; "
-    "wave-direction cells reuse the default cell's)"
+    f"{len(agents)} agents ({', '.join(names)}): {per_agent * len(agents)} episodes, all cells "
+    f"in the same batches; {compiles} rollout compiles (one per side-by-side group)"
   )
   done: list[tuple[list[dict], dict]] = []  # (rows, cost) per cell done, appended whole
-  bar = tqdm(total=len(cells), desc="cells", unit="cell")
-  bar.set_postfix_str(cells[0].label)
+  bar = tqdm(total=per_agent * len(agents), desc="episodes", unit="ep")
 
   def on_cell(cell, rows, entry):
     done.append((rows, entry))
@@ -705,10 +703,6 @@ def run_robustness(args: Robustness, base: config.EnvConfig | None = None) -> in
         f"{cell.label}, {r['wave_model']} {r['sea_state']}, {r['agent']}: "
         f"{r['success_rate']:.3f} [{lo:.3f}, {hi:.3f}] of {r['episodes']}"
       )
-    bar.write(f"  ({entry['wall_s']:.1f} s, {entry['compiled']} rollouts compiled)")
-    bar.update(1)
-    if bar.n < len(cells):
-      bar.set_postfix_str(cells[bar.n].label)
 
   def payload(rows, cell_info, complete: bool) -> dict:
     device = jax.devices()[0]
@@ -730,7 +724,9 @@ def run_robustness(args: Robustness, base: config.EnvConfig | None = None) -> in
   cache = rollouts.RolloutCache()
   try:
     result = run_interruptibly(
-      lambda: robustness.run(spec, args.grid, agents, cache=cache, on_cell=on_cell, cells=cells)
+      lambda: robustness.run(
+        spec, args.grid, agents, cache=cache, on_cell=on_cell, cells=cells, progress=bar.update
+      )
     )
   except KeyboardInterrupt:
     bar.close()
@@ -754,10 +750,9 @@ def run_robustness(args: Robustness, base: config.EnvConfig | None = None) -> in
   bar.close()
   md = tables.robustness_tables(result.rows, result.defaults)
   print(md)
-  compiled = sum(c["compiled"] for c in result.cells)
   print(
-    f"({result.wall_s:.1f} s wall on {jax.devices()[0].platform}; {compiled} rollouts compiled "
-    f"over {len(cells)} cells)"
+    f"({result.wall_s:.1f} s wall on {jax.devices()[0].platform}; {len(cache)} rollouts compiled "
+    f"for {len(cells)} cells)"
   )
   if args.json is not None:
     obj = payload(result.rows, result.cells, complete=True)

@@ -15,11 +15,14 @@ Every cell runs `evaluate.evaluate` on the same episodes (the seed's cube poses 
 the cells differ only in the parameter; each cell's rows are evaluate's, with "parameter" and
 "value" (the default cell's: "default" and None).
 
-Cost: scene parameters and the current are constants of the compiled model and step, so each cell
-with another value compiles its rollout anew (one per side-by-side group of agents:
-evaluate.agent_groups); the wave direction only enters the waves that the evaluation draws and
-passes in (rollouts.rollout_config), so wave-direction cells run the default cell's compiled
-rollout from the shared cache. `expected_compiles` counts them before anything runs.
+Cost: every cell's episodes run through one compiled rollout per side-by-side group of agents
+(evaluate.agent_groups), all cells in the same batches: the rollout's env (`grid_env`) has scene
+ranges on every scene parameter and, where the grid varies the current, a current drawn per
+episode, and each episode's scene parameters, waves and current are passed in
+(rollouts.make_rollout's `over`) in place of what its reset draws. Per cell and sea state the
+episodes are those an evaluation of that cell's config would run (same cube poses, waves and
+current); the model comes from the passed scene parameters inside the program instead of being
+compiled in, which can change the last float bits and so, through contacts, a few episodes.
 
 This module imports only the config at import time (the CLI builds its flags from Grid).
 """
@@ -220,16 +223,84 @@ def check_cells(spec, cells: Sequence[Cell]) -> None:
 
 
 def expected_compiles(cells: Sequence[Cell], spec, agents) -> int:
-  """Rollouts the cells compile through one shared cache: one per side-by-side group of agents
-  and distinct compiled dock config (rollouts.rollout_config)."""
-  from dockgrasp_mjx.evaluation import evaluate as ev, rollouts
+  """Rollouts the grid compiles: one per side-by-side group of agents (all cells share it)."""
+  from dockgrasp_mjx.evaluation import evaluate as ev
 
-  ss = spec.sea_states[0]
-  keys = {
-    rollouts.rollout_config(rollouts.sea_state_env(c.env, ss, spec.wave_model, spec.seconds))
-    for c in cells
+  return len(ev.agent_groups(agents))
+
+
+def grid_env(spec, cells: Sequence[Cell]) -> config.EnvConfig:
+  """The config of the rollout that runs every cell: the default cell at the first sea state with
+  the wave direction at 0 (rollouts.rollout_config), where a cell changes a scene parameter with
+  scene ranges spanning the cells' values (rollouts.scene_override_config), and where a cell has
+  another current with a current that varies (each episode's CurrentParams passed in)."""
+  from dockgrasp_mjx.evaluation import rollouts
+
+  base = cells[0].env
+  cfg = rollouts.rollout_config(
+    rollouts.sea_state_env(base, spec.sea_states[0], spec.wave_model, spec.seconds)
+  )
+  if _varies_scene(cells):
+    values = {name: tuple(_scene_values(c.env)[name] for c in cells) for name in SCENE_FIELDS}
+    cfg = rollouts.scene_override_config(cfg, values)
+  if _varies_current(cells) and not cfg.sim.hull.current_varies:
+    hull = dataclasses.replace(cfg.sim.hull, current_random_direction=True)
+    cfg = dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, hull=hull))
+  return cfg
+
+
+def _scene_values(env: config.EnvConfig) -> dict[str, float]:
+  """A cell's value of every scene parameter (the MJCF's where its config leaves None)."""
+  mjcf = mjcf_values(env.sim.scene)
+  p = env.sim.scene_params
+  return {
+    name: float(mjcf[name] if getattr(p, name) is None else getattr(p, name))
+    for name in SCENE_FIELDS
   }
-  return len(keys) * len(ev.agent_groups(agents))
+
+
+def _varies_scene(cells: Sequence[Cell]) -> bool:
+  return any(c.env.sim.scene_params != cells[0].env.sim.scene_params for c in cells)
+
+
+def _varies_current(cells: Sequence[Cell]) -> bool:
+  return any(c.env.sim.hull != cells[0].env.sim.hull for c in cells)
+
+
+def _cell_episodes(spec, cell: Cell, scene: bool, current: bool):
+  """(keys, over) of one cell's episodes, sea state by sea state: the keys and waves that an
+  evaluation of the cell's config draws (rollouts.run_sea_states), with its scene parameters and
+  current as the episodes' own where the grid varies them."""
+  import jax
+  import jax.numpy as jnp
+
+  from dockgrasp_mjx.evaluation import rollouts
+  from dockgrasp_mjx.physics import randomization
+  from dockgrasp_mjx.task.env import reset_keys
+
+  cfgs = [
+    rollouts.sea_state_env(cell.env, ss, spec.wave_model, spec.seconds) for ss in spec.sea_states
+  ]
+  key = jax.random.PRNGKey(spec.seed)
+  keys, wave = rollouts._draw_episodes(
+    tuple(c.sim.waves for c in cfgs),
+    jnp.stack([jax.random.fold_in(key, ss) for ss in spec.sea_states]),
+    spec.episodes,
+  )
+  over = {"wave": wave}
+  n = keys.shape[0]
+  if scene:
+    values = _scene_values(cell.env)
+    over["scene"] = randomization.SceneDraw(
+      **{name: jnp.full((n,), values[name], jnp.float32) for name in SCENE_FIELDS}
+    )
+  if current:
+    off = config.RandomizationConfig()
+    hull = cell.env.sim.hull
+    over["current"] = jax.vmap(
+      lambda k: randomization.sample_current(hull, off, jax.random.fold_in(reset_keys(k)[1], 1))
+    )(keys)
+  return keys, over
 
 
 @dataclasses.dataclass(frozen=True)
@@ -258,6 +329,7 @@ def run(
   cache=None,
   on_cell: Callable[[Cell, list[dict], dict], Any] | None = None,
   cells: Sequence[Cell] | None = None,
+  progress: Callable[[int], Any] | None = None,
 ) -> Result:
   """Evaluates the agents in every cell of the grid on the same episodes.
 
@@ -266,34 +338,91 @@ def run(
       the default cell (spec.static is not used: the dock only).
     grid: the values per parameter.
     agents: evaluate.Agent list (policies of one network shape run side by side).
-    cache: rollouts.RolloutCache shared by the cells (None: a new one for this call).
-    on_cell: called after each cell with (cell, its rows, its entry of Result.cells).
+    cache: rollouts.RolloutCache shared by the groups (None: a new one for this call).
+    on_cell: called with (cell, its rows, its entry of Result.cells) as soon as every agent has
+      run that cell (cells in order).
     cells: grid_cells(spec.env, grid) if None (already checked: check_cells).
+    progress: called with the number of episodes just done (over all agents).
 
   Returns:
     Result.
   """
+  import jax
+  import numpy as np
+
   from dockgrasp_mjx.evaluation import evaluate as ev, rollouts
+  from dockgrasp_mjx.task.env import DockGraspEnv
 
   spec = dataclasses.replace(spec, static=False)
   if cells is None:
     cells = grid_cells(spec.env, grid)
     check_cells(spec, cells)
   cache = cache if cache is not None else rollouts.RolloutCache()
-  rows, info = [], []
   t0 = time.time()
-  for c in cells:
-    before, t1 = len(cache), time.time()
-    res = ev.evaluate(dataclasses.replace(spec, env=c.env), agents, cache=cache)
-    new = [{"parameter": c.parameter, "value": c.value, **r} for r in res.rows]
-    entry = {
-      "parameter": c.parameter,
-      "value": c.value,
-      "wall_s": time.time() - t1,
-      "compiled": len(cache) - before,
-    }
-    rows.extend(new)
-    info.append(entry)
-    if on_cell is not None:
-      on_cell(c, new, entry)
+  scene, current = _varies_scene(cells), _varies_current(cells)
+  env = DockGraspEnv(grid_env(spec, cells))
+  parts = [_cell_episodes(spec, c, scene, current) for c in cells]
+  keys = np.concatenate([np.asarray(k) for k, _ in parts])
+  over = jax.tree.map(lambda *a: np.concatenate([np.asarray(x) for x in a]), *[o for _, o in parts])
+  per_cell = len(spec.sea_states) * spec.episodes
+  ends = tuple(per_cell * (i + 1) for i in range(len(cells)))
+  groups = ev.agent_groups(agents)
+  cell_rows: list[dict[str, list[dict]]] = [{} for _ in cells]  # per cell: agent -> rows
+  info: list[dict] = []
+
+  def rows_of(i: int, group, episodes) -> None:
+    c = cells[i]
+    fields = ev.condition_fields(c.env)
+    for a, ep in zip(group, episodes):
+      cell_rows[i][a.name] = [
+        {
+          "parameter": c.parameter,
+          "value": c.value,
+          "agent": a.name,
+          **a.info,
+          **fields,
+          "scene": "dock",
+          "sea_state": ss,
+          "wave_model": spec.wave_model,
+          "seconds": spec.seconds,
+          **rollouts.summarize(
+            rollouts._slice(ep, slice(j * spec.episodes, (j + 1) * spec.episodes))
+          ),
+        }
+        for j, ss in enumerate(spec.sea_states)
+      ]
+    if len(cell_rows[i]) == len(agents):  # the last group: the cell is complete
+      entry = {"parameter": c.parameter, "value": c.value, "wall_s": time.time() - t0}
+      info.append(entry)
+      if on_cell is not None:
+        on_cell(c, [r for a in agents for r in cell_rows[i][a.name]], entry)
+
+  for group in groups:
+    many = len(group) > 1
+    params = (
+      jax.tree.map(lambda *a: np.stack(a), *[a.params for a in group]) if many else group[0].params
+    )
+    n_pol = len(group) if many else 0
+
+    def done(p, episodes, group=group, many=many):
+      i = ends.index(p)
+      sl = slice(i * per_cell, p)
+      eps = [rollouts._slice(e, sl) for e in episodes] if many else [rollouts._slice(episodes, sl)]
+      rows_of(i, group, eps)
+
+    rollouts._run_keys(
+      env,
+      group[0].policy,
+      keys,
+      over,
+      env.cfg.horizon,
+      spec.batch,
+      progress,
+      params,
+      n_pol,
+      cache,
+      prefixes=ends,
+      on_prefix=done,
+    )
+  rows = [r for i in range(len(cells)) for a in agents for r in cell_rows[i][a.name]]
   return Result(rows=rows, defaults=defaults(spec.env, grid), cells=info, wall_s=time.time() - t0)

@@ -81,10 +81,17 @@ def _first_time(flags: np.ndarray, dt: float) -> np.ndarray:
 def make_rollout(
   env: DockGraspEnv, policy: Policy, n_steps: int, n_policies: int = 0, devices=None
 ):
-  """jit(fn(params, keys (B, 2), waves)) -> per-step (success, held-and-lifted, lift_m, distance),
-  each (B, T). `waves` (a batched WaveParams or None) replaces the waves drawn at reset, so one
-  compiled rollout serves every sea state of a wave model (only the parameters differ); the
-  state's info["sea_state"] then still names the config's code, not that of `waves`.
+  """jit(fn(params, keys (B, 2), over)) -> per-step (success, held-and-lifted, lift_m,
+  distance), each (B, T).
+
+  `over` (None or a dict) holds per-episode values (leading axis B) that replace what reset
+  draws from the keys, so that one compiled rollout serves conditions that differ only in them:
+    "wave": a WaveParams: every sea state of a wave model, and every mean wave direction
+      (rollout_config); the state's info["sea_state"] then still names the config's code;
+    "scene": a randomization.SceneDraw (support offset, cube edge, mass, friction): the env needs
+      scene ranges on every scene parameter (scene_override_config), whose model then follows
+      the passed values;
+    "current": a hydro.CurrentParams: the env's current must vary (HullConfig.current_varies).
 
   With n_policies = P >= 1, `params` carry a leading axis of P policies (of one network shape)
   that all run the same B episodes in one batch of P x B environments; outputs are (P, B, T).
@@ -113,10 +120,19 @@ def make_rollout(
   # A scan over a vmapped step, not a vmap over a scan: the same numbers (bitwise on the CPU at
   # equal batch; tests/test_evaluation.py compares the two forms), and jax traces the step once
   # instead of tracing it and then batching its jaxpr (CPU trace 7.2 vs 12.0 s).
-  def rollout(params, keys, waves):
-    state = jax.vmap(env.reset)(keys)
-    if waves is not None:
-      state = state.replace(pipeline_state=state.pipeline_state.replace(wave=waves))
+  def rollout(params, keys, over):
+    over = over or {}
+    check_overrides(env, over)
+    if "scene" in over:
+      state = jax.vmap(lambda k, s: env.reset(k, scene=s))(keys, over["scene"])
+    else:
+      state = jax.vmap(env.reset)(keys)
+    ps = state.pipeline_state
+    if "wave" in over:
+      ps = ps.replace(wave=over["wave"])
+    if "current" in over:
+      ps = ps.replace(current=over["current"])
+    state = state.replace(pipeline_state=ps)
     step = jax.vmap(one_step, in_axes=(None, 0))
     if n_policies:  # the same episodes for every policy: states (P, B, ...)
       state = jax.tree.map(lambda a: jnp.broadcast_to(a, (n_policies,) + a.shape), state)
@@ -130,27 +146,63 @@ def make_rollout(
   d = len(devices)
   out_spec = P(None, "b") if n_policies else P("b")
 
-  def sharded(params, keys, waves):
+  def sharded(params, keys, over):
     b = keys.shape[0]
     idx = jnp.arange(-(-b // d) * d) % b  # pad to a multiple of the devices
-    keys, waves = jax.tree.map(lambda a: a[idx], (keys, waves))
-    if waves is None:
-      f = jax.shard_map(
-        lambda p, k: rollout(p, k, None),
-        mesh=mesh,
-        in_specs=(P(), P("b")),
-        out_specs=out_spec,
-        check_vma=False,
-      )
-      out = f(params, keys)
-    else:
-      f = jax.shard_map(
-        rollout, mesh=mesh, in_specs=(P(), P("b"), P("b")), out_specs=out_spec, check_vma=False
-      )
-      out = f(params, keys, waves)
+    keys, over = jax.tree.map(lambda a: a[idx], (keys, over or {}))
+    f = jax.shard_map(
+      rollout, mesh=mesh, in_specs=(P(), P("b"), P("b")), out_specs=out_spec, check_vma=False
+    )
+    out = f(params, keys, over)
     return tuple(a[..., :b, :] for a in out)
 
   return jax.jit(sharded)
+
+
+OVERRIDES = ("wave", "scene", "current")
+
+
+def check_overrides(env: DockGraspEnv, over: dict) -> None:
+  """ValueError unless `over` names only OVERRIDES and the env can take each (make_rollout)."""
+  unknown = set(over) - set(OVERRIDES)
+  if unknown:
+    raise ValueError(f"unknown rollout overrides {sorted(unknown)}; valid: {', '.join(OVERRIDES)}")
+  missing = set(config.SCENE_PARAMETERS) - set(env.cfg.sim.randomize.scene_ranges)
+  if "scene" in over and missing:
+    raise ValueError(
+      f"a passed scene needs scene ranges on every scene parameter (missing {sorted(missing)}): "
+      "build the env from scene_override_config(cfg)"
+    )
+  if "current" in over and not env.cfg.sim.hull.current_varies:
+    raise ValueError(
+      "a passed current needs a config whose current varies (hull.current_random_direction)"
+    )
+
+
+def scene_override_config(
+  cfg: config.EnvConfig, values: dict[str, tuple[float, ...]] | None = None
+) -> config.EnvConfig:
+  """`cfg` with a scene range on every scene parameter, so that a rollout's passed SceneDraw sets
+  its model ("scene" of make_rollout). Each range spans the fixed value (cfg's scene_params, the
+  MJCF's where None) and `values[name]`: the ranges are never drawn from, they bound only what
+  env.check_scene checks."""
+  from dockgrasp_mjx.physics import scene as scene_lib, scene_params
+
+  fixed = {
+    "support_offset_m": cfg.sim.scene_params.support_offset_m,
+    **scene_params.cube_values(scene_lib.load_scene(cfg.sim.scene)),
+  }
+  for name in config.SCENE_PARAMETERS:
+    v = getattr(cfg.sim.scene_params, name)
+    if v is not None:
+      fixed[name] = float(v)
+  values = values or {}
+  ranges = {}
+  for name in config.SCENE_PARAMETERS:
+    vs = (fixed[name], *values.get(name, ()))
+    ranges[config.RANGE_FIELDS[name]] = (float(min(vs)), float(max(vs)))
+  r = dataclasses.replace(cfg.sim.randomize, **ranges)
+  return dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, randomize=r))
 
 
 def default_batch(episodes: int, batch: int | None = None, policies: int = 1) -> int:
@@ -212,7 +264,7 @@ def _run_keys(
   env,
   policy,
   keys,
-  wave,
+  over,
   n_steps,
   batch,
   progress,
@@ -222,19 +274,19 @@ def _run_keys(
   prefixes: tuple[int, ...] = (),
   on_prefix=None,
 ) -> Episodes | list[Episodes]:
-  """The episodes of `keys` (and `waves`, if given) in batches; `on_prefix(p, episodes)` is called
+  """The episodes of `keys` (with make_rollout's per-episode `over`, if given) in batches; `on_prefix(p, episodes)` is called
   with the Episodes of the first p episodes as soon as they are done, for each p of `prefixes`."""
   n = keys.shape[0]
   batch = default_batch(n, batch, max(1, n_policies))
   cache = cache if cache is not None else RolloutCache()  # (an empty cache is falsy)
   rollout = cache.rollout(env, policy, n_steps, n_policies)
-  keys, wave = jax.device_get((keys, wave))  # batches cut on the host: no eager gathers to compile
+  keys, over = jax.device_get((keys, over))  # batches cut on the host: no eager gathers to compile
   dt = env.cfg.ctrl_dt
   pending = sorted(prefixes)
   outs = []
   for start in range(0, n, batch):
     idx = np.arange(start, start + batch) % n  # pad the last batch to keep one compiled shape
-    w = None if wave is None else jax.tree.map(lambda a: a[idx], wave)  # noqa: B023 (used at once)
+    w = None if over is None else jax.tree.map(lambda a: a[idx], over)  # noqa: B023 (used at once)
     o = jax.device_get(rollout(params, keys[idx], w))
     m = min(batch, n - start)
     outs.append([np.asarray(a)[..., :m, :] for a in o])
@@ -353,7 +405,7 @@ def run_sea_states(
     env,
     policy,
     ep_keys,
-    wave,
+    {"wave": wave},
     cfgs[sea_states[0]].horizon,
     batch,
     progress,

@@ -11,7 +11,7 @@ task frame) -> 16 x 3 = 48.
 Reward: rewards.py. Success: grasped and lifted >= 20 cm. Time-outs are truncations
 (info["truncation"] = 1 with done = 1); a cube knocked off the support or a non-finite state
 terminates (done = 1, truncation = 0).
-`reset(key, difficulty=None)`: `difficulty` in [0, 1] caps a randomised sea state, current and
+`reset(key, difficulty=None, scene=None)`: `difficulty` in [0, 1] caps a randomised sea state, current and
 scene parameters (SimConfig.randomize; the trainer's curriculum); info["sea_state"],
 info["current_speed"] and info["current_direction_rad"] (its base direction) record what the
 episode drew. With scene ranges (randomize.scene_ranges) the episode's support offset, cube edge,
@@ -266,9 +266,17 @@ class DockGraspEnv(brax_base.Env):
     return jnp.array([x, y, z]), yaw
 
   @precision.physics
-  def reset(self, rng: jax.Array, difficulty: jax.Array | None = None) -> brax_base.State:
+  def reset(
+    self,
+    rng: jax.Array,
+    difficulty: jax.Array | None = None,
+    scene: randomization.SceneDraw | None = None,
+  ) -> brax_base.State:
+    """`scene`: the episode's scene parameters instead of those drawn from `rng` (an env with
+    scene ranges on every parameter: rollouts.scene_override_config)."""
     k_cube, k_wave = reset_keys(rng)
-    scene = self.sim.sample_scene(k_wave, difficulty)  # None without scene ranges
+    if scene is None:
+      scene = self.sim.sample_scene(k_wave, difficulty)  # None without scene ranges
     p_task, yaw = self.cube_pose(k_cube, scene)
     s = self.scene
     p_world = self._task_pos + self._task_rot @ p_task

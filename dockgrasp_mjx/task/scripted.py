@@ -16,6 +16,7 @@ import dataclasses
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from dockgrasp_mjx.physics import kinematics, scene_params
 from dockgrasp_mjx.task.env import DockGraspEnv, wrap
@@ -48,12 +49,25 @@ class ScriptedConfig:
 def opening_rad(env: DockGraspEnv, cfg: ScriptedConfig = ScriptedConfig()) -> float:
   """The approach's finger angle, rad: cfg.open_rad, or the smallest angle whose pads leave
   cfg.open_clearance_m around the env's cube where open_rad's do not (from the model). With a
-  cube edge drawn per episode, around the largest edge the env can draw (env.cube_edge_max_m)."""
+  cube edge drawn per episode, around the largest edge the env can draw (env.cube_edge_max_m);
+  `action` opens around each episode's own edge (episode_opening_rad)."""
   s = env.scene
   need = env.cube_edge_max_m + cfg.open_clearance_m
   if scene_params.finger_gap_m(s, cfg.open_rad) >= need:
     return cfg.open_rad
   return scene_params.opening_for(s, need)
+
+
+# Finger angles of the table that episode_opening_rad interpolates (the pad gap is monotone in it).
+_TABLE_ANGLES = np.linspace(0.0, kinematics.FINGER_OPEN_RAD, 129)
+
+
+def episode_opening_rad(env: DockGraspEnv, edge_m: jax.Array, cfg: ScriptedConfig) -> jax.Array:
+  """opening_rad for an episode's cube edge `edge_m` (traced): the pad gap interpolated over a
+  table of finger angles (within 1/128 of the open angle of opening_for's bisection)."""
+  gaps = np.array([scene_params.finger_gap_m(env.scene, q) for q in _TABLE_ANGLES])
+  need = edge_m + cfg.open_clearance_m
+  return jnp.maximum(cfg.open_rad, jnp.interp(need, gaps, _TABLE_ANGLES))
 
 
 def action(env: DockGraspEnv, state, cfg: ScriptedConfig = ScriptedConfig()) -> jax.Array:
@@ -73,7 +87,10 @@ def action(env: DockGraspEnv, state, cfg: ScriptedConfig = ScriptedConfig()) -> 
   low = p_g[2] < p_c[2] + cfg.low_m
   closing = low & (horiz < cfg.keep_xy_m) & (m["g_state"] < 0.9)
 
-  g_open = 2.0 * opening_rad(env, cfg) / kinematics.FINGER_OPEN_RAD - 1.0
+  q_open = (
+    opening_rad(env, cfg) if scene is None else episode_opening_rad(env, scene.cube_edge_m, cfg)
+  )
+  g_open = 2.0 * q_open / kinematics.FINGER_OPEN_RAD - 1.0
   rest_z = env.rest_z(scene)
   z_target = jnp.where(
     gripped, rest_z + cfg.lift_m, jnp.where(aligned | closing, p_c[2], p_c[2] + cfg.hover_m)
