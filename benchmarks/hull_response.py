@@ -94,11 +94,12 @@ def deviations(lin: dict, omega, bands: dict, sea_states) -> tuple[dict, dict]:
       rao_dev[name][code] = worst
       s = waves.SEA_STATES[code]
       weight = pm_shape(omega, 0.5 * (s.height_min_m + s.height_max_m)) * np.gradient(omega) * m
+      # heave / A and pitch / A = (pitch / (k A)) k: the ratio of stds needs no k.
       errs = [
-        np.sqrt(np.sum(per_heading["head"][r] ** 2 * weight))
-        / np.sqrt(np.sum(ref["head"][r] ** 2 * weight))
+        np.sqrt(np.sum(per_heading["head"]["normalized"][r] ** 2 * weight * scale))
+        / np.sqrt(np.sum(ref["head"]["normalized"][r] ** 2 * weight * scale))
         - 1.0
-        for r in ("heave", "pitch")
+        for r, scale in (("heave", 1.0), ("pitch", (omega**2 / waves.G) ** 2))
       ]
       std_dev[name][code] = float(max(abs(e) for e in errs))
   return rao_dev, std_dev
