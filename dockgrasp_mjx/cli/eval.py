@@ -142,6 +142,8 @@ class Scripted:
   """also run the static scene with the training horizon (100 control steps)"""
   batch: Batch = None
   """environments stepped in parallel (on CPU larger batches gain nothing, and XLA:CPU 0.10 was seen to hang at >= 256)"""
+  oracle: bool = False
+  """also evaluate the privileged oracle on the same episodes (task/oracle.py: the scripted controller timing its grasp on the future waves)"""
   seed: int = 0
   """seed of the episodes (cube poses and waves)"""
   json: pathlib.Path | None = None
@@ -176,6 +178,8 @@ class Policy:
   """simulated seconds per episode"""
   baseline: bool = True
   """also evaluate the scripted baseline on the same episodes"""
+  oracle: bool = False
+  """also evaluate the privileged oracle on the same episodes (task/oracle.py: the scripted controller timing its grasp on the future waves)"""
   static: bool = False
   """also evaluate the static training scene (100-step episodes)"""
   batch: Batch = None
@@ -449,7 +453,7 @@ def run_motion(args: Motion) -> int:
 
 def run_scripted(args: Scripted) -> int:
   from dockgrasp_mjx.evaluation import evaluate as ev
-  from dockgrasp_mjx.task import scripted
+  from dockgrasp_mjx.task import oracle, scripted
 
   episodes = args.episodes if args.episodes is not None else (0 if args.video else 1000)
   try:
@@ -461,7 +465,10 @@ def run_scripted(args: Scripted) -> int:
   except ValueError as e:
     return error(e)
   if episodes > 0:
-    code, _ = _evaluate_and_report(spec, [ev.Agent("scripted", scripted.policy())], args)
+    agents = [ev.Agent("scripted", scripted.policy())]
+    if args.oracle:
+      agents.append(ev.Agent("oracle", oracle.policy()))
+    code, _ = _evaluate_and_report(spec, agents, args)
     if code:
       return code
   if args.video is not None:
@@ -599,7 +606,7 @@ def _trained_agents(paths, loaded) -> tuple[list, dict]:
 def run_policy(args: Policy, base: config.EnvConfig | None = None) -> int:
   """`eval policy`; `base`: the training config of the first checkpoint (read again if None)."""
   from dockgrasp_mjx.evaluation import evaluate as ev, plots, rollouts
-  from dockgrasp_mjx.task import scripted
+  from dockgrasp_mjx.task import oracle, scripted
 
   paths = list(args.checkpoint) or [default_policy()]
   try:
@@ -613,6 +620,8 @@ def run_policy(args: Policy, base: config.EnvConfig | None = None) -> int:
   agents = list(trained)
   if args.baseline:
     agents.append(ev.Agent("scripted", scripted.policy()))
+  if args.oracle:
+    agents.append(ev.Agent("oracle", oracle.policy()))
   code, result = _evaluate_and_report(spec, agents, args, provenance, f"; policy {paths[0]}")
   if code:
     return code

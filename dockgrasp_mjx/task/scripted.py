@@ -70,8 +70,12 @@ def episode_opening_rad(env: DockGraspEnv, edge_m: jax.Array, cfg: ScriptedConfi
   return jnp.maximum(cfg.open_rad, jnp.interp(need, gaps, _TABLE_ANGLES))
 
 
-def action(env: DockGraspEnv, state, cfg: ScriptedConfig = ScriptedConfig()) -> jax.Array:
-  """(5,) action for one environment's brax State."""
+def action(
+  env: DockGraspEnv, state, cfg: ScriptedConfig = ScriptedConfig(), wait=None
+) -> jax.Array:
+  """(5,) action for one environment's brax State. `wait` (a traced bool, optional): while true
+  and the cube is not yet gripped, hold the approach (aligned and open at `hover_m` above the
+  cube) instead of descending or closing (the oracle's timing)."""
   ecfg = env.cfg
   scene = state.pipeline_state.scene  # the episode's drawn scene parameters (or None)
   m = env.measure(state.pipeline_state.data, scene)
@@ -86,6 +90,8 @@ def action(env: DockGraspEnv, state, cfg: ScriptedConfig = ScriptedConfig()) -> 
   aligned = (horiz < cfg.align_xy_m) & (jnp.abs(yaw_err) < cfg.align_yaw_rad)
   low = p_g[2] < p_c[2] + cfg.low_m
   closing = low & (horiz < cfg.keep_xy_m) & (m["g_state"] < 0.9)
+  if wait is not None:
+    aligned, closing = aligned & ~wait, closing & ~wait
 
   q_open = (
     opening_rad(env, cfg) if scene is None else episode_opening_rad(env, scene.cube_edge_m, cfg)
