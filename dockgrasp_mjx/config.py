@@ -47,6 +47,12 @@ class WaveConfig:
       )
 
 
+# Buoyancy points per hull where HullConfig.buoyancy_samples is None, by wave model: the
+# simulator's 2 for its own seas, 48 for the spectral model's short waves (the smallest number
+# within 5% of the strip integral over sea states 1-4: docs/physics_validation.md).
+BUOYANCY_SAMPLES = {"mbzirc": 2, "regular": 2, "spectral": 48}
+
+
 @dataclasses.dataclass(frozen=True)
 class HullConfig:
   """Station keeping and current (the hydrodynamic constants are the simulator's, in hydro.py)."""
@@ -71,8 +77,14 @@ class HullConfig:
   """amplitude of the slow direction variation, rad: direction(t) = base + drift * sin(2 pi t / period + phase), phase uniform per episode (0 = a fixed direction)"""
   current_direction_period_s: float = 120.0
   """period of the current direction variation, s"""
-  buoyancy_samples: int = 2
-  """buoyancy sample points per hull, evenly spaced along its 6 m (the simulator's num_samples: 2, at x = +-1.5 m). Two points see waves of ~3 m length (spectral sea state 1) at full strength and pump heave and pitch; more points average them over the hull (docs/physics_validation.md)"""
+  buoyancy_samples: int | None = None
+  """buoyancy sample points per hull, evenly spaced along its 6 m; None: the wave model's (BUOYANCY_SAMPLES: mbzirc and regular 2, the simulator's num_samples at x = +-1.5 m; spectral 48, within 5% of the strip integral over sea states 1-4, docs/physics_validation.md#buoyancy-convergence). Two points see waves of ~3 m length (spectral sea state 1) at full strength and pump heave and pitch; more points average them over the hull"""
+
+  def samples(self, wave_model: str) -> int:
+    """buoyancy_samples, or the wave model's default where None."""
+    if self.buoyancy_samples is not None:
+      return self.buoyancy_samples
+    return BUOYANCY_SAMPLES[wave_model]
 
   @property
   def current_varies(self) -> bool:
@@ -96,10 +108,11 @@ class HullConfig:
       raise ValueError(
         f"hull.current_direction_rad must be finite, got {self.current_direction_rad}"
       )
-    if not (isinstance(self.buoyancy_samples, int) and self.buoyancy_samples >= 1):
+    n = self.buoyancy_samples
+    if n is not None and not (isinstance(n, int) and n >= 1):
       raise ValueError(
-        f"hull.buoyancy_samples must be an integer >= 1, got "
-        f"{self.buoyancy_samples!r}; the simulator uses 2"
+        f"hull.buoyancy_samples must be an integer >= 1 (or None: the wave model's), got {n!r}; "
+        "the simulator uses 2"
       )
     p = self.current_direction_period_s
     if not (math.isfinite(p) and p > 0):

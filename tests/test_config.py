@@ -25,11 +25,14 @@ def test_configs_stored_by_version_0_1_load_as_the_presets_of_their_names():
   (with EnvConfig.cube_half_size_m, since read from cube.xml). The shim drops that field, and the
   new scale x task registry gives back the same configs under the old names (the `cpu` and `fast`
   scales of then are `cpu64` and `fast2048` since 0.7.0; the cpu_waves_* and fast_waves* names
-  still resolve to them)."""
+  still resolve to them; the buoyancy points, 2 then for every wave model, are the wave model's
+  own since 0.8.0: None in the presets)."""
   old = json.loads((DATA / "presets_0.1.json").read_text())
   assert len(old) == 11
   for name, d in old.items():
     assert d["env"]["cube_half_size_m"] == 0.05
+    assert d["env"]["sim"]["hull"]["buoyancy_samples"] == 2
+    d["env"]["sim"]["hull"]["buoyancy_samples"] = None
     now = {"cpu": "cpu64", "fast": "fast2048"}.get(name, name)
     assert config.from_dict(config.TrainConfig, d) == presets.train_preset(now), name
 

@@ -527,13 +527,26 @@ def test_cli_overrides_reach_the_env_config():
     0.3,
     True,
   )
-  assert (hull.buoyancy_samples, hull.keep_damping_xy) == (24, 1500.0)  # the training config's
+  # The training config's damping; the buoyancy points are the evaluated wave model's unless given.
+  assert (hull.buoyancy_samples, hull.keep_damping_xy) == (None, 1500.0)
+  assert (hull.samples("mbzirc"), hull.samples("spectral")) == (2, 48)
+  given = eval_cli.parse(
+    eval_cli._commands(eval_cli.policy_default(train)), argv + ["--hull.buoyancy-samples", "24"]
+  )
+  assert eval_cli.task_config(train, given).sim.hull.buoyancy_samples == 24
   assert env.sim.solver == config.SolverConfig(iterations=4)
   assert (env.sim.waves.spectrum, env.sim.waves.n_spectral) == ("jonswap", 48)
   assert env.speed_scale == 1.5 and env.workspace_x == train.workspace_x
   # Nothing given: the training config itself.
   args = eval_cli.parse(eval_cli._commands(eval_cli.policy_default(train)), ["policy"])
-  assert eval_cli.task_config(train, args) == train
+  as_trained = dataclasses.replace(
+    train,
+    sim=dataclasses.replace(
+      train.sim, hull=dataclasses.replace(train.sim.hull, buoyancy_samples=None)
+    ),
+  )
+  assert eval_cli.task_config(train, args) == as_trained
+  env = eval_cli.task_config(train, given)
   row = ev.condition_fields(env)
   assert row["solver_iterations"] == 4 and row["speed_scale"] == 1.5 and row["current_m_s"] == 0.5
   assert tables.condition_label({"wave_model": "mbzirc", "sea_state": 1, **row}) == (

@@ -548,13 +548,16 @@ def _policy_base(argv: list[str]) -> tuple[list[pathlib.Path], config.EnvConfig 
 
 def policy_default(base: config.EnvConfig | None, cls: type = Policy):
   """`eval policy`'s (or `cls`'s: Robustness) defaults: the overrides at the values of the
-  training config `base`."""
+  training config `base`, except the buoyancy points: those of the evaluated wave model
+  (config.BUOYANCY_SAMPLES) unless --hull.buoyancy-samples is given, since they are the physics
+  of the sea evaluated, not of the policy (configs stored before the wave models had their own
+  default hold the then-default 2)."""
   if base is None:
     return cls()
   return cls(
     task=Task(speed_scale=base.speed_scale),
     waves=Sea.of(base.sim.waves),
-    hull=base.sim.hull,
+    hull=dataclasses.replace(base.sim.hull, buoyancy_samples=None),
     solver=base.sim.solver,
     scene_params=base.sim.scene_params,
   )

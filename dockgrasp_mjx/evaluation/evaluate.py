@@ -125,7 +125,7 @@ def condition_fields(env: config.EnvConfig) -> dict:
     "current_m_s": h.current_speed,
     "current_drift_rad": h.current_direction_drift_rad,
     "current_random_direction": h.current_random_direction,
-    "buoyancy_samples": h.buoyancy_samples,
+    "buoyancy_samples": h.samples(w.model),
     "speed_scale": env.speed_scale,
   }
   if h.current_speed and not h.current_random_direction and h.current_direction_rad:

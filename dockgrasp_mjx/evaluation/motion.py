@@ -152,7 +152,7 @@ def report(
       "wave_model": wave_model,
       "seconds": seconds,
       "envs": envs,
-      "buoyancy_samples": cfg.hull.buoyancy_samples,
+      "buoyancy_samples": cfg.hull.samples(cfg.waves.model),
     }
     row.update(summarize(rec, skip_s))
     rows.append(row)

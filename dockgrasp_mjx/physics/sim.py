@@ -61,9 +61,10 @@ class SimState:
   scene: randomization.SceneDraw | None = None
 
 
-def hull_params(cfg: config.HullConfig) -> hydro.HullParams:
+def hull_params(cfg: config.HullConfig, wave_model: str = "mbzirc") -> hydro.HullParams:
   """HullParams with the simulator's hydrodynamics, the configured roll/pitch damping, station
-  keeping and current."""
+  keeping and current, and the buoyancy points of `wave_model` where the config leaves them
+  (HullConfig.samples)."""
   c = cfg.current_speed
   drag = hydro.HullParams().drag_linear
   return hydro.HullParams(
@@ -75,7 +76,7 @@ def hull_params(cfg: config.HullConfig) -> hydro.HullParams:
     current_velocity=jnp.array(
       [c * np.cos(cfg.current_direction_rad), c * np.sin(cfg.current_direction_rad)]
     ),
-    n_samples=cfg.buoyancy_samples,
+    n_samples=cfg.samples(wave_model),
   )
 
 
@@ -111,7 +112,7 @@ class Sim:
     # mjx places on jax.devices()[0] by default: a device of process 0 when several processes run.
     dev = jax.local_devices()[0]
     self.mx = mjx.put_model(m, device=dev, impl="jax")
-    self.hull = hull_params(cfg.hull)
+    self.hull = hull_params(cfg.hull, cfg.waves.model)
     self._varying_current = cfg.hull.current_varies or cfg.randomize.current_max_m_s > 0
     # Arm bodies with gravity compensation: their upward force must not lift the hull (sim.py's
     # compensation wrench below cancels the part MuJoCo maps onto the hull's free joint).
