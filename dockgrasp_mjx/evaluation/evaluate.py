@@ -115,17 +115,17 @@ class Result:
   wall_s: float
 
 
-def condition_fields(env: config.EnvConfig) -> dict:
+def condition_fields(env: config.EnvConfig, wave_model: str | None = None) -> dict:
   """The rows' fields that tell conditions apart beyond scene, waves and length: the current,
-  buoyancy points, joint speed scale, and where set solver overrides, scene parameters
-  (`scene_<field>`), a fixed wave direction and a current's fixed direction other than 0
-  (tables.condition_key)."""
+  buoyancy points (of `wave_model`, the one evaluated; default env's), joint speed scale, and
+  where set solver overrides, scene parameters (`scene_<field>`), a fixed wave direction and a
+  current's fixed direction other than 0 (tables.condition_key)."""
   h, w = env.sim.hull, env.sim.waves
   out = {
     "current_m_s": h.current_speed,
     "current_drift_rad": h.current_direction_drift_rad,
     "current_random_direction": h.current_random_direction,
-    "buoyancy_samples": h.samples(w.model),
+    "buoyancy_samples": h.samples(wave_model or w.model),
     "speed_scale": env.speed_scale,
   }
   if h.current_speed and not h.current_random_direction and h.current_direction_rad:
@@ -207,7 +207,7 @@ def evaluate(
     raise ValueError(f"agent names must be distinct, got {names}")
   cache = cache if cache is not None else rollouts.RolloutCache()
   groups = agent_groups(agents)
-  fields = condition_fields(spec.env)
+  fields = condition_fields(spec.env, spec.wave_model)
   key = jax.random.PRNGKey(spec.seed)  # the same for each agent: same cubes and waves
   cond = dict(
     sea_states=spec.sea_states,

@@ -372,7 +372,7 @@ def run(
 
   def rows_of(i: int, group, episodes) -> None:
     c = cells[i]
-    fields = ev.condition_fields(c.env)
+    fields = ev.condition_fields(c.env, spec.wave_model)
     for a, ep in zip(group, episodes):
       cell_rows[i][a.name] = [
         {

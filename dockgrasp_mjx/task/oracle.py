@@ -38,7 +38,7 @@ from dockgrasp_mjx.task.env import DockGraspEnv
 class OracleConfig:
   """Timing of the oracle's grasp."""
 
-  lead_s: tuple[float, ...] = tuple(float(x) for x in np.arange(25.0, 5.0, -1.0))
+  lead_s: tuple[float, ...] = tuple(float(x) for x in np.arange(14.0, 4.0, -1.0))
   """candidate starts of the grasp, s before the episode's end, earliest first (ties go to the earlier start; one before the episode's start is at once)"""
   sample_dt_s: float = 0.25
   """spacing of the future samples of the sea-surface velocity, s"""
