@@ -78,6 +78,15 @@ def main(argv=None) -> int:
         held_from_s=first * dt,
         largest_offset_while_held_m=np.abs(off).max(0).round(4).tolist(),
         offset_at_grasp_m=r["offset"][i, first].round(4).tolist(),
+        # after the first 2 s of the hold (the lift itself): does the cube come back down to the
+        # dock while held (lift <= 0: the hull fell faster than the arm can reach down)?
+        lowest_lift_while_held_m=round(
+          float(r["lift"][i, first + int(2.0 / dt) : last + 1].min(initial=np.inf)), 4
+        ),
+        offset_z_range_while_held_m=[
+          round(float(off[:, 2].min()), 4),
+          round(float(off[:, 2].max()), 4),
+        ],
       )
       if ep["lost"]:
         ep.update(
@@ -112,7 +121,9 @@ def main(argv=None) -> int:
   for e in lost:
     print(
       f"  lost at {e['lost_at_s']} s: cube - grasp centre {e['offset_at_loss_m']} m, fingers "
-      f"{e['fingers_at_loss_rad']} rad (centred 0.10 m cube: ~0.38), lift {e['lift_at_loss_m']} m"
+      f"{e['fingers_at_loss_rad']} rad (centred 0.10 m cube: ~0.38), lift {e['lift_at_loss_m']} m; "
+      f"while held: lowest lift {e['lowest_lift_while_held_m']} m, cube z - grasp z "
+      f"{e['offset_z_range_while_held_m']} m"
     )
   print(f"wrote {args.out / 'grip_loss.json'} ({wall:.0f} s)")
   return 0
