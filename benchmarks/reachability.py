@@ -286,6 +286,16 @@ def plot(rows, examples, path: pathlib.Path, motion: str) -> None:
       capsize=3,
       label=f"{model}: ideal-controller success (95% CI)",
     )
+    if model == "spectral":
+      for scale, c in zip(h0[0]["rates"], ("C4", "C5")):
+        ax.plot(
+          ss,
+          [h["rates"][scale]["ideal_tracked"]["rate"] for h in h0],
+          "--",
+          marker=marker,
+          c=c,
+          label=f"{model}: bound with {scale}x joint speed limits",
+        )
   ax.set_xlabel("sea state (WMO code)")
   ax.set_ylabel("share")
   ax.set_ylim(-0.03, 1.03)
