@@ -34,7 +34,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import _common
 import numpy as np
 
-from dockgrasp_mjx import xla_flags
+from dockgrasp_mjx import config, xla_flags
 
 MOTIONS = ("scene", "rigid")
 SAMPLE_DT = 0.1  # s, the control period: one reachability check per sample
@@ -49,10 +49,16 @@ def build_parser() -> argparse.ArgumentParser:
   p.add_argument("--spectral", type=int, nargs="*", default=[0, 1, 2, 3, 4])
   p.add_argument("--mbzirc", type=int, nargs="*", default=[0, 1, 2])
   p.add_argument(
-    "--buoyancy-samples", type=int, default=16, help="buoyancy points per hull, spectral waves"
+    "--buoyancy-samples",
+    type=int,
+    default=config.BUOYANCY_SAMPLES["spectral"],
+    help="buoyancy points per hull, spectral waves (default: the spectral model's)",
   )
   p.add_argument(
-    "--mbzirc-buoyancy-samples", type=int, default=2, help="buoyancy points per hull, mbzirc"
+    "--mbzirc-buoyancy-samples",
+    type=int,
+    default=config.BUOYANCY_SAMPLES["mbzirc"],
+    help="buoyancy points per hull, mbzirc (default: the mbzirc model's)",
   )
   p.add_argument("--hull-motion", nargs="+", choices=MOTIONS, default=["scene"])
   p.add_argument(
@@ -388,7 +394,6 @@ def main(argv=None) -> int:
   xla_flags.set_cpu_flags()
   import jax  # noqa: PLC0415
 
-  from dockgrasp_mjx import config  # noqa: PLC0415
   from dockgrasp_mjx.evaluation import motion as motion_lib, reachability as rl  # noqa: PLC0415
   from dockgrasp_mjx.physics import kinematics, scene as scene_lib  # noqa: PLC0415
   from dockgrasp_mjx.task import scripted  # noqa: PLC0415
