@@ -148,25 +148,12 @@ def equilibrium(body: RigidHull, p: hydro.HullParams, points: int | None) -> np.
   return np.concatenate([[0.0, 0.0, z], hydro.euler_rp_to_quat(roll, pitch)])
 
 
-def _quat_mul(a, b):
-  w1, x1, y1, z1 = a
-  w2, x2, y2, z2 = b
-  return jnp.stack(
-    [
-      w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-      w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-      w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-      w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-    ]
-  )
-
-
 # Frequency domain ------------------------------------------------------------------------------
 def _generalized_force(p, points, mass_kg, com_body, qpos0, q, qd, wave, t):
   """Wrench + weight about the hull origin at the pose displaced by q = (dx, dy, dz, small world
   rotation vector) from qpos0, velocity qd (world linear, world angular)."""
   dq = jnp.concatenate([jnp.ones(1), q[3:] / 2])
-  quat = _quat_mul(dq / jnp.linalg.norm(dq), qpos0[3:])
+  quat = hydro.quat_mul(dq / jnp.linalg.norm(dq), qpos0[3:])
   qpos7 = jnp.concatenate([qpos0[:3] + q[:3], quat])
   rot = hydro.quat_to_mat(quat)
   qvel6 = jnp.concatenate([qd[:3], rot.T @ qd[3:]])
@@ -294,7 +281,7 @@ def simulate(
     i_w = rot @ i_com @ rot.T
     v = v + dt * (w[:3] + gravity) / m
     om = om + dt * jnp.linalg.solve(i_w, torque_c - jnp.cross(om, i_w @ om))
-    quat = quat + 0.5 * dt * _quat_mul(jnp.concatenate([jnp.zeros(1), om]), quat)
+    quat = quat + 0.5 * dt * hydro.quat_mul(jnp.concatenate([jnp.zeros(1), om]), quat)
     quat = quat / jnp.linalg.norm(quat)
     return (c + dt * v, v, quat, om, t + dt), None
 

@@ -246,9 +246,14 @@ def euler_rp_to_quat(roll: float, pitch: float) -> np.ndarray:
   """Quaternion (w, x, y, z) of R = Ry(pitch) Rx(roll), the rotation `calm_equilibrium` uses."""
   qx = np.array([np.cos(roll / 2), np.sin(roll / 2), 0.0, 0.0])
   qy = np.array([np.cos(pitch / 2), 0.0, np.sin(pitch / 2), 0.0])
-  w1, x1, y1, z1 = qy
-  w2, x2, y2, z2 = qx
-  return np.array(
+  return quat_mul(qy, qx, np)
+
+
+def quat_mul(a, b, xp=jnp):
+  """Hamilton product a b of quaternions (w, x, y, z) (`xp`: jnp or np)."""
+  w1, x1, y1, z1 = a
+  w2, x2, y2, z2 = b
+  return xp.stack(
     [
       w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
       w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
