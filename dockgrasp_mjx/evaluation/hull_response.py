@@ -128,17 +128,7 @@ def wrench(p: hydro.HullParams, points: int | None, wave, qpos7, qvel6, t) -> ja
   or (None) its buoyancy integrated along the pontoons (`STRIP_NODES` Gauss-Legendre nodes)."""
   if points is not None:
     return hydro.hull_wrench(p.replace(n_samples=int(points)), wave, qpos7, qvel6, t)
-  pos, rot = qpos7[:3], hydro.quat_to_mat(qpos7[3:7])
-  pts_b, length = _strip_points(p, STRIP_NODES)
-  arm = pts_b @ rot.T
-  pts = pos + arm
-  eta = jnp.zeros(pts.shape[0]) if wave is None else waves.elevation(wave, pts[:, :2], t)
-  depth = jnp.clip(p.fluid_level_m + eta - pts[:, 2], 0.0, p.hull_radius_m)
-  fz = hydro.segment_area(p.hull_radius_m, depth) * length * p.density * p.gravity
-  forces = jnp.stack([jnp.zeros_like(fz), jnp.zeros_like(fz), fz], axis=-1)
-  fd, td = hydro.drag(p, rot, qvel6[:3], qvel6[3:6])
-  fk, tk = hydro.station_keeping(p, pos, rot, qvel6[:3], qvel6[3:6])
-  return jnp.concatenate([forces.sum(0) + fd + fk, jnp.cross(arm, forces).sum(0) + td + tk])
+  return hydro.hull_wrench(p, wave, qpos7, qvel6, t, _strip_points(p, STRIP_NODES))
 
 
 def equilibrium(body: RigidHull, p: hydro.HullParams, points: int | None) -> np.ndarray:

@@ -128,8 +128,13 @@ def quat_to_mat(q: jax.Array) -> jax.Array:
 
 
 def buoyancy(
-  p: HullParams, wave: waves.WaveParams | None, pos: jax.Array, rot: jax.Array, t: jax.Array
-) -> tuple[jax.Array, jax.Array]:
+  p: HullParams,
+  wave: waves.WaveParams | None,
+  pos: jax.Array,
+  rot: jax.Array,
+  t: jax.Array,
+  points=None,
+):
   """Buoyancy wrench (force (3,), torque (3,)), world frame, about the hull origin.
 
   Args:
@@ -138,12 +143,18 @@ def buoyancy(
     pos: (3,) hull origin in the world, m.
     rot: (3, 3) hull rotation.
     t: simulation time, s.
+    points: (hull-frame points (n, 3), pontoon length each stands for (n,)) in place of
+      sample_points(p) at length_m / n_samples each (a quadrature of the strip integral).
   """
-  arm = sample_points(p) @ rot.T  # (n, 3) lever arms in the world frame
+  if points is None:
+    pts_hull, length = sample_points(p), p.length_m / p.n_samples
+  else:
+    pts_hull, length = points
+  arm = pts_hull @ rot.T  # (n, 3) lever arms in the world frame
   pts = pos + arm
   eta = jnp.zeros(pts.shape[0]) if wave is None else waves.elevation(wave, pts[:, :2], t)
   depth = jnp.clip(p.fluid_level_m + eta - pts[:, 2], 0.0, p.hull_radius_m)
-  fz = segment_area(p.hull_radius_m, depth) * (p.length_m / p.n_samples) * p.density * p.gravity
+  fz = segment_area(p.hull_radius_m, depth) * length * p.density * p.gravity
   forces = jnp.stack([jnp.zeros_like(fz), jnp.zeros_like(fz), fz], axis=-1)
   return forces.sum(0), jnp.cross(arm, forces).sum(0)
 
@@ -175,7 +186,12 @@ def station_keeping(
 
 
 def hull_wrench(
-  p: HullParams, wave: waves.WaveParams | None, qpos7: jax.Array, qvel6: jax.Array, t: jax.Array
+  p: HullParams,
+  wave: waves.WaveParams | None,
+  qpos7: jax.Array,
+  qvel6: jax.Array,
+  t: jax.Array,
+  points=None,
 ) -> jax.Array:
   """Total hull wrench (6,) = (force, torque) in the world frame about the hull origin.
 
@@ -185,10 +201,11 @@ def hull_wrench(
     qpos7: free-joint position (x, y, z, qw, qx, qy, qz).
     qvel6: free-joint velocity (world linear m/s, body angular rad/s), MuJoCo's convention.
     t: simulation time, s.
+    points: buoyancy's `points` (None: p's sample points).
   """
   pos, rot = qpos7[:3], quat_to_mat(qpos7[3:7])
   lin, ang = qvel6[:3], qvel6[3:6]
-  fb, tb = buoyancy(p, wave, pos, rot, t)
+  fb, tb = buoyancy(p, wave, pos, rot, t, points)
   fd, td = drag(p, rot, lin, ang)
   fk, tk = station_keeping(p, pos, rot, lin, ang)
   return jnp.concatenate([fb + fd + fk, tb + td + tk])
