@@ -179,13 +179,14 @@ def _check_axis(base: config.EnvConfig, parameter: str) -> None:
 def defaults(base: config.EnvConfig, grid: Grid) -> dict[str, float | None]:
   """Each selected parameter's value in the default cell (None where the default cell is not on
   that parameter's axis: a current direction where the base has no current of the grid's speed)."""
-  mjcf = mjcf_values()
-  p, h = base.sim.scene_params, base.sim.hull
+  from dockgrasp_mjx.physics import scene_params
+
+  scene = scene_params.run_values(dataclasses.replace(base.sim, scene="dock"))
+  h = base.sim.hull
   out: dict[str, float | None] = {}
   for name in grid.selected:
     if name in SCENE_FIELDS:
-      v = getattr(p, name)
-      out[name] = float(mjcf[name] if v is None else v)
+      out[name] = scene[name]
     elif name == "wave_direction_rad":
       out[name] = float(base.sim.waves.mean_direction_rad)
     else:
@@ -235,28 +236,20 @@ def grid_env(spec, cells: Sequence[Cell]) -> config.EnvConfig:
   scene ranges spanning the cells' values (rollouts.scene_override_config), and where a cell has
   another current with a current that varies (each episode's CurrentParams passed in)."""
   from dockgrasp_mjx.evaluation import rollouts
+  from dockgrasp_mjx.physics import scene_params
 
   base = cells[0].env
   cfg = rollouts.rollout_config(
     rollouts.sea_state_env(base, spec.sea_states[0], spec.wave_model, spec.seconds)
   )
   if _varies_scene(cells):
-    values = {name: tuple(_scene_values(c.env)[name] for c in cells) for name in SCENE_FIELDS}
+    per_cell = [scene_params.run_values(c.env.sim) for c in cells]
+    values = {name: tuple(v[name] for v in per_cell) for name in SCENE_FIELDS}
     cfg = rollouts.scene_override_config(cfg, values)
   if _varies_current(cells) and not cfg.sim.hull.current_varies:
     hull = dataclasses.replace(cfg.sim.hull, current_random_direction=True)
     cfg = dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, hull=hull))
   return cfg
-
-
-def _scene_values(env: config.EnvConfig) -> dict[str, float]:
-  """A cell's value of every scene parameter (the MJCF's where its config leaves None)."""
-  mjcf = mjcf_values(env.sim.scene)
-  p = env.sim.scene_params
-  return {
-    name: float(mjcf[name] if getattr(p, name) is None else getattr(p, name))
-    for name in SCENE_FIELDS
-  }
 
 
 def _varies_scene(cells: Sequence[Cell]) -> bool:
@@ -275,7 +268,7 @@ def _cell_episodes(spec, cell: Cell, scene: bool, current: bool):
   import jax.numpy as jnp
 
   from dockgrasp_mjx.evaluation import rollouts
-  from dockgrasp_mjx.physics import randomization
+  from dockgrasp_mjx.physics import randomization, scene_params
   from dockgrasp_mjx.task.env import reset_keys
 
   cfgs = [
@@ -290,7 +283,7 @@ def _cell_episodes(spec, cell: Cell, scene: bool, current: bool):
   over = {"wave": wave}
   n = keys.shape[0]
   if scene:
-    values = _scene_values(cell.env)
+    values = scene_params.run_values(cell.env.sim)
     over["scene"] = randomization.SceneDraw(
       **{name: jnp.full((n,), values[name], jnp.float32) for name in SCENE_FIELDS}
     )

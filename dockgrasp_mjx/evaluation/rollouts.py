@@ -186,16 +186,9 @@ def scene_override_config(
   its model ("scene" of make_rollout). Each range spans the fixed value (cfg's scene_params, the
   MJCF's where None) and `values[name]`: the ranges are never drawn from, they bound only what
   env.check_scene checks."""
-  from dockgrasp_mjx.physics import scene as scene_lib, scene_params
+  from dockgrasp_mjx.physics import scene_params
 
-  fixed = {
-    "support_offset_m": cfg.sim.scene_params.support_offset_m,
-    **scene_params.cube_values(scene_lib.load_scene(cfg.sim.scene)),
-  }
-  for name in config.SCENE_PARAMETERS:
-    v = getattr(cfg.sim.scene_params, name)
-    if v is not None:
-      fixed[name] = float(v)
+  fixed = scene_params.run_values(cfg.sim)
   values = values or {}
   ranges = {}
   for name in config.SCENE_PARAMETERS:

@@ -167,6 +167,18 @@ def cube_values(s: scene_lib.Scene) -> dict[str, float]:
   }
 
 
+def run_values(sim: config.SimConfig) -> dict[str, float]:
+  """Every scene parameter's value in a run (config.SCENE_PARAMETERS order): its
+  SimConfig.scene_params where set, else the MJCF's (cube_values of the loaded scene)."""
+  mjcf = cube_values(scene_lib.load_scene(sim.scene))
+  p = sim.scene_params
+  out = {"support_offset_m": float(p.support_offset_m)}
+  for name in config.SCENE_PARAMETERS[1:]:
+    v = getattr(p, name)
+    out[name] = float(mjcf[name] if v is None else v)
+  return out
+
+
 def with_params(base: scene_lib.Scene, p: config.SceneParamsConfig) -> scene_lib.Scene:
   """`base` with the scene parameters `p`: a modified copy of its C model, the support height
   and cube half-edge it reports, and the cube's rest height in its home state. `base` itself when
