@@ -268,7 +268,7 @@ def _cell_episodes(spec, cell: Cell, scene: bool, current: bool):
   import jax.numpy as jnp
 
   from dockgrasp_mjx.evaluation import rollouts
-  from dockgrasp_mjx.physics import randomization, scene_params
+  from dockgrasp_mjx.physics import randomization, scene_params, sim as sim_lib
   from dockgrasp_mjx.task.env import reset_keys
 
   cfgs = [
@@ -287,12 +287,9 @@ def _cell_episodes(spec, cell: Cell, scene: bool, current: bool):
     over["scene"] = randomization.SceneDraw(
       **{name: jnp.full((n,), values[name], jnp.float32) for name in SCENE_FIELDS}
     )
-  if current:
-    off = config.RandomizationConfig()
-    hull = cell.env.sim.hull
-    over["current"] = jax.vmap(
-      lambda k: randomization.sample_current(hull, off, jax.random.fold_in(reset_keys(k)[1], 1))
-    )(keys)
+  if current:  # the cells' configs have randomisation off (sea_state_env): the cell's current
+    sim = cfgs[0].sim
+    over["current"] = jax.vmap(lambda k: sim_lib.sample_current(sim, reset_keys(k)[1]))(keys)
   return keys, over
 
 

@@ -80,6 +80,15 @@ def hull_params(cfg: config.HullConfig, wave_model: str = "mbzirc") -> hydro.Hul
   )
 
 
+def sample_current(
+  cfg: config.SimConfig, key: jax.Array, difficulty: jax.Array | None = None
+) -> hydro.CurrentParams:
+  """The current that `Sim.reset(key, difficulty=difficulty)` draws (from fold_in(key, 1))."""
+  return randomization.sample_current(
+    cfg.hull, cfg.randomize, jax.random.fold_in(key, 1), difficulty
+  )
+
+
 def sample_waves(cfg: config.WaveConfig, key: jax.Array) -> waves.WaveParams:
   """One environment's wave parameters for the configured model and sea state."""
   return waves.sample(
@@ -230,9 +239,7 @@ class Sim:
       # touches the cube, as at every reset pose.
       d = mjx.kinematics(self.model(scene), d.replace(qpos=qpos))
     code, wave = self.sample_sea(key, difficulty)
-    current = randomization.sample_current(
-      self.cfg.hull, self.cfg.randomize, jax.random.fold_in(key, 1), difficulty
-    )
+    current = sample_current(self.cfg, key, difficulty)
     return SimState(data=d, wave=wave, sea_state=code, current=current, scene=scene)
 
   # ---------------------------------------------------------------------------------------------
