@@ -127,8 +127,7 @@ def to_base(
   """A task-frame pose (position (3,) m, rotation (3, 3)) in the arm-base frame (as
   DockGraspEnv.control turns its target into the IK's)."""
   base_pos, base_rot = base_pose(mount, hull_qpos)
-  p_world = mount.task_pos + mount.task_rot @ p_task
-  return base_rot.T @ (p_world - base_pos), base_rot.T @ mount.task_rot @ r_task
+  return kinematics.task_to_base(mount.task_pos, mount.task_rot, base_pos, base_rot, p_task, r_task)
 
 
 def rotation_angle(r_a: jax.Array, r_b: jax.Array) -> jax.Array:

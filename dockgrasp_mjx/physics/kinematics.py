@@ -125,6 +125,13 @@ def rotation_error(r_target: jax.Array, r: jax.Array) -> jax.Array:
   return 0.5 * jnp.array([e[2, 1] - e[1, 2], e[0, 2] - e[2, 0], e[1, 0] - e[0, 1]])
 
 
+def task_to_base(task_pos, task_rot, base_pos, base_rot, p_task, r_task):
+  """A task-frame pose (position (3,) m, rotation (3, 3)) in the arm-base frame, given the task
+  frame's and the arm base's world poses: the target that solve_ik takes."""
+  p_base = base_rot.T @ (task_pos + task_rot @ p_task - base_pos)
+  return p_base, base_rot.T @ task_rot @ r_task
+
+
 def solve_ik(
   chain: ArmChain,
   q0: jax.Array,

@@ -323,8 +323,9 @@ class DockGraspEnv(brax_base.Env):
     r_task = kinematics.top_grasp_rotation(yaw)
     base_pos = d.xpos[s.arm_base_body]
     base_rot = d.xmat[s.arm_base_body].reshape(3, 3)
-    p_base = base_rot.T @ (self._task_pos + self._task_rot @ target - base_pos)
-    r_base = base_rot.T @ self._task_rot @ r_task
+    p_base, r_base = kinematics.task_to_base(
+      self._task_pos, self._task_rot, base_pos, base_rot, target, r_task
+    )
     q_prev = d.ctrl[s.arm_act]
     q_ik = kinematics.solve_ik(s.chain, q_prev, p_base, r_base, iterations=4)
     q_arm = kinematics.rate_limit(q_ik, q_prev, self._vmax, cfg.ctrl_dt)
