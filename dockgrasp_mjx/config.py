@@ -409,7 +409,9 @@ class EnvConfig:
   reward: RewardConfig = RewardConfig()
   """reward terms and thresholds"""
   obs_hull_velocity: bool = False
-  """append the hull's linear (m/s) and angular (rad/s) velocity, task frame, to each observation frame (16 numbers per frame, 48 stacked; zeros in the static scene). False = the paper's 30"""
+  """append the hull's linear (m/s) and angular (rad/s) velocity, task frame, to each observation frame (6 numbers per frame, 18 stacked; zeros in the static scene): what a vessel's IMU and GNSS give. False = the paper's 30"""
+  obs_hull_attitude: bool = False
+  """append the hull's up axis in the task frame to each observation frame (3 numbers per frame, 9 stacked; (0, 0, 1) in calm water and in the static scene): the roll and pitch an IMU gives. With obs_hull_velocity: 19 per frame, 57 stacked"""
 
   @property
   def n_substeps(self) -> int:

@@ -289,3 +289,31 @@ def test_scripted_holds_the_cube_for_30_s_on_the_calm_floating_hull():
   assert np.all(np.asarray(succ)[:, -1] == 1.0)
   # Roll about its mean over the last 10 s (the arm holds the lifted cube): < 0.05 deg.
   assert np.all(roll[:, 200:].std(axis=1) < 0.05), roll[:, 200:].std(axis=1)
+
+
+def test_hull_attitude_observation_is_the_hulls_up_axis_in_the_task_frame():
+  """env.obs_hull_attitude: the frame's last 3 numbers are the hull's z axis in the task frame,
+  here for a hull rolled 0.2 rad and pitched -0.1 rad, against C MuJoCo's kinematics of the same
+  qpos ((0, 0, 1) in the static scene, about that at rest in calm water)."""
+  import mujoco
+
+  from dockgrasp_mjx.physics.mjx_import import mjx
+
+  cfg = config.EnvConfig(sim=config.SimConfig(scene="dock"), obs_hull_attitude=True)
+  e = env_lib.DockGraspEnv(cfg)
+  assert e.frame_size == 13 and e.observation_size == 39
+  m, s = e.sim.m, e.sim.scene
+  d = mujoco.MjData(m)
+  q = np.zeros(4)
+  mujoco.mju_euler2Quat(q, np.array([0.2, -0.1, 0.0]), "xyz")
+  d.qpos[s.hull_qpos + 3 : s.hull_qpos + 7] = q
+  mujoco.mj_kinematics(m, d)
+  want = np.asarray(s.task_rot).T @ d.xmat[s.hull_body].reshape(3, 3)[:, 2]
+  assert abs(want[2] - np.cos(0.2) * np.cos(0.1)) < 1e-6  # tilted: not the calm (0, 0, 1)
+  got = e.hull_attitude(mjx.put_data(m, d))["hull_up"]
+  np.testing.assert_allclose(got, want, atol=1e-6)
+  still = env_lib.DockGraspEnv(dataclasses.replace(cfg, sim=config.SimConfig(scene="static")))
+  np.testing.assert_array_equal(still.hull_attitude(None)["hull_up"], [0.0, 0.0, 1.0])
+  st = jax.jit(e.reset)(jax.random.PRNGKey(0))
+  # At rest in calm water the arm's weight trims the hull by ~0.008 rad.
+  np.testing.assert_allclose(st.obs[10:13], [0.0, 0.0, 1.0], atol=0.01)

@@ -202,6 +202,52 @@ def test_init_from_takes_the_networks_only_and_names_size_mismatches(tr, tmp_pat
     checkpoints.restore_networks(tmp_path / "empty", template)
 
 
+def test_init_from_widens_to_the_hull_imu_observation(tr, cfg, tmp_path):
+  """--init-from a run with the paper's observation into one with the hull's velocity and up
+  axis (env.obs_hull_velocity / obs_hull_attitude, 57 numbers): the widened actor and critics
+  give the source's outputs for any values of the new entries, the normaliser keeps the
+  source's statistics at the old entries (mean 0, variance WIDENED_OBS_VARIANCE at the new),
+  new weight rows and their optimiser moments are zero; the reverse (fewer fields) is refused."""
+  from dockgrasp_mjx.task import env as env_lib
+
+  src = tr.init(jax.random.PRNGKey(21))
+  src, _ = run_epochs(tr, src, 1)  # a normaliser with statistics, optimisers with moments
+  run = tmp_path / "src"
+  checkpoints.save(run, src, with_replay=False)
+  (run / "config.json").write_text(json.dumps({"config": dataclasses.asdict(cfg)}))
+  wide_env = dataclasses.replace(cfg.env, obs_hull_velocity=True, obs_hull_attitude=True)
+  wide = trainer_lib.Trainer(dataclasses.replace(cfg, env=wide_env))
+  assert wide.obs_size == 57 and tr.obs_size == 30
+  index = env_lib.observation_index(cfg.env, wide_env)
+  np.testing.assert_array_equal(index[:10], np.arange(10))  # frame t: the paper's 10 first
+  np.testing.assert_array_equal(index[10:20], np.arange(19, 29))  # frame t-1 starts at 19
+  got, _ = checkpoints.restore_networks(run, wide.init(jax.random.PRNGKey(22)), wide_env)
+  s, g = host(src.sac), host(got.sac)
+  x = np.asarray(random_obs(wide, 32, seed=5)) * 4.0  # the new entries anything
+  a = np.asarray(jax.random.uniform(jax.random.PRNGKey(6), (32, 5), minval=-1, maxval=1))
+  mean_s = tr.nets.actor.apply(s.actor, s.normalizer(jnp.asarray(x[:, index])))[0]
+  mean_g = wide.nets.actor.apply(g.actor, g.normalizer(jnp.asarray(x)))[0]
+  np.testing.assert_allclose(mean_g, mean_s, rtol=1e-5, atol=1e-5)
+  q_s = tr.nets.q(s.critic, s.normalizer(jnp.asarray(x[:, index])), a)
+  q_g = wide.nets.q(g.critic, g.normalizer(jnp.asarray(x)), a)
+  np.testing.assert_allclose(q_g, q_s, rtol=1e-5, atol=1e-5)
+  new = np.setdiff1d(np.arange(57), index)
+  np.testing.assert_array_equal(g.normalizer.mean[index], s.normalizer.mean)
+  np.testing.assert_array_equal(g.normalizer.m2[index], s.normalizer.m2)
+  np.testing.assert_array_equal(g.normalizer.mean[new], 0.0)
+  n = float(s.normalizer.count)
+  np.testing.assert_allclose(g.normalizer.m2[new] / (n - 1), checkpoints.WIDENED_OBS_VARIANCE)
+  first = lambda tree: [  # noqa: E731 - the first kernels: (57, h) actor, (62, h) critics
+    v for v in jax.tree.leaves(tree) if np.ndim(v) == 2 and np.shape(v)[0] in (57, 62)
+  ]
+  kernels = first(g.actor) + first(g.critic) + first(g.actor_opt) + first(g.critic_opt)
+  assert len(kernels) >= 2 + 2 * 3  # actor, 2 critics; Adam's mu and nu of each
+  for k in kernels:
+    np.testing.assert_array_equal(k[new], 0.0)
+  with pytest.raises(ValueError, match="lacks hull_lin_vel, hull_ang_vel, hull_up"):
+    env_lib.observation_index(wide_env, cfg.env)
+
+
 def test_checkpoint_keeps_newest_and_rejects_incomplete(tr, tmp_path):
   ts = tr.init(jax.random.PRNGKey(8))
   for _ in range(4):

@@ -290,12 +290,68 @@ def _shape_misfit(ckpt, path: pathlib.Path, target) -> str | None:
   return None
 
 
-def restore_networks(path: pathlib.Path, ts_template):
+# Running variance given to observation entries that a widened run adds (restore_networks):
+# the hull's velocity (m/s, rad/s) and up axis are of order 1 or less.
+WIDENED_OBS_VARIANCE = 1.0
+
+
+def _source_env(ckpt_path: pathlib.Path) -> config.EnvConfig | None:
+  """The EnvConfig of the run that wrote checkpoints/epoch_* `ckpt_path` (None: unknown)."""
+  run_dir = ckpt_path.parent.parent
+  if not (run_dir / "config.json").is_file():
+    return None
+  try:
+    return config.load_run(run_dir)[0].env
+  except (OSError, ValueError):
+    return None
+
+
+def _widen_obs(target, index: np.ndarray, obs_size: int, action_size: int):
+  """(the source-shaped restore target, a function widening a restored tree to `target`): the
+  leaves whose first axis is the observation (actor's first kernel, normaliser, their optimiser
+  moments) or the observation and action (critics' first kernels) shrink to the source's
+  entries, and widen back by putting them at `index` (the action after them); everything else
+  is left alone. New entries get zero weights and moments, so the widened networks compute what
+  the source's did whatever the new observations are, and a normaliser mean 0 and variance
+  WIDENED_OBS_VARIANCE."""
+  src_obs = len(index)
+  full = {
+    obs_size: index,
+    obs_size + action_size: np.concatenate([index, obs_size + np.arange(action_size)]),
+  }
+  narrow_size = {obs_size: src_obs, obs_size + action_size: src_obs + action_size}
+
+  def narrow(leaf):
+    if leaf.ndim == 0 or leaf.shape[0] not in full:
+      return leaf
+    shape = (narrow_size[leaf.shape[0]], *leaf.shape[1:])
+    return jax.ShapeDtypeStruct(shape, leaf.dtype, sharding=getattr(leaf, "sharding", None))
+
+  def widen(got):
+    def one(keys, leaf, value):
+      if leaf.ndim == 0 or leaf.shape[0] not in full:
+        return value
+      names = [_key_name(k) for k in keys]
+      out = np.zeros(leaf.shape, leaf.dtype)
+      if "normalizer" in names and names[-1] == "m2":
+        count = float(got["sac"].normalizer.count)
+        out[:] = max(count - 1.0, 0.0) * WIDENED_OBS_VARIANCE
+      out[full[leaf.shape[0]]] = np.asarray(value)
+      return jnp.asarray(out)
+
+    return jax.tree_util.tree_map_with_path(one, target, got)
+
+  return jax.tree.map(narrow, target), widen
+
+
+def restore_networks(path: pathlib.Path, ts_template, env: config.EnvConfig | None = None):
   """The SAC state (actor, critics and their targets, alpha, optimisers, normaliser) of another
   run's checkpoint in `ts_template`, whose counters, key, replay and envs stay fresh: training
   `--init-from` a run, e.g. wave-aware training that starts from the static-scene agent.
-  `path`: a run folder (its newest checkpoint) or a checkpoints/epoch_* folder. Returns
-  (ts, env_steps of the source)."""
+  `path`: a run folder (its newest checkpoint) or a checkpoints/epoch_* folder. `env`: this
+  run's task; when its observation has fields that the source run's lacks (the hull's velocity
+  or attitude), the networks are widened to them (_widen_obs: the same policy at the start).
+  Returns (ts, env_steps of the source)."""
   path = pathlib.Path(path)
   if (path / CKPT_DIR).is_dir() or (path / "config.json").exists():
     last = latest_checkpoint(path)
@@ -307,6 +363,14 @@ def restore_networks(path: pathlib.Path, ts_template):
     path = last
   path, side = _complete_checkpoint(path)
   target = jax.tree.map(ocp.utils.to_shape_dtype_struct, {"sac": ts_template.sac})
+  widen = None
+  source_env = _source_env(path)
+  if env is not None and source_env is not None:
+    from dockgrasp_mjx.task.env import ACTION_SIZE, obs_fields, observation_index, observation_size
+
+    if obs_fields(source_env) != obs_fields(env):
+      index = observation_index(source_env, env)
+      target, widen = _widen_obs(target, index, observation_size(env), ACTION_SIZE)
 
   def misfit(why: str) -> ValueError:
     return ValueError(
@@ -330,6 +394,8 @@ def restore_networks(path: pathlib.Path, ts_template):
       )
     except ValueError as e:
       raise misfit(str(e).splitlines()[0]) from None
+  if widen is not None:
+    got = widen(got)
   return ts_template.replace(sac=got["sac"]), int(side["env_steps"])
 
 

@@ -229,7 +229,7 @@ def train(
     )
   elif init_from is not None:
     if members is None:
-      ts, src_steps = checkpoints.restore_networks(init_from, ts)
+      ts, src_steps = checkpoints.restore_networks(init_from, ts, cfg.env)
       ts = tr.place(ts)
       sources = {"path": str(init_from.resolve()), "env_steps": src_steps}
       print(
@@ -237,7 +237,7 @@ def train(
         "replay fresh; gradient steps go on from the source's"
       )
     else:
-      ts, srcs = sweep_lib.start_members_from(init_from, ts, len(members))
+      ts, srcs = sweep_lib.start_members_from(init_from, ts, len(members), cfg.env)
       ts = tr.place(ts)
       sources = [str(pathlib.Path(p).resolve()) for p in srcs]
       print(f"members start from {', '.join(dict.fromkeys(str(p) for p in srcs))}")

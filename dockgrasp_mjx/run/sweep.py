@@ -56,10 +56,11 @@ def member_sources(init_from: pathlib.Path, n: int) -> list[pathlib.Path]:
   return srcs
 
 
-def start_members_from(init_from: pathlib.Path, ts, n: int):
+def start_members_from(init_from: pathlib.Path, ts, n: int, env=None):
   """The stacked sweep state `ts` of n members with each member's SAC state (networks, temperature,
   normaliser, optimiser moments) restored from its source (member_sources), keeping this sweep's
-  gamma / tau / learning rates; env steps, epochs, keys and replay stay fresh. Returns
+  gamma / tau / learning rates; env steps, epochs, keys and replay stay fresh; `env` (this sweep's
+  task) widens a source with fewer observation fields (checkpoints.restore_networks). Returns
   (ts, source paths)."""
   srcs = member_sources(init_from, n)
 
@@ -71,7 +72,7 @@ def start_members_from(init_from: pathlib.Path, ts, n: int):
   sacs = []
   for i, src in enumerate(srcs):
     fresh = member_state(ts, i)
-    got, _ = checkpoints.restore_networks(src, fresh)
+    got, _ = checkpoints.restore_networks(src, fresh, env)
     f = fresh.sac
     sacs.append(
       got.sac.replace(

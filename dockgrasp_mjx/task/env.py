@@ -7,7 +7,8 @@ Action a in [-1, 1]^5 = (dx, dy, dz, dpsi, g):
   velocity limits (x speed_scale) bound how far the servo targets move per control step.
 Observation: the paper's 10 numbers (OBS_FIELDS, task frame) stacked over t, t-1, t-2 -> 30;
 with EnvConfig.obs_hull_velocity each frame also holds the hull's velocity (HULL_VELOCITY_FIELDS,
-task frame) -> 16 x 3 = 48.
+task frame) -> 16 x 3 = 48, with obs_hull_attitude its up axis (HULL_ATTITUDE_FIELDS) -> +3 per
+frame: what a vessel's IMU measures.
 Reward: rewards.py. Success: grasped and lifted >= 20 cm. Time-outs are truncations
 (info["truncation"] = 1 with done = 1); a cube knocked off the support or a non-finite state
 terminates (done = 1, truncation = 0).
@@ -33,6 +34,7 @@ from dockgrasp_mjx.physics.mjx_import import mjx  # isort: skip
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from brax.envs import base as brax_base
 
 from dockgrasp_mjx import config
@@ -60,6 +62,8 @@ HULL_VELOCITY_FIELDS = (
   ("hull_lin_vel", 3),  # hull origin's linear velocity, task frame, m/s
   ("hull_ang_vel", 3),  # hull angular velocity, task frame, rad/s
 )
+# Appended after them with EnvConfig.obs_hull_attitude ((0, 0, 1) in the static scene).
+HULL_ATTITUDE_FIELDS = (("hull_up", 3),)  # the hull's z axis, task frame: its roll and pitch
 FRAME_SIZE = sum(n for _, n in OBS_FIELDS)
 # info keys of the drawn scene parameters (with scene ranges only), as randomization.SceneDraw.
 SCENE_INFO = randomization.SCENE_FIELDS
@@ -70,12 +74,44 @@ ACTION_SIZE = 5
 
 def obs_fields(cfg: config.EnvConfig) -> tuple[tuple[str, int], ...]:
   """The fields of one observation frame of the task `cfg`."""
-  return OBS_FIELDS + (HULL_VELOCITY_FIELDS if cfg.obs_hull_velocity else ())
+  return (
+    OBS_FIELDS
+    + (HULL_VELOCITY_FIELDS if cfg.obs_hull_velocity else ())
+    + (HULL_ATTITUDE_FIELDS if cfg.obs_hull_attitude else ())
+  )
 
 
 def observation_size(cfg: config.EnvConfig) -> int:
-  """Length of the stacked observation of the task `cfg` (30, or 48 with obs_hull_velocity)."""
+  """Length of the stacked observation of the task `cfg` (30: the paper's; 48 with
+  obs_hull_velocity, 39 with obs_hull_attitude, 57 with both)."""
   return STACK * sum(n for _, n in obs_fields(cfg))
+
+
+def observation_index(source: config.EnvConfig, target: config.EnvConfig) -> np.ndarray:
+  """Where each entry of `source`'s stacked observation sits in `target`'s: (observation_size
+  of source,) indices, for starting a run with more observation fields from a run with fewer
+  (checkpoints.restore_networks). Raises ValueError if `target` lacks a field of `source`."""
+
+  def offsets(fields):
+    out, at = {}, 0
+    for name, n in fields:
+      out[name] = (at, n)
+      at += n
+    return out, at
+
+  src, src_frame = offsets(obs_fields(source))
+  tgt, tgt_frame = offsets(obs_fields(target))
+  missing = [name for name in src if name not in tgt]
+  if missing:
+    raise ValueError(
+      f"the observation here lacks {', '.join(missing)} of the source run; start from a run "
+      "whose observation fields are a subset of this one's (env.obs_hull_velocity / "
+      "env.obs_hull_attitude)"
+    )
+  frame = np.concatenate(
+    [np.arange(tgt[name][0], tgt[name][0] + n) for name, (_, n) in src.items()]
+  )
+  return np.concatenate([k * tgt_frame + frame for k in range(STACK)])
 
 
 def obs_slices(fields=OBS_FIELDS) -> dict[str, slice]:
@@ -239,11 +275,20 @@ class DockGraspEnv(brax_base.Env):
       "hull_ang_vel": self._task_rot.T @ (rot @ qv[3:]),
     }
 
+  def hull_attitude(self, d: mjx.Data) -> dict[str, jax.Array]:
+    """The hull's up axis in the task frame ((0, 0, 1) without a hull)."""
+    s = self.scene
+    if not s.floating:
+      return {"hull_up": jnp.array([0.0, 0.0, 1.0])}
+    return {"hull_up": self._task_rot.T @ d.xmat[s.hull_body].reshape(3, 3)[:, 2]}
+
   def frame(self, meas: dict[str, jax.Array], d: mjx.Data | None = None) -> jax.Array:
     """One observation frame (frame_size,) in the order of obs_fields; `d` is needed for the
-    hull velocity fields."""
+    hull velocity and attitude fields."""
     if self.cfg.obs_hull_velocity:
       meas = dict(meas, **self.hull_velocity(d))
+    if self.cfg.obs_hull_attitude:
+      meas = dict(meas, **self.hull_attitude(d))
     return jnp.concatenate(
       [jnp.atleast_1d(meas[name]).astype(jnp.float32) for name, _ in self.obs_fields]
     )
