@@ -234,6 +234,17 @@ TASKS: dict[str, Task] = {
     "waves_spectral_30s with half the episodes the paper's mbzirc seas 0-2 instead",
     lambda h: wave_training_env("spectral", (0, 1, 2, 3, 4), horizon=300, mbzirc_fraction=0.5),
   ),
+  "waves_imu_30s": Task(
+    "the rough-sea recipe: waves_mixed_30s with the hull's velocity and up axis in each "
+    "observation frame (a vessel's IMU; --init-from a paper-observation run widens it), the "
+    "sea states opened by a curriculum from calm",
+    lambda h: dataclasses.replace(
+      wave_training_env("spectral", (0, 1, 2, 3, 4), horizon=300, mbzirc_fraction=0.5),
+      obs_hull_velocity=True,
+      obs_hull_attitude=True,
+    ),
+    curriculum=True,
+  ),
   "static_randomized": Task(
     "static with the deployment's scene drawn per episode: support height -0.15..+0.15 m, cube "
     "edge 0.06-0.12 m, mass 0.3-2 kg, cube-gripper friction 0.6-1.2",
