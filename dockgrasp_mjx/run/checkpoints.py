@@ -314,17 +314,15 @@ def _widen_obs(target, index: np.ndarray, obs_size: int, action_size: int):
   is left alone. New entries get zero weights and moments, so the widened networks compute what
   the source's did whatever the new observations are, and a normaliser mean 0 and variance
   WIDENED_OBS_VARIANCE."""
-  src_obs = len(index)
   full = {
     obs_size: index,
     obs_size + action_size: np.concatenate([index, obs_size + np.arange(action_size)]),
   }
-  narrow_size = {obs_size: src_obs, obs_size + action_size: src_obs + action_size}
 
   def narrow(leaf):
     if leaf.ndim == 0 or leaf.shape[0] not in full:
       return leaf
-    shape = (narrow_size[leaf.shape[0]], *leaf.shape[1:])
+    shape = (len(full[leaf.shape[0]]), *leaf.shape[1:])
     return jax.ShapeDtypeStruct(shape, leaf.dtype, sharding=getattr(leaf, "sharding", None))
 
   def widen(got):

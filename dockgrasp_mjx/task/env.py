@@ -91,16 +91,8 @@ def observation_index(source: config.EnvConfig, target: config.EnvConfig) -> np.
   """Where each entry of `source`'s stacked observation sits in `target`'s: (observation_size
   of source,) indices, for starting a run with more observation fields from a run with fewer
   (checkpoints.restore_networks). Raises ValueError if `target` lacks a field of `source`."""
-
-  def offsets(fields):
-    out, at = {}, 0
-    for name, n in fields:
-      out[name] = (at, n)
-      at += n
-    return out, at
-
-  src, src_frame = offsets(obs_fields(source))
-  tgt, tgt_frame = offsets(obs_fields(target))
+  src = obs_slices(obs_fields(source))
+  tgt = obs_slices(obs_fields(target))
   missing = [name for name in src if name not in tgt]
   if missing:
     raise ValueError(
@@ -108,9 +100,8 @@ def observation_index(source: config.EnvConfig, target: config.EnvConfig) -> np.
       "whose observation fields are a subset of this one's (env.obs_hull_velocity / "
       "env.obs_hull_attitude)"
     )
-  frame = np.concatenate(
-    [np.arange(tgt[name][0], tgt[name][0] + n) for name, (_, n) in src.items()]
-  )
+  frame = np.concatenate([np.arange(tgt[name].start, tgt[name].stop) for name in src])
+  tgt_frame = sum(n for _, n in obs_fields(target))
   return np.concatenate([k * tgt_frame + frame for k in range(STACK)])
 
 
