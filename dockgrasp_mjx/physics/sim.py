@@ -32,6 +32,7 @@ from flax import struct
 
 from dockgrasp_mjx import config
 from dockgrasp_mjx.physics import (
+  cpu_lapack,
   hydro,
   precision,
   randomization,
@@ -40,6 +41,8 @@ from dockgrasp_mjx.physics import (
   waves,
 )
 from dockgrasp_mjx.physics.mjx_import import mjx
+
+cpu_lapack.install()  # before anything is compiled: jaxlib 0.10's batched LAPACK can deadlock
 
 
 @struct.dataclass
