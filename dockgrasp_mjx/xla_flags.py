@@ -28,12 +28,18 @@ import os
 CPU_FLAG = "--xla_cpu_use_fusion_emitters=false"
 
 
-def cpu_flag_supported() -> bool:
+def jaxlib_0_10() -> bool:
+  """True for jaxlib 0.10 (without importing it): the version whose XLA:CPU knows CPU_FLAG and
+  whose batched LAPACK kernels need physics/cpu_lapack.py."""
   try:
     version = importlib.metadata.version("jaxlib")
   except importlib.metadata.PackageNotFoundError:
     return False
   return version.startswith("0.10.")
+
+
+def cpu_flag_supported() -> bool:
+  return jaxlib_0_10()
 
 
 DEVICES_ENV = "DOCKGRASP_CPU_DEVICES"

@@ -14,19 +14,21 @@ concurrent factorisations. jaxlib 0.11 runs these kernels inline.
 `install()` (run by physics/sim.py, before anything is compiled) replaces the CPU lowerings of the
 two primitives under jaxlib 0.10: a batch whose work reaches the split threshold is cut into
 equal chunks below it, which LAPACK runs inline, one after another (`lax.map`); a smaller batch
-lowers exactly as before. Each chunk is LAPACK's own computation, so results are bit for bit those
+lowers exactly as before, and so does a triangular solve whose two operands' batch dimensions
+differ (MJX's do not). Each chunk is LAPACK's own computation, so results are bit for bit those
 of the unsplit call.
 """
 
 from __future__ import annotations
 
-import importlib.metadata
 import math
 
 import jax
 import jax.numpy as jnp
 from jax._src.interpreters import mlir
 from jax._src.lax import linalg as lax_linalg
+
+from dockgrasp_mjx import xla_flags
 
 # jaxlib 0.10's LAPACK kernels split a batch whose work (per-item cost x batch) reaches this.
 SPLIT_WORK = 200_000
@@ -36,10 +38,7 @@ _installed = False
 
 def needed() -> bool:
   """True for the jaxlib whose CPU LAPACK kernels fan out and can deadlock (0.10)."""
-  try:
-    return importlib.metadata.version("jaxlib").startswith("0.10.")
-  except importlib.metadata.PackageNotFoundError:
-    return False
+  return xla_flags.jaxlib_0_10()
 
 
 def chunk_size(batch: int, work_per_item: int) -> int:
