@@ -1,13 +1,18 @@
-"""Per-step traces of the scripted controller losing a held cube in rough seas.
+"""Per-step traces of a held cube lost in rough seas or from a smaller cube.
 
-Runs the scripted baseline at one sea state of a wave model (the converged buoyancy points of
-config.BUOYANCY_SAMPLES) and, for every episode whose cube was held and lifted and then lost,
-records the last steps before the pads let go: the lift, the cube's centre relative to the grasp
-centre (task frame), the finger angles and the arm base's height. Writes grip_loss.json (per
-episode: whether and when it was lost, the offsets at the loss, the largest offset while held)
-into --out and prints a summary.
+Runs the scripted baseline (or, with --checkpoint, an exported policy) at one sea state of a
+wave model (the converged buoyancy points of config.BUOYANCY_SAMPLES), optionally with another
+cube edge, and, for every episode whose cube was held and lifted, records what happened while
+held: the cube's centre relative to the grasp centre (task frame) and how far it slid down the
+pads, the cube's largest rotation in the grasp and its axis, whether the agent lowered the held
+cube back to the support, and, for an episode that lost it, the last steps before the pads let
+go (offsets, finger angles, the arm base's height). Writes grip_loss.json into --out and prints a
+summary. --pad-forces also prints the pads' normal forces (C MuJoCo) on the cube held 30 cm up
+in the static scene by the scripted controller.
 
   python benchmarks/grip_loss_trace.py --sea-state 3 --episodes 16 --out docs/data/grip_loss_spectral3
+  python benchmarks/grip_loss_trace.py --wave-model mbzirc --sea-state 2 --cube-edge-m 0.06 \
+    --checkpoint policies/static_sac_cpu_randomized --pad-forces --out docs/data/small_cube_mbzirc2
 """
 
 from __future__ import annotations
@@ -25,13 +30,94 @@ from dockgrasp_mjx import xla_flags  # noqa: E402
 
 xla_flags.set_cpu_flags()
 
+import dataclasses  # noqa: E402
+
 import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
+from mujoco import mjx  # noqa: E402
 
 from dockgrasp_mjx import config  # noqa: E402
 from dockgrasp_mjx.evaluation import rollouts  # noqa: E402
+from dockgrasp_mjx.run import checkpoints  # noqa: E402
+from dockgrasp_mjx.sac import losses  # noqa: E402
 from dockgrasp_mjx.task import scripted  # noqa: E402
-from dockgrasp_mjx.task.env import DockGraspEnv  # noqa: E402
+from dockgrasp_mjx.task.env import ACTION_SIZE, DockGraspEnv  # noqa: E402
+
+
+def with_cube_edge(cfg: config.EnvConfig, edge_m: float | None) -> config.EnvConfig:
+  """`cfg` with scene_params.cube_edge_m = edge_m (None: unchanged)."""
+  if edge_m is None:
+    return cfg
+  sp = dataclasses.replace(cfg.sim.scene_params, cube_edge_m=edge_m)
+  return dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, scene_params=sp))
+
+
+def rotation_angle_axis(r: np.ndarray) -> tuple[float, np.ndarray]:
+  """Angle (rad) and unit axis of the rotation matrix r."""
+  angle = float(np.arccos(np.clip((np.trace(r) - 1.0) / 2.0, -1.0, 1.0)))
+  if angle < 1e-6:
+    return 0.0, np.zeros(3)
+  if angle > np.pi - 1e-3:  # axis from the symmetric part: r + I = 2 a a^T
+    k = int(np.argmax(np.diag(r)))
+    a = (r[k] + r[:, k]) / 2.0
+    a[k] += 1.0
+    return angle, a / np.linalg.norm(a)
+  a = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
+  n = np.linalg.norm(a)
+  return (angle, a / n) if n > 1e-9 else (angle, np.zeros(3))
+
+
+def pad_forces(edge_m: float | None, steps: int = 60, seed: int = 3) -> dict:
+  """The pad-cube contacts (C MuJoCo) with the cube held by the scripted controller in the static
+  scene after `steps` control steps (about 30 cm up): per contact its normal force (N), position
+  in the pad's frame and along the approach axis from the grasp centre (m); per finger the servo's
+  joint torque and the contacts' torque about the finger hinge (N m, balancing it at rest)."""
+  cfg = with_cube_edge(config.EnvConfig(), edge_m)
+  env = DockGraspEnv(cfg)
+  s = env.scene
+  step = jax.jit(lambda st: env.step(st, scripted.action(env, st)))
+  st = env.reset(jax.random.PRNGKey(seed))
+  for _ in range(steps):
+    st = step(st)
+  d = mjx.get_data(s.m, st.pipeline_state.data)
+  mujoco.mj_forward(s.m, d)
+  name = lambda obj, i: mujoco.mj_id2name(s.m, obj, i)
+  contacts, f = [], np.zeros(6)
+  fingers = {}
+  for side in ("left", "right"):
+    j = s.m.joint(f"finger_{side}").id
+    fingers[side] = {
+      "servo_kp_Nm_per_rad": float(s.m.actuator(f"finger_{side}").gainprm[0]),
+      "angle_rad": round(float(d.qpos[s.m.jnt_qposadr[j]]), 4),
+      "servo_torque_Nm": round(float(d.qfrc_actuator[s.m.jnt_dofadr[j]]), 3),
+      "contact_torque_Nm": 0.0,
+    }
+  for i in range(d.ncon):
+    c = d.contact[i]
+    g1, g2 = name(mujoco.mjtObj.mjOBJ_GEOM, c.geom1), name(mujoco.mjtObj.mjOBJ_GEOM, c.geom2)
+    if not (g1.startswith("pad_") and g2 == "cube"):
+      continue  # contacts.xml lists the pairs as (pad, cube)
+    mujoco.mj_contactForce(s.m, d, i, f)
+    on_pad = -(c.frame.reshape(3, 3).T @ f[:3])  # the cube's push on the pad, world frame
+    side = g1.removeprefix("pad_")
+    j = s.m.joint(f"finger_{side}").id
+    arm = c.pos - d.xanchor[j]
+    fingers[side]["contact_torque_Nm"] += float(np.cross(arm, on_pad) @ d.xaxis[j])
+    at = d.geom_xmat[c.geom1].reshape(3, 3).T @ (c.pos - d.geom_xpos[c.geom1])
+    along = d.site_xmat[s.grasp_site].reshape(3, 3)[:, 0] @ (c.pos - d.site_xpos[s.grasp_site])
+    contacts.append(
+      {
+        "pad": g1,
+        "normal_N": round(float(f[0]), 1),
+        "at_in_pad_m": at.round(4).tolist(),
+        "along_approach_from_grasp_centre_m": round(float(along), 4),
+      }
+    )
+  for v in fingers.values():
+    v["contact_torque_Nm"] = round(v["contact_torque_Nm"], 3)
+  return {"contacts": contacts, "fingers": fingers}
 
 
 def main(argv=None) -> int:
@@ -41,11 +127,22 @@ def main(argv=None) -> int:
   ap.add_argument("--episodes", type=int, default=16)
   ap.add_argument("--seconds", type=float, default=30.0)
   ap.add_argument("--seed", type=int, default=0)
+  ap.add_argument("--cube-edge-m", type=float, default=None, help="default: the MJCF's")
+  ap.add_argument("--checkpoint", type=pathlib.Path, default=None, help="default: scripted")
+  ap.add_argument("--pad-forces", action="store_true", help="also the pads' forces (C MuJoCo)")
   ap.add_argument("--out", type=pathlib.Path, required=True)
   args = ap.parse_args(argv)
-  cfg = rollouts.sea_state_env(config.EnvConfig(), args.sea_state, args.wave_model, args.seconds)
+  base = with_cube_edge(config.EnvConfig(), args.cube_edge_m)
+  cfg = rollouts.sea_state_env(base, args.sea_state, args.wave_model, args.seconds)
   env = DockGraspEnv(cfg)
   s = env.scene
+  if args.checkpoint is None:
+    act, agent = (lambda st: scripted.action(env, st)), "scripted"
+  else:
+    nets, (actor, norm), _ = checkpoints.load_policy(
+      args.checkpoint, env.observation_size, ACTION_SIZE
+    )
+    act, agent = (lambda st: losses.policy_mode(nets, actor, norm, st.obs)), str(args.checkpoint)
 
   def rec(e, st):
     d = st.pipeline_state.data
@@ -57,12 +154,23 @@ def main(argv=None) -> int:
       fingers=d.qpos[s.finger_qpos],
       base_z=d.xpos[s.arm_base_body][2],
       success=st.metrics["success"],
+      cube_in_grasp=m["r_gripper"].T
+      @ jnp.asarray(s.task_rot).T
+      @ d.xmat[s.cube_body].reshape(3, 3),
     )
+
+  def one_step(st):
+    st = env.step(st, act(st))
+    return st, rec(env, st)
+
+  def rollout(keys):  # (B, T, ...) records, the form of scripted.rollout
+    step = jax.vmap(one_step)
+    _, r = jax.lax.scan(lambda st, _: step(st), jax.vmap(env.reset)(keys), None, cfg.horizon)
+    return jax.tree.map(lambda a: jnp.swapaxes(a, 0, 1), r)
 
   t0 = time.time()
   keys = jax.random.split(jax.random.PRNGKey(args.seed), args.episodes)
-  _, r = jax.jit(lambda k: scripted.rollout(env, k, cfg.horizon, record=rec))(keys)
-  r = jax.tree.map(np.asarray, r)
+  r = jax.tree.map(np.asarray, jax.jit(rollout)(keys))
   wall = time.time() - t0
   dt = cfg.ctrl_dt
   episodes = []
@@ -73,6 +181,22 @@ def main(argv=None) -> int:
       last = len(held) - 1 - int(np.argmax(held[::-1]))
       first = int(np.argmax(held))
       off = r["offset"][i, first : last + 1]
+      rot = r["cube_in_grasp"][i].astype(np.float64)
+      turns = [rotation_angle_axis(rot[t] @ rot[first].T) for t in range(first, last + 1)]
+      k = int(np.argmax([a for a, _ in turns]))
+      peak = first + int(np.argmax(r["lift"][i, first:]))
+      both = r["both"][i, peak:]
+      ep.update(
+        # the cube's largest rotation relative to the grasp (axis in the grasp site's frame:
+        # x the approach axis, y the closing direction between the pads, z the finger hinges)
+        largest_rotation_in_grasp_rad=round(turns[k][0], 3),
+        its_axis_in_grasp_frame=turns[k][1].round(2).tolist(),
+        # how far the cube's centre moved down relative to the grasp centre while held
+        slid_down_pads_m=round(float(off[0, 2] - off[:, 2].min()), 4),
+        # after the highest lift: both pads still on the cube while it is back below 20 cm
+        lowered_while_held=bool(np.any(both & (r["lift"][i, peak:] < cfg.reward.lift_min_m))),
+        end="success" if ep["success_at_end"] else ("put down" if r["both"][i, -1] else "dropped"),
+      )
       ep.update(
         lost=last < len(held) - 1,
         held_from_s=first * dt,
@@ -101,6 +225,27 @@ def main(argv=None) -> int:
         )
     episodes.append(ep)
   lost = [e for e in episodes if e.get("lost")]
+  held_eps = [e for e in episodes if e["held"]]
+  summary = {
+    "episodes": len(episodes),
+    "success_at_end": sum(e["success_at_end"] for e in episodes),
+    "held_and_lifted": len(held_eps),
+    "lost_while_held": len(lost),
+    "lowered_while_held": sum(e["lowered_while_held"] for e in held_eps),
+    # how the failed episodes that had held the cube end: both pads still on it (put down below
+    # 20 cm) or not (dropped); and how many of them had turned it > 0.5 rad in the grasp
+    "failed_put_down": sum(e["end"] == "put down" for e in held_eps),
+    "failed_dropped": sum(e["end"] == "dropped" for e in held_eps),
+    "failed_after_rotating_over_0.5_rad": sum(
+      not e["success_at_end"] and e["largest_rotation_in_grasp_rad"] > 0.5 for e in held_eps
+    ),
+    "rotated_over_0.5_rad_in_grasp": sum(
+      e["largest_rotation_in_grasp_rad"] > 0.5 for e in held_eps
+    ),
+    "slid_down_pads_median_m": float(np.median([e["slid_down_pads_m"] for e in held_eps]))
+    if held_eps
+    else None,
+  }
   out = {
     "command": _common.command(),
     "git": _common.git_sha(),
@@ -110,14 +255,18 @@ def main(argv=None) -> int:
     "wave_model": args.wave_model,
     "sea_state": args.sea_state,
     "buoyancy_samples": cfg.sim.hull.samples(args.wave_model),
+    "agent": agent,
+    "cube_edge_m": args.cube_edge_m,
+    "summary": summary,
     "episodes": episodes,
     "wall_s": wall,
   }
+  if args.pad_forces:
+    out["pad_forces_static_hold"] = hold = pad_forces(args.cube_edge_m)
+    print(f"static hold: fingers {hold['fingers']}; pad contacts {hold['contacts']}")
   args.out.mkdir(parents=True, exist_ok=True)
   (args.out / "grip_loss.json").write_text(json.dumps(out, indent=1))
-  print(
-    f"{len(episodes)} episodes: {sum(e['held'] for e in episodes)} held and lifted, {len(lost)} lost"
-  )
+  print(f"{agent}: {summary}")
   for e in lost:
     print(
       f"  lost at {e['lost_at_s']} s: cube - grasp centre {e['offset_at_loss_m']} m, fingers "
