@@ -1,21 +1,9 @@
 """The benchmark tools' own logic on hand-made inputs (what they compute, how they fail)."""
 
-import importlib.util
 import json
-import pathlib
-import sys
 
 import pytest
-
-BENCH = pathlib.Path(__file__).resolve().parents[1] / "benchmarks"
-
-
-def _load(name: str):
-  sys.path.insert(0, str(BENCH))  # the scripts import their _common
-  spec = importlib.util.spec_from_file_location(name, BENCH / f"{name}.py")
-  module = importlib.util.module_from_spec(spec)
-  spec.loader.exec_module(module)
-  return module
+from benchmark_scripts import load as _load
 
 
 def test_plot_curves_draws_each_label_from_its_metrics_files(tmp_path):

@@ -1,21 +1,12 @@
 """benchmarks/friction_grip.py: the pyramid edges' regularisation against C MuJoCo, and the
 release and slip measures on constructed records."""
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import mujoco
 import numpy as np
 import pytest
+from benchmark_scripts import load
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "benchmarks"))
-_spec = importlib.util.spec_from_file_location(
-  "friction_grip", ROOT / "benchmarks" / "friction_grip.py"
-)
-fg = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(fg)
+fg = load("friction_grip")
 
 BOX = """
 <mujoco>

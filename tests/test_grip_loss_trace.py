@@ -1,20 +1,11 @@
 """benchmarks/grip_loss_trace.py: the rotation measure against known rotations, and the static
 hold's pad contacts against the finger servos (C MuJoCo)."""
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
+from benchmark_scripts import load
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "benchmarks"))
-_spec = importlib.util.spec_from_file_location(
-  "grip_loss_trace", ROOT / "benchmarks" / "grip_loss_trace.py"
-)
-glt = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(glt)
+glt = load("grip_loss_trace")
 
 
 def _rodrigues(axis, angle):
