@@ -31,12 +31,12 @@ def test_rotation_angle_axis_of_the_identity_is_zero():
   assert angle == 0.0 and not axis.any()
 
 
-def test_static_hold_pads_touch_at_their_inner_edge_and_balance_the_finger_servos():
+def test_static_hold_pads_touch_at_their_upper_edge_and_balance_the_finger_servos():
   hold = glt.pad_forces(None)
   pads = [c["pad"] for c in hold["contacts"]]
   assert sorted(pads) == ["pad_left", "pad_left", "pad_right", "pad_right"]
   for c in hold["contacts"]:
-    x, _, z = c["at_in_pad_m"]  # pad half sizes 0.015 (along the finger) x 0.019 (hinge axis)
+    x, _, z = c["at_in_pad_m"]  # pad half sizes 0.015 (along the finger; -x: towards the palm) x 0.019 (hinge axis)
     assert x == pytest.approx(-0.015, abs=5e-4) and abs(z) == pytest.approx(0.019, abs=5e-4)
     assert c["normal_N"] > 0
   for f in hold["fingers"].values():
