@@ -255,6 +255,11 @@ TASKS: dict[str, Task] = {
     "(the current's direction is uniform already)",
     lambda h: scene_randomized_env(wave_training_env("mbzirc", (0, 1, 2), horizon=h)),
   ),
+  "waves_mbzirc_randomized_30s": Task(
+    "waves_mbzirc_randomized with 30 s episodes (the robustness table's length: long enough "
+    "for a held cube to slide down the pads); meant for --init-from",
+    lambda h: scene_randomized_env(wave_training_env("mbzirc", (0, 1, 2), horizon=300)),
+  ),
 }
 
 # Older one-word preset names -> (scale, task).

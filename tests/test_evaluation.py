@@ -13,7 +13,7 @@ import jax
 import numpy as np
 import pytest
 
-from dockgrasp_mjx import config
+from dockgrasp_mjx import config, presets
 from dockgrasp_mjx.cli import eval as eval_cli
 from dockgrasp_mjx.evaluation import evaluate as ev, policies, rollouts, tables
 from dockgrasp_mjx.task import scripted
@@ -553,6 +553,20 @@ def test_cli_overrides_reach_the_env_config():
     "mbzirc 1 + 0.5 m/s current (24 buoyancy points per hull) (speed scale 1.5) (solver "
     "iterations 4)"
   )
+
+
+def test_a_policy_trained_with_random_wave_directions_is_evaluated_at_a_fixed_one():
+  train = presets.train_preset("smoke", "waves_mbzirc_randomized").env
+  assert train.sim.waves.random_direction
+  policy = eval_cli.policy_default(train)
+  robust = eval_cli.policy_default(train, eval_cli.Robustness)
+  for command in ("policy", "robustness"):
+    args = eval_cli.parse(eval_cli._commands(policy, robust), [command])
+    assert not eval_cli.task_config(train, args).sim.waves.random_direction
+  given = eval_cli.parse(
+    eval_cli._commands(eval_cli.policy_default(train)), ["policy", "--waves.random-direction"]
+  )
+  assert eval_cli.task_config(train, given).sim.waves.random_direction
 
 
 def test_parse_errors_are_one_line(capsys):

@@ -36,7 +36,9 @@ def test_static_hold_pads_touch_at_their_upper_edge_and_balance_the_finger_servo
   pads = [c["pad"] for c in hold["contacts"]]
   assert sorted(pads) == ["pad_left", "pad_left", "pad_right", "pad_right"]
   for c in hold["contacts"]:
-    x, _, z = c["at_in_pad_m"]  # pad half sizes 0.015 (along the finger; -x: towards the palm) x 0.019 (hinge axis)
+    x, _, z = c[
+      "at_in_pad_m"
+    ]  # pad half sizes 0.015 (along the finger; -x: towards the palm) x 0.019 (hinge axis)
     assert x == pytest.approx(-0.015, abs=5e-4) and abs(z) == pytest.approx(0.019, abs=5e-4)
     assert c["normal_N"] > 0
   for f in hold["fingers"].values():

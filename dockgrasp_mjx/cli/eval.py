@@ -551,12 +551,15 @@ def policy_default(base: config.EnvConfig | None, cls: type = Policy):
   training config `base`, except the buoyancy points: those of the evaluated wave model
   (config.BUOYANCY_SAMPLES) unless --hull.buoyancy-samples is given, since they are the physics
   of the sea evaluated, not of the policy (configs stored before the wave models had their own
-  default hold the then-default 2)."""
+  default hold the then-default 2), and the wave direction: fixed at the training config's mean
+  direction unless --waves.random-direction is given (a run trained with a random direction per
+  episode is evaluated in the stated condition, as the robustness table's wave-direction cells
+  need)."""
   if base is None:
     return cls()
   return cls(
     task=Task(speed_scale=base.speed_scale),
-    waves=Sea.of(base.sim.waves),
+    waves=dataclasses.replace(Sea.of(base.sim.waves), random_direction=False),
     hull=dataclasses.replace(base.sim.hull, buoyancy_samples=None),
     solver=base.sim.solver,
     scene_params=base.sim.scene_params,
