@@ -39,9 +39,8 @@ import numpy as np  # noqa: E402
 from mujoco import mjx  # noqa: E402
 
 from dockgrasp_mjx import config  # noqa: E402
-from dockgrasp_mjx.evaluation import rollouts  # noqa: E402
+from dockgrasp_mjx.evaluation import policies, rollouts  # noqa: E402
 from dockgrasp_mjx.run import checkpoints  # noqa: E402
-from dockgrasp_mjx.sac import losses  # noqa: E402
 from dockgrasp_mjx.task import scripted  # noqa: E402
 from dockgrasp_mjx.task.env import ACTION_SIZE, DockGraspEnv  # noqa: E402
 
@@ -83,11 +82,10 @@ def pad_forces(edge_m: float | None, steps: int = 60, seed: int = 3) -> dict:
     st = step(st)
   d = mjx.get_data(s.m, st.pipeline_state.data)
   mujoco.mj_forward(s.m, d)
-  name = lambda obj, i: mujoco.mj_id2name(s.m, obj, i)
+  joints = {side: s.m.joint(f"finger_{side}").id for side in ("left", "right")}
   contacts, f = [], np.zeros(6)
   fingers = {}
-  for side in ("left", "right"):
-    j = s.m.joint(f"finger_{side}").id
+  for side, j in joints.items():
     fingers[side] = {
       "servo_kp_Nm_per_rad": float(s.m.actuator(f"finger_{side}").gainprm[0]),
       "angle_rad": round(float(d.qpos[s.m.jnt_qposadr[j]]), 4),
@@ -96,13 +94,13 @@ def pad_forces(edge_m: float | None, steps: int = 60, seed: int = 3) -> dict:
     }
   for i in range(d.ncon):
     c = d.contact[i]
-    g1, g2 = name(mujoco.mjtObj.mjOBJ_GEOM, c.geom1), name(mujoco.mjtObj.mjOBJ_GEOM, c.geom2)
+    g1, g2 = (mujoco.mj_id2name(s.m, mujoco.mjtObj.mjOBJ_GEOM, g) for g in (c.geom1, c.geom2))
     if not (g1.startswith("pad_") and g2 == "cube"):
       continue  # contacts.xml lists the pairs as (pad, cube)
     mujoco.mj_contactForce(s.m, d, i, f)
     on_pad = -(c.frame.reshape(3, 3).T @ f[:3])  # the cube's push on the pad, world frame
     side = g1.removeprefix("pad_")
-    j = s.m.joint(f"finger_{side}").id
+    j = joints[side]
     arm = c.pos - d.xanchor[j]
     fingers[side]["contact_torque_Nm"] += float(np.cross(arm, on_pad) @ d.xaxis[j])
     at = d.geom_xmat[c.geom1].reshape(3, 3).T @ (c.pos - d.geom_xpos[c.geom1])
@@ -137,12 +135,10 @@ def main(argv=None) -> int:
   env = DockGraspEnv(cfg)
   s = env.scene
   if args.checkpoint is None:
-    act, agent = (lambda st: scripted.action(env, st)), "scripted"
+    policy, params, agent = scripted.policy(), None, "scripted"
   else:
-    nets, (actor, norm), _ = checkpoints.load_policy(
-      args.checkpoint, env.observation_size, ACTION_SIZE
-    )
-    act, agent = (lambda st: losses.policy_mode(nets, actor, norm, st.obs)), str(args.checkpoint)
+    nets, params, _ = checkpoints.load_policy(args.checkpoint, env.observation_size, ACTION_SIZE)
+    policy, agent = policies.actor_policy(nets), str(args.checkpoint)
 
   def rec(e, st):
     d = st.pipeline_state.data
@@ -160,7 +156,7 @@ def main(argv=None) -> int:
     )
 
   def one_step(st):
-    st = env.step(st, act(st))
+    st = env.step(st, policy(params, env, st))
     return st, rec(env, st)
 
   def rollout(keys):  # (B, T, ...) records, the form of scripted.rollout
