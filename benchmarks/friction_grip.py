@@ -63,6 +63,23 @@ def matching_impratio(mu: float, mu_ref: float = 1.0, impratio_ref: float = 1.0)
   return impratio_ref * pyramid_edge_weight(mu) / pyramid_edge_weight(mu_ref)
 
 
+def pad_softness(dmin, dmax, timeconst, mu0, mu):
+  """(dmin, dmax, timeconst) of a pyramidal contact pair with friction `mu` that is as soft as
+  the pair (dmin, dmax, timeconst) is at friction mu0: the same regulariser R (so the same
+  compliance normal to the contact) with only the friction bound changed. Each impedance d is
+  moved so that (1 - d) / d times pyramid_edge_weight stays put, and the time constant by
+  dmax / dmax' so that the reference acceleration's stiffness and damping (MuJoCo's
+  K = 1 / (dmax tc dr)^2, B = 2 / (dmax tc)) stay put too; MuJoCo raises a time constant below
+  2 timesteps to that (refsafe). Floats, NumPy or jax arrays (mu may be traced)."""
+  scale = pyramid_edge_weight(mu0) / pyramid_edge_weight(mu)
+
+  def moved(d):
+    return 1.0 / (1.0 + scale * (1.0 - d) / d)
+
+  dmax_new = moved(dmax)
+  return moved(dmin), dmax_new, timeconst * dmax / dmax_new
+
+
 def releases(fn: np.ndarray, lifted: np.ndarray) -> int:
   """Substeps, among the `lifted` ones, that begin a release: one pad's normal force is 0 and the
   other's positive, where the substep before had both positive. fn: (T, 2) pad normal forces, N;
@@ -211,7 +228,7 @@ def static_creep(mu: float, contact: shaker.ContactParams, seconds: float = 5.0)
   settled hold has lost a pad."""
   s = scene_lib.load_scene("static")
   sh = shaker.build(s, contact=contact)
-  for name in shaker.CUBE_GRIPPER_PAIRS:
+  for name in scene_params.CUBE_GRIPPER_PAIRS:
     sh.m.pair_friction[sh.m.pair(name).id, :2] = mu
   d0 = shaker.hold(sh, s)
   g = shaker.grip(sh, d0)

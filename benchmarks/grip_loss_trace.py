@@ -2,7 +2,7 @@
 
 Runs the scripted baseline (or, with --checkpoint, an exported policy) at one sea state of a
 wave model (the converged buoyancy points of config.BUOYANCY_SAMPLES), optionally with another
-cube edge, and, for every episode whose cube was held and lifted, records what happened while
+cube edge or cube-gripper friction, and, for every episode whose cube was held and lifted, records what happened while
 held: the cube's centre relative to the grasp centre (task frame) and how far it slid down the
 pads, the cube's largest rotation in the grasp and its axis, whether the agent lowered the held
 cube back to the support, and, for an episode that lost it, the last steps before the pads let
@@ -45,11 +45,16 @@ from dockgrasp_mjx.task import scripted  # noqa: E402
 from dockgrasp_mjx.task.env import ACTION_SIZE, DockGraspEnv  # noqa: E402
 
 
-def with_cube_edge(cfg: config.EnvConfig, edge_m: float | None) -> config.EnvConfig:
-  """`cfg` with scene_params.cube_edge_m = edge_m (None: unchanged)."""
-  if edge_m is None:
+def with_cube(
+  cfg: config.EnvConfig, edge_m: float | None, friction: float | None = None
+) -> config.EnvConfig:
+  """`cfg` with scene_params.cube_edge_m = edge_m and cube_friction = friction (None: unchanged)."""
+  changes = {
+    k: v for k, v in (("cube_edge_m", edge_m), ("cube_friction", friction)) if v is not None
+  }
+  if not changes:
     return cfg
-  sp = dataclasses.replace(cfg.sim.scene_params, cube_edge_m=edge_m)
+  sp = dataclasses.replace(cfg.sim.scene_params, **changes)
   return dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, scene_params=sp))
 
 
@@ -68,12 +73,14 @@ def rotation_angle_axis(r: np.ndarray) -> tuple[float, np.ndarray]:
   return (angle, a / n) if n > 1e-9 else (angle, np.zeros(3))
 
 
-def pad_forces(edge_m: float | None, steps: int = 60, seed: int = 3) -> dict:
+def pad_forces(
+  edge_m: float | None, steps: int = 60, seed: int = 3, friction: float | None = None
+) -> dict:
   """The pad-cube contacts (C MuJoCo) with the cube held by the scripted controller in the static
   scene after `steps` control steps (about 30 cm up): per contact its normal force (N), position
   in the pad's frame and along the approach axis from the grasp centre (m); per finger the servo's
   joint torque and the contacts' torque about the finger hinge (N m, balancing it at rest)."""
-  cfg = with_cube_edge(config.EnvConfig(), edge_m)
+  cfg = with_cube(config.EnvConfig(), edge_m, friction)
   env = DockGraspEnv(cfg)
   s = env.scene
   step = jax.jit(lambda st: env.step(st, scripted.action(env, st)))
@@ -126,11 +133,12 @@ def main(argv=None) -> int:
   ap.add_argument("--seconds", type=float, default=30.0)
   ap.add_argument("--seed", type=int, default=0)
   ap.add_argument("--cube-edge-m", type=float, default=None, help="default: the MJCF's")
+  ap.add_argument("--cube-friction", type=float, default=None, help="default: the MJCF's")
   ap.add_argument("--checkpoint", type=pathlib.Path, default=None, help="default: scripted")
   ap.add_argument("--pad-forces", action="store_true", help="also the pads' forces (C MuJoCo)")
   ap.add_argument("--out", type=pathlib.Path, required=True)
   args = ap.parse_args(argv)
-  base = with_cube_edge(config.EnvConfig(), args.cube_edge_m)
+  base = with_cube(config.EnvConfig(), args.cube_edge_m, args.cube_friction)
   cfg = rollouts.sea_state_env(base, args.sea_state, args.wave_model, args.seconds)
   env = DockGraspEnv(cfg)
   s = env.scene
@@ -253,12 +261,13 @@ def main(argv=None) -> int:
     "buoyancy_samples": cfg.sim.hull.samples(args.wave_model),
     "agent": agent,
     "cube_edge_m": args.cube_edge_m,
+    "cube_friction": args.cube_friction,
     "summary": summary,
     "episodes": episodes,
     "wall_s": wall,
   }
   if args.pad_forces:
-    out["pad_forces_static_hold"] = hold = pad_forces(args.cube_edge_m)
+    out["pad_forces_static_hold"] = hold = pad_forces(args.cube_edge_m, friction=args.cube_friction)
     print(f"static hold: fingers {hold['fingers']}; pad contacts {hold['contacts']}")
   args.out.mkdir(parents=True, exist_ok=True)
   (args.out / "grip_loss.json").write_text(json.dumps(out, indent=1))

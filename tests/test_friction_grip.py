@@ -10,7 +10,7 @@ fg = load("friction_grip")
 
 BOX = """
 <mujoco>
-  <option cone="pyramidal" impratio="{imp}"/>
+  <option cone="pyramidal" impratio="{imp}" timestep="0.005"/>
   <worldbody>
     <geom name="floor" type="plane" size="1 1 0.1"/>
     <body name="box" pos="0 0 0.099">
@@ -20,19 +20,30 @@ BOX = """
   </worldbody>
   <contact>
     <pair geom1="floor" geom2="box" condim="3" friction="{mu} {mu} 0.005 0.0001 0.0001"
-          solref="0.01 1" solimp="0.95 0.99 0.001"/>
+          solref="{tc} 1" solimp="{dmin} {dmax} 0.001"/>
   </contact>
 </mujoco>
 """
 
 
-def edge_r(mu: float, impratio: float = 1.0) -> np.ndarray:
-  """efc_R of the first contact's pyramid edges (C MuJoCo), the box resting 1 mm into the floor."""
-  m = mujoco.MjModel.from_xml_string(BOX.format(mu=mu, imp=impratio))
+PAD = (0.95, 0.99, 0.01)  # the pads' solimp dmin, dmax and solref time constant (contacts.xml)
+
+
+def edge_rows(mu: float, impratio: float = 1.0, pad=PAD) -> tuple[np.ndarray, np.ndarray]:
+  """(efc_R, efc_KBIP) of the first contact's pyramid edges (C MuJoCo), the box resting 1 mm into
+  the floor through a pair of solimp dmin, dmax and time constant `pad`."""
+  dmin, dmax, tc = pad
+  xml = BOX.format(mu=mu, imp=impratio, dmin=dmin, dmax=dmax, tc=tc)
+  m = mujoco.MjModel.from_xml_string(xml)
   d = mujoco.MjData(m)
   mujoco.mj_forward(m, d)
   assert d.ncon == 4 and d.nefc == 16  # 4 corner contacts x 4 edges
-  return d.efc_R[d.contact[0].efc_address : d.contact[0].efc_address + 4].copy()
+  rows = slice(d.contact[0].efc_address, d.contact[0].efc_address + 4)
+  return d.efc_R[rows].copy(), d.efc_KBIP[rows].copy()
+
+
+def edge_r(mu: float, impratio: float = 1.0) -> np.ndarray:
+  return edge_rows(mu, impratio)[0]
 
 
 def test_pyramid_edge_weight_matches_c_mujoco():
@@ -51,6 +62,19 @@ def test_matching_impratio_gives_mu_refs_softness():
   assert imp == pytest.approx(0.6**2 * 1.36 / 2.0)
   np.testing.assert_allclose(edge_r(0.6, imp), edge_r(1.0), rtol=1e-9)
   assert not np.allclose(edge_r(0.6), edge_r(1.0), rtol=0.5)
+
+
+@pytest.mark.parametrize("mu", [0.6, 0.8, 1.2])
+def test_pad_softness_keeps_the_regulariser_and_reference_of_mu_1(mu):
+  """pad_softness at friction mu gives the edges the R and the reference stiffness and damping
+  (K, B) of the pads at mu 1, where the friction alone scales R by the edge weight."""
+  r_ref, kbip_ref = edge_rows(1.0)
+  pad = fg.pad_softness(*PAD, 1.0, mu)
+  r, kbip = edge_rows(mu, pad=pad)
+  np.testing.assert_allclose(r, r_ref, rtol=1e-9)
+  # a time constant below 2 timesteps (mu > 1) is raised to it by MuJoCo's refsafe: within 1%
+  np.testing.assert_allclose(kbip[:, :2], kbip_ref[:, :2], rtol=1e-9 if pad[2] >= PAD[2] else 1e-2)
+  assert fg.pad_softness(*PAD, 1.0, 1.0) == pytest.approx(PAD)
 
 
 def test_releases_count_the_starts_of_one_pad_contact_while_lifted():

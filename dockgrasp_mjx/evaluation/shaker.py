@@ -42,10 +42,10 @@ import mujoco
 import numpy as np
 
 from dockgrasp_mjx.physics import kinematics, scene as scene_lib
+from dockgrasp_mjx.physics.scene_params import CUBE_GRIPPER_PAIRS
 
 MOTIONS = ("heave", "roll", "pitch")
 PAD_PAIRS = ("pad_left_cube", "pad_right_cube")
-CUBE_GRIPPER_PAIRS = ("pad_left_cube", "pad_right_cube", "palm_cube")
 SUPPORT_PAIRS = ("cube_support", "tip_left_support", "tip_right_support")
 BASE_JOINT = "shaker"
 BASE_ARMATURE = 1e6  # kg (slide) or kg m^2 (hinge): the prescribed base's inertia
