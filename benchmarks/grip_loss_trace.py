@@ -163,14 +163,8 @@ def main(argv=None) -> int:
       @ d.xmat[s.cube_body].reshape(3, 3),
     )
 
-  def one_step(st):
-    st = env.step(st, policy(params, env, st))
-    return st, rec(env, st)
-
-  def rollout(keys):  # (B, T, ...) records, the form of scripted.rollout
-    step = jax.vmap(one_step)
-    _, r = jax.lax.scan(lambda st, _: step(st), jax.vmap(env.reset)(keys), None, cfg.horizon)
-    return jax.tree.map(lambda a: jnp.swapaxes(a, 0, 1), r)
+  def rollout(keys):  # (B, T, ...) records
+    return rollouts.recorded_rollout(env, policy, params, keys, cfg.horizon, rec)[1]
 
   t0 = time.time()
   keys = jax.random.split(jax.random.PRNGKey(args.seed), args.episodes)

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from dockgrasp_mjx import config, presets
+from dockgrasp_mjx.evaluation import rollouts
 from dockgrasp_mjx.physics import kinematics, scene
 from dockgrasp_mjx.task import env as env_lib, scripted
 
@@ -37,7 +38,7 @@ def scripted_run(env):
   def rec(e, s):
     return s.metrics["success"], s.metrics["lift_m"], s.obs
 
-  run = jax.jit(lambda k: scripted.rollout(env, k, 100, record=rec))
+  run = jax.jit(lambda k: rollouts.recorded_rollout(env, scripted.policy(), None, k, 100, rec))
   keys = jax.random.split(jax.random.PRNGKey(7), 4)
   return jax.device_get(run(keys)), jax.device_get(run(keys))
 
@@ -283,7 +284,9 @@ def test_scripted_holds_the_cube_for_30_s_on_the_calm_floating_hull():
   def rec(e, s):
     return s.metrics["success"], s.pipeline_state.data.qpos[:7]
 
-  run = jax.jit(lambda k: scripted.rollout(env, k, cfg.horizon, record=rec))
+  run = jax.jit(
+    lambda k: rollouts.recorded_rollout(env, scripted.policy(), None, k, cfg.horizon, rec)
+  )
   _, (succ, qpos) = jax.device_get(run(jax.random.split(jax.random.PRNGKey(3), 4)))
   roll = _hull_roll_deg(np.asarray(qpos))
   assert np.all(np.asarray(succ)[:, -1] == 1.0)

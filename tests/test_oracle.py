@@ -77,3 +77,10 @@ def test_eval_oracle_flag_adds_the_oracle_beside_the_others(monkeypatch):
   assert eval_cli.run_scripted(args) == 0 and seen["agents"] == ["scripted", "oracle"]
   args = eval_cli.parse(eval_cli._commands(eval_cli.Policy()), argv[:1] + argv[2:])
   assert eval_cli.run_scripted(args) == 0 and seen["agents"] == ["scripted"]
+  args = eval_cli.parse(eval_cli._commands(eval_cli.Policy()), argv + ["--no-scripted"])
+  assert eval_cli.run_scripted(args) == 0 and seen["agents"] == ["oracle"]
+  seen.clear()
+  args = eval_cli.parse(
+    eval_cli._commands(eval_cli.Policy()), argv[:1] + argv[2:] + ["--no-scripted"]
+  )
+  assert eval_cli.run_scripted(args) == 2 and not seen  # nothing to evaluate: one-line error

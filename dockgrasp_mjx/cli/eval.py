@@ -144,6 +144,8 @@ class Scripted:
   """environments stepped in parallel (on CPU larger batches gain nothing, and XLA:CPU 0.10 was seen to hang at >= 256)"""
   oracle: bool = False
   """also evaluate the privileged oracle on the same episodes (task/oracle.py: the scripted controller timing its grasp on the future waves)"""
+  scripted: bool = True
+  """evaluate the scripted controller (--no-scripted --oracle: the oracle alone)"""
   seed: int = 0
   """seed of the episodes (cube poses and waves)"""
   json: pathlib.Path | None = None
@@ -459,13 +461,15 @@ def run_scripted(args: Scripted) -> int:
   try:
     if episodes < 0 or (episodes == 0 and args.video is None):
       raise ValueError(f"--episodes must be >= 1, got {episodes}")
+    if not args.scripted and not args.oracle and episodes > 0:
+      raise ValueError("nothing to evaluate: --no-scripted needs --oracle (the oracle alone)")
     _check_video(args.video)
     base = task_config(config.EnvConfig(), args)
     spec = _eval_spec(base, args, static=args.static, episodes=max(episodes, 1))
   except ValueError as e:
     return error(e)
   if episodes > 0:
-    agents = [ev.Agent("scripted", scripted.policy())]
+    agents = [ev.Agent("scripted", scripted.policy())] if args.scripted else []
     if args.oracle:
       agents.append(ev.Agent("oracle", oracle.policy()))
     code, _ = _evaluate_and_report(spec, agents, args)

@@ -159,6 +159,25 @@ def make_rollout(
   return jax.jit(sharded)
 
 
+def recorded_rollout(
+  env: DockGraspEnv, policy: Policy, params, keys: jax.Array, n_steps: int, record=None
+):
+  """The policy on a batch of episodes (keys (B, 2)) for n_steps control steps without resets,
+  keeping `record(env, state) -> pytree` after every step (default: the metrics). Returns (final
+  states, records with leading axes (B, T)). The step is vmapped inside a scan, as in
+  make_rollout; wrap the call in jax.jit."""
+  if record is None:
+    record = lambda e, s: s.metrics
+
+  def one_step(state):
+    state = env.step(state, policy(params, env, state))
+    return state, record(env, state)
+
+  step = jax.vmap(one_step)
+  final, rec = jax.lax.scan(lambda s, _: step(s), jax.vmap(env.reset)(keys), None, length=n_steps)
+  return final, jax.tree.map(lambda a: jnp.swapaxes(a, 0, 1), rec)
+
+
 OVERRIDES = ("wave", "scene", "current")
 
 

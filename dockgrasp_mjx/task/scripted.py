@@ -116,28 +116,3 @@ def action(
 def policy(cfg: ScriptedConfig = ScriptedConfig()):
   """The controller as an evaluation policy `(params, env, state) -> action` (params unused)."""
   return lambda params, env, state: action(env, state, cfg)
-
-
-def rollout(
-  env: DockGraspEnv,
-  keys: jax.Array,
-  n_steps: int,
-  cfg: ScriptedConfig = ScriptedConfig(),
-  record=None,
-):
-  """Runs the scripted controller on a batch for n_steps; returns (final states, per-step record).
-
-  `record(env, state) -> pytree` picks what to keep per step (default: metrics).
-  Episodes are not reset on done: the evaluation horizon is n_steps.
-  """
-  if record is None:
-    record = lambda e, s: s.metrics
-
-  def one_step(state):
-    state = env.step(state, action(env, state, cfg))
-    return state, record(env, state)
-
-  # scan over the vmapped step (traced once; see evaluation.make_rollout); records (B, T, ...)
-  step = jax.vmap(one_step)
-  final, rec = jax.lax.scan(lambda s, _: step(s), jax.vmap(env.reset)(keys), None, length=n_steps)
-  return final, jax.tree.map(lambda a: jnp.swapaxes(a, 0, 1), rec)
