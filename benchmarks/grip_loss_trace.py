@@ -210,6 +210,21 @@ def main(argv=None) -> int:
           round(float(off[:, 2].max()), 4),
         ],
       )
+      # the first unbroken hold (a scripted controller grasps again after a drop): how long it
+      # lasted and how fast the cube crept down the pads in it after its first 2 s (the lift)
+      gaps = np.flatnonzero(~held[first:])
+      end1 = first + (int(gaps[0]) if gaps.size else len(held) - first)
+      a = first + int(2.0 / dt)
+      ep.update(
+        first_hold_s=round((end1 - first) * dt, 2),
+        first_hold_ended_s=round(end1 * dt, 2) if end1 < len(held) else None,
+        creep_down_pads_mm_s=round(
+          float(r["offset"][i, a, 2] - r["offset"][i, end1 - 1, 2]) / ((end1 - 1 - a) * dt) * 1e3,
+          3,
+        )
+        if end1 - 1 - a >= int(2.0 / dt)
+        else None,
+      )
       if ep["lost"]:
         ep.update(
           lost_at_s=round((last + 1) * dt, 2),
@@ -224,6 +239,7 @@ def main(argv=None) -> int:
     episodes.append(ep)
   lost = [e for e in episodes if e.get("lost")]
   held_eps = [e for e in episodes if e["held"]]
+  creep = [e["creep_down_pads_mm_s"] for e in held_eps if e["creep_down_pads_mm_s"] is not None]
   summary = {
     "episodes": len(episodes),
     "success_at_end": sum(e["success_at_end"] for e in episodes),
@@ -243,6 +259,8 @@ def main(argv=None) -> int:
     "slid_down_pads_median_m": float(np.median([e["slid_down_pads_m"] for e in held_eps]))
     if held_eps
     else None,
+    "first_hold_ended": sum(e["first_hold_ended_s"] is not None for e in held_eps),
+    "creep_down_pads_median_mm_s": float(np.median(creep)) if creep else None,
   }
   out = {
     "command": _common.command(),
