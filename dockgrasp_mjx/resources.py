@@ -10,10 +10,14 @@ from __future__ import annotations
 import importlib.resources
 import pathlib
 
-# The default policy of `eval.py policy`: static-scene SAC (policies/static_sac_cpu/PROVENANCE.md).
-DEFAULT_POLICY = "static_sac_cpu"
-# The wave-trained policy shipped beside it (policies/wave_sac_spectral_cpu_3seeds/PROVENANCE.md).
+# The default policy of `eval.py policy`: the static-scene SAC trained on in the paper's seas with
+# the deployment's scene randomised (policies/wave_sac_cpu_randomized/PROVENANCE.md).
+DEFAULT_POLICY = "wave_sac_cpu_randomized"
+# The static-scene SAC of the paper's experiment (policies/static_sac_cpu/PROVENANCE.md).
+STATIC_POLICY = "static_sac_cpu"
+# The policy trained in rough spectral seas (policies/wave_sac_spectral_cpu_3seeds/PROVENANCE.md).
 WAVE_POLICY = "wave_sac_spectral_cpu_3seeds/seed_00"
+SHIPPED = (DEFAULT_POLICY, STATIC_POLICY, WAVE_POLICY)  # the policies the wheel carries
 
 
 def _package_dir(package: str, folder: str) -> pathlib.Path:
@@ -36,7 +40,5 @@ def policy_dir(name: str = DEFAULT_POLICY) -> pathlib.Path:
   """The folder of a shipped policy (policy.msgpack + policy.json), by its path under policies/."""
   path = _package_dir("dockgrasp_mjx.policies", "policies") / name
   if not (path / "policy.msgpack").is_file():
-    raise FileNotFoundError(
-      f"no shipped policy {name!r} at {path}; shipped: {DEFAULT_POLICY}, {WAVE_POLICY}"
-    )
+    raise FileNotFoundError(f"no shipped policy {name!r} at {path}; shipped: {', '.join(SHIPPED)}")
   return path

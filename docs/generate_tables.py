@@ -75,10 +75,18 @@ H100 = D + "paper_experiment_h100_1000/"
 SEEDS_H100 = {"member_00": "seed 0", "member_01": "seed 1", "member_02": "seed 2"}
 
 TABLES = {
-  # README: the paper's experiment, the shipped static policy and the scripted baseline.
+  # README: the default policy, the paper's experiment (the static-scene policy) and the scripted
+  # baseline on the same episodes.
   "headline": {
     "kind": "comparison",
-    "files": [{"path": D + "quickstart/policy_200.json", "rename": SHIPPED}],
+    "files": [
+      {
+        "path": D + "quickstart/policy_200.json",
+        "rename": {"policy": "default SAC", "scripted": "scripted baseline"},
+      },
+      {"path": D + "quickstart/static_policy_200.json", "rename": {"policy": "static-scene SAC"}},
+    ],
+    "agents": ["default SAC", "static-scene SAC", "scripted baseline"],
     "where": {"scene": "dock", "wave_model": "mbzirc"},
     "cells": ["success", "within"],
     "paper": True,

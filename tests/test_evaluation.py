@@ -107,12 +107,13 @@ def test_paper_numbers_stand_beside_the_papers_conditions_only():
 
 
 def test_shipped_policies_load_with_their_task():
-  """The default policy is trained on today's task (current workspace box, the paper's 30
-  observations); the older GPU policy loads with the legacy box it was trained in."""
+  """The default policy is the randomised one trained on from the static policy (today's
+  workspace box, the paper's 30 observations); the older GPU policy loads with the legacy box it
+  was trained in."""
   from dockgrasp_mjx.run import checkpoints
   from dockgrasp_mjx.task.env import ACTION_SIZE, OBS_SIZE
 
-  assert eval_cli.default_policy().name == "static_sac_cpu"  # the CLI module names the default
+  assert eval_cli.default_policy().name == "wave_sac_cpu_randomized"  # the CLI names the default
   nets, params, meta = checkpoints.load_policy(eval_cli.default_policy(), OBS_SIZE, ACTION_SIZE)
   env = config.from_dict(config.EnvConfig, meta["env"])
   default = config.EnvConfig()
@@ -121,7 +122,9 @@ def test_shipped_policies_load_with_their_task():
     default.workspace_y,
     default.workspace_z_top_m,
   )
-  assert tuple(meta["actor_hidden"]) == (128, 128, 128) and meta["env_steps"] == 371_200
+  assert tuple(meta["actor_hidden"]) == (128, 128, 128) and meta["env_steps"] == 844_800
+  assert "--init-from policies/static_sac_cpu" in meta["command"]
+  assert env.sim.randomize.scene_ranges  # trained on randomised scenes
   old = config.from_dict(
     config.EnvConfig,
     checkpoints.load_policy(ROOT / "policies" / "static_sac", OBS_SIZE, ACTION_SIZE)[2]["env"],

@@ -12,6 +12,8 @@ import zipfile
 
 import pytest
 
+from dockgrasp_mjx import resources
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 CHECK = """
@@ -29,7 +31,8 @@ for name in ("static", "dock"):
   print(name, s.m.nbody, round(s.cube_half_m, 4))
 nets, params, meta = checkpoints.load_policy(resources.policy_dir(), OBS_SIZE, ACTION_SIZE)
 print("policy", meta["obs_size"], meta["action_size"], resources.policy_dir().relative_to(site))
-checkpoints.load_policy(resources.policy_dir(resources.WAVE_POLICY), OBS_SIZE, ACTION_SIZE)
+for name in resources.SHIPPED[1:]:
+  checkpoints.load_policy(resources.policy_dir(name), OBS_SIZE, ACTION_SIZE)
 """
 
 
@@ -71,7 +74,7 @@ def test_wheel_holds_the_scenes_and_the_shipped_policies(wheel):
     "oberon7_actuators.xml",
   ):
     assert f"dockgrasp_mjx/assets/mjcf/{xml}" in names
-  for folder in ("static_sac_cpu", "wave_sac_spectral_cpu_3seeds/seed_00"):
+  for folder in resources.SHIPPED:
     assert f"dockgrasp_mjx/policies/{folder}/policy.msgpack" in names
     assert f"dockgrasp_mjx/policies/{folder}/policy.json" in names
   # Every module of the source tree is in the wheel (a subpackage missing from pyproject's
@@ -109,7 +112,7 @@ def test_installed_wheel_loads_scenes_and_policy_from_outside_the_checkout(wheel
   lines = run.stdout.splitlines()
   assert lines[0].startswith("static ") and lines[1].startswith("dock ")
   assert lines[0].split()[2] == "0.05" == lines[1].split()[2]  # the cube's half edge, from cube.xml
-  assert lines[2] == "policy 30 5 dockgrasp_mjx/policies/static_sac_cpu"
+  assert lines[2] == "policy 30 5 dockgrasp_mjx/policies/wave_sac_cpu_randomized"
   # The command line starts from the installed package.
   cli = subprocess.run(
     [sys.executable, "-m", "dockgrasp_mjx", "train", "--preset", "smoke", "--help"],

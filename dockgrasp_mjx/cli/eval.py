@@ -163,13 +163,13 @@ class Scripted:
 
 @dataclasses.dataclass(frozen=True)
 class Policy:
-  """Evaluate a trained policy (default: the shipped static one) across sea states, beside the scripted baseline and the paper's numbers; overrides left out keep the policy's training config."""
+  """Evaluate a trained policy (default: the shipped randomised one, policies/wave_sac_cpu_randomized) across sea states, beside the scripted baseline and the paper's numbers; overrides left out keep the policy's training config."""
 
   checkpoint: Annotated[
     tuple[pathlib.Path, ...],
-    tyro.conf.arg(help_behavior_hint="(default: policies/static_sac_cpu)"),
+    tyro.conf.arg(help_behavior_hint="(default: policies/wave_sac_cpu_randomized)"),
   ] = ()
-  """run folders or policy.msgpack files written by `dockgrasp train` (the shipped wave-trained policy is policies/wave_sac_spectral_cpu_3seeds/seed_00); with several, each is a column of the table (named by its folder) on the same episodes"""
+  """run folders or policy.msgpack files written by `dockgrasp train` (the paper's static-scene policy is policies/static_sac_cpu, the rough-sea one policies/wave_sac_spectral_cpu_3seeds/seed_00); with several, each is a column of the table (named by its folder) on the same episodes"""
   sea_states: tuple[int, ...] = (0, 1, 2)
   """WMO sea-state codes"""
   wave_model: str = "mbzirc"
@@ -225,7 +225,7 @@ class Robustness:
 
   checkpoint: Annotated[
     tuple[pathlib.Path, ...],
-    tyro.conf.arg(help_behavior_hint="(default: policies/static_sac_cpu)"),
+    tyro.conf.arg(help_behavior_hint="(default: policies/wave_sac_cpu_randomized)"),
   ] = ()
   """run folders or policy.msgpack files written by `dockgrasp train`; the first one's training config is the default cell (with the overrides below); policies of one network shape run side by side"""
   policy: bool = True
