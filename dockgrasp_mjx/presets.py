@@ -173,7 +173,7 @@ def wave_training_env(
   )
 
 
-# The deployment's scene ranges (issue #27): dock top +-0.15 m, cube edge 6-12 cm, mass 0.3-2 kg,
+# The deployment's scene ranges: dock top +-0.15 m, cube edge 6-12 cm, mass 0.3-2 kg,
 # cube-gripper friction 0.6-1.2, each uniform per episode.
 DEPLOYMENT_SCENE_RANGES = dict(
   support_offset_range_m=(-0.15, 0.15),
