@@ -2,7 +2,7 @@
 
 Runs the scripted baseline (or, with --checkpoint, an exported policy) at one sea state of a
 wave model (the converged buoyancy points of config.BUOYANCY_SAMPLES), optionally with another
-cube edge or cube-gripper friction, and, for every episode whose cube was held and lifted, records what happened while
+cube edge, mass or cube-gripper friction, and, for every episode whose cube was held and lifted, records what happened while
 held: the cube's centre relative to the grasp centre (task frame) and how far it slid down the
 pads, the cube's largest rotation in the grasp and its axis, whether the agent lowered the held
 cube back to the support, and, for an episode that lost it, the last steps before the pads let
@@ -46,12 +46,15 @@ from dockgrasp_mjx.task.env import ACTION_SIZE, DockGraspEnv  # noqa: E402
 
 
 def with_cube(
-  cfg: config.EnvConfig, edge_m: float | None, friction: float | None = None
+  cfg: config.EnvConfig,
+  edge_m: float | None,
+  friction: float | None = None,
+  mass_kg: float | None = None,
 ) -> config.EnvConfig:
-  """`cfg` with scene_params.cube_edge_m = edge_m and cube_friction = friction (None: unchanged)."""
-  changes = {
-    k: v for k, v in (("cube_edge_m", edge_m), ("cube_friction", friction)) if v is not None
-  }
+  """`cfg` with scene_params.cube_edge_m = edge_m, cube_friction = friction and cube_mass_kg =
+  mass_kg (None: unchanged)."""
+  given = (("cube_edge_m", edge_m), ("cube_friction", friction), ("cube_mass_kg", mass_kg))
+  changes = {k: v for k, v in given if v is not None}
   if not changes:
     return cfg
   sp = dataclasses.replace(cfg.sim.scene_params, **changes)
@@ -134,11 +137,12 @@ def main(argv=None) -> int:
   ap.add_argument("--seed", type=int, default=0)
   ap.add_argument("--cube-edge-m", type=float, default=None, help="default: the MJCF's")
   ap.add_argument("--cube-friction", type=float, default=None, help="default: the MJCF's")
+  ap.add_argument("--cube-mass-kg", type=float, default=None, help="default: the MJCF's")
   ap.add_argument("--checkpoint", type=pathlib.Path, default=None, help="default: scripted")
   ap.add_argument("--pad-forces", action="store_true", help="also the pads' forces (C MuJoCo)")
   ap.add_argument("--out", type=pathlib.Path, required=True)
   args = ap.parse_args(argv)
-  base = with_cube(config.EnvConfig(), args.cube_edge_m, args.cube_friction)
+  base = with_cube(config.EnvConfig(), args.cube_edge_m, args.cube_friction, args.cube_mass_kg)
   cfg = rollouts.sea_state_env(base, args.sea_state, args.wave_model, args.seconds)
   env = DockGraspEnv(cfg)
   s = env.scene
@@ -274,6 +278,7 @@ def main(argv=None) -> int:
     "agent": agent,
     "cube_edge_m": args.cube_edge_m,
     "cube_friction": args.cube_friction,
+    "cube_mass_kg": args.cube_mass_kg,
     "summary": summary,
     "episodes": episodes,
     "wall_s": wall,

@@ -91,6 +91,15 @@ TABLES = {
     "cells": ["success", "within"],
     "paper": True,
   },
+  # docs/scene_parameters.md: the robustness table (one H100, 256 episodes per cell)
+  "robustness_256_policies": {
+    "kind": "robustness",
+    "file": D + "robustness_h100_256/robustness_policies.json",
+  },
+  "robustness_256_scripted": {
+    "kind": "robustness",
+    "file": D + "robustness_h100_256/robustness_scripted.json",
+  },
   # docs/paper_reproduction.md
   "paper_cpu_200": {
     "kind": "comparison",

@@ -48,3 +48,14 @@ def test_static_hold_pads_touch_at_their_upper_edge_and_balance_the_finger_servo
     assert -f["servo_torque_Nm"] == pytest.approx(
       f["servo_kp_Nm_per_rad"] * f["angle_rad"], rel=0.03
     )
+
+
+def test_with_cube_changes_only_the_given_cube_fields():
+  from dockgrasp_mjx import config
+
+  cfg = config.EnvConfig()
+  assert glt.with_cube(cfg, None) is cfg
+  got = glt.with_cube(cfg, None, friction=0.8, mass_kg=2.0).sim.scene_params
+  want = cfg.sim.scene_params
+  assert (got.cube_mass_kg, got.cube_friction, got.cube_edge_m) == (2.0, 0.8, want.cube_edge_m)
+  assert got.support_offset_m == want.support_offset_m
