@@ -1,14 +1,15 @@
 """Per-step traces of a held cube lost in rough seas or from a smaller cube.
 
-Runs the scripted baseline (or, with --checkpoint, an exported policy) at one sea state of a
-wave model (the converged buoyancy points of config.BUOYANCY_SAMPLES), optionally with another
-cube edge, mass or cube-gripper friction, and, for every episode whose cube was held and lifted, records what happened while
-held: the cube's centre relative to the grasp centre (task frame) and how far it slid down the
-pads, the cube's largest rotation in the grasp and its axis, whether the agent lowered the held
-cube back to the support, and, for an episode that lost it, the last steps before the pads let
-go (offsets, finger angles, the arm base's height). Writes grip_loss.json into --out and prints a
-summary. --pad-forces also prints the pads' normal forces (C MuJoCo) on the cube held 30 cm up
-in the static scene by the scripted controller.
+Runs the scripted baseline (or, with --checkpoint, an exported policy) at one sea state of a wave
+model (the converged buoyancy points of config.BUOYANCY_SAMPLES), optionally with another cube
+edge, mass, cube-gripper friction or dock height, and, for every episode whose cube was held and
+lifted, records what happened while held: the cube's centre relative to the grasp centre (task
+frame) and how far it slid down the pads, the cube's largest rotation in the grasp and its axis,
+whether the agent lowered the held cube back to the support, and, for an episode that lost it, the
+last steps before the pads let go (offsets, finger angles, the arm base's height); for an episode
+that never lifted it, how far the cube moved on its support and how long one pad alone touched it.
+Writes grip_loss.json into --out and prints a summary. --pad-forces also prints the pads' normal
+forces (C MuJoCo) on the cube held 30 cm up in the static scene by the scripted controller.
 
   python benchmarks/grip_loss_trace.py --sea-state 3 --episodes 16 --out docs/data/grip_loss_spectral3
   python benchmarks/grip_loss_trace.py --wave-model mbzirc --sea-state 2 --cube-edge-m 0.06 \
@@ -45,15 +46,21 @@ from dockgrasp_mjx.task import scripted  # noqa: E402
 from dockgrasp_mjx.task.env import ACTION_SIZE, DockGraspEnv  # noqa: E402
 
 
-def with_cube(
+def with_scene(
   cfg: config.EnvConfig,
   edge_m: float | None,
   friction: float | None = None,
   mass_kg: float | None = None,
+  support_offset_m: float | None = None,
 ) -> config.EnvConfig:
-  """`cfg` with scene_params.cube_edge_m = edge_m, cube_friction = friction and cube_mass_kg =
-  mass_kg (None: unchanged)."""
-  given = (("cube_edge_m", edge_m), ("cube_friction", friction), ("cube_mass_kg", mass_kg))
+  """`cfg` with scene_params.cube_edge_m = edge_m, cube_friction = friction, cube_mass_kg =
+  mass_kg and support_offset_m = support_offset_m (None: unchanged)."""
+  given = (
+    ("cube_edge_m", edge_m),
+    ("cube_friction", friction),
+    ("cube_mass_kg", mass_kg),
+    ("support_offset_m", support_offset_m),
+  )
   changes = {k: v for k, v in given if v is not None}
   if not changes:
     return cfg
@@ -83,7 +90,7 @@ def pad_forces(
   scene after `steps` control steps (about 30 cm up): per contact its normal force (N), position
   in the pad's frame and along the approach axis from the grasp centre (m); per finger the servo's
   joint torque and the contacts' torque about the finger hinge (N m, balancing it at rest)."""
-  cfg = with_cube(config.EnvConfig(), edge_m, friction)
+  cfg = with_scene(config.EnvConfig(), edge_m, friction)
   env = DockGraspEnv(cfg)
   s = env.scene
   step = jax.jit(lambda st: env.step(st, scripted.action(env, st)))
@@ -138,11 +145,20 @@ def main(argv=None) -> int:
   ap.add_argument("--cube-edge-m", type=float, default=None, help="default: the MJCF's")
   ap.add_argument("--cube-friction", type=float, default=None, help="default: the MJCF's")
   ap.add_argument("--cube-mass-kg", type=float, default=None, help="default: the MJCF's")
+  ap.add_argument(
+    "--support-offset-m", type=float, default=None, help="dock top height offset; default 0"
+  )
   ap.add_argument("--checkpoint", type=pathlib.Path, default=None, help="default: scripted")
   ap.add_argument("--pad-forces", action="store_true", help="also the pads' forces (C MuJoCo)")
   ap.add_argument("--out", type=pathlib.Path, required=True)
   args = ap.parse_args(argv)
-  base = with_cube(config.EnvConfig(), args.cube_edge_m, args.cube_friction, args.cube_mass_kg)
+  base = with_scene(
+    config.EnvConfig(),
+    args.cube_edge_m,
+    args.cube_friction,
+    args.cube_mass_kg,
+    args.support_offset_m,
+  )
   cfg = rollouts.sea_state_env(base, args.sea_state, args.wave_model, args.seconds)
   env = DockGraspEnv(cfg)
   s = env.scene
@@ -158,6 +174,8 @@ def main(argv=None) -> int:
     return dict(
       lift=m["lift_m"],
       both=m["touch_left"] & m["touch_right"],
+      one=m["touch_left"] ^ m["touch_right"],
+      cube_xy=m["p_cube"][:2],
       offset=m["p_cube"] - m["p_gripper"],
       fingers=d.qpos[s.finger_qpos],
       base_z=d.xpos[s.arm_base_body][2],
@@ -179,6 +197,14 @@ def main(argv=None) -> int:
   for i in range(args.episodes):
     held = r["both"][i] & (r["lift"][i] > cfg.reward.lift_min_m)
     ep = {"success_at_end": bool(r["success"][i, -1] > 0.5), "held": bool(held.any())}
+    if not held.any():  # never lifted: was the cube pushed along the support by one pad?
+      ep.update(
+        cube_moved_on_support_m=round(
+          float(np.linalg.norm(r["cube_xy"][i, -1] - r["cube_xy"][i, 0])), 4
+        ),
+        one_pad_touch_s=round(float(r["one"][i].sum()) * dt, 2),
+        cube_start_xy_m=r["cube_xy"][i, 0].round(3).tolist(),
+      )
     if held.any():
       last = len(held) - 1 - int(np.argmax(held[::-1]))
       first = int(np.argmax(held))
@@ -248,6 +274,9 @@ def main(argv=None) -> int:
     "episodes": len(episodes),
     "success_at_end": sum(e["success_at_end"] for e in episodes),
     "held_and_lifted": len(held_eps),
+    "never_held_cube_moved_over_0.1_m": sum(
+      e.get("cube_moved_on_support_m", 0.0) > 0.1 for e in episodes
+    ),
     "lost_while_held": len(lost),
     "lowered_while_held": sum(e["lowered_while_held"] for e in held_eps),
     # how the failed episodes that had held the cube end: both pads still on it (put down below
@@ -279,6 +308,7 @@ def main(argv=None) -> int:
     "cube_edge_m": args.cube_edge_m,
     "cube_friction": args.cube_friction,
     "cube_mass_kg": args.cube_mass_kg,
+    "support_offset_m": args.support_offset_m,
     "summary": summary,
     "episodes": episodes,
     "wall_s": wall,

@@ -1,6 +1,8 @@
 """benchmarks/grip_loss_trace.py: the rotation measure against known rotations, and the static
 hold's pad contacts against the finger servos (C MuJoCo)."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from benchmark_scripts import load
@@ -50,12 +52,14 @@ def test_static_hold_pads_touch_at_their_upper_edge_and_balance_the_finger_servo
     )
 
 
-def test_with_cube_changes_only_the_given_cube_fields():
+def test_with_scene_changes_only_the_given_scene_fields():
   from dockgrasp_mjx import config
 
   cfg = config.EnvConfig()
-  assert glt.with_cube(cfg, None) is cfg
-  got = glt.with_cube(cfg, None, friction=0.8, mass_kg=2.0).sim.scene_params
+  assert glt.with_scene(cfg, None) is cfg
+  got = glt.with_scene(cfg, None, friction=0.8, mass_kg=2.0).sim.scene_params
   want = cfg.sim.scene_params
   assert (got.cube_mass_kg, got.cube_friction, got.cube_edge_m) == (2.0, 0.8, want.cube_edge_m)
   assert got.support_offset_m == want.support_offset_m
+  dock = glt.with_scene(cfg, None, support_offset_m=-0.15).sim.scene_params
+  assert dock == dataclasses.replace(want, support_offset_m=-0.15)
