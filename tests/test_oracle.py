@@ -84,3 +84,39 @@ def test_eval_oracle_flag_adds_the_oracle_beside_the_others(monkeypatch):
     eval_cli._commands(eval_cli.Policy()), argv[:1] + argv[2:] + ["--no-scripted"]
   )
   assert eval_cli.run_scripted(args) == 2 and not seen  # nothing to evaluate: one-line error
+
+
+def _state(t: float):
+  data = types.SimpleNamespace(time=jnp.float32(t))
+  return types.SimpleNamespace(pipeline_state=types.SimpleNamespace(data=data, wave=None))
+
+
+def test_timed_hovers_until_the_oracles_start_then_the_inner_policy_acts(monkeypatch):
+  hovers = []
+
+  def fake_scripted(env, state, cfg, wait=None):
+    hovers.append((cfg.hover_m, bool(wait)))
+    return jnp.full(5, -1.0)
+
+  monkeypatch.setattr(oracle, "start_time", lambda env, wave, cfg: jnp.float32(5.0))
+  monkeypatch.setattr(oracle.scripted, "action", fake_scripted)
+  timed = oracle.timed(lambda params, env, state: jnp.full(5, params))
+  np.testing.assert_array_equal(timed(2.0, ENV, _state(4.9)), np.full(5, -1.0))
+  np.testing.assert_array_equal(timed(2.0, ENV, _state(5.0)), np.full(5, 2.0))
+  assert hovers[0] == (CFG.hover_m, True)
+
+
+def test_eval_policy_oracle_timed_adds_each_policy_with_the_oracles_timing(monkeypatch):
+  from dockgrasp_mjx.cli import eval as eval_cli
+
+  seen = {}
+
+  def fake_report(spec, agents, args, *rest, **kw):
+    seen["agents"] = [(a.name, a.params is None) for a in agents]
+    return 0, None
+
+  monkeypatch.setattr(eval_cli, "_evaluate_and_report", fake_report)
+  argv = ["policy", "--checkpoint", "policies/static_sac_cpu", "--no-baseline", "--oracle-timed"]
+  args = eval_cli.parse(eval_cli._commands(eval_cli.Policy()), argv + ["--episodes", "2"])
+  assert eval_cli.run_policy(args) == 0
+  assert seen["agents"] == [("policy", False), ("policy_timed", False)]

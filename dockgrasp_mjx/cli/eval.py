@@ -182,6 +182,8 @@ class Policy:
   """also evaluate the scripted baseline on the same episodes"""
   oracle: bool = False
   """also evaluate the privileged oracle on the same episodes (task/oracle.py: the scripted controller timing its grasp on the future waves)"""
+  oracle_timed: bool = False
+  """also evaluate each policy with the oracle's timing (privileged: it hovers above the cube until the oracle's start, then the policy acts), as column NAME_timed"""
   static: bool = False
   """also evaluate the static training scene (100-step episodes)"""
   batch: Batch = None
@@ -632,6 +634,8 @@ def run_policy(args: Policy, base: config.EnvConfig | None = None) -> int:
     agents.append(ev.Agent("scripted", scripted.policy()))
   if args.oracle:
     agents.append(ev.Agent("oracle", oracle.policy()))
+  if args.oracle_timed:
+    agents += [ev.Agent(f"{a.name}_timed", oracle.timed(a.policy), a.params) for a in trained]
   code, result = _evaluate_and_report(spec, agents, args, provenance, f"; policy {paths[0]}")
   if code:
     return code

@@ -63,16 +63,27 @@ def start_time(env: DockGraspEnv, wave, cfg: OracleConfig = OracleConfig()) -> j
   return jnp.asarray(starts)[jnp.argmin(cost)]
 
 
-def action(env: DockGraspEnv, state, cfg: OracleConfig = OracleConfig()) -> jax.Array:
-  """(5,) action for one environment's brax State."""
-  ps = state.pipeline_state
-  wait = ps.data.time < start_time(env, ps.wave, cfg)
+def timed(inner, cfg: OracleConfig = OracleConfig()):
+  """Any evaluation policy `inner(params, env, state) -> action` with the oracle's timing: it
+  hovers aligned above the cube (the scripted controller's hover, privileged cube pose) until the
+  oracle's start time, then `inner` acts. Separates what timing buys from what grasping does."""
   hover = dataclasses.replace(cfg.scripted, hover_m=cfg.hover_m)
-  a_wait = scripted.action(env, state, hover, wait=jnp.array(True))
-  a_go = scripted.action(env, state, cfg.scripted)
-  return jnp.where(wait, a_wait, a_go)
+
+  def policy(params, env, state):
+    ps = state.pipeline_state
+    wait = ps.data.time < start_time(env, ps.wave, cfg)
+    a_wait = scripted.action(env, state, hover, wait=jnp.array(True))
+    return jnp.where(wait, a_wait, inner(params, env, state))
+
+  return policy
 
 
 def policy(cfg: OracleConfig = OracleConfig()):
-  """The oracle as an evaluation policy `(params, env, state) -> action` (params unused)."""
-  return lambda params, env, state: action(env, state, cfg)
+  """The oracle as an evaluation policy `(params, env, state) -> action` (params unused): the
+  scripted controller with the oracle's timing."""
+  return timed(lambda params, env, state: scripted.action(env, state, cfg.scripted), cfg)
+
+
+def action(env: DockGraspEnv, state, cfg: OracleConfig = OracleConfig()) -> jax.Array:
+  """(5,) action for one environment's brax State."""
+  return policy(cfg)(None, env, state)
