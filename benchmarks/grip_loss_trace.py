@@ -197,14 +197,6 @@ def main(argv=None) -> int:
   for i in range(args.episodes):
     held = r["both"][i] & (r["lift"][i] > cfg.reward.lift_min_m)
     ep = {"success_at_end": bool(r["success"][i, -1] > 0.5), "held": bool(held.any())}
-    if not held.any():  # never lifted: was the cube pushed along the support by one pad?
-      ep.update(
-        cube_moved_on_support_m=round(
-          float(np.linalg.norm(r["cube_xy"][i, -1] - r["cube_xy"][i, 0])), 4
-        ),
-        one_pad_touch_s=round(float(r["one"][i].sum()) * dt, 2),
-        cube_start_xy_m=r["cube_xy"][i, 0].round(3).tolist(),
-      )
     if held.any():
       last = len(held) - 1 - int(np.argmax(held[::-1]))
       first = int(np.argmax(held))
@@ -266,6 +258,14 @@ def main(argv=None) -> int:
             round(float(r["base_z"][i].max()), 3),
           ],
         )
+    else:  # never lifted: was the cube pushed along the support by one pad?
+      ep.update(
+        cube_moved_on_support_m=round(
+          float(np.linalg.norm(r["cube_xy"][i, -1] - r["cube_xy"][i, 0])), 4
+        ),
+        one_pad_touch_s=round(float(r["one"][i].sum()) * dt, 2),
+        cube_start_xy_m=r["cube_xy"][i, 0].round(3).tolist(),
+      )
     episodes.append(ep)
   lost = [e for e in episodes if e.get("lost")]
   held_eps = [e for e in episodes if e["held"]]

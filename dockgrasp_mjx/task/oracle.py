@@ -82,8 +82,3 @@ def policy(cfg: OracleConfig = OracleConfig()):
   """The oracle as an evaluation policy `(params, env, state) -> action` (params unused): the
   scripted controller with the oracle's timing."""
   return timed(lambda params, env, state: scripted.action(env, state, cfg.scripted), cfg)
-
-
-def action(env: DockGraspEnv, state, cfg: OracleConfig = OracleConfig()) -> jax.Array:
-  """(5,) action for one environment's brax State."""
-  return policy(cfg)(None, env, state)
