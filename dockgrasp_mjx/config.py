@@ -53,6 +53,19 @@ class WaveConfig:
 BUOYANCY_SAMPLES = {"mbzirc": 2, "regular": 2, "spectral": 48}
 
 
+# The fastest current the hull model is meant for, m/s: the strongest tidal streams are ~3 m/s
+# (6 kn), and station keeping (keep_stiffness_xy) holds the hull near the dock only below that.
+MAX_CURRENT_M_S = 3.0
+
+
+def check_current_speed(name: str, v: float) -> None:
+  if v > MAX_CURRENT_M_S:
+    raise ValueError(
+      f"{name} must be <= {MAX_CURRENT_M_S} m/s, got {v}: the strongest tidal currents are "
+      f"~3 m/s (6 kn) and the hull's station keeping is not meant for more; e.g. 0.5"
+    )
+
+
 @dataclasses.dataclass(frozen=True)
 class HullConfig:
   """Station keeping and current (the hydrodynamic constants are the simulator's, in hydro.py)."""
@@ -104,6 +117,7 @@ class HullConfig:
       v = getattr(self, name)
       if not (math.isfinite(v) and v >= 0):
         raise ValueError(f"hull.{name} must be a finite number >= 0, got {v}")
+    check_current_speed("hull.current_speed", self.current_speed)
     if not math.isfinite(self.current_direction_rad):
       raise ValueError(
         f"hull.current_direction_rad must be finite, got {self.current_direction_rad}"
@@ -236,6 +250,7 @@ class RandomizationConfig:
     m = self.current_max_m_s
     if not (math.isfinite(m) and m >= 0):
       raise ValueError(f"randomize.current_max_m_s must be a finite speed >= 0 m/s, got {m}")
+    check_current_speed("randomize.current_max_m_s", m)
     f = self.mbzirc_fraction
     if not (math.isfinite(f) and 0 <= f <= 1):
       raise ValueError(f"randomize.mbzirc_fraction must be a share in [0, 1], got {f}")

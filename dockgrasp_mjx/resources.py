@@ -42,3 +42,13 @@ def policy_dir(name: str = DEFAULT_POLICY) -> pathlib.Path:
   if not (path / "policy.msgpack").is_file():
     raise FileNotFoundError(f"no shipped policy {name!r} at {path}; shipped: {', '.join(SHIPPED)}")
   return path
+
+
+def version() -> str:
+  """The installed package's version (its metadata; no jax imported)."""
+  import importlib.metadata
+
+  try:
+    return importlib.metadata.version("dockgrasp_mjx")
+  except importlib.metadata.PackageNotFoundError:
+    return "unknown (not installed: pip install .)"

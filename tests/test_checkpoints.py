@@ -100,10 +100,14 @@ def test_restore_latest_falls_back_past_a_truncated_checkpoint(run, capfd):
   assert len(lines) == 2, lines
   damaged, fell_back = lines
   assert damaged.startswith(f"checkpoint {newest} is damaged (")
-  assert damaged.endswith("); trying an earlier one")
+  assert damaged.endswith("); moved to damaged_epoch_000002; trying an earlier one")
+  # Moved aside, kept whole for inspection, and out of the next resume's way.
+  aside = run_dir / "checkpoints" / "damaged_epoch_000002"
+  assert not newest.exists() and aside.is_dir() and aside.with_name(aside.name + ".json").exists()
+  assert [p.name for p in checkpoints.list_checkpoints(run_dir)] == ["epoch_000001"]
   # One short line: the root cause, not orbax's message with the whole TensorStore spec.
   assert (
-    "\n" not in damaged and len(damaged) < len(str(newest)) + 320 and "TensorStore(" not in damaged
+    "\n" not in damaged and len(damaged) < len(str(newest)) + 360 and "TensorStore(" not in damaged
   )
   assert "Error reading" in damaged or "OUT_OF_RANGE" in damaged or "DATA_LOSS" in damaged
   assert fell_back == (
@@ -125,16 +129,17 @@ def test_restore_latest_all_damaged_is_one_line(run):
     checkpoints.restore_latest(run_dir, make_state(9, 0), log=lines.append)
   msg = str(e.value)
   assert msg == (
-    f"none of the 2 checkpoints in {ck} loads; start the run again (train.py --out {run_dir} "
-    "--force) or a new one --init-from another run"
+    f"none of the 2 checkpoints in {ck} loads; start the run again (dockgrasp train --out "
+    f"{run_dir} --force) or a new one with --init-from another run"
   )
   assert len(lines) == 2, lines
   assert lines[0].startswith(f"checkpoint {ck / 'epoch_000002'} is damaged (")
-  assert lines[0].endswith("); trying an earlier one")
+  assert lines[0].endswith("); moved to damaged_epoch_000002; trying an earlier one")
   assert lines[1] == (
     f"checkpoint {ck / 'epoch_000001'} is damaged (no epoch_000001.json: it was not finished); "
-    "no earlier one"
+    "moved to damaged_epoch_000001; no earlier one"
   )
+  assert checkpoints.list_checkpoints(run_dir) == []
   with pytest.raises(FileNotFoundError, match=r"^no checkpoint in .*nothing/checkpoints to resume"):
     checkpoints.restore_latest(run_dir / "nothing", make_state(9, 0), log=lines.append)
 
@@ -161,7 +166,7 @@ def test_quiet_libraries_hides_their_logs_not_ours(run, monkeypatch, caplog):
   assert theirs == ["after the attempt"]
   assert lines[0] == (
     f"checkpoint {run_dir / 'checkpoints' / 'epoch_000002'} is damaged (DATA_LOSS: bad manifest); "
-    "trying an earlier one"
+    "moved to damaged_epoch_000002; trying an earlier one"
   )
 
 
@@ -226,7 +231,7 @@ def test_damaged_policy_msgpack_names_the_file(policy, damage):
   assert msg.startswith(f"policy file {mp} is damaged (")
   # No config.json beside it: not a run folder, so the fix is the general one.
   assert msg.endswith(
-    "re-export it from its run (python train.py --resume RUN --max-env-steps N, N its env "
+    "re-export it from its run (dockgrasp train --resume RUN --max-env-steps N, N its env "
     "steps), or git checkout it if it is a shipped policy"
   )
   if damage == "other sizes":
@@ -242,7 +247,7 @@ def test_damaged_policy_in_a_run_folder_gives_the_resume_command(policy):
   with pytest.raises(ValueError) as e:
     checkpoints.load_policy(run_dir)
   assert str(e.value).endswith(
-    f"re-export it: python train.py --resume {run_dir} --max-env-steps 4321 (trains no "
+    f"re-export it: dockgrasp train --resume {run_dir} --max-env-steps 4321 (trains no "
     "further), or use the run's checkpoints"
   )
 

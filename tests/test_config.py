@@ -127,7 +127,7 @@ def test_resume_changes_only_the_limits(tmp_path):
   before = (run / "config.json").read_text()
   r = _train("--resume", str(run), "--num-envs", "16")
   assert r.returncode == 2
-  assert "only --max_env_steps, --max_wall_s, --target_success may change, not num_envs" in r.stderr
+  assert "only --max-env-steps, --max-wall-s, --target-success may change, not --num-envs" in r.stderr
   assert (run / "config.json").read_text() == before
   r = _train("--resume", str(tmp_path / "nowhere"))
   assert r.returncode == 2 and "is not a training run (no config.json)" in r.stderr

@@ -13,7 +13,7 @@ import jax
 import numpy as np
 import pytest
 
-from dockgrasp_mjx import config, presets
+from dockgrasp_mjx import config, presets, signals
 from dockgrasp_mjx.cli import eval as eval_cli
 from dockgrasp_mjx.evaluation import evaluate as ev, policies, rollouts, tables
 from dockgrasp_mjx.task import scripted
@@ -245,7 +245,7 @@ def test_cli_missing_checkpoint(tmp_path):
 
 
 def test_cli_mismatched_policy(tmp_path):
-  (tmp_path / "policy.msgpack").write_bytes(b"")
+  (tmp_path / "policy.msgpack").write_bytes(b"\x80")  # not read: the sizes are checked first
   (tmp_path / "policy.json").write_text(
     json.dumps(
       {
@@ -598,13 +598,13 @@ def test_run_interruptibly_stops_a_blocked_worker_at_once():
     threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT)).start()
     t0 = time.time()
     with pytest.raises(KeyboardInterrupt):
-      eval_cli.run_interruptibly(lambda: time.sleep(3))
+      signals.run_interruptibly(lambda: time.sleep(3))
   finally:
     gc.enable()
   assert time.time() - t0 < 1.5
-  assert eval_cli.run_interruptibly(lambda: 7) == 7
+  assert signals.run_interruptibly(lambda: 7) == 7
   with pytest.raises(ValueError, match="boom"):
-    eval_cli.run_interruptibly(lambda: (_ for _ in ()).throw(ValueError("boom")))
+    signals.run_interruptibly(lambda: (_ for _ in ()).throw(ValueError("boom")))
 
 
 def test_interrupted_prints_the_conditions_done(capsys):

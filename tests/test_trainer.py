@@ -290,20 +290,6 @@ def test_resume_equivalence(tr, tmp_path):
 # Run folder and config round trip
 
 
-def test_prepare_run_dir(tmp_path):
-  fresh = tmp_path / "a" / "b"
-  assert loop.prepare_run_dir(fresh, force=False) == fresh and fresh.is_dir()
-  loop.prepare_run_dir(fresh, force=False)  # an existing empty folder is fine
-  (fresh / "metrics.jsonl").write_text("{}\n")
-  (fresh / "checkpoints").mkdir()
-  (fresh / "checkpoints" / "x").write_text("keep?")
-  with pytest.raises(FileExistsError, match=r"--force.*--resume"):
-    loop.prepare_run_dir(fresh, force=False)
-  assert (fresh / "metrics.jsonl").exists()  # nothing was deleted
-  loop.prepare_run_dir(fresh, force=True)
-  assert fresh.is_dir() and list(fresh.iterdir()) == []
-
-
 def test_train_config_round_trips_through_json(cfg):
   waves = presets.train_preset("smoke_waves")
   weighted = dataclasses.replace(

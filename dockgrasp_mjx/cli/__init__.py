@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import sys
 
-USAGE = """usage: dockgrasp {train,sweep,eval} ...
+USAGE = """usage: dockgrasp [--version] {train,sweep,eval} ...
 
   train   train SAC on the dock-grasp task (one run)
   sweep   train several seeds / hyperparameters in one vmapped program (the same loop)
@@ -32,6 +32,11 @@ def main(argv: list[str] | None = None) -> int:
   if not argv or argv[0] in ("-h", "--help"):
     print(USAGE)
     return 0 if argv else 2
+  if argv[0] in ("-V", "--version"):
+    from dockgrasp_mjx import resources
+
+    print(f"dockgrasp {resources.version()}")
+    return 0
   command, rest = argv[0], argv[1:]
   if command == "train":
     return train_main(rest)
@@ -39,7 +44,10 @@ def main(argv: list[str] | None = None) -> int:
     return sweep_main(rest)
   if command == "eval":
     return eval_main(rest)
-  print(f"error: unknown command {command!r}; valid: train, sweep, eval", file=sys.stderr)
+  print(
+    f"error: unknown command {command!r}; valid: train, sweep, eval (see `dockgrasp --help`)",
+    file=sys.stderr,
+  )
   return 2
 
 

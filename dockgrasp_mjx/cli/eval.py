@@ -21,31 +21,32 @@ policy's policy.json first, so every override left out keeps the policy's traini
 --help shows it). Older flags (--current, --current-drift-rad, --current-period-s,
 --current-random-direction, --buoyancy-samples) are read as their --hull.* fields.
 
-Ctrl-C stops an evaluation within about a second: the conditions already done are printed and
-the command exits with 130 (the episodes run in a worker thread, so that a long compiled call does
-not hold the signal back; the process then exits at once, leaving that call unfinished).
+Ctrl-C or SIGTERM (what a batch scheduler sends) stops an evaluation within about a second: the
+conditions already done are printed, with --json written to NAME.partial.json ("complete": false),
+and the command exits with 130 (the episodes run in a worker thread, so that a long compiled call
+does not hold the signal back; the process then exits at once, leaving that call unfinished).
+Every output path (--json, --csv, --md, --plot, --video) is checked before the evaluation starts;
+each file is written whole or not at all (files.atomic_write), after the results are printed, and
+one that still cannot be written goes to the temporary folder, said in one line (exit 1).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import os
 import pathlib
 import sys
-import threading
 import time
-from collections.abc import Callable
-from typing import Annotated, Any
+from typing import Annotated
 
 import tyro
 
-from dockgrasp_mjx import config, resources, xla_flags
+from dockgrasp_mjx import config, files, resources, signals, xla_flags
+from dockgrasp_mjx.cli import backend, parsing
 from dockgrasp_mjx.evaluation import robustness
+from dockgrasp_mjx.signals import INTERRUPTED, hard_exit as stop, run_interruptibly
 
 PROG = "dockgrasp eval"
 SUBCOMMANDS = ("policy", "scripted", "motion", "table", "robustness")
-INTERRUPTED = 130  # the shell's code for a command stopped by SIGINT
-_WORKERS: list[threading.Event] = []  # run_interruptibly's workers not yet waited for
 
 # Flags of earlier versions (commands recorded in docs/ and PROVENANCE.md files) -> the config
 # fields they set.
@@ -297,70 +298,132 @@ def legacy_flags(argv: list[str]) -> list[str]:
   return out
 
 
-def run_interruptibly(fn: Callable[[], Any]) -> Any:
-  """fn() in a daemon thread, the main thread waiting in short steps: Ctrl-C raises
-  KeyboardInterrupt here within ~0.1 s even while fn is inside a long compiled call (which holds
-  Python's signal handling back in the thread that makes it). fn's exception is raised here.
-
-  The wait is on an Event, not Thread.join: a join that Ctrl-C interrupts marks the thread as
-  stopped on Python 3.11 while it still runs (and `stop` must know that it does)."""
-  box: dict = {}
-  finished = threading.Event()
-
-  def target():
-    try:
-      box["value"] = fn()
-    except BaseException as e:  # re-raised in the main thread
-      box["error"] = e
-    finally:
-      finished.set()
-
-  _WORKERS.append(finished)
-  threading.Thread(target=target, name="evaluation", daemon=True).start()
-  while not finished.wait(0.1):
-    pass
-  _WORKERS.remove(finished)
-  if "error" in box:
-    raise box["error"]
-  return box["value"]
+def _stderr(msg: str) -> None:
+  print(msg, file=sys.stderr)
 
 
-def stop(code: int) -> int:
-  """After Ctrl-C: exits the process at once with `code` (os._exit, output flushed) while an
-  abandoned worker of run_interruptibly still runs, since XLA, in the middle of a call, aborts the
-  process at interpreter shutdown; returns `code` where no worker is left."""
-  if any(not finished.is_set() for finished in _WORKERS):
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(code)
-  return code
+class Writes:
+  """The output files of one command: each written whole (files.write_or_copy: where its path
+  cannot be written, a copy goes to the temporary folder, said in one `error: ...` line on stderr)
+  and said in a `wrote PATH` line.
+
+  Attributes:
+    written: the paths written where asked, in order.
+    failed: whether one was not (the command then exits with 1).
+  """
+
+  def __init__(self):
+    self.written: list[pathlib.Path] = []
+    self.failed = False
+
+  def __call__(self, path: pathlib.Path, data: bytes | str) -> pathlib.Path | None:
+    out = files.write_or_copy(path, data, log=_stderr)
+    self.went(path, out)
+    return out
+
+  def json(self, path: pathlib.Path, obj) -> pathlib.Path | None:
+    """obj as strict JSON (files.json_text: non-finite numbers as null)."""
+    return self(path, files.json_text(obj))
+
+  def went(self, path: pathlib.Path, out: pathlib.Path | None) -> None:
+    """Records an output written elsewhere (a plot, a video) that went to `out`."""
+    if out is not None and pathlib.Path(out) == pathlib.Path(path):
+      self.written.append(pathlib.Path(path))
+      print(f"wrote {path}")
+    else:
+      self.failed = True
+
+  @property
+  def code(self) -> int:
+    return 1 if self.failed else 0
 
 
-def _interrupted(rows: list[dict], total: int, names: list[str], lift_m: float) -> int:
+_WRITES: list[Writes] = []  # the Writes of the command running (what an interrupt reports)
+
+
+def writes() -> Writes:
+  """A new Writes for this command (the one an interrupt of main reports)."""
+  w = Writes()
+  _WRITES[:] = [w]
+  return w
+
+
+# The outputs of the subcommands: field -> (what a file's name must end in, a folder).
+OUTPUTS = {
+  "json": ((".json",), False),
+  "csv": ((".csv",), False),
+  "md": ((".md",), False),
+  "plot": ((), True),
+  "video": ((".mp4", ".gif"), False),
+}
+TABLE_PLOT = (".png", ".pdf", ".svg")  # `eval table --plot` is one figure file
+
+
+def check_outputs(args) -> None:
+  """Every output path of a subcommand's arguments checked before the work (files.check_output:
+  OutputError, one line naming the flag, if one cannot be written)."""
+  for name, (suffixes, folder) in OUTPUTS.items():
+    path = getattr(args, name, None)
+    if name == "plot" and isinstance(args, Table):
+      suffixes, folder = TABLE_PLOT, False
+    files.check_output(f"--{name}", path, suffixes, folder)
+
+
+def given_outputs(args) -> list[str]:
+  """The output flags given (e.g. ["--json", "--md"])."""
+  return [f"--{name}" for name in OUTPUTS if getattr(args, name, None) is not None]
+
+
+def _interrupted(
+  rows: list[dict],
+  total: int,
+  names: list[str],
+  lift_m: float,
+  partial: pathlib.Path | None = None,
+  outputs: list[str] = (),
+) -> int:
+  """After Ctrl-C / SIGTERM: the conditions done (rows) printed, and one line saying how many
+  of `total` and where they were written (`partial`: NAME.partial.json; `outputs`: the output
+  flags given, not written). Returns 130."""
   from dockgrasp_mjx.evaluation import tables
 
-  order = {n: i for i, n in enumerate(names)}
-  rows = sorted(rows, key=lambda r: order.get(r.get("agent"), 0))
   if rows:
-    print(tables.console_table(rows, lift_m=lift_m))
-  print(
-    f"interrupted: {len(rows)} of {total} conditions (agent x condition) done"
-    + (", shown above" if rows else "")
-    + "; nothing written",
-    file=sys.stderr,
-  )
+    print(tables.console_table(_in_agent_order(rows, names), lift_m=lift_m))
+  msg = f"interrupted: {len(rows)} of {total} conditions (agent x condition) done"
+  msg += ", shown above" if rows else ""
+  _stderr(msg + _where(partial, outputs))
   return INTERRUPTED
 
 
-def _write_json(path: pathlib.Path, obj) -> None:
-  from dockgrasp_mjx.run import checkpoints
+def _in_agent_order(rows: list[dict], names: list[str]) -> list[dict]:
+  order = {n: i for i, n in enumerate(names)}
+  return sorted(rows, key=lambda r: order.get(r.get("agent"), 0))
 
-  checkpoints.write_json(path, obj)
+
+def _where(partial: pathlib.Path | None, outputs) -> str:
+  """The end of an interrupt's line: where the rows done went and what was not written."""
+  outputs = list(outputs)
+  if partial is None:
+    return "; nothing written"
+  msg = f'; wrote them to {partial} ("complete": false)'
+  if outputs:
+    msg += f"; {', '.join(outputs[:-1]) + ' and ' if len(outputs) > 1 else ''}{outputs[-1]} "
+    msg += "not written"
+  return msg
 
 
-def _write_md(path: pathlib.Path, text: str) -> None:
-  path.parent.mkdir(parents=True, exist_ok=True)
-  path.write_text(text)
+def partial_path(path: pathlib.Path) -> pathlib.Path:
+  """Where an interrupted `eval ... --json PATH` writes its conditions done: NAME.partial.json."""
+  return path.with_name(path.stem + ".partial" + path.suffix)
+
+
+def _write_partial(w: Writes, path: pathlib.Path | None, rows, obj: dict) -> pathlib.Path | None:
+  """The rows done and obj's items (with "complete": false) to NAME.partial.json beside --json
+  `path` where both are given; returns where they went (None: nowhere)."""
+  if path is None or not rows:
+    return None
+  out = partial_path(path)
+  return w.json(out, {"rows": rows, "complete": False, **obj})
 
 
 def _eval_spec(env: config.EnvConfig, args, static: bool = False, episodes: int | None = None):
@@ -382,13 +445,9 @@ def _eval_spec(env: config.EnvConfig, args, static: bool = False, episodes: int 
   return spec
 
 
-def _check_video(path: pathlib.Path | None) -> None:
-  if path is not None and path.suffix.lower() not in (".mp4", ".gif"):
-    raise ValueError(f"--video must end in .mp4 or .gif, got {path.name}")
-
-
-def _video(label: str, spec, policy, path: pathlib.Path, params=None) -> int:
-  """One episode per sea state rendered to `path` (Ctrl-C: exit 130 at once)."""
+def _video(label: str, spec, policy, path: pathlib.Path, w: Writes, params=None) -> int:
+  """One episode per sea state rendered to `path` (Ctrl-C / SIGTERM: exit 130 at once, nothing
+  left at `path`). Returns the exit code (1 where the video went to a copy)."""
   from dockgrasp_mjx.evaluation import rollouts, video
 
   cfgs = [
@@ -400,13 +459,13 @@ def _video(label: str, spec, policy, path: pathlib.Path, params=None) -> int:
   ]
   try:
     out = run_interruptibly(
-      lambda: video.policy_video(cfgs, policy, path, seed=spec.seed, params=params)
+      lambda: video.policy_video(cfgs, policy, path, seed=spec.seed, params=params, log=_stderr)
     )
   except KeyboardInterrupt:
-    print(f"interrupted: no video written to {path}", file=sys.stderr)
+    _stderr(f"interrupted: no video written to {path}")
     return stop(INTERRUPTED)
-  print(f"wrote {out}")
-  return 0
+  w.went(path, out)
+  return w.code
 
 
 # -- subcommands -----------------------------------------------------------------------------------
@@ -415,14 +474,19 @@ def run_motion(args: Motion) -> int:
 
   from dockgrasp_mjx.evaluation import motion, tables
 
-  base = config.SimConfig(
-    scene="dock", waves=args.waves.wave_config(), hull=args.hull, solver=args.solver
-  )
+  w = writes()
+  try:
+    check_outputs(args)
+    base = config.SimConfig(
+      scene="dock", waves=args.waves.wave_config(), hull=args.hull, solver=args.solver
+    )
+    base.validate()
+  except ValueError as e:
+    return error(e)
   rows: list[dict] = []
   bar = tqdm(total=len(args.sea_states), desc="sea states", unit="ss")
   t0 = time.time()
   try:
-    base.validate()
     run_interruptibly(
       lambda: motion.report(
         args.sea_states,
@@ -439,33 +503,33 @@ def run_motion(args: Motion) -> int:
     return error(e)
   except KeyboardInterrupt:
     bar.close()
-    if rows:
-      print(tables.motion_table(rows))
-    print(
-      f"interrupted: {len(rows)} of {len(args.sea_states)} sea states done; nothing written",
-      file=sys.stderr,
-    )
+    done = list(rows)  # the worker may still be adding
+    if done:
+      print(tables.motion_table(done))
+    partial = _write_partial(w, args.json, done, {"keys": list(motion.KEYS)})
+    msg = f"interrupted: {len(done)} of {len(args.sea_states)} sea states done"
+    _stderr(msg + (", shown above" if done else "") + _where(partial, given_outputs(args)))
     return stop(INTERRUPTED)
   bar.close()
   print(tables.motion_table(rows))
   print(f"({args.envs} envs x {args.seconds:.0f} s per sea state, {time.time() - t0:.1f} s wall)")
   if args.json is not None:
-    _write_json(args.json, {"rows": rows, "keys": list(motion.KEYS)})
-    print(f"wrote {args.json}")
-  return 0
+    w.json(args.json, {"rows": rows, "complete": True, "keys": list(motion.KEYS)})
+  return w.code
 
 
 def run_scripted(args: Scripted) -> int:
   from dockgrasp_mjx.evaluation import evaluate as ev
   from dockgrasp_mjx.task import oracle, scripted
 
+  w = writes()
   episodes = args.episodes if args.episodes is not None else (0 if args.video else 1000)
   try:
+    check_outputs(args)
     if episodes < 0 or (episodes == 0 and args.video is None):
       raise ValueError(f"--episodes must be >= 1, got {episodes}")
     if not args.scripted and not args.oracle and episodes > 0:
       raise ValueError("nothing to evaluate: --no-scripted needs --oracle (the oracle alone)")
-    _check_video(args.video)
     base = task_config(config.EnvConfig(), args)
     spec = _eval_spec(base, args, static=args.static, episodes=max(episodes, 1))
   except ValueError as e:
@@ -474,25 +538,29 @@ def run_scripted(args: Scripted) -> int:
     agents = [ev.Agent("scripted", scripted.policy())] if args.scripted else []
     if args.oracle:
       agents.append(ev.Agent("oracle", oracle.policy()))
-    code, _ = _evaluate_and_report(spec, agents, args)
-    if code:
+    code, _ = _evaluate_and_report(spec, agents, args, w)
+    if code == 2 or code == INTERRUPTED:
       return code
   if args.video is not None:
-    return _video("scripted", spec, scripted.policy(), args.video)
-  return 0
+    return _video("scripted", spec, scripted.policy(), args.video, w)
+  return w.code
 
 
-def _evaluate_and_report(spec, agents, args, provenance: dict | None = None, note: str = ""):
-  """Runs `evaluate` (Ctrl-C: prints the conditions done), prints the console table (and `note`
-  beside the wall time) and writes --json (rows, `provenance`'s items, device, wall time, seed,
-  task config), --md and --csv if asked. Returns (exit code, Result or None)."""
+def _evaluate_and_report(
+  spec, agents, args, w: Writes, provenance: dict | None = None, note: str = ""
+):
+  """Runs `evaluate` (Ctrl-C / SIGTERM: prints the conditions done and writes them to
+  NAME.partial.json where --json is given), prints the console table (and `note` beside the wall
+  time) and writes --json (rows, `provenance`'s items, device, wall time, seed, task config), --md
+  and --csv if asked (through `w`). Returns (exit code, Result or None)."""
   import jax
   from tqdm import tqdm
 
   from dockgrasp_mjx.evaluation import evaluate as ev, tables
 
   done: list[dict] = []
-  bar = tqdm(total=spec.episodes * spec.n_conditions * len(agents), desc="episodes", unit="ep")
+  total = spec.n_conditions * len(agents)
+  bar = tqdm(total=spec.episodes * total, desc="episodes", unit="ep")
 
   def report(rows: list[dict]) -> None:  # the first numbers as soon as a condition is done
     done.extend(rows)
@@ -503,13 +571,26 @@ def _evaluate_and_report(spec, agents, args, provenance: dict | None = None, not
         f"{r['success_rate']:.3f} [{lo:.3f}, {hi:.3f}] of {r['episodes']}"
       )
 
+  def payload() -> dict:
+    return {
+      **(provenance or {}),
+      "device": str(jax.devices()[0]),
+      "eval_seed": spec.seed,
+      "env": dataclasses.asdict(spec.env),
+    }
+
   try:
     result = run_interruptibly(lambda: ev.evaluate(spec, agents, bar.update, on_condition=report))
   except KeyboardInterrupt:
     bar.close()
     names = [a.name for a in agents]
-    total = spec.n_conditions * len(agents)
-    return stop(_interrupted(done, total, names, spec.env.reward.success_lift_m)), None
+    rows = _in_agent_order(list(done), names)  # a copy: the worker may still be adding
+    info = {"conditions_done": len(rows), "conditions_total": total}
+    partial = _write_partial(w, args.json, rows, {**info, **payload()}) if rows else None
+    code = _interrupted(
+      rows, total, names, spec.env.reward.success_lift_m, partial, given_outputs(args)
+    )
+    return stop(code), None
   except ValueError as e:
     bar.close()
     return error(e), None
@@ -518,23 +599,13 @@ def _evaluate_and_report(spec, agents, args, provenance: dict | None = None, not
   print(tables.console_table(result.rows, lift_m=spec.env.reward.success_lift_m))
   print(f"({result.wall_s:.1f} s wall on {device.platform}{note})")
   if args.json is not None:
-    _write_json(
-      args.json,
-      {
-        "rows": result.rows,
-        **(provenance or {}),
-        "device": str(device),
-        "wall_s": result.wall_s,
-        "eval_seed": spec.seed,
-        "env": dataclasses.asdict(spec.env),
-      },
-    )
-    print(f"wrote {args.json}")
+    obj = {"rows": result.rows, "complete": True, **payload(), "wall_s": result.wall_s}
+    w.json(args.json, obj)
   if args.md is not None:
-    _write_md(args.md, tables.comparison_table(result.rows) + "\n")
+    w(args.md, tables.comparison_table(result.rows) + "\n")
   if getattr(args, "csv", None) is not None:
-    tables.write_csv(args.csv, result.rows)
-  return 0, result
+    w(args.csv, tables.csv_text(result.rows))
+  return w.code, result
 
 
 def _policy_base(argv: list[str]) -> tuple[list[pathlib.Path], config.EnvConfig | None]:
@@ -620,9 +691,10 @@ def run_policy(args: Policy, base: config.EnvConfig | None = None) -> int:
   from dockgrasp_mjx.evaluation import evaluate as ev, plots, rollouts
   from dockgrasp_mjx.task import oracle, scripted
 
+  w = writes()
   paths = list(args.checkpoint) or [default_policy()]
   try:
-    _check_video(args.video)
+    check_outputs(args)
     base, loaded = _load_policies(paths, base)
     env = task_config(base, args)
     spec = _eval_spec(env, args, static=args.static)
@@ -636,8 +708,8 @@ def run_policy(args: Policy, base: config.EnvConfig | None = None) -> int:
     agents.append(ev.Agent("oracle", oracle.policy()))
   if args.oracle_timed:
     agents += [ev.Agent(f"{a.name}_timed", oracle.timed(a.policy), a.params) for a in trained]
-  code, result = _evaluate_and_report(spec, agents, args, provenance, f"; policy {paths[0]}")
-  if code:
+  code, result = _evaluate_and_report(spec, agents, args, w, provenance, f"; policy {paths[0]}")
+  if code == 2 or code == INTERRUPTED:
     return code
   if args.plot is not None:
     curves = {
@@ -648,6 +720,7 @@ def run_policy(args: Policy, base: config.EnvConfig | None = None) -> int:
       env.ctrl_dt,
       args.plot / "distance_vs_time.png",
       title=f"policy, {args.wave_model} waves: gripper-cube distance",
+      write=w,
     )
     series = {
       a.name: [r for r in result.rows if r["agent"] == a.name and r["scene"] == "dock"]
@@ -659,20 +732,11 @@ def run_policy(args: Policy, base: config.EnvConfig | None = None) -> int:
       args.plot / "success_vs_sea_state.png",
       paper,
       title=f"{args.wave_model} waves, {args.episodes} episodes",
+      write=w,
     )
   if args.video is not None:
-    return _video("policy", spec, trained[0].policy, args.video, params=trained[0].params)
-  return 0
-
-
-def _check_output(flag: str, path: pathlib.Path | None, suffix: str) -> None:
-  if path is not None and path.suffix.lower() != suffix:
-    raise ValueError(f"{flag} must end in {suffix}, got {path.name}")
-
-
-def partial_path(path: pathlib.Path) -> pathlib.Path:
-  """Where an interrupted `eval robustness --json PATH` writes its cells done: NAME.partial.json."""
-  return path.with_name(path.stem + ".partial" + path.suffix)
+    return _video("policy", spec, trained[0].policy, args.video, w, params=trained[0].params)
+  return w.code
 
 
 def run_robustness(args: Robustness, base: config.EnvConfig | None = None) -> int:
@@ -683,14 +747,14 @@ def run_robustness(args: Robustness, base: config.EnvConfig | None = None) -> in
   from dockgrasp_mjx.evaluation import evaluate as ev, plots, rollouts, tables
   from dockgrasp_mjx.task import scripted
 
+  w = writes()
   paths = (list(args.checkpoint) or [default_policy()]) if args.policy else []
   try:
+    check_outputs(args)
     if not args.policy and not args.baseline:
       raise ValueError("nothing to evaluate: give --policy (the default) and/or --baseline")
     if args.checkpoint and not args.policy:
       raise ValueError("--checkpoint with --no-policy: leave out one of them")
-    _check_output("--json", args.json, ".json")
-    _check_output("--md", args.md, ".md")
     trained, provenance = [], {}
     if paths:
       base, loaded = _load_policies(paths, base)
@@ -701,6 +765,11 @@ def run_robustness(args: Robustness, base: config.EnvConfig | None = None) -> in
     spec = _eval_spec(env, args)
     cells = robustness.grid_cells(env, args.grid)
     robustness.check_cells(spec, cells)  # every cell's scene before anything compiles
+    if args.plot is not None and len(cells) == 1:
+      raise ValueError(
+        "--plot: the grid has only the default cell (every value is the default's), nothing to "
+        "plot; give other --grid values or leave out --plot"
+      )
   except (ValueError, FileNotFoundError, KeyError) as e:
     return error(e)
   agents = trained + ([ev.Agent("scripted", scripted.policy())] if args.baseline else [])
@@ -727,11 +796,8 @@ def run_robustness(args: Robustness, base: config.EnvConfig | None = None) -> in
         f"{r['success_rate']:.3f} [{lo:.3f}, {hi:.3f}] of {r['episodes']}"
       )
 
-  def payload(rows, cell_info, complete: bool) -> dict:
-    device = jax.devices()[0]
+  def payload(cell_info) -> dict:
     return {
-      "rows": rows,
-      "complete": complete,
       "cells_done": len(cell_info),
       "cells_total": len(cells),
       "defaults": robustness.defaults(env, args.grid),
@@ -739,7 +805,7 @@ def run_robustness(args: Robustness, base: config.EnvConfig | None = None) -> in
       "cells": cell_info,
       **provenance,
       "agents": names,
-      "device": str(device),
+      "device": str(jax.devices()[0]),
       "eval_seed": spec.seed,
       "env": dataclasses.asdict(env),
     }
@@ -758,14 +824,9 @@ def run_robustness(args: Robustness, base: config.EnvConfig | None = None) -> in
     info = [entry for _, entry in snapshot]
     if rows:
       print(tables.robustness_tables(rows, robustness.defaults(env, args.grid)))
+    partial = _write_partial(w, args.json, rows, payload(info)) if rows else None
     msg = f"interrupted: {len(info)} of {len(cells)} cells done" + (", shown above" if rows else "")
-    if rows and args.json is not None:
-      out = partial_path(args.json)
-      _write_json(out, payload(rows, info, complete=False))
-      msg += f'; wrote them to {out} ("complete": false); --json, --md and --plot not written'
-    else:
-      msg += "; nothing written"
-    print(msg, file=sys.stderr)
+    _stderr(msg + _where(partial, given_outputs(args)))
     return stop(INTERRUPTED)
   except ValueError as e:
     bar.close()
@@ -778,48 +839,98 @@ def run_robustness(args: Robustness, base: config.EnvConfig | None = None) -> in
     f"for {len(cells)} cells)"
   )
   if args.json is not None:
-    obj = payload(result.rows, result.cells, complete=True)
-    obj["wall_s"] = result.wall_s
-    _write_json(args.json, obj)
-    print(f"wrote {args.json}")
+    w.json(
+      args.json,
+      {"rows": result.rows, "complete": True, **payload(result.cells), "wall_s": result.wall_s},
+    )
   if args.md is not None:
-    _write_md(args.md, md)
-    print(f"wrote {args.md}")
+    w(args.md, md)
   if args.plot is not None:
     try:
-      png = plots.plot_robustness(
+      plots.plot_robustness(
         result.rows,
         result.defaults,
         args.plot / "robustness.png",
         title=f"{args.wave_model} waves, {spec.episodes} episodes per cell",
+        write=w,
       )
     except ValueError as e:
       return error(e)
-    print(f"wrote {png}")
-  return 0
+  return w.code
+
+
+# The fields each row of an `eval policy --json` file needs for `eval table`.
+ROW_KEYS = ("agent", "wave_model", "sea_state", "successes", "episodes")
+RESULTS_HINT = "give a JSON file written by `dockgrasp eval policy --json`"
+
+
+def result_rows(path: pathlib.Path) -> list[dict]:
+  """The rows of one `eval policy --json` file for `eval table`, each agent named by its
+  checkpoint's path where the file records it (so that two files' agents from folders named alike,
+  two sets' seed_00, stay apart in one condition). ValueError / FileNotFoundError naming the file
+  (and the row and key) where it is not such a file."""
+  import json
+
+  if path.is_dir():
+    raise ValueError(f"{path} is a folder; {RESULTS_HINT}")
+  if not path.is_file():
+    raise FileNotFoundError(f"{path}: no such file (write one with `dockgrasp eval policy --json`)")
+  try:
+    text = path.read_text()
+  except (OSError, UnicodeDecodeError) as e:
+    why = e.strerror if isinstance(e, OSError) else "not UTF-8 text"
+    raise ValueError(f"{path}: cannot be read ({why}); {RESULTS_HINT}") from None
+  if not text.strip():
+    raise ValueError(f"{path} is empty; {RESULTS_HINT}")
+  try:
+    data = json.loads(text)
+  except json.JSONDecodeError as e:
+    raise ValueError(
+      f"{path}: not valid JSON ({e.msg} at line {e.lineno} column {e.colno}); {RESULTS_HINT}"
+    ) from None
+  if not isinstance(data, dict) or "rows" not in data:
+    raise ValueError(f"{path}: not a `dockgrasp eval policy --json` file (no 'rows')")
+  rows, policies = data["rows"], data.get("policies") or {}
+  if not isinstance(rows, list):
+    raise ValueError(
+      f"{path}: 'rows' must be a list of rows (objects), got {type(rows).__name__}; {RESULTS_HINT}"
+    )
+  if not rows:
+    raise ValueError(f"{path}: 'rows' is empty (no condition evaluated); {RESULTS_HINT}")
+  if not isinstance(policies, dict) or not all(isinstance(p, dict) for p in policies.values()):
+    raise ValueError(f"{path}: 'policies' must map agent names to objects; {RESULTS_HINT}")
+  for i, r in enumerate(rows):
+    where = f"{path}: rows[{i}]"
+    if not isinstance(r, dict):
+      raise ValueError(f"{where} is {type(r).__name__}, not a row (an object); {RESULTS_HINT}")
+    missing = [k for k in ROW_KEYS if k not in r]
+    if missing:
+      raise ValueError(
+        f"{where} has no {', '.join(repr(k) for k in missing)} (a row needs "
+        f"{', '.join(ROW_KEYS)}); {RESULTS_HINT}"
+      )
+    n, k = r["episodes"], r["successes"]
+    counts = all(isinstance(x, int) and not isinstance(x, bool) for x in (n, k))
+    if not (counts and 0 <= k <= n and n >= 1):
+      raise ValueError(
+        f"{where}: 'successes' {k!r} of 'episodes' {n!r} must be whole numbers with "
+        f"0 <= successes <= episodes and episodes >= 1"
+      )
+  paths = {a: str(p.get("path", a)) for a, p in policies.items()}
+  return [{**r, "agent": paths.get(r["agent"], r["agent"])} for r in rows]
 
 
 def run_table(args: Table) -> int:
-  import json
-
   from dockgrasp_mjx.evaluation import tables
 
+  w = writes()
   rows = []
   try:
+    check_outputs(args)
     if not args.results:
       raise ValueError("give at least one JSON file written by `dockgrasp eval policy --json`")
     for path in args.results:
-      if not path.is_file():
-        raise FileNotFoundError(
-          f"{path}: no such file (write one with `dockgrasp eval policy --json`)"
-        )
-      data = json.loads(path.read_text())
-      if not isinstance(data, dict) or "rows" not in data:
-        raise ValueError(f"{path}: not a `dockgrasp eval policy --json` file (no 'rows')")
-      # Name each agent by its checkpoint's path where the file records it, so that two files'
-      # agents from folders named alike (two sets' seed_00) stay apart in one condition.
-      paths = {a: str(p.get("path", a)) for a, p in (data.get("policies") or {}).items()}
-      rows += [{**r, "agent": paths.get(r["agent"], r["agent"])} for r in data["rows"]]
+      rows += result_rows(path)
     groups = (
       tables.parse_groups(list(args.group))
       if args.group
@@ -827,73 +938,28 @@ def run_table(args: Table) -> int:
     )
     body = tables.table_rows(rows, groups)
     table = tables.markdown_table(body, list(groups))
-  except (ValueError, FileNotFoundError, KeyError, json.JSONDecodeError) as e:
+  except (ValueError, FileNotFoundError, KeyError) as e:
     return error(e)
   print(table)
   if args.md is not None:
-    _write_md(args.md, table)
+    w(args.md, table)
   if args.plot is not None:
     from dockgrasp_mjx.evaluation import plots
 
-    png = plots.plot_ablation(body, args.plot, names=list(groups))
-    print(f"plot: {png}")
-  return 0
+    plots.plot_ablation(body, args.plot, names=list(groups), write=w)
+  return w.code
 
 
 def parse(commands, argv: list[str]):
-  """tyro.cli over the subcommands; a parse error is printed as one `error: ...` line (tyro's
-  box folded, with the flags it suggests) and raises SystemExit(2); --help exits with 0."""
-  import contextlib
-  import io
-
-  captured = io.StringIO()
-  try:
-    with contextlib.redirect_stderr(captured):
-      cmd = tyro.cli(
-        commands, args=argv, prog=PROG, description=__doc__.split("\n\n")[0].replace("\n", " ")
-      )
-  except SystemExit as e:
-    if e.code not in (0, None):
-      sub = argv[0] if argv and argv[0] in SUBCOMMANDS else ""
-      print(tyro_error_line(captured.getvalue(), f"{PROG} {sub}".strip()), file=sys.stderr)
-      raise SystemExit(2) from None
-    sys.stderr.write(captured.getvalue())
-    raise
-  sys.stderr.write(captured.getvalue())  # warnings, if any, as they were
-  return cmd
-
-
-def tyro_error_line(text: str, prog: str) -> str:
-  """tyro's boxed parse error (drawn with UTF-8 or ASCII lines, colours or not) folded into one
-  `error: ...` line that names the fix."""
-  import re
-
-  text = re.sub(r"\x1b\[[0-9;]*m", "", text)
-  sections, current = [], []
-  for raw in text.splitlines():
-    line = raw.strip()
-    if line.startswith(("╭", "╰")):  # a UTF-8 box's top (its title) and bottom
-      continue
-    line = line.strip("│").strip()
-    if len(line) >= 3 and set(line) <= {"─", "-"}:
-      sections.append(current)
-      current = []
-    elif line:
-      current.append(line)
-  sections.append(current)
-  if "│" not in text and sections:
-    sections = sections[1:]  # an ASCII box's first section is its title
-  sections = [s for s in sections if s and not s[0].startswith("For full helptext")]
-  if not sections:
-    return f"error: {' '.join(text.split()) or 'bad arguments'}; see `{prog} --help`"
-  parts = [" ".join(sections[0]).rstrip(".")]
-  for sec in sections[1:]:
-    if sec[0].startswith("Perhaps you meant"):
-      flags = dict.fromkeys(x.split()[0] for x in sec[1:] if x.startswith("-"))
-      parts.append("perhaps you meant " + ", ".join(flags))
-    elif sec[0].startswith("Available subcommands"):
-      parts.append(" ".join(sec))
-  return f"error: {'; '.join(parts)}; see `{prog} --help`"
+  """tyro.cli over the subcommands (parsing.parse: a parse error is one `error: ...` line)."""
+  sub = argv[0] if argv and argv[0] in SUBCOMMANDS else ""
+  return parsing.parse(
+    commands,
+    argv,
+    prog=PROG,
+    error_prog=f"{PROG} {sub}".strip(),
+    description=__doc__.split("\n\n")[0].replace("\n", " "),
+  )
 
 
 def _commands(policy: Policy, robust: Robustness | None = None):
@@ -909,7 +975,26 @@ def _commands(policy: Policy, robust: Robustness | None = None):
 
 
 def main(argv: list[str] | None = None) -> int:
-  """`dockgrasp eval SUBCOMMAND ...` (argv: the arguments after `eval`; default sys.argv[1:])."""
+  """`dockgrasp eval SUBCOMMAND ...` (argv: the arguments after `eval`; default sys.argv[1:]).
+
+  SIGTERM is handled as Ctrl-C throughout (signals.interrupts_as_keyboard): the conditions done
+  are kept (see each subcommand), and a signal outside an evaluation (while jax is imported, a
+  policy loads or the outputs are written) ends in one line; exit 130 either way."""
+  _WRITES.clear()
+  with signals.interrupts_as_keyboard():
+    try:
+      return _main(argv)
+    except KeyboardInterrupt as e:
+      name = e.args[0] if e.args and isinstance(e.args[0], str) else "SIGINT"
+      written = [str(p) for p in _WRITES[0].written] if _WRITES else []
+      _stderr(
+        f"interrupted ({name}); "
+        + (f"wrote {', '.join(written)}" if written else "nothing written")
+      )
+      return stop(INTERRUPTED)
+
+
+def _main(argv: list[str] | None) -> int:
   xla_flags.set_cpu_flags()  # before jax is imported: MJX on XLA:CPU 0.10 is ~100x faster
   xla_flags.set_eval_flags()  # no GPU autotuning: a shorter cold compile, the same run time
   xla_flags.set_compile_cache()  # XLA programs kept on disk: a later run skips their compile
@@ -929,6 +1014,11 @@ def main(argv: list[str] | None = None) -> int:
     cmd = parse(_commands(policy_default(base), policy_default(base, Robustness)), argv)
   except SystemExit as e:
     return e.code if isinstance(e.code, int) else 2
+  if not isinstance(cmd, Table):  # every other subcommand runs jax
+    try:
+      backend.check()
+    except ValueError as e:
+      return error(e)
   if isinstance(cmd, Policy):
     return run_policy(cmd, base)
   if isinstance(cmd, Robustness):

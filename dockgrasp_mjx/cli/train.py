@@ -15,7 +15,8 @@ from typing import Annotated
 
 import tyro
 
-from dockgrasp_mjx import config, presets, xla_flags
+from dockgrasp_mjx import config, presets, signals, xla_flags
+from dockgrasp_mjx.cli import backend, parsing
 
 
 @dataclasses.dataclass(frozen=True)
@@ -33,7 +34,7 @@ class RunOptions:
   init_from: pathlib.Path | None = None
   """start a new run from the networks (actor, critics, alpha, optimisers, normaliser) of this run folder's newest checkpoint (a sweep folder: member i from its member_NN), e.g. wave-aware training from the static agent; sizes must match"""
   force: bool = False
-  """overwrite an existing run folder"""
+  """replace an existing run folder (only one that dockgrasp wrote, holding nothing else)"""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -73,6 +74,11 @@ def _changed(a, b, prefix: str = "") -> list[str]:
   return out
 
 
+def _flag(field: str) -> str:
+  """A config field's flag as --help spells it (max_env_steps -> --max-env-steps)."""
+  return "--" + field.replace("_", "-")
+
+
 def _fmt(v) -> str:
   if isinstance(v, float):
     return f"{v:.3f}" if abs(v) < 1e4 else f"{v:,.0f}"
@@ -82,6 +88,22 @@ def _fmt(v) -> str:
 
 
 def main(argv: list[str], sweep: bool) -> int:
+  """`dockgrasp train` / `dockgrasp sweep`: an error is one `error: ...` line (exit 2); Ctrl-C or
+  SIGTERM before the first checkpoint leaves nothing behind (exit 130), after it saves the run."""
+  try:
+    with signals.interrupts_as_keyboard():  # until the training loop installs its own handler
+      code = _main(argv, sweep)
+  except signals.Interrupted as e:  # during the run's set-up: what it wrote is gone
+    print(f"\n{e.signame} during set-up: stopped; nothing of the run was kept", file=sys.stderr)
+    code = signals.INTERRUPTED
+  except KeyboardInterrupt as e:
+    what = e.args[0] if e.args and str(e.args[0]).startswith("SIG") else "SIGINT"
+    print(f"\n{what} before training started: stopped; nothing was written", file=sys.stderr)
+    code = signals.INTERRUPTED
+  return signals.hard_exit(code) if code == signals.INTERRUPTED else code
+
+
+def _main(argv: list[str], sweep: bool) -> int:
   xla_flags.set_cpu_flags()  # before jax is imported: MJX on XLA:CPU 0.10 is ~100x faster
   xla_flags.set_compile_cache()  # XLA programs kept on disk: a later run skips their compile
   name = "sweep" if sweep else "train"
@@ -109,17 +131,20 @@ def main(argv: list[str], sweep: bool) -> int:
     f"the run in {first.resume}" if first.resume is not None else f"--preset {scale} --task {task}"
   )
   other = (
-    "Several seeds or hyperparameters in one vmapped program: `dockgrasp sweep` (python train.py "
-    "sweep), the same flags plus --sweep.*."
+    "Several seeds or hyperparameters in one vmapped program: `dockgrasp sweep`, the same flags "
+    "plus --sweep.*."
     if not sweep
     else "Each member is a full run; a sweep folder holds member_NN/ per member."
   )
   description = (
     f"{cls.__doc__} {other}\n\nThe defaults shown are those of {source}.\n\n{presets.help_text()}"
   )
-  args = tyro.cli(
-    cls, default=default, args=argv, prog=f"dockgrasp {name}", description=description
-  )
+  try:
+    args = parsing.parse(
+      cls, argv, prog=f"dockgrasp {name}", default=default, description=description
+    )
+  except SystemExit as e:
+    return e.code if isinstance(e.code, int) else 2
   try:
     args.dist.validate()
     limits = None
@@ -127,9 +152,10 @@ def main(argv: list[str], sweep: bool) -> int:
       changed = _changed(args.cfg, base)
       bad = [c for c in changed if c not in config.RESUME_LIMITS]
       if bad:
+        allowed = ", ".join(_flag(c) for c in config.RESUME_LIMITS)
         raise ValueError(
-          f"a resumed run keeps its config; only --{', --'.join(config.RESUME_LIMITS)} may "
-          f"change, not {', '.join(bad)}"
+          f"a resumed run keeps its config; only {allowed} may change, not "
+          f"{', '.join(_flag(c) for c in bad)}"
         )
       if sweep and args.sweep != saved_sweep:
         raise ValueError("a resumed sweep keeps its members; --sweep.* cannot change")
@@ -144,6 +170,7 @@ def main(argv: list[str], sweep: bool) -> int:
   from dockgrasp_mjx.run import distributed, loop  # jax is imported from here on
 
   try:
+    backend.check()
     distributed.initialize(args.dist)
     if args.run.resume is None:  # the scene parameters against the model, before any writing
       from dockgrasp_mjx.task import env as env_lib
@@ -169,8 +196,8 @@ def main(argv: list[str], sweep: bool) -> int:
       resume_limits=limits,
       init_from=args.run.init_from,
     )
-  except (FileExistsError, FileNotFoundError, ValueError, loop.TrainingDiverged) as e:
-    print(f"error: {e}", file=sys.stderr)
+  except (OSError, ValueError, loop.TrainingDiverged) as e:  # OSError: a checkpoint not written
+    print(f"error: {' '.join(str(e).split())}", file=sys.stderr)
     return 2
   keys = ("status", "env_steps", "grad_steps", "eval_success", "wall_s", "compile_s")
   print("summary: " + ", ".join(f"{k}={_fmt(summary[k])}" for k in keys if k in summary))

@@ -57,15 +57,14 @@ class EvalSpec:
     self.env.validate()
     if not self.sea_states and not self.static:
       raise ValueError(
-        "sea_states is empty; give at least one WMO code, e.g. 0 1 2 (or --static: the static "
+        "--sea-states is empty; give at least one WMO code, e.g. 0 1 2 (or --static: the static "
         "scene alone)"
       )
     if len(set(self.sea_states)) != len(self.sea_states):
-      raise ValueError(f"sea_states has repeats {self.sea_states}; list each code once")
+      raise ValueError(f"--sea-states has repeats {self.sea_states}; list each code once")
     if not (isinstance(self.episodes, int) and self.episodes >= 1):
       raise ValueError(f"--episodes must be >= 1, got {self.episodes}")
-    if not self.seconds > 0:
-      raise ValueError(f"--seconds must be > 0, got {self.seconds}")
+    rollouts.check_seconds(self.seconds, self.env.ctrl_dt)
     if self.batch is not None and self.batch < 1:
       raise ValueError(f"--batch must be >= 1 (or left out: the default), got {self.batch}")
     for ss in self.sea_states:  # also checks the wave model

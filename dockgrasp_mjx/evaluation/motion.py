@@ -8,6 +8,7 @@ waves' ramp-in, and averaged over the environments.
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import jax
 import jax.numpy as jnp
@@ -127,10 +128,10 @@ def report(
   """One row (dict with KEYS) per sea state: `base` (its waves, hull and solver; the dock scene,
   no randomisation) at each sea state of `wave_model`, physics substep `sim_dt`."""
   if envs <= 0:
-    raise ValueError(f"envs must be >= 1, got {envs}")
-  if seconds <= skip_s:
+    raise ValueError(f"--envs must be >= 1, got {envs}")
+  if not (math.isfinite(seconds) and seconds > skip_s):
     raise ValueError(
-      f"seconds ({seconds}) must exceed the ramp-in skip ({skip_s} s); use e.g. --seconds 60"
+      f"--seconds {seconds} must exceed the ramp-in skip ({skip_s} s); use e.g. --seconds 60"
     )
   for ss in sea_states:
     waves.validate(wave_model, ss)

@@ -2,11 +2,18 @@
 ablation's success per condition, the robustness table's success vs each scene parameter; and
 the matplotlib helpers run/reporting.py's learning curve uses too (headless Agg backend, imported
 on first use).
+
+Every figure is rendered in memory and then written whole (files.atomic_write: a temporary file
+beside it, then a rename), so a failed or interrupted save leaves no half-written image and no
+temporary file. Each plot function takes `write(path, data) -> path`, how the image's bytes are
+written (default files.atomic_write; the CLI passes one that puts a copy in the temporary folder
+where the path cannot be written, files.write_or_copy).
 """
 
 from __future__ import annotations
 
 import pathlib
+from collections.abc import Callable
 
 
 def _pyplot():
@@ -18,17 +25,33 @@ def _pyplot():
   return plt
 
 
-def _save(plt, fig, out: pathlib.Path) -> pathlib.Path:
+Write = Callable[[pathlib.Path, bytes], "pathlib.Path | None"]
+
+
+def _save(plt, fig, out: pathlib.Path, write: Write | None = None) -> pathlib.Path | None:
+  """fig rendered (in the format of out's suffix, PNG without one) and closed, then written with
+  `write` (default files.atomic_write). Returns what `write` returns (where the image went)."""
+  import io
+
+  from dockgrasp_mjx import files
+
   out = pathlib.Path(out)
-  out.parent.mkdir(parents=True, exist_ok=True)
-  fig.savefig(out, dpi=120)
-  plt.close(fig)
-  return out
+  buf = io.BytesIO()
+  try:
+    fig.savefig(buf, format=out.suffix[1:].lower() or "png", dpi=120)
+  finally:
+    plt.close(fig)
+  return (write or files.atomic_write)(out, buf.getvalue())
 
 
 def plot_distance_vs_time(
-  curves: dict, dt: float, out: pathlib.Path, n_show: int = 8, title: str = "gripper-cube distance"
-) -> pathlib.Path:
+  curves: dict,
+  dt: float,
+  out: pathlib.Path,
+  n_show: int = 8,
+  title: str = "gripper-cube distance",
+  write: Write | None = None,
+) -> pathlib.Path | None:
   """The paper's figure: distance gripper-to-cube vs time for sample episodes per condition.
 
   curves: label -> (N, T) distance array (m).
@@ -51,12 +74,16 @@ def plot_distance_vs_time(
   axes[0][0].set_ylabel("distance (m)")
   fig.suptitle(title)
   fig.tight_layout()
-  return _save(plt, fig, out)
+  return _save(plt, fig, out, write)
 
 
 def plot_success_vs_sea_state(
-  series: dict, out: pathlib.Path, paper: dict | None = None, title: str = "success vs sea state"
-) -> pathlib.Path:
+  series: dict,
+  out: pathlib.Path,
+  paper: dict | None = None,
+  title: str = "success vs sea state",
+  write: Write | None = None,
+) -> pathlib.Path | None:
   """Success rate with 95% intervals per sea state; series: label -> list of summary rows."""
   plt = _pyplot()
 
@@ -71,12 +98,12 @@ def plot_success_vs_sea_state(
     ks = sorted(paper)
     ax.plot(ks, [paper[k] for k in ks], "k^--", label="paper (15 trials)")
   ax.set_xlabel("WMO sea state")
-  return _finish_success_plot(plt, fig, ax, "success rate", "lower left", title, out)
+  return _finish_success_plot(plt, fig, ax, "success rate", "lower left", title, out, write)
 
 
 def _finish_success_plot(
-  plt, fig, ax, ylabel: str, legend_loc: str, title: str, out: pathlib.Path
-) -> pathlib.Path:
+  plt, fig, ax, ylabel: str, legend_loc: str, title: str, out: pathlib.Path, write=None
+) -> pathlib.Path | None:
   """The success-rate axes' common end: label, 0-1 range, grid, legend, title; saved to out."""
   ax.set_ylabel(ylabel)
   ax.set_ylim(-0.02, 1.05)
@@ -84,12 +111,16 @@ def _finish_success_plot(
   ax.legend(loc=legend_loc)
   ax.set_title(title)
   fig.tight_layout()
-  return _save(plt, fig, out)
+  return _save(plt, fig, out, write)
 
 
 def plot_ablation(
-  body: list, out: pathlib.Path, title: str = "ablation", names: list[str] | None = None
-) -> pathlib.Path:
+  body: list,
+  out: pathlib.Path,
+  title: str = "ablation",
+  names: list[str] | None = None,
+  write: Write | None = None,
+) -> pathlib.Path | None:
   """Each group's pooled success with its 95% interval per condition (x axis, in table order),
   each agent's own rate as a small dot beside it; body: `tables.table_rows` output; names:
   the groups in legend order (default: as they first appear)."""
@@ -112,13 +143,17 @@ def plot_ablation(
     ax.errorbar(xs, ys, yerr=[lo, hi], fmt="o", capsize=3, label=name)
   ax.set_xticks(range(len(body)), [label for label, _ in body], rotation=30, ha="right")
   return _finish_success_plot(
-    plt, fig, ax, "success rate (pooled, 95% CI; dots: agents)", "best", title, out
+    plt, fig, ax, "success rate (pooled, 95% CI; dots: agents)", "best", title, out, write
   )
 
 
 def plot_robustness(
-  rows: list[dict], defaults: dict, out: pathlib.Path, title: str = "robustness"
-) -> pathlib.Path:
+  rows: list[dict],
+  defaults: dict,
+  out: pathlib.Path,
+  title: str = "robustness",
+  write: Write | None = None,
+) -> pathlib.Path | None:
   """The robustness table as a figure: one panel per parameter, success vs its value, one line per
   agent (colour) and sea state (line style) with its 95% Wilson band; the default cell at its
   value on each axis that has it (a dotted line across a panel where it has not: a current
@@ -186,4 +221,4 @@ def plot_robustness(
   fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 4), fontsize=8)
   fig.suptitle(title)
   fig.tight_layout(rect=(0, 0.06 + 0.02 * ((len(labels) - 1) // 4), 1, 1))
-  return _save(plt, fig, out)
+  return _save(plt, fig, out, write)

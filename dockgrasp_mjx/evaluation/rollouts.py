@@ -641,6 +641,20 @@ def summarize(ep: Episodes) -> dict:
   }
 
 
+def check_seconds(seconds: float, ctrl_dt: float) -> int:
+  """The control steps of an episode of `seconds` (rounded to the nearest); ValueError naming
+  --seconds unless that is at least one (seconds of at least about one control period, ctrl_dt)."""
+  if not (math.isfinite(seconds) and seconds > 0):
+    raise ValueError(f"--seconds must be a finite number > 0, got {seconds}")
+  steps = int(round(seconds / ctrl_dt))
+  if steps < 1:
+    raise ValueError(
+      f"--seconds {seconds:g} is shorter than one control period ({ctrl_dt:g} s, the env's "
+      f"ctrl_dt): an episode of 0 control steps; give at least --seconds {ctrl_dt:g}"
+    )
+  return steps
+
+
 def sea_state_env(
   base: config.EnvConfig, sea_state: int, wave_model: str, seconds: float, scene: str = "dock"
 ) -> config.EnvConfig:
@@ -648,9 +662,7 @@ def sea_state_env(
 
   Randomisation (a wave-aware training config's SimConfig.randomize) is turned off: the condition
   is this sea state and the base's HullConfig current."""
-  horizon = int(round(seconds / base.ctrl_dt))
-  if horizon <= 0:
-    raise ValueError(f"seconds must be > 0, got {seconds}")
+  horizon = check_seconds(seconds, base.ctrl_dt)
   waves_cfg = dataclasses.replace(base.sim.waves, model=wave_model, sea_state=sea_state)
   sim_cfg = dataclasses.replace(
     base.sim, scene=scene, waves=waves_cfg, randomize=config.RandomizationConfig()

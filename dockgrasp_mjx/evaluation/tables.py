@@ -2,7 +2,8 @@
 condition's, as `evaluate` returns them) is here.
 
 - `console_table(rows)`: aligned plain text for a terminal (what `dockgrasp eval policy` prints).
-- `comparison_table(rows)`: the same as markdown (`--md`); `write_csv(path, rows)`.
+- `comparison_table(rows)`: the same as markdown (`--md`); `csv_text(rows)` / `write_csv(path, rows)`
+  as CSV (`--csv`).
 - `ablation_table(rows, groups)`: agents in groups (static seeds, wave-trained seeds, ...), and per
   condition each group's success per agent, mean +- std over its agents and the pooled rate with
   its 95% Wilson interval (`dockgrasp eval table`).
@@ -175,7 +176,7 @@ def parse_groups(specs: list[str]) -> dict[str, str]:
 
 def group_agents(agents: list[str], groups: dict[str, str]) -> dict[str, list[str]]:
   """Agent names of each group, in the order they first appear; every group must match one. An
-  agent named by a path (`eval.py table` names agents by their checkpoint's path) matches a
+  agent named by a path (`dockgrasp eval table` names agents by their checkpoint's path) matches a
   pattern on the whole path or on its last folder: 'seed_*' and '*spectral*/seed_*' both match
   policies/wave_sac_spectral_cpu_3seeds/seed_00."""
   out = {}
@@ -338,13 +339,11 @@ def comparison_table(rows: list[dict]) -> str:
   return "\n".join(lines)
 
 
-def write_csv(path, rows: list[dict]) -> None:
+def csv_text(rows: list[dict]) -> str:
   """The rows as CSV at full precision (intervals split into _lo/_hi, _q25/_q75 columns)."""
   import csv
-  import pathlib
+  import io
 
-  path = pathlib.Path(path)
-  path.parent.mkdir(parents=True, exist_ok=True)
   flat = []
   for r in rows:
     f = dict(r)
@@ -352,10 +351,18 @@ def write_csv(path, rows: list[dict]) -> None:
     f["time_to_grasp_q25_s"], f["time_to_grasp_q75_s"] = f.pop("time_to_grasp_iqr_s")
     flat.append(f)
   fields = list(dict.fromkeys(k for f in flat for k in f))
-  with path.open("w", newline="") as fh:
-    w = csv.DictWriter(fh, fieldnames=fields)
-    w.writeheader()
-    w.writerows(flat)
+  buf = io.StringIO(newline="")
+  w = csv.DictWriter(buf, fieldnames=fields)
+  w.writeheader()
+  w.writerows(flat)
+  return buf.getvalue()
+
+
+def write_csv(path, rows: list[dict]) -> None:
+  """csv_text(rows) written atomically to path (files.atomic_write: whole or not at all)."""
+  from dockgrasp_mjx import files
+
+  files.atomic_write(path, csv_text(rows))
 
 
 def motion_table(rows: list[dict]) -> str:

@@ -89,20 +89,70 @@ class EpisodeRenderer:
     self.renderer.close()
 
 
-def write_video(path: pathlib.Path, frames: list[np.ndarray], fps: float) -> pathlib.Path:
-  """Writes frames as .mp4 (imageio-ffmpeg) or .gif; returns the path."""
+def _encode(dest: str, frames: list[np.ndarray], fps: float, suffix: str) -> None:
   import imageio.v2 as imageio
 
-  path = pathlib.Path(path)
-  path.parent.mkdir(parents=True, exist_ok=True)
-  suffix = path.suffix.lower()
   if suffix == ".gif":
-    imageio.mimsave(path, frames, duration=1.0 / fps, loop=0)
-  elif suffix == ".mp4":
-    imageio.mimsave(path, frames, fps=fps, codec="libx264", quality=7, macro_block_size=8)
+    imageio.mimsave(dest, frames, duration=1.0 / fps, loop=0)
   else:
+    imageio.mimsave(dest, frames, fps=fps, codec="libx264", quality=7, macro_block_size=8)
+
+
+def _encoded(frames, fps: float, suffix: str, folder, prefix: str) -> pathlib.Path:
+  """frames encoded into a new temporary file in `folder` (None: the system's temporary folder)
+  whose name ends in `suffix`; removed again if the encoding fails or is interrupted."""
+  import os
+  import tempfile
+
+  fd, tmp = tempfile.mkstemp(dir=folder, prefix=prefix, suffix=suffix)
+  os.close(fd)
+  try:
+    _encode(tmp, frames, fps, suffix)
+  except BaseException:
+    pathlib.Path(tmp).unlink(missing_ok=True)
+    raise
+  return pathlib.Path(tmp)
+
+
+def write_video(
+  path: pathlib.Path, frames: list[np.ndarray], fps: float, log=None
+) -> pathlib.Path | None:
+  """Writes frames as .mp4 (imageio-ffmpeg) or .gif, whole or not at all: encoded into a
+  temporary file beside `path`, then renamed (a failed or interrupted write leaves neither a
+  half-written video nor the temporary file).
+
+  Where `path` cannot be written (its folder full or gone), `log` None raises the OSError; else
+  the video is encoded into the system's temporary folder instead and `log` (e.g. print) gets one
+  line saying where (files.write_or_copy's message). Returns where the video went (None: nowhere).
+  """
+  import os
+
+  path = pathlib.Path(path)
+  suffix = path.suffix.lower()
+  if suffix not in (".gif", ".mp4"):
     raise ValueError(f"video path must end in .mp4 or .gif, got {path.name!r}")
-  return path
+  try:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = _encoded(frames, fps, suffix, path.parent, f".{path.name}.tmp.")
+    try:
+      os.replace(tmp, path)
+    except BaseException:
+      tmp.unlink(missing_ok=True)
+      raise
+    return path
+  except OSError as e:
+    if log is None:
+      raise
+    why = e.strerror or type(e).__name__
+    try:
+      copy = _encoded(frames, fps, suffix, None, f"dockgrasp_{path.stem}_")
+    except OSError:
+      import tempfile
+
+      log(f"error: could not write {path} ({why}), nor a copy in {tempfile.gettempdir()}")
+      return None
+    log(f"error: could not write {path} ({why}); a copy is at {copy}")
+    return copy
 
 
 def _label(img: np.ndarray, text: str) -> np.ndarray:
@@ -147,8 +197,10 @@ def policy_video(
   width: int = 640,
   height: int = 480,
   params=None,
-) -> pathlib.Path:
-  """Renders one episode per (label, EnvConfig) with `policy` into one video file."""
+  log=None,
+) -> pathlib.Path | None:
+  """Renders one episode per (label, EnvConfig) with `policy` into one video file (write_video;
+  `log`: its log, None raises where the file cannot be written)."""
   from dockgrasp_mjx.task.env import DockGraspEnv
 
   frames = []
@@ -166,4 +218,4 @@ def policy_video(
       )
     r.close()
     fps = 1.0 / cfg.ctrl_dt
-  return write_video(path, frames, fps)
+  return write_video(path, frames, fps, log)

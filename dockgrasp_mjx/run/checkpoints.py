@@ -3,7 +3,10 @@
 Run folder layout:
   config.json               the TrainConfig (+ command line)
   checkpoints/epoch_NNNNNN  orbax checkpoints of TrainerState (replay optional); orbax writes to a
-                            temporary folder and renames it, so a checkpoint is whole or absent
+                            temporary folder and renames it, then the sidecar epoch_NNNNNN.json
+                            marks it complete
+  checkpoints/damaged_epoch_NNNNNN  a checkpoint that failed to load, moved aside (kept for
+                            inspection; the next save of that epoch writes it anew)
   policy.msgpack            actor params + observation normaliser (flax msgpack)
   policy.json               what is needed to rebuild the actor: sizes, env config, provenance
 """
@@ -27,18 +30,20 @@ import orbax.checkpoint as ocp
 from flax import serialization
 
 from dockgrasp_mjx import config
+from dockgrasp_mjx.files import atomic_write, write_json
 from dockgrasp_mjx.run import distributed
+from dockgrasp_mjx.run.run_dir import CKPT_DIR, CKPT_RE
 from dockgrasp_mjx.sac import losses, networks
 
-CKPT_DIR = "checkpoints"
-_CKPT_RE = re.compile(r"^epoch_(\d{6})$")
+DAMAGED_PREFIX = "damaged_"
+_ORBAX_TMP = ".orbax-checkpoint-tmp"  # in the name of orbax's unfinished (temporary) folders
 
 
 def list_checkpoints(run_dir: pathlib.Path) -> list[pathlib.Path]:
   d = pathlib.Path(run_dir) / CKPT_DIR
   if not d.is_dir():
     return []
-  return sorted(p for p in d.iterdir() if p.is_dir() and _CKPT_RE.match(p.name))
+  return sorted(p for p in d.iterdir() if p.is_dir() and CKPT_RE.match(p.name))
 
 
 def latest_checkpoint(run_dir: pathlib.Path) -> pathlib.Path | None:
@@ -55,21 +60,40 @@ def _payload(ts, with_replay: bool) -> dict:
 
 def save(run_dir: pathlib.Path, ts, with_replay: bool, keep: int = 3) -> pathlib.Path:
   """Saves TrainerState `ts` as checkpoints/epoch_NNNNNN (keeps the newest `keep`); a sweep's
-  stacked state (its members in step) is saved whole."""
+  stacked state (its members in step) is saved whole. A complete checkpoint of the same epoch
+  is kept as it is; an incomplete one (no sidecar: its write was cut short) is moved aside and
+  written anew. If the write fails, the earlier checkpoints are left as they were."""
   path = (pathlib.Path(run_dir) / CKPT_DIR / f"epoch_{int(np.max(ts.epoch)):06d}").resolve()
-  exists = path.exists()
+  complete = path.exists() and _sidecar(path).exists()
   # Several processes: all must look before any writes, and all take part in orbax's save.
   distributed.barrier(f"checkpoint {path.name}")
-  if exists:
+  if complete:
     return path
-  with ocp.StandardCheckpointer() as ckpt:  # close(): waits for the write, ends its threads
-    ckpt.save(path, _payload(ts, with_replay))
-    ckpt.wait_until_finished()
   if distributed.is_primary():
-    atomic_write(
-      _sidecar(path),
-      json.dumps({"with_replay": with_replay, "env_steps": int(np.max(ts.env_steps))}).encode(),
-    )
+    remove_unfinished(run_dir)
+    if path.exists():
+      move_aside(path)
+  distributed.barrier(f"checkpoint {path.name} clear")
+  try:
+    with ocp.StandardCheckpointer() as ckpt:  # close(): waits for the write, ends its threads
+      ckpt.save(path, _payload(ts, with_replay))
+      ckpt.wait_until_finished()
+    if distributed.is_primary():
+      atomic_write(
+        _sidecar(path),
+        json.dumps({"with_replay": with_replay, "env_steps": int(np.max(ts.env_steps))}).encode(),
+      )
+  except Exception as e:
+    if distributed.is_primary():
+      remove_unfinished(run_dir)
+      if path.exists() and not _sidecar(path).exists():
+        _rmtree(path)
+    last = latest_checkpoint(run_dir)
+    raise CheckpointWriteError(
+      f"could not write checkpoint {path.name} ({_reason(e)}); "
+      + (f"the previous one, {last}, is intact" if last else "no earlier checkpoint exists")
+    ) from e
+  if distributed.is_primary():
     for old in list_checkpoints(run_dir)[:-keep]:
       _rmtree(old)
       _sidecar(old).unlink(missing_ok=True)
@@ -77,14 +101,56 @@ def save(run_dir: pathlib.Path, ts, with_replay: bool, keep: int = 3) -> pathlib
   return path
 
 
+class CheckpointWriteError(OSError):
+  """A checkpoint could not be written (a full disk, a file size limit); the earlier ones are
+  intact. The message is one line that says so."""
+
+
+def remove_unfinished(run_dir: pathlib.Path) -> list[str]:
+  """Removes what saves that never finished (a killed process) left in run_dir's checkpoints/:
+  orbax's temporary folders and files.atomic_write's temporary sidecars; returns their names."""
+  d = pathlib.Path(run_dir) / CKPT_DIR
+  if not d.is_dir():
+    return []
+  gone = sorted(p.name for p in d.iterdir() if _unfinished(p.name))
+  for name in gone:
+    _rmtree(d / name)
+  return gone
+
+
+def _unfinished(name: str) -> bool:
+  """A name in checkpoints/ of a save cut short: orbax's temporary folder, or the temporary file
+  of a sidecar's atomic write (.epoch_NNNNNN.json.XXXX.tmp)."""
+  return _ORBAX_TMP in name or (name.startswith(".epoch_") and name.endswith(".tmp"))
+
+
+def move_aside(path: pathlib.Path) -> pathlib.Path:
+  """Renames a damaged checkpoints/epoch_NNNNNN (and its sidecar) to damaged_epoch_NNNNNN
+  (a numbered suffix where that exists): kept for inspection, out of resume's way."""
+  path = pathlib.Path(path)
+  dest = path.with_name(DAMAGED_PREFIX + path.name)
+  n = 1
+  while dest.exists():
+    n += 1
+    dest = path.with_name(f"{DAMAGED_PREFIX}{path.name}_{n}")
+  path.rename(dest)
+  if _sidecar(path).exists():
+    _sidecar(path).rename(_sidecar(dest))
+  return dest
+
+
 def _sidecar(path: pathlib.Path) -> pathlib.Path:
   return path.with_name(path.name + ".json")
 
 
 def _rmtree(p: pathlib.Path) -> None:
+  """Removes folder or file p (nothing if it is gone)."""
   import shutil
 
-  shutil.rmtree(p, ignore_errors=True)
+  if p.is_dir() and not p.is_symlink():
+    shutil.rmtree(p, ignore_errors=True)
+  else:
+    p.unlink(missing_ok=True)
 
 
 def _complete_checkpoint(path: pathlib.Path) -> tuple[pathlib.Path, dict]:
@@ -219,13 +285,17 @@ def _reason(e: BaseException) -> str:
 
 
 def restore_latest(
-  run_dir: pathlib.Path, ts_template, log: Callable[[str], object] = print
+  run_dir: pathlib.Path,
+  ts_template,
+  log: Callable[[str], object] = print,
+  move_damaged: bool = True,
 ) -> tuple[object, pathlib.Path, bool]:
   """Restores the newest checkpoint of a run that loads, newest first (resume).
 
   A checkpoint that fails to load (a truncated or missing file, no sidecar) is reported in one
-  line through `log` and the next older one is tried; orbax, absl and tensorstore are kept quiet
-  meanwhile. When an older one loads, one line says which.
+  line through `log`, moved aside (move_aside; with move_damaged) and the next older one is
+  tried; orbax, absl and tensorstore are kept quiet meanwhile. When an older one loads, one line
+  says which. Orbax's temporary folders of saves that never finished are removed first.
 
   Args:
     run_dir: the run folder (holding checkpoints/epoch_NNNNNN).
@@ -239,9 +309,12 @@ def restore_latest(
     FileNotFoundError: no checkpoint of the run loads (or there is none); one line with the fix.
   """
   run_dir = pathlib.Path(run_dir)
+  if move_damaged and distributed.is_primary():
+    remove_unfinished(run_dir)
   found = list_checkpoints(run_dir)
   fix = (
-    f"start the run again (train.py --out {run_dir} --force) or a new one --init-from another run"
+    f"start the run again (dockgrasp train --out {run_dir} --force) or a new one with "
+    "--init-from another run"
   )
   if not found:
     raise FileNotFoundError(f"no checkpoint in {run_dir / CKPT_DIR} to resume from; {fix}")
@@ -255,7 +328,10 @@ def restore_latest(
       side = _sidecar(path)
       why = _reason(e) if side.exists() else f"no {side.name}: it was not finished"
       more = "trying an earlier one" if damaged < len(found) else "no earlier one"
-      log(f"checkpoint {path} is damaged ({why}); {more}")
+      where = ""
+      if move_damaged and distributed.is_primary():
+        where = f"; moved to {move_aside(path).name}"
+      log(f"checkpoint {path} is damaged ({why}){where}; {more}")
       continue
     if damaged:
       log(f"resuming from {path}, the newest checkpoint that loads ({damaged} newer damaged)")
@@ -428,19 +504,6 @@ def export_policy(
   return run_dir / "policy.msgpack"
 
 
-def atomic_write(path: pathlib.Path, data: bytes) -> None:
-  """Writes `data` to `path` through a temporary file and a rename (whole or absent)."""
-  path.parent.mkdir(parents=True, exist_ok=True)
-  tmp = path.with_name(path.name + ".tmp")
-  tmp.write_bytes(data)
-  tmp.replace(path)
-
-
-def write_json(path: pathlib.Path, obj) -> None:
-  """JSON, indented, written atomically."""
-  atomic_write(pathlib.Path(path), (json.dumps(obj, indent=2) + "\n").encode())
-
-
 # What load_policy and the evaluation need from policy.json.
 POLICY_KEYS = ("obs_size", "action_size", "actor_hidden", "normalize_obs", "env")
 
@@ -455,12 +518,12 @@ def _damaged_policy(path: pathlib.Path, reason: str) -> str:
     except (AttributeError, OSError, ValueError, KeyError, TypeError):
       steps = "N"
     fix = (
-      f"re-export it: python train.py --resume {run} --max-env-steps {steps} (trains no "
+      f"re-export it: dockgrasp train --resume {run} --max-env-steps {steps} (trains no "
       "further), or use the run's checkpoints"
     )
   else:
     fix = (
-      "re-export it from its run (python train.py --resume RUN --max-env-steps N, N its env "
+      "re-export it from its run (dockgrasp train --resume RUN --max-env-steps N, N its env "
       "steps), or git checkout it if it is a shipped policy"
     )
   return f"policy file {path} is damaged ({reason}); {fix}"
@@ -475,10 +538,16 @@ def policy_meta(path: pathlib.Path) -> dict:
   """policy.json of an exported policy (a policy.msgpack file or a run folder holding one)."""
   path = _policy_path(path)
   meta_path = path.with_name("policy.json")
-  if not path.exists() or not meta_path.exists():
+  gone = [p.name for p in (path, meta_path) if not p.is_file()]
+  empty = [p.name for p in (path, meta_path) if p.is_file() and p.stat().st_size == 0]
+  if gone or empty:
+    what = "; ".join(
+      ([f"no {' or '.join(gone)}"] if gone else [])
+      + ([f"{', '.join(empty)} empty"] if empty else [])
+    )
     raise FileNotFoundError(
-      f"no exported policy at {path} (needs policy.msgpack and policy.json); pass --checkpoint "
-      "with a run folder written by train.py"
+      f"no exported policy at {path.parent} ({what}: an exported policy is policy.msgpack and "
+      "policy.json); pass --checkpoint with a run folder written by `dockgrasp train`"
     )
   try:
     meta = json.loads(meta_path.read_text())

@@ -10,27 +10,25 @@ checkpoints.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
+import functools
 import json
 import math
 import pathlib
-import shutil
-import signal
 import subprocess
-import threading
 import time
 
 import jax
 import numpy as np
 
-from dockgrasp_mjx import config
+from dockgrasp_mjx import config, files, resources, signals
 from dockgrasp_mjx.evaluation import evaluate, tables
 from dockgrasp_mjx.evaluation.policies import actor_policy
 from dockgrasp_mjx.run import (
   checkpoints,
   distributed,
   reporting,
+  run_dir as run_dir_lib,
   sweep as sweep_lib,
   trainer as trainer_lib,
 )
@@ -38,54 +36,6 @@ from dockgrasp_mjx.run import (
 
 class TrainingDiverged(RuntimeError):
   """A loss became non-finite; the run folder keeps the last good checkpoint."""
-
-
-class StopRequest:
-  """Ctrl-C (SIGINT) during training: the first one asks the loop to stop after the current epoch
-  (the epoch donates its input, so an exception in the middle could lose the state); a second
-  one interrupts at once."""
-
-  def __init__(self):
-    self.requested = False
-
-  def _handler(self, signum, frame):
-    if self.requested:
-      raise KeyboardInterrupt
-    self.requested = True
-    print("\nCtrl-C: stopping after this epoch and saving (press again to abort at once)")
-
-  @contextlib.contextmanager
-  def installed(self):
-    if threading.current_thread() is not threading.main_thread():
-      yield self
-      return
-    old = signal.signal(signal.SIGINT, self._handler)
-    try:
-      yield self
-    finally:
-      signal.signal(signal.SIGINT, old)
-
-
-def check_new_run_dir(run_dir: pathlib.Path, force: bool) -> None:
-  """Raises what a new run cannot be written into (before anything is written)."""
-  run_dir = pathlib.Path(run_dir)
-  if run_dir.exists() and not run_dir.is_dir():
-    raise FileExistsError(f"{run_dir} is a file, not a run folder; pass another --out")
-  if run_dir.is_dir() and any(run_dir.iterdir()) and not force:
-    raise FileExistsError(
-      f"run folder {run_dir} already exists; pass --force to overwrite it or "
-      f"--resume {run_dir} to continue it"
-    )
-
-
-def prepare_run_dir(run_dir: pathlib.Path, force: bool) -> pathlib.Path:
-  """An empty run folder at run_dir (an existing one emptied only with force)."""
-  run_dir = pathlib.Path(run_dir)
-  check_new_run_dir(run_dir, force)
-  if run_dir.exists() and any(run_dir.iterdir()):
-    shutil.rmtree(run_dir)
-  run_dir.mkdir(parents=True, exist_ok=True)
-  return run_dir
 
 
 def git_sha() -> str:
@@ -101,17 +51,20 @@ def git_sha() -> str:
     return "unknown"
 
 
-def _write_config(run_dir, cfg, sweep, command: str) -> None:
+def _write_config(run_dir, cfg, sweep, command: str, init_from=None) -> None:
   body = {
     "config": dataclasses.asdict(cfg),
     "command": command,
     "git_sha": git_sha(),
+    "version": resources.version(),
     "jax": jax.__version__,
     "device": str(jax.devices()[0]),
   }
   if sweep is not None:
     body["sweep"] = dataclasses.asdict(sweep)
-  checkpoints.write_json(run_dir / "config.json", body)
+  if init_from is not None:
+    body["init_from"] = init_from
+  files.write_json(run_dir / "config.json", body)
 
 
 def _update_config_json(run_dir: pathlib.Path, **items) -> None:
@@ -121,7 +74,7 @@ def _update_config_json(run_dir: pathlib.Path, **items) -> None:
       body.setdefault(k, []).append(v)
     else:
       body[k] = v
-  checkpoints.write_json(run_dir / "config.json", body)
+  files.write_json(run_dir / "config.json", body)
 
 
 def _member_cfg(cfg: config.TrainConfig, member: tuple) -> config.TrainConfig:
@@ -155,11 +108,39 @@ def train(
       (checkpoints.restore_networks; for a sweep, sweep.start_members_from) with fresh env steps,
       epochs and replay (the gradient-step count is part of the SAC state and goes on).
 
-  Everything is validated before anything is written to run_dir.
+  Everything is validated, and the networks built (and restored), before anything is written to
+  run_dir. SIGINT / SIGTERM (signals.StopRequest): during set-up the run stops at once
+  (signals.Interrupted) and removes what it wrote; in the epochs it stops after the current epoch
+  with a checkpoint; a second signal exits at once, keeping the last checkpoint. A run that stops
+  with an error before its first checkpoint removes what it wrote too (run_dir.remove_started).
   """
+  run_dir = pathlib.Path(run_dir)
+  started: list = []  # [created] once this call has started a new run in run_dir
+
+  def abort(name: str) -> None:
+    last = checkpoints.latest_checkpoint(run_dir)
+    kept = f"{last} is kept" if last else "no checkpoint was written yet"
+    print(f"\n{name} again: aborting at once; {kept}", flush=True)
+
+  stop = signals.StopRequest(on_abort=abort)
+  try:
+    with stop.installed():
+      return _train(
+        cfg, run_dir, sweep, resume, force, command, progress, final_eval, resume_limits,
+        init_from, stop, started,
+      )  # fmt: skip
+  except BaseException:
+    if started and distributed.is_primary():
+      run_dir_lib.remove_started(run_dir, started[0])
+    raise
+
+
+def _train(
+  cfg, run_dir, sweep, resume, force, command, progress, final_eval, resume_limits, init_from,
+  stop: signals.StopRequest, started: list,
+) -> dict:  # fmt: skip
   from tqdm import tqdm
 
-  run_dir = pathlib.Path(run_dir)
   primary = distributed.is_primary()
   progress = progress and primary
   if resume and init_from is not None:
@@ -194,23 +175,18 @@ def train(
       sweep_lib.member_sources(init_from, len(members))
     elif not init_from.exists():
       raise FileNotFoundError(f"--init-from {init_from} does not exist; pass a run folder")
-  if resume:
-    if not list(checkpoints.list_checkpoints(run_dir)):
-      raise FileNotFoundError(f"no checkpoint in {run_dir}/checkpoints to resume from")
-  else:
-    check_new_run_dir(run_dir, force)
-
-  # -- nothing was written before this line ------------------------------------------------------
-  if resume and resume_limits and primary:  # the original command stays; each change appended
-    _update_config_json(
-      run_dir,
-      config=dataclasses.asdict(cfg),
-      resumed_with={"command": command, "limits": resume_limits, "git_sha": git_sha()},
+  name = "sweep" if sweep is not None else "train"
+  if resume and not run_dir_lib.has_checkpoint(run_dir):
+    run_dir_lib.check_new(run_dir, force=False)  # refuses a folder with what a run never writes
+    resume = False  # the same run, from its saved config, as a new one
+    print(
+      f"{run_dir} has no checkpoint yet (the run stopped before its first one): starting it "
+      "over from its saved config"
     )
-  elif not resume and primary:
-    prepare_run_dir(run_dir, force)
-    _write_config(run_dir, cfg, sweep, command)
-  distributed.barrier("run folder ready")
+  elif not resume and run_dir_lib.check_new(run_dir, force) == "restart":
+    print(f"{run_dir} holds a run that stopped before its first checkpoint: starting it over")
+
+  # -- nothing is written before the networks are built (and restored) ---------------------------
   t_start = time.time()
   n_members = None if members is None else len(members)
   tr = trainer_lib.Trainer(cfg, devices=devices, members=n_members)
@@ -219,12 +195,14 @@ def train(
   else:
     ts = tr.init_members(members)
   sources = None
+  resumed_at = None
   if resume:
     log = print if primary else (lambda line: None)
     ts, last, had_replay = checkpoints.restore_latest(run_dir, ts, log=log)
     ts = tr.place(ts)
+    resumed_at = (int(np.max(ts.epoch)), int(np.max(ts.env_steps)))
     print(
-      f"resumed {last} at {int(np.max(ts.env_steps)):,} env steps"
+      f"resumed {last} at {resumed_at[1]:,} env steps"
       + ("" if had_replay else " (no replay saved: buffer starts empty)")
     )
   elif init_from is not None:
@@ -241,20 +219,34 @@ def train(
       ts = tr.place(ts)
       sources = [str(pathlib.Path(p).resolve()) for p in srcs]
       print(f"members start from {', '.join(dict.fromkeys(str(p) for p in srcs))}")
-    if primary:
-      _update_config_json(run_dir, init_from=sources)
+
+  # -- the first write -----------------------------------------------------------------------------
+  if resume and resume_limits and primary:  # the original command stays; each change appended
+    _update_config_json(
+      run_dir,
+      config=dataclasses.asdict(cfg),
+      resumed_with={"command": command, "limits": resume_limits, "git_sha": git_sha()},
+    )
+  elif not resume and primary:
+    started.append(run_dir_lib.start(run_dir, command, resources.version()))
+    _write_config(run_dir, cfg, sweep, command, init_from=sources)
+  distributed.barrier("run folder ready")
   t_c = time.time()
   if progress:  # on a CPU this takes minutes, and nothing else shows meanwhile
     print("compiling the training epoch ...", flush=True)
-  epoch_fn = tr.epoch.lower(ts).compile()
+  epoch_fn = signals.run_interruptibly(lambda: tr.epoch.lower(ts).compile())
   compile_s = time.time() - t_c
   if progress:
     print(f"compiled in {compile_s:.0f} s; training", flush=True)
+  stop.in_epochs = True
   n_rows = 1 if members is None else len(members)
   member_dirs = (
     [run_dir] if members is None else [sweep_lib.member_dir(run_dir, i) for i in range(n_rows)]
   )
-  loggers = [reporting.RunLogger(d) if primary else reporting.NullLogger() for d in member_dirs]
+  loggers = [
+    reporting.RunLogger(d, resumed_at=resumed_at) if primary else reporting.NullLogger()
+    for d in member_dirs
+  ]
   bar = tqdm(
     total=cfg.max_env_steps,
     initial=int(np.max(ts.env_steps)),
@@ -269,7 +261,6 @@ def train(
   eval_success = np.full(n_rows, math.nan)
   eval_total_s = 0.0
   status = "budget"
-  stop = StopRequest()
 
   def per_member(tree) -> list[dict]:
     host = jax.device_get(tree)
@@ -280,81 +271,82 @@ def train(
 
   def finish_epoch(epoch: int) -> None:
     nonlocal eval_success
-    eval_success = np.atleast_1d(np.asarray(tr.evaluate(ts, tr.eval_key(epoch)), np.float64))
+    got = signals.run_interruptibly(functools.partial(tr.evaluate, ts, tr.eval_key(epoch)))
+    eval_success = np.atleast_1d(np.asarray(got, np.float64))
 
-  with stop.installed():
-    while int(np.max(ts.env_steps)) < cfg.max_env_steps:
-      t0 = time.time()
-      ts, m = epoch_fn(ts)
-      rows_m = per_member(m)
-      epoch_s = time.time() - t0
-      bad = sorted({k for r in rows_m for k, v in r.items() if not math.isfinite(v)})
-      if bad:
-        bar.close()
-        who = [i for i, r in enumerate(rows_m) if any(not math.isfinite(v) for v in r.values())]
-        last = checkpoints.latest_checkpoint(run_dir)
-        raise TrainingDiverged(
-          f"non-finite {', '.join(bad)} at epoch {int(np.max(ts.epoch))}"
-          + ("" if members is None else f" in member(s) {', '.join(map(str, who))}")
-          + f"; the run stopped. Last good checkpoint: {last}. Lower the learning rate "
-          "or check the environment for NaNs."
-        )
-      epoch = int(np.max(ts.epoch))
-      over_wall = bool(cfg.max_wall_s) and time.time() - t_start >= cfg.max_wall_s
-      last_epoch = (
-        int(np.max(ts.env_steps)) >= cfg.max_env_steps
-        or over_wall
-        or distributed.any_process(stop.requested)
+  # the epochs (a first signal: stop after the current one, then save)
+  while int(np.max(ts.env_steps)) < cfg.max_env_steps:
+    t0 = time.time()
+    ts, m = signals.run_interruptibly(functools.partial(epoch_fn, ts))
+    rows_m = per_member(m)
+    epoch_s = time.time() - t0
+    bad = sorted({k for r in rows_m for k, v in r.items() if not math.isfinite(v)})
+    if bad:
+      bar.close()
+      who = [i for i, r in enumerate(rows_m) if any(not math.isfinite(v) for v in r.values())]
+      last = checkpoints.latest_checkpoint(run_dir)
+      raise TrainingDiverged(
+        f"non-finite {', '.join(bad)} at epoch {int(np.max(ts.epoch))}"
+        + ("" if members is None else f" in member(s) {', '.join(map(str, who))}")
+        + f"; the run stopped. Last good checkpoint: {last}. Lower the learning rate "
+        "or check the environment for NaNs."
       )
-      evaluated = epoch % cfg.eval_every == 0 or last_epoch
-      t_eval = time.time()
-      if evaluated:
-        finish_epoch(epoch)
-      eval_s = time.time() - t_eval
-      eval_total_s += eval_s
-      wall = time.time() - t_start
-      steps = int(np.max(ts.env_steps))
-      grad = np.atleast_1d(jax.device_get(ts.sac.grad_steps))
-      for i, (logger, mi) in enumerate(zip(loggers, rows_m)):
-        e_i = float(eval_success[i]) if evaluated else math.nan
-        curves[i].append(e_i)
-        if reached[i] is None and evaluated and e_i >= cfg.target_success:
-          reached[i] = (epoch, wall)
-        logger.log(
-          {
-            "epoch": epoch,
-            "env_steps": steps,
-            "grad_steps": int(grad[i]),
-            "wall_s": wall,
-            "epoch_s": epoch_s,
-            "eval_s": eval_s,  # the evaluation after this epoch (0 without one)
-            "env_steps_per_s": cfg.epoch_env_steps / epoch_s,
-            # NaN in epochs without an evaluation (eval_every > 1): the log holds measurements only
-            "eval_success": e_i,
-            **mi,
-          }
-        )
-      bar.update(cfg.epoch_env_steps)
-      m0 = rows_m[0]
-      post = {"sps": f"{cfg.epoch_env_steps * n_rows / epoch_s:.3g}"}
-      post["success"] = (
-        f"{eval_success[0]:.2f}" if members is None else f"{np.nanmean(eval_success):.2f} mean"
+    epoch = int(np.max(ts.epoch))
+    over_wall = bool(cfg.max_wall_s) and time.time() - t_start >= cfg.max_wall_s
+    last_epoch = (
+      int(np.max(ts.env_steps)) >= cfg.max_env_steps
+      or over_wall
+      or distributed.any_process(stop.requested is not None)
+    )
+    evaluated = epoch % cfg.eval_every == 0 or last_epoch
+    t_eval = time.time()
+    if evaluated:
+      finish_epoch(epoch)
+    eval_s = time.time() - t_eval
+    eval_total_s += eval_s
+    wall = time.time() - t_start
+    steps = int(np.max(ts.env_steps))
+    grad = np.atleast_1d(jax.device_get(ts.sac.grad_steps))
+    for i, (logger, mi) in enumerate(zip(loggers, rows_m)):
+      e_i = float(eval_success[i]) if evaluated else math.nan
+      curves[i].append(e_i)
+      if reached[i] is None and evaluated and e_i >= cfg.target_success:
+        reached[i] = (epoch, wall)
+      logger.log(
+        {
+          "epoch": epoch,
+          "env_steps": steps,
+          "grad_steps": int(grad[i]),
+          "wall_s": wall,
+          "epoch_s": epoch_s,
+          "eval_s": eval_s,  # the evaluation after this epoch (0 without one)
+          "env_steps_per_s": cfg.epoch_env_steps / epoch_s,
+          # NaN in epochs without an evaluation (eval_every > 1): the log holds measurements only
+          "eval_success": e_i,
+          **mi,
+        }
       )
-      post["train"] = f"{np.mean([r['train_success'] for r in rows_m]):.2f}"
-      if "difficulty" in m0:
-        post["difficulty"] = f"{m0['difficulty']:.2f}"
-      bar.set_postfix(**post)
-      if distributed.any_process(stop.requested):
-        status = "interrupted"
-        break
-      if epoch % cfg.checkpoint_every == 0:
-        checkpoints.save(run_dir, ts, cfg.save_replay)
-      if all(r is not None for r in reached):
-        status = "target"
-        break
-      if over_wall:
-        status = "wall"
-        break
+    bar.update(cfg.epoch_env_steps)
+    m0 = rows_m[0]
+    post = {"sps": f"{cfg.epoch_env_steps * n_rows / epoch_s:.3g}"}
+    post["success"] = (
+      f"{eval_success[0]:.2f}" if members is None else f"{np.nanmean(eval_success):.2f} mean"
+    )
+    post["train"] = f"{np.mean([r['train_success'] for r in rows_m]):.2f}"
+    if "difficulty" in m0:
+      post["difficulty"] = f"{m0['difficulty']:.2f}"
+    bar.set_postfix(**post)
+    if distributed.any_process(stop.requested is not None):
+      status = "interrupted"
+      break
+    if epoch % cfg.checkpoint_every == 0:
+      checkpoints.save(run_dir, ts, cfg.save_replay)
+    if all(r is not None for r in reached):
+      status = "target"
+      break
+    if over_wall:
+      status = "wall"
+      break
   bar.close()
   wall_s = time.time() - t_start
   path = checkpoints.save(run_dir, ts, cfg.save_replay)
@@ -418,11 +410,19 @@ def train(
       title=f"{d.name}: {cfg.env.sim.scene} scene, {cfg.num_envs} envs",
     )
   if status == "interrupted":
-    print(f"interrupted: saved {path}; continue with --resume {run_dir}")
+    print(
+      f"stopped by {stop.requested}: saved {path}; continue with "
+      f"`dockgrasp {name} --resume {run_dir}`"
+    )
   elif final_eval and cfg.final_eval_episodes > 0:
-    summary["final_eval"] = final_evaluation(tr, ts, cfg)
-    print(tables.console_table(summary["final_eval"], lift_m=cfg.env.reward.success_lift_m))
-  checkpoints.write_json(run_dir / "summary.json", summary)
+    stop.in_epochs = False  # the run is saved: a signal now skips the final evaluation
+    try:
+      summary["final_eval"] = signals.run_interruptibly(lambda: final_evaluation(tr, ts, cfg))
+      print(tables.console_table(summary["final_eval"], lift_m=cfg.env.reward.success_lift_m))
+    except signals.Interrupted as e:
+      summary["status"] = "interrupted"
+      print(f"\n{e.signame}: final evaluation skipped; the run is saved in {run_dir}")
+  files.write_json(run_dir / "summary.json", summary)
   for logger in loggers:
     logger.close()
   return summary

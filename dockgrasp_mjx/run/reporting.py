@@ -8,6 +8,7 @@ import math
 import pathlib
 import time
 
+from dockgrasp_mjx import files
 from dockgrasp_mjx.evaluation.plots import _pyplot, _save
 
 
@@ -22,18 +23,32 @@ class NullLogger:
 
 
 class RunLogger:
-  """Appends one JSON line per epoch to metrics.jsonl and mirrors scalars to TensorBoard."""
+  """Appends one JSON line per epoch to metrics.jsonl and mirrors scalars to TensorBoard.
 
-  def __init__(self, run_dir: pathlib.Path, tensorboard: bool = True):
+  resumed_at: (epoch, env_steps) of the checkpoint a resumed run starts from: the rows of later
+  epochs (logged before the checkpoint that the run resumes from was overtaken by a stop) are
+  cut from metrics.jsonl and TensorBoard drops its events past that step (purge_step), so every
+  epoch is logged once."""
+
+  def __init__(
+    self,
+    run_dir: pathlib.Path,
+    tensorboard: bool = True,
+    resumed_at: tuple[int, int] | None = None,
+  ):
     self.run_dir = pathlib.Path(run_dir)
     self.run_dir.mkdir(parents=True, exist_ok=True)
     self.path = self.run_dir / "metrics.jsonl"
+    purge_step = None
+    if resumed_at is not None:
+      trim_metrics(self.path, resumed_at[0])
+      purge_step = resumed_at[1] + 1
     self._tb = None
     if tensorboard:
       try:
         from tensorboardX import SummaryWriter
 
-        self._tb = SummaryWriter(str(self.run_dir / "tb"))
+        self._tb = SummaryWriter(str(self.run_dir / "tb"), purge_step=purge_step)
       except ImportError:  # optional on the GPU image
         self._tb = None
 
@@ -44,7 +59,7 @@ class RunLogger:
     }
     row.setdefault("time", time.time())
     with self.path.open("a") as f:
-      f.write(json.dumps(row) + "\n")
+      f.write(files.json_text(row, indent=None) + "\n")
     if self._tb is not None:
       step = int(row.get("env_steps", 0))
       for k, v in row.items():
@@ -58,10 +73,42 @@ class RunLogger:
 
 
 def read_metrics(path: pathlib.Path) -> list[dict]:
+  """The rows of metrics.jsonl (a file or the run folder holding it); null (a value not measured
+  that epoch, e.g. eval_success without an evaluation) reads as NaN. A last line cut short by a
+  killed process is left out."""
   path = pathlib.Path(path)
   if path.is_dir():
     path = path / "metrics.jsonl"
-  return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+  rows = []
+  for line in path.read_text().splitlines():
+    if not line.strip():
+      continue
+    try:
+      row = json.loads(line, parse_constant=float)
+    except ValueError:
+      continue  # a partial line (the process was killed while writing it)
+    rows.append({k: math.nan if v is None else v for k, v in row.items()})
+  return rows
+
+
+def trim_metrics(path: pathlib.Path, last_epoch: int) -> int:
+  """Rewrites metrics.jsonl (atomically) without the rows of epochs after `last_epoch` (and
+  partial lines); returns how many rows were cut."""
+  path = pathlib.Path(path)
+  if not path.is_file():
+    return 0
+  lines = [line for line in path.read_text().splitlines() if line.strip()]
+  kept = []
+  for line in lines:
+    try:
+      row = json.loads(line, parse_constant=float)
+    except ValueError:
+      continue
+    if int(row.get("epoch", 0)) <= last_epoch:
+      kept.append(line)
+  if len(kept) != len(lines):
+    files.atomic_write(path, "".join(line + "\n" for line in kept))
+  return len(lines) - len(kept)
 
 
 def run_wall_clock(rows: list[dict]) -> list[float]:
