@@ -10,7 +10,7 @@ from __future__ import annotations
 import importlib.resources
 import pathlib
 
-# The default policy of `eval.py policy`: the static-scene SAC trained on in the paper's seas with
+# The default policy of `dockgrasp eval policy`: the static-scene SAC trained on in the paper's seas with
 # the deployment's scene randomised (policies/wave_sac_cpu_randomized/PROVENANCE.md).
 DEFAULT_POLICY = "wave_sac_cpu_randomized"
 # The static-scene SAC of the paper's experiment (policies/static_sac_cpu/PROVENANCE.md).

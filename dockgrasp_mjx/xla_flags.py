@@ -6,7 +6,7 @@ no longer knows the flag and aborts on it, so it is only set for jaxlib 0.10.
 
 The CLIs also keep XLA's compiled programs on disk (`set_compile_cache`): a later process that
 builds the same program (same env config, batch and horizon) skips XLA's compile, e.g. a second
-`eval.py policy` (jax still traces). Off with JAX_ENABLE_COMPILATION_CACHE=false, elsewhere with
+`dockgrasp eval policy` (jax still traces). Off with JAX_ENABLE_COMPILATION_CACHE=false, elsewhere with
 JAX_COMPILATION_CACHE_DIR=PATH.
 
 XLA:CPU runs one jitted program on one core, so the CLIs and tests also split the host into as
@@ -15,7 +15,7 @@ affinity; DOCKGRASP_CPU_DEVICES=N overrides it, 1 turns it off); training and ev
 their batch over them with `shard_map` (run/trainer.py, evaluation/rollouts.py). On a GPU
 machine the host devices are unused.
 
-`eval.py` also turns XLA's GPU autotuning off (`set_eval_flags`): on the H100 the shipped
+`dockgrasp eval` also turns XLA's GPU autotuning off (`set_eval_flags`): on the H100 the shipped
 policy's cold 1000 x 3-sea-state evaluation took 55.6 s without it and 58.8 s with it, and
 23.8 vs 23.7 s once compiled (2026-12-15, commit cd36746; docs/benchmarks.md). Training keeps XLA's default.
 """

@@ -115,7 +115,7 @@ def test_a_rejected_flag_writes_nothing(tmp_path):
   r = _train("--preset", "smoke", "--num-envs", "-4", "--out", str(out))
   assert r.returncode == 2
   errors = [ln for ln in r.stderr.splitlines() if ln.startswith("error:")]
-  assert errors == ["error: num_envs (-4) must be a positive multiple of num_groups (1)"]
+  assert errors == ["error: --num-envs (-4) must be a positive multiple of --num-groups (1)"]
   assert not out.exists() and not (tmp_path / "runs").exists()
 
 
@@ -127,7 +127,9 @@ def test_resume_changes_only_the_limits(tmp_path):
   before = (run / "config.json").read_text()
   r = _train("--resume", str(run), "--num-envs", "16")
   assert r.returncode == 2
-  assert "only --max-env-steps, --max-wall-s, --target-success may change, not --num-envs" in r.stderr
+  assert (
+    "only --max-env-steps, --max-wall-s, --target-success may change, not --num-envs" in r.stderr
+  )
   assert (run / "config.json").read_text() == before
   r = _train("--resume", str(tmp_path / "nowhere"))
   assert r.returncode == 2 and "is not a training run (no config.json)" in r.stderr

@@ -615,9 +615,35 @@ def test_interrupted_prints_the_conditions_done(capsys):
   assert "interrupted: 2 of 6 conditions" in err and "nothing written" in err
 
 
-def test_cli_ctrl_c_exits_promptly_with_130():
-  """SIGINT to `eval.py scripted` while it traces and compiles (no condition done yet): it stops
-  within ~2 s, says so and exits with 130."""
+def test_an_interrupted_evaluation_keeps_the_conditions_done_in_a_partial_json(
+  tmp_path, monkeypatch, capsys
+):
+  """Ctrl-C (or SIGTERM) after one of two conditions: that row goes to NAME.partial.json with
+  "complete": false, --json itself is not written, exit 130."""
+  rows = _table_rows()[:1]
+
+  def stopped(spec, agents, progress, on_condition=None):
+    on_condition(rows)
+    raise KeyboardInterrupt("SIGTERM")
+
+  monkeypatch.setattr(ev, "evaluate", stopped)
+  out = tmp_path / "r.json"
+  argv = ["scripted", "--episodes", "2", "--sea-states", "0", "--no-static", "--json", str(out)]
+  assert eval_cli.main(argv) == 130
+  err = capsys.readouterr().err
+  partial = tmp_path / "r.partial.json"
+  assert not out.exists() and partial.is_file(), err
+  body = json.loads(partial.read_text())
+  assert body["complete"] is False and body["rows"] == rows
+  assert body["conditions_done"] == 1 and body["conditions_total"] == 1
+  assert f"wrote them to {partial}" in err
+  assert [p.name for p in tmp_path.iterdir()] == ["r.partial.json"]  # no temporary file left
+
+
+@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM"])
+def test_cli_ctrl_c_exits_promptly_with_130(signame):
+  """SIGINT or SIGTERM to `eval.py scripted` while it traces and compiles (no condition done
+  yet): it stops within ~2 s, says so and exits with 130."""
   import signal
   import time
 
@@ -637,7 +663,7 @@ def test_cli_ctrl_c_exits_promptly_with_130():
     buf += ch
   time.sleep(2.0)
   t0 = time.time()
-  p.send_signal(signal.SIGINT)
+  p.send_signal(getattr(signal, signame))
   out, err = p.communicate(timeout=60)
   assert time.time() - t0 < 3.0
   assert p.returncode == 130, (out, err)

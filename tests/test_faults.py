@@ -12,10 +12,10 @@ from __future__ import annotations
 import json
 import os
 import random
-import resource
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import numpy as np
@@ -25,7 +25,7 @@ from dockgrasp_mjx.run import checkpoints, run_dir as run_dir_lib
 
 # The run: 3 epochs of 80 env steps (the smoke preset), no final evaluation (not under test here).
 ARGS = ("--preset", "smoke", "--final-eval-episodes", "0")
-TIMING = ("wall_s", "epoch_s", "eval_s", "env_steps_per_s")  # the metrics that are wall time
+TIMING = ("wall_s", "epoch_s", "eval_s", "env_steps_per_s", "time")  # wall-clock metrics
 MOMENTS = ("compile", "epoch", "checkpoint")
 
 
@@ -38,21 +38,45 @@ def _env(cache) -> dict:
   return dict(os.environ, JAX_PLATFORMS="cpu", JAX_COMPILATION_CACHE_DIR=str(cache))
 
 
-def _start(cmd: list[str], cache, preexec=None) -> subprocess.Popen:
-  return subprocess.Popen(
-    [sys.executable, "-m", "dockgrasp_mjx", "train", *cmd],
-    env=_env(cache),
-    stdout=subprocess.PIPE,
-    stderr=subprocess.PIPE,
-    text=True,
-    preexec_fn=preexec,
-  )
+class Training:
+  """A `dockgrasp train` subprocess whose output is read as it comes (threads), so that the
+  moment its stdout says "compiled in" is known."""
+
+  def __init__(self, cmd: list[str], cache, fsize: int | None = None):
+    argv = [sys.executable, "-m", "dockgrasp_mjx", "train", *cmd]
+    if fsize is not None:  # RLIMIT_FSIZE set in the child, by a Python that then execs the run
+      limit = f"import os, resource, sys; resource.setrlimit(resource.RLIMIT_FSIZE, ({fsize}, {fsize})); os.execv(sys.executable, sys.argv[1:])"
+      argv = [sys.executable, "-c", limit, *argv]
+    self.p = subprocess.Popen(
+      argv, env=_env(cache), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    self.out: list[str] = []
+    self.err: list[str] = []
+    self.compiled = threading.Event()
+    self.readers = [
+      threading.Thread(target=self._read, args=(self.p.stdout, self.out, True), daemon=True),
+      threading.Thread(target=self._read, args=(self.p.stderr, self.err, False), daemon=True),
+    ]
+    for t in self.readers:
+      t.start()
+
+  def _read(self, stream, lines: list[str], watch: bool) -> None:
+    for line in stream:
+      lines.append(line)
+      if watch and line.startswith("compiled in"):
+        self.compiled.set()
+
+  def wait(self, timeout=600) -> subprocess.CompletedProcess:
+    self.p.wait(timeout=timeout)
+    for t in self.readers:
+      t.join()
+    return subprocess.CompletedProcess(
+      self.p.args, self.p.returncode, "".join(self.out), "".join(self.err)
+    )
 
 
-def _train(cmd: list[str], cache, preexec=None, timeout=600) -> subprocess.CompletedProcess:
-  p = _start(cmd, cache, preexec)
-  out, err = p.communicate(timeout=timeout)
-  return subprocess.CompletedProcess(p.args, p.returncode, out, err)
+def _train(cmd: list[str], cache, fsize=None, timeout=600) -> subprocess.CompletedProcess:
+  return Training(cmd, cache, fsize).wait(timeout)
 
 
 def _final_state(run) -> dict:
@@ -75,37 +99,56 @@ def _metrics(run) -> list[dict]:
 
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory, cache):
-  """An uninterrupted run: its final arrays, its metrics and its phases' times (s from start to
-  the run folder's config, to the end of compile, to the exit)."""
+  """An uninterrupted run: its final arrays, its metrics, and its phases' lengths in s (from the
+  run folder's config.json to the end of compile; one epoch)."""
   run = tmp_path_factory.mktemp("ref") / "run"
-  t0 = time.monotonic()
-  p = _start([*ARGS, "--out", str(run)], cache)
+  t = Training([*ARGS, "--out", str(run)], cache)
   t_config = None
-  while p.poll() is None:
+  while t.p.poll() is None and not t.compiled.is_set():
     if t_config is None and (run / "config.json").exists():
-      t_config = time.monotonic() - t0
+      t_config = time.monotonic()
     time.sleep(0.005)
-  out, err = p.communicate()
-  t_end = time.monotonic() - t0
-  assert p.returncode == 0, err[-3000:]
-  return {"state": _final_state(run), "metrics": _metrics(run), "t_config": t_config, "t_end": t_end}
+  t_compiled = time.monotonic()
+  r = t.wait()
+  assert r.returncode == 0, r.stderr[-3000:]
+  metrics = _metrics(run)
+  epoch_s = [json.loads(x)["epoch_s"] for x in (run / "metrics.jsonl").read_text().splitlines()]
+  return {
+    "state": _final_state(run),
+    "metrics": metrics,
+    "compile_s": t_compiled - (t_config or t_compiled),
+    "epoch_s": min(epoch_s),
+  }
 
 
-def _kill_at(p: subprocess.Popen, run, moment: str, rng: random.Random, sig: int, ref) -> str:
-  """Sends `sig` to training p at a pseudo-random instant of `moment`; returns what was hit
+def _sidecars(ckpt_dir) -> int:
+  """How many checkpoints are complete (their sidecar written)."""
+  names = os.listdir(ckpt_dir) if ckpt_dir.is_dir() else []
+  return sum(n.startswith("epoch_") and n.endswith(".json") for n in names)
+
+
+def _kill_at(t: Training, run, moment: str, rng: random.Random, sig: int, ref) -> str:
+  """Sends `sig` to training t at a pseudo-random instant of `moment`; returns what was hit
   ("compile", "epoch", "checkpoint" or "exited": the run ended first)."""
+  p = t.p
   while not (run / "config.json").exists():  # the run folder is started: what a resume needs
     if p.poll() is not None:
       return "exited"
     time.sleep(0.001)
   ckpt_dir = run / run_dir_lib.CKPT_DIR
-  if moment == "compile":  # before the first epoch ends
-    delay = rng.uniform(0.0, 0.8) * max(ref["t_end"] - ref["t_config"], 1.0) * 0.5
-  elif moment == "epoch":
-    delay = rng.uniform(0.5, 1.0) * max(ref["t_end"] - ref["t_config"], 1.0)
+  if moment == "compile":  # somewhere in set-up and compile
+    deadline = time.monotonic() + rng.uniform(0.0, 0.9) * ref["compile_s"]
+    while time.monotonic() < deadline and p.poll() is None and not t.compiled.is_set():
+      time.sleep(0.001)
+  elif moment == "epoch":  # in epoch k+1: after compile and k checkpoints, within one epoch
+    k = rng.randint(0, 2)
+    while p.poll() is None and not (t.compiled.is_set() and _sidecars(ckpt_dir) >= k):
+      time.sleep(0.001)
+    deadline = time.monotonic() + rng.uniform(0.0, 0.9) * ref["epoch_s"]
+    while time.monotonic() < deadline and p.poll() is None:
+      time.sleep(0.001)
   else:  # the k-th checkpoint's write: orbax's temporary folder seen
-    k = rng.randint(1, 3)
-    name = f"epoch_{k:06d}"
+    name = f"epoch_{rng.randint(1, 3):06d}"
     while p.poll() is None:
       names = os.listdir(ckpt_dir) if ckpt_dir.is_dir() else []
       if any(n.startswith(name) and ".orbax-checkpoint-tmp" in n for n in names):
@@ -113,10 +156,6 @@ def _kill_at(p: subprocess.Popen, run, moment: str, rng: random.Random, sig: int
       if name in names and f"{name}.json" not in names:  # renamed, its sidecar not yet written
         break
       time.sleep(0.0005)
-    delay = 0.0
-  deadline = time.monotonic() + delay
-  while time.monotonic() < deadline and p.poll() is None:
-    time.sleep(0.001)
   if p.poll() is not None:
     return "exited"
   p.send_signal(sig)
@@ -127,9 +166,10 @@ def trial(tmp_path, cache, ref, seed: int, moment: str, sig: int) -> dict:
   """One run stopped by `sig` at `moment` and continued to its end; returns what happened."""
   rng = random.Random(seed)
   run = tmp_path / f"run_{seed}"
-  p = _start([*ARGS, "--out", str(run)], cache)
-  hit = _kill_at(p, run, moment, rng, sig, ref)
-  out, err = p.communicate(timeout=600)
+  t = Training([*ARGS, "--out", str(run)], cache)
+  hit = _kill_at(t, run, moment, rng, sig, ref)
+  p = t.wait()
+  out, err = p.stdout, p.stderr
   if hit != "exited" and "compiled in" not in out:
     hit = "compile"
   elif hit == "compile":  # the compile was over: the signal came in the first epoch
@@ -139,9 +179,10 @@ def trial(tmp_path, cache, ref, seed: int, moment: str, sig: int) -> dict:
     assert p.returncode in (-signal.SIGKILL, 0), err[-2000:]
   else:
     assert p.returncode in (130, 0), err[-2000:]
-    if p.returncode == 130:
-      said = (out + err).strip().splitlines()[-1]
-      assert "nothing of the run was kept" in said or "--resume" in said, said
+    if p.returncode == 130:  # one line says what became of the run
+      said = [x for x in (out + err).splitlines() if "nothing of the run was kept" in x]
+      said += [x for x in out.splitlines() if x.startswith("stopped by") and "--resume" in x]
+      assert len(said) == 1, (out, err)
   resumes = 0
   for _ in range(3):  # a run continued as the user is told: --resume where a run folder stands
     if _finished(run):
@@ -187,12 +228,13 @@ def _check(results: list[dict]) -> None:
 
 
 def test_killed_and_resumed_runs_end_bitwise_as_an_uninterrupted_one(tmp_path, cache, reference):
-  """One SIGKILL at each kind of moment and one SIGTERM mid-epoch, each continued to the end."""
+  """SIGKILL during compile and during a checkpoint write, SIGTERM mid-epoch; each continued to
+  the end."""
   results = [
-    trial(tmp_path, cache, reference, seed, moment, signal.SIGKILL)
-    for seed, moment in enumerate(MOMENTS)
+    trial(tmp_path, cache, reference, 0, "compile", signal.SIGKILL),
+    trial(tmp_path, cache, reference, 2, "checkpoint", signal.SIGKILL),
+    trial(tmp_path, cache, reference, 10, "epoch", signal.SIGTERM),
   ]
-  results.append(trial(tmp_path, cache, reference, 10, "epoch", signal.SIGTERM))
   _check(results)
   assert any(r["resumed"] for r in results)
 
@@ -202,9 +244,7 @@ def test_killed_and_resumed_runs_end_bitwise_as_an_uninterrupted_one(tmp_path, c
 def test_twenty_stops_each_resume_bitwise(tmp_path, cache, reference, sig):
   """20 pseudo-random moments per signal (compile, mid-epoch, checkpoint write in turn); the
   figures are printed as one JSON line (pytest -s shows it)."""
-  results = [
-    trial(tmp_path, cache, reference, 100 + i, MOMENTS[i % 3], sig) for i in range(20)
-  ]
+  results = [trial(tmp_path, cache, reference, 100 + i, MOMENTS[i % 3], sig) for i in range(20)]
   summary = {
     "signal": signal.Signals(sig).name,
     "trials": len(results),
@@ -228,11 +268,7 @@ def test_a_checkpoint_write_that_fails_keeps_the_previous_one(tmp_path, cache, r
   assert first.name == "epoch_000001"
   size = max(f.stat().st_size for f in first.rglob("*") if f.is_file())
   limit = max(size // 2, 4096)  # below the checkpoint's largest file, above metrics and config
-
-  def small_files():
-    resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
-
-  r2 = _train(["--resume", str(run), "--max-env-steps", "240"], cache, preexec=small_files)
+  r2 = _train(["--resume", str(run), "--max-env-steps", "240"], cache, fsize=limit)
   assert r2.returncode == 2, r2.stderr[-3000:]
   errors = [x for x in r2.stderr.splitlines() if x.startswith("error:")]
   assert len(errors) == 1, r2.stderr[-3000:]

@@ -481,6 +481,7 @@ def run_motion(args: Motion) -> int:
       scene="dock", waves=args.waves.wave_config(), hull=args.hull, solver=args.solver
     )
     base.validate()
+    motion.check_args(args.sea_states, args.wave_model, args.seconds, args.envs)
   except ValueError as e:
     return error(e)
   rows: list[dict] = []

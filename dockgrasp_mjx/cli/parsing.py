@@ -61,3 +61,41 @@ def tyro_error_line(text: str, prog: str) -> str:
     elif sec[0].startswith("Available subcommands"):
       parts.append(" ".join(sec))
   return f"error: {'; '.join(parts)}; see `{prog} --help`"
+
+
+def leaf_paths(cls, prefix: str = "") -> list[str]:
+  """Dotted paths of a config dataclass's non-dataclass fields (nested dataclasses followed)."""
+  import dataclasses
+  import typing
+
+  out = []
+  hints = typing.get_type_hints(cls)
+  for f in dataclasses.fields(cls):
+    t = hints.get(f.name, f.type)
+    if dataclasses.is_dataclass(t):
+      out += leaf_paths(t, f"{prefix}{f.name}.")
+    else:
+      out.append(prefix + f.name)
+  return out
+
+
+def with_flags(message: str, cls, prefix: str = "") -> str:
+  """A config validation message with each field name it holds (`num_envs`, `hull.current_speed`:
+  any unique dotted tail of a field's path in cls) spelled as its flag in --help
+  (`--num-envs`, `--env.sim.hull.current-speed`); prefix: the flags' prefix for cls's fields."""
+  paths = leaf_paths(cls)
+  tails: dict[str, set[str]] = {}
+  for p in paths:
+    parts = p.split(".")
+    for i in range(len(parts)):
+      tails.setdefault(".".join(parts[i:]), set()).add(p)
+
+  def flag(m: re.Match) -> str:
+    word = m.group(0)
+    found = tails.get(word)
+    named = "_" in word or "." in word or m.start() == 0
+    if not found or len(found) != 1 or not named:
+      return word
+    return "--" + prefix + next(iter(found)).replace("_", "-")
+
+  return re.sub(r"(?<![\w.\-])[a-z][a-z0-9_]*(?:\.[a-z][a-z0-9_]*)*(?![\w\-])", flag, message)

@@ -87,6 +87,23 @@ def _fmt(v) -> str:
   return f"{v:,}" if isinstance(v, int) else str(v)
 
 
+def _check_resumable(run_dir: pathlib.Path, name: str) -> None:
+  """A run folder that a killed start left before its config.json: the way to start it over."""
+  from dockgrasp_mjx.run import run_dir as run_dir_lib
+
+  if (run_dir / run_dir_lib.MARKER).is_file() and not (run_dir / "config.json").exists():
+    raise FileNotFoundError(
+      f"{run_dir} holds a run that stopped before its config was written; start it over with "
+      f"`dockgrasp {name} --out {run_dir}` and the flags it was started with"
+    )
+
+
+def _flags(message: str, sweep: bool) -> str:
+  """A validation message with its config field names spelled as the flags of --help."""
+  message = parsing.with_flags(message, config.TrainConfig)
+  return parsing.with_flags(message, config.SweepConfig, "sweep.") if sweep else message
+
+
 def main(argv: list[str], sweep: bool) -> int:
   """`dockgrasp train` / `dockgrasp sweep`: an error is one `error: ...` line (exit 2); Ctrl-C or
   SIGTERM before the first checkpoint leaves nothing behind (exit 130), after it saves the run."""
@@ -111,6 +128,7 @@ def _main(argv: list[str], sweep: bool) -> int:
   saved_sweep = None
   try:
     if first.resume is not None:
+      _check_resumable(pathlib.Path(first.resume), name)
       base, saved_sweep = config.load_run(first.resume)
       if (saved_sweep is not None) != sweep:
         other = "sweep" if saved_sweep is not None else "train"
@@ -165,7 +183,7 @@ def _main(argv: list[str], sweep: bool) -> int:
       if sweep:
         args.sweep.validate(args.cfg.sac)
   except ValueError as e:
-    print(f"error: {e}", file=sys.stderr)
+    print(f"error: {_flags(str(e), sweep)}", file=sys.stderr)
     return 2
   from dockgrasp_mjx.run import distributed, loop  # jax is imported from here on
 
@@ -177,7 +195,7 @@ def _main(argv: list[str], sweep: bool) -> int:
 
       env_lib.check_scene(args.cfg.env)
   except ValueError as e:
-    print(f"error: {e}", file=sys.stderr)
+    print(f"error: {_flags(str(e), sweep)}", file=sys.stderr)
     return 2
   command = f"dockgrasp {name} " + shlex.join(argv)
   if args.run.resume is not None:

@@ -114,6 +114,18 @@ def summarize(rec: Record, skip_s: float) -> dict:
   }
 
 
+def check_args(sea_states, wave_model: str, seconds: float, envs: int, skip_s: float = 10.0):
+  """ValueError (one line naming the flag) for arguments `report` cannot run with."""
+  if envs <= 0:
+    raise ValueError(f"--envs must be >= 1, got {envs}")
+  if not (math.isfinite(seconds) and seconds > skip_s):
+    raise ValueError(
+      f"--seconds {seconds} must exceed the ramp-in skip ({skip_s} s); use e.g. --seconds 60"
+    )
+  for ss in sea_states:
+    waves.validate(wave_model, ss)
+
+
 def report(
   sea_states,
   wave_model: str,
@@ -127,14 +139,7 @@ def report(
 ) -> list[dict]:
   """One row (dict with KEYS) per sea state: `base` (its waves, hull and solver; the dock scene,
   no randomisation) at each sea state of `wave_model`, physics substep `sim_dt`."""
-  if envs <= 0:
-    raise ValueError(f"--envs must be >= 1, got {envs}")
-  if not (math.isfinite(seconds) and seconds > skip_s):
-    raise ValueError(
-      f"--seconds {seconds} must exceed the ramp-in skip ({skip_s} s); use e.g. --seconds 60"
-    )
-  for ss in sea_states:
-    waves.validate(wave_model, ss)
+  check_args(sea_states, wave_model, seconds, envs, skip_s)
   rows = []
   key = jax.random.PRNGKey(seed)
   for ss in sea_states:

@@ -2,7 +2,7 @@
 which process writes the run folder.
 
   # host 0 (also the coordinator)           # host 1
-  python train.py --preset fast \\           python train.py --preset fast \\
+  dockgrasp train --preset fast \\           dockgrasp train --preset fast \\
     --coordinator-address host0:12345 \\       --coordinator-address host0:12345 \\
     --num-processes 2 --process-id 0          --num-processes 2 --process-id 1
 
