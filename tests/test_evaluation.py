@@ -602,6 +602,9 @@ def test_run_interruptibly_stops_a_blocked_worker_at_once():
   finally:
     gc.enable()
   assert time.time() - t0 < 1.5
+  assert signals.workers_running()  # abandoned, still asleep: hard_exit would exit at once
+  while signals.workers_running():  # (as it would in a later test of this process)
+    time.sleep(0.05)
   assert signals.run_interruptibly(lambda: 7) == 7
   with pytest.raises(ValueError, match="boom"):
     signals.run_interruptibly(lambda: (_ for _ in ()).throw(ValueError("boom")))
