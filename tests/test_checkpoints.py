@@ -119,6 +119,29 @@ def test_restore_latest_falls_back_past_a_truncated_checkpoint(run, capfd):
   assert logging.getLogger("absl").level == absl_level  # the silencing is undone
 
 
+def test_a_damaged_newest_checkpoint_resumed_twice_is_rewritten_and_read_once(run):
+  """Damaged, moved aside, trained again (the epoch's checkpoint written anew), resumed: the new
+  one loads quietly; damaged once more, it goes aside under a second name."""
+  run_dir, refs = run
+  ck = run_dir / "checkpoints"
+  truncate_data(ck / "epoch_000002")
+  lines = []
+  _, path, _ = checkpoints.restore_latest(run_dir, make_state(9, 0), log=lines.append)
+  assert path == ck / "epoch_000001" and len(lines) == 2
+  again = make_state(seed=5, epoch=2)  # epoch 2 trained anew from epoch 1
+  assert checkpoints.save(run_dir, again, with_replay=True) == ck / "epoch_000002"
+  lines = []
+  ts, path, _ = checkpoints.restore_latest(run_dir, make_state(9, 0), log=lines.append)
+  assert path == ck / "epoch_000002" and lines == []
+  assert_trees_equal(ts, host(again))
+  truncate_data(ck / "epoch_000002")
+  lines = []
+  _, path, _ = checkpoints.restore_latest(run_dir, make_state(9, 0), log=lines.append)
+  assert path == ck / "epoch_000001" and "moved to damaged_epoch_000002_2" in lines[0]
+  names = sorted(p.name for p in ck.iterdir() if p.is_dir())
+  assert names == ["damaged_epoch_000002", "damaged_epoch_000002_2", "epoch_000001"]
+
+
 def test_restore_latest_all_damaged_is_one_line(run):
   run_dir, _ = run
   ck = run_dir / "checkpoints"

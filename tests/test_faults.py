@@ -3,7 +3,7 @@ pseudo-random moments, during compile, mid-epoch or while a checkpoint is writte
 as the program's last line says; the continued run must end bitwise where an uninterrupted one
 ends (the final checkpoint's arrays, every logged loss), with each epoch once in metrics.jsonl.
 
-The slow test kills 20 runs with SIGKILL and 20 with SIGTERM; the default suite runs one of each
+The slow tests kill 20 runs with SIGKILL and 20 with SIGTERM (4 chunks each); the default suite runs one of each
 kind of moment (tests marked neither slow nor gpu). A shared XLA compile cache keeps a restart to
 its start-up and tracing (the programs are the same in every process)."""
 
@@ -240,20 +240,24 @@ def test_killed_and_resumed_runs_end_bitwise_as_an_uninterrupted_one(tmp_path, c
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("chunk", range(4))
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM], ids=["SIGKILL", "SIGTERM"])
-def test_twenty_stops_each_resume_bitwise(tmp_path, cache, reference, sig):
-  """20 pseudo-random moments per signal (compile, mid-epoch, checkpoint write in turn); the
-  figures are printed as one JSON line (pytest -s shows it)."""
-  results = [trial(tmp_path, cache, reference, 100 + i, MOMENTS[i % 3], sig) for i in range(20)]
+def test_twenty_stops_each_resume_bitwise(tmp_path, cache, reference, sig, chunk):
+  """20 pseudo-random moments per signal (compile, mid-epoch, checkpoint write in turn), in 4
+  chunks of 5 (so that `pytest -n` spreads them); each chunk's figures are printed as one JSON
+  line (pytest -s shows it)."""
+  trials = range(5 * chunk, 5 * chunk + 5)
+  results = [trial(tmp_path, cache, reference, 100 + i, MOMENTS[i % 3], sig) for i in trials]
   summary = {
     "signal": signal.Signals(sig).name,
-    "trials": len(results),
+    "trials": [100 + i for i in trials],
     "hit": {m: sum(r["hit"] == m for r in results) for m in (*MOMENTS, "exited")},
     "resumed": sum(r["resumed"] for r in results),
     "bitwise_equal": sum(r["bitwise"] for r in results),
     "each_epoch_once": sum(r["epochs"] == [1, 2, 3] for r in results),
+    "leftovers": sum(bool(r["leftovers"]) for r in results),
   }
-  print(json.dumps(summary))
+  print("FAULTS " + json.dumps(summary), flush=True)
   _check(results)
 
 
