@@ -271,8 +271,22 @@ class SolverConfig:
   """line-search steps per Newton iteration (the scenes: 4; 2 dropped grasps)"""
   tolerance: float | None = None
   """solver tolerance (the scenes: 1e-8)"""
+  cone: str | None = None
+  """friction cone of every contact: pyramidal (the scenes) or elliptic (MuJoCo's exact Coulomb cone; MJX supports both for condim 3)"""
+  grip_solimp: tuple[float, float, float] | None = None
+  """(dmin, dmax, width m) of the gripper-cube contact pairs (pad_left_cube, pad_right_cube, palm_cube; the scenes: 0.95 0.99 0.001): impedance toward 1 makes friction creep less (docs/physics_validation.md)"""
 
   def validate(self) -> None:
+    if self.cone is not None and self.cone not in CONES:
+      raise ValueError(f"solver.cone must be one of {', '.join(CONES)} or None, got {self.cone!r}")
+    imp = self.grip_solimp
+    if imp is not None:
+      ok = len(imp) == 3 and all(math.isfinite(x) for x in imp)
+      if not (ok and 0.0 < imp[0] < 1.0 and 0.0 < imp[1] < 1.0 and imp[2] > 0.0):
+        raise ValueError(
+          f"solver.grip_solimp must be (dmin, dmax, width) with 0 < dmin, dmax < 1 and width > 0 "
+          f"(m), got {imp!r}; e.g. 0.95 0.99 0.001"
+        )
     for name in ("iterations", "ls_iterations"):
       v = getattr(self, name)
       if v is not None and not (isinstance(v, int) and v >= 1):
@@ -280,6 +294,9 @@ class SolverConfig:
     t = self.tolerance
     if t is not None and not (math.isfinite(t) and t >= 0):
       raise ValueError(f"solver.tolerance must be a finite number >= 0 or None, got {t}")
+
+
+CONES = ("pyramidal", "elliptic")  # MuJoCo's friction cones (SolverConfig.cone)
 
 
 @dataclasses.dataclass(frozen=True)

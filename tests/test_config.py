@@ -98,6 +98,30 @@ def test_solver_overrides_reach_the_model_and_bad_ones_name_the_fix():
     config.SolverConfig(iterations=0).validate()
 
 
+def test_cone_and_grip_impedance_reach_the_gripper_pairs_only():
+  import mujoco
+
+  from dockgrasp_mjx.physics import scene_params, sim as sim_lib
+
+  solver = config.SolverConfig(cone="elliptic", grip_solimp=(0.99, 0.999, 0.002))
+  s = sim_lib.Sim(config.SimConfig(scene="static", solver=solver))
+  base = scene_params.load("static").m
+  assert s.m.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC and int(s.mx.opt.cone) == int(s.m.opt.cone)
+  assert base.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL  # the loaded scene is not touched
+  for i in range(base.npair):
+    name = mujoco.mj_id2name(base, mujoco.mjtObj.mjOBJ_PAIR, i)
+    want = (
+      (0.99, 0.999, 0.002) if name in scene_params.CUBE_GRIPPER_PAIRS else base.pair_solimp[i, :3]
+    )
+    assert s.m.pair_solimp[i, :3].tolist() == pytest.approx(list(want)), name
+    assert s.m.pair_solimp[i, 3:].tolist() == base.pair_solimp[i, 3:].tolist()
+  assert float(s.mx.pair_solimp[0, 0]) == pytest.approx(float(s.m.pair_solimp[0, 0]))
+  with pytest.raises(ValueError, match="solver.cone must be one of pyramidal, elliptic"):
+    config.SolverConfig(cone="cubic").validate()
+  with pytest.raises(ValueError, match="e.g. 0.95 0.99 0.001"):
+    config.SolverConfig(grip_solimp=(0.99, 1.5, 0.001)).validate()
+
+
 def _train(*args, cwd=REPO):
   env = dict(os.environ, JAX_PLATFORMS="cpu")
   return subprocess.run(

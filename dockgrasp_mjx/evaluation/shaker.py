@@ -42,7 +42,7 @@ import mujoco
 import numpy as np
 
 from dockgrasp_mjx.physics import kinematics, scene as scene_lib
-from dockgrasp_mjx.physics.scene_params import CUBE_GRIPPER_PAIRS
+from dockgrasp_mjx.physics.scene_params import CONE_TYPES, CUBE_GRIPPER_PAIRS
 
 MOTIONS = ("heave", "roll", "pitch")
 PAD_PAIRS = ("pad_left_cube", "pad_right_cube")
@@ -246,10 +246,7 @@ def build(
     if contact.solimp is not None:
       pair.solimp = list(contact.solimp)
   if contact.cone is not None:
-    spec.option.cone = {
-      "pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL,
-      "elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC,
-    }[contact.cone]
+    spec.option.cone = CONE_TYPES[contact.cone]
   if contact.impratio is not None:
     spec.option.impratio = contact.impratio
   if contact.noslip_iterations is not None:

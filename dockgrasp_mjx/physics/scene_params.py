@@ -38,6 +38,11 @@ from dockgrasp_mjx.physics import kinematics, scene as scene_lib
 
 # The gripper-cube pairs of assets/mjcf/contacts.xml whose sliding friction cube_friction sets.
 CUBE_GRIPPER_PAIRS = ("pad_left_cube", "pad_right_cube", "palm_cube")
+# MuJoCo's friction cones by the names of config.CONES (SolverConfig.cone; the shaker's variants).
+CONE_TYPES = {
+  "pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL,
+  "elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC,
+}
 # Gripper geoms that collide (contacts.xml): the lowest of them at the home pose bounds the cube's top.
 GRIPPER_GEOMS = ("pad_left", "pad_right", "tip_left", "tip_right", "palm")
 # Clearances of the validation (m).

@@ -106,6 +106,15 @@ def sample_waves(cfg: config.WaveConfig, key: jax.Array) -> waves.WaveParams:
   )
 
 
+def apply_contact_options(m: mujoco.MjModel, solver: config.SolverConfig) -> None:
+  """SolverConfig.cone and .grip_solimp written into the C model m (in place: pass a copy)."""
+  if solver.cone is not None:
+    m.opt.cone = scene_params.CONE_TYPES[solver.cone]
+  if solver.grip_solimp is not None:
+    for name in scene_params.CUBE_GRIPPER_PAIRS:
+      m.pair_solimp[m.pair(name).id, :3] = solver.grip_solimp
+
+
 class Sim:
   """Physics of one scene with waves; see module docstring."""
 
@@ -120,6 +129,7 @@ class Sim:
       value = getattr(cfg.solver, name)
       if value is not None:
         setattr(m.opt, name, value)
+    apply_contact_options(m, cfg.solver)
     self.m = m
     # mjx places on jax.devices()[0] by default: a device of process 0 when several processes run.
     dev = jax.local_devices()[0]
