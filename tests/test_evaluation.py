@@ -671,3 +671,11 @@ def test_cli_ctrl_c_exits_promptly_with_130(signame):
   assert time.time() - t0 < 3.0
   assert p.returncode == 130, (out, err)
   assert "interrupted: 0 of 1 conditions" in err
+
+
+def test_condition_labels_name_solver_options_of_any_type():
+  row = {"wave_model": "mbzirc", "sea_state": 0, "solver_cone": "elliptic"}
+  row |= {"solver_grip_solimp": [0.99, 0.999, 0.001], "solver_iterations": 30}
+  assert tables.condition_label(row) == (
+    "mbzirc 0 (solver cone elliptic) (solver grip solimp 0.99 0.999 0.001) (solver iterations 30)"
+  )

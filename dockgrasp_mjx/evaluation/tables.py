@@ -119,8 +119,17 @@ def _label_suffix(row: dict) -> str:
   if row.get("buoyancy_samples", 2) != 2:
     label += f" ({row['buoyancy_samples']} buoyancy points per hull)"
   for name, value in _other_fields(row):
-    label += f" ({name.replace('_', ' ')} {value:g})"
+    label += f" ({name.replace('_', ' ')} {_option_text(value)})"
   return label
+
+
+def _option_text(value) -> str:
+  """An option's value in a label: a number as %g, a name as it is, a tuple of numbers spaced."""
+  if isinstance(value, str):
+    return value
+  if isinstance(value, (list, tuple)):
+    return " ".join(_option_text(v) for v in value)
+  return f"{value:g}"
 
 
 @dataclasses.dataclass(frozen=True)
