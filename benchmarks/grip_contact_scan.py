@@ -1,0 +1,54 @@
+"""The held cube's static creep (C MuJoCo, the shaker's rigid-arm hold; benchmarks/friction_grip.py
+`static_creep` at friction 1) for gripper-cube contact variants: the friction cone, the pairs'
+solimp (dmin, dmax) and solref. One JSON line per variant (--json appends them), and a table.
+
+  python benchmarks/grip_contact_scan.py --json docs/data/grip_contact_scan.jsonl
+
+The same variants in MJX, for the scripted grasp: `dockgrasp eval scripted --solver.cone elliptic
+--solver.grip-solimp DMIN DMAX 0.001` (docs/physics_validation.md#the-contact-in-a-moving-grasp-mjx).
+"""
+
+from __future__ import annotations
+
+import argparse
+import pathlib
+import sys
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+import _common  # noqa: E402
+import friction_grip  # noqa: E402
+
+shaker = friction_grip.shaker
+WIDTH, MID, POWER = 0.001, 0.5, 2.0  # the pairs' solimp tail (assets/mjcf/contacts.xml)
+SOLIMPS = ((0.95, 0.99), (0.97, 0.995), (0.98, 0.995), (0.99, 0.995), (0.99, 0.999), (0.995, 0.999))
+# solref as (stiffness, damping) given directly (negative): (-1e4, -200) is about the MJCF's
+# (0.01, 1); more damping slows the friction creep, in proportion, where the hold stays stable.
+SOLREFS = ((0.01, 1.0), (-10000.0, -200.0), (-10000.0, -500.0), (-10000.0, -1000.0))
+
+
+def variants() -> list[shaker.ContactParams]:
+  out = [shaker.ContactParams()]
+  for cone in ("pyramidal", "elliptic"):
+    out += [shaker.ContactParams(cone=cone, solimp=(a, b, WIDTH, MID, POWER)) for a, b in SOLIMPS]
+  imp = (0.95, 0.99, WIDTH, MID, POWER)
+  out += [shaker.ContactParams(cone="elliptic", solimp=imp, solref=r) for r in SOLREFS[1:]]
+  return out
+
+
+def main(argv=None) -> None:
+  p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+  p.add_argument("--seconds", type=float, default=5.0, help="the hold's length, s")
+  p.add_argument("--json", default=None, help="JSON-lines file appended to")
+  args = p.parse_args(argv)
+  dev = {"cpu_model": _common.cpu_model(), "cpu_count": _common.cpu_count()}
+  rows = []
+  for cp in variants():
+    r = friction_grip.static_creep(1.0, cp, seconds=args.seconds)
+    rows.append({**_common.row_head("grip_contact_scan", dev), **r})
+    print(f"{cp.label():70s} " + (f"{r['creep_mm_s']:.3f} mm/s" if r["held"] else "not held"))
+  if args.json:
+    _common.append_jsonl(args.json, rows)
+
+
+if __name__ == "__main__":
+  main()
