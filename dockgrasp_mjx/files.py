@@ -23,8 +23,9 @@ class OutputError(ValueError):
   """An output path that cannot be written (raised before the work, one line with the fix)."""
 
 
-def _nearest_existing(path: pathlib.Path) -> pathlib.Path:
-  p = path
+def nearest_existing(path: pathlib.Path) -> pathlib.Path:
+  """path, or its nearest ancestor that exists (what a new file or folder at path goes under)."""
+  p = pathlib.Path(path)
   while not p.exists() and p != p.parent:
     p = p.parent
   return p
@@ -52,7 +53,7 @@ def check_output(
     raise OutputError(f"{flag} must end in {' or '.join(suffixes)}, got {path.name}")
   if folder and path.exists() and not path.is_dir():
     raise OutputError(f"{flag} {path} is a file; {flag} takes a folder: pass another path")
-  anchor = _nearest_existing(path if folder else path.parent)
+  anchor = nearest_existing(path if folder else path.parent)
   if not anchor.is_dir():
     raise OutputError(f"{flag} {path} lies under {anchor}, which is a file; pass another path")
   if not os.access(anchor, os.W_OK | os.X_OK):

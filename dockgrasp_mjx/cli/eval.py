@@ -587,7 +587,7 @@ def _evaluate_and_report(
     names = [a.name for a in agents]
     rows = _in_agent_order(list(done), names)  # a copy: the worker may still be adding
     info = {"conditions_done": len(rows), "conditions_total": total}
-    partial = _write_partial(w, args.json, rows, {**info, **payload()}) if rows else None
+    partial = _write_partial(w, args.json, rows, {**info, **payload()})
     code = _interrupted(
       rows, total, names, spec.env.reward.success_lift_m, partial, given_outputs(args)
     )
@@ -825,7 +825,7 @@ def run_robustness(args: Robustness, base: config.EnvConfig | None = None) -> in
     info = [entry for _, entry in snapshot]
     if rows:
       print(tables.robustness_tables(rows, robustness.defaults(env, args.grid)))
-    partial = _write_partial(w, args.json, rows, payload(info)) if rows else None
+    partial = _write_partial(w, args.json, rows, payload(info))
     msg = f"interrupted: {len(info)} of {len(cells)} cells done" + (", shown above" if rows else "")
     _stderr(msg + _where(partial, given_outputs(args)))
     return stop(INTERRUPTED)

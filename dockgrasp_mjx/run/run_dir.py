@@ -85,9 +85,7 @@ def check_new(run_dir: pathlib.Path, force: bool) -> str | None:
   if run_dir.exists() and not run_dir.is_dir():
     raise FileExistsError(f"{run_dir} is a file, not a run folder; pass another --out")
   if not run_dir.is_dir() or not any(run_dir.iterdir()):
-    anchor = run_dir
-    while not anchor.exists() and anchor != anchor.parent:
-      anchor = anchor.parent
+    anchor = files.nearest_existing(run_dir)
     if not anchor.is_dir():
       raise FileExistsError(
         f"--out {run_dir} lies under {anchor}, which is a file; pass another --out"
