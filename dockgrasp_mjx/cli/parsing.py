@@ -63,6 +63,12 @@ def tyro_error_line(text: str, prog: str) -> str:
   return f"error: {'; '.join(parts)}; see `{prog} --help`"
 
 
+def flag_of(field: str) -> str:
+  """A config field's flag as --help spells it (max_env_steps -> --max-env-steps,
+  env.sim.hull.current_speed -> --env.sim.hull.current-speed)."""
+  return "--" + field.replace("_", "-")
+
+
 def leaf_paths(cls, prefix: str = "") -> list[str]:
   """Dotted paths of a config dataclass's non-dataclass fields (nested dataclasses followed)."""
   import dataclasses
@@ -96,6 +102,6 @@ def with_flags(message: str, cls, prefix: str = "") -> str:
     named = "_" in word or "." in word or m.start() == 0
     if not found or len(found) != 1 or not named:
       return word
-    return "--" + prefix + next(iter(found)).replace("_", "-")
+    return flag_of(prefix + next(iter(found)))
 
   return re.sub(r"(?<![\w.\-])[a-z][a-z0-9_]*(?:\.[a-z][a-z0-9_]*)*(?![\w\-])", flag, message)

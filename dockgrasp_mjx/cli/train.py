@@ -74,11 +74,6 @@ def _changed(a, b, prefix: str = "") -> list[str]:
   return out
 
 
-def _flag(field: str) -> str:
-  """A config field's flag as --help spells it (max_env_steps -> --max-env-steps)."""
-  return "--" + field.replace("_", "-")
-
-
 def _fmt(v) -> str:
   if isinstance(v, float):
     return f"{v:.3f}" if abs(v) < 1e4 else f"{v:,.0f}"
@@ -170,10 +165,10 @@ def _main(argv: list[str], sweep: bool) -> int:
       changed = _changed(args.cfg, base)
       bad = [c for c in changed if c not in config.RESUME_LIMITS]
       if bad:
-        allowed = ", ".join(_flag(c) for c in config.RESUME_LIMITS)
+        allowed = ", ".join(parsing.flag_of(c) for c in config.RESUME_LIMITS)
         raise ValueError(
           f"a resumed run keeps its config; only {allowed} may change, not "
-          f"{', '.join(_flag(c) for c in bad)}"
+          f"{', '.join(parsing.flag_of(c) for c in bad)}"
         )
       if sweep and args.sweep != saved_sweep:
         raise ValueError("a resumed sweep keeps its members; --sweep.* cannot change")
