@@ -1,6 +1,6 @@
 """The held cube's static creep (C MuJoCo, the shaker's rigid-arm hold; benchmarks/friction_grip.py
 `static_creep` at friction 1) for gripper-cube contact variants: the friction cone, the pairs'
-solimp (dmin, dmax) and solref. One JSON line per variant (--json appends them), and a table.
+solimp (dmin, dmax), solref and the friction rows' solreffriction. One JSON line per variant (--json appends them), and a table.
 
   python benchmarks/grip_contact_scan.py --json docs/data/grip_contact_scan.jsonl
 
@@ -24,6 +24,9 @@ SOLIMPS = ((0.95, 0.99), (0.97, 0.995), (0.98, 0.995), (0.99, 0.995), (0.99, 0.9
 # solref as (stiffness, damping) given directly (negative): (-1e4, -200) is about the MJCF's
 # (0.01, 1); more damping slows the friction creep, in proportion, where the hold stays stable.
 SOLREFS = ((0.01, 1.0), (-10000.0, -200.0), (-10000.0, -500.0), (-10000.0, -1000.0))
+# solreffriction: the friction rows alone damped directly (elliptic cone; a friction row has no
+# position, so the stiffness -1e4 is unused); the normal keeps the pairs' solref 0.01.
+FRICTION_DAMPING = (300.0, 400.0, 600.0)
 
 
 def variants() -> list[shaker.ContactParams]:
@@ -32,6 +35,13 @@ def variants() -> list[shaker.ContactParams]:
     out += [shaker.ContactParams(cone=cone, solimp=(a, b, WIDTH, MID, POWER)) for a, b in SOLIMPS]
   imp = (0.95, 0.99, WIDTH, MID, POWER)
   out += [shaker.ContactParams(cone="elliptic", solimp=imp, solref=r) for r in SOLREFS[1:]]
+  for a, b in ((0.95, 0.99), (0.98, 0.995)):
+    out += [
+      shaker.ContactParams(
+        cone="elliptic", solimp=(a, b, WIDTH, MID, POWER), solreffriction=(-10000.0, -damping)
+      )
+      for damping in FRICTION_DAMPING
+    ]
   return out
 
 

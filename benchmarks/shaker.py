@@ -48,6 +48,16 @@ VARIANTS = {
     cone="elliptic", solimp=(0.99, 0.999, 0.001, 0.5, 2.0)
   ),
   "noslip_iterations 10": shaker.ContactParams(noslip_iterations=10),
+  "elliptic, solimp 0.98/0.995, friction rows damped 400 /s": shaker.ContactParams(
+    cone="elliptic",
+    solimp=(0.98, 0.995, 0.001, 0.5, 2.0),
+    solreffriction=(-10000.0, -400.0),
+  ),
+  "elliptic, solimp 0.99/0.995, friction rows damped 300 /s": shaker.ContactParams(
+    cone="elliptic",
+    solimp=(0.99, 0.995, 0.001, 0.5, 2.0),
+    solreffriction=(-10000.0, -300.0),
+  ),
 }
 SEA_HZ = 0.4  # the hull's motion at spectral sea state 2 (docs/waves_and_currents.md)
 SEA_HEAVE_MS2 = (1.0, 2.0, 5.0)
@@ -114,7 +124,7 @@ def variant(s, cp: shaker.ContactParams) -> dict:
     "grip": grip_record(g),
     "static_creep_mm_s": round((ref[-1, 0] - ref[0, 0]) / 5.0 * 1e3, 3),
   }
-  for f in (0.2, 1.0):
+  for f in (0.2, 1.0, 5.0):
     key = f"{f:g}hz"
     out[f"slip_at_10ms2_{key}_mm"] = round(shaker.shake(sh, d0, 10.0, f).slip_m * 1e3, 3)
     out[f"slip_5mm_{key}_ms2"] = _finite(shaker.slip_accel(sh, d0, f, hi=400.0, tol=4.0))

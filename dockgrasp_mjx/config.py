@@ -265,8 +265,12 @@ class RandomizationConfig:
 class SolverConfig:
   """Overrides of the MJCF's constraint-solver options (assets/mjcf/common.xml); None keeps it."""
 
+  solver: str | None = None
+  """constraint solver: newton (the scenes) or cg (conjugate gradient: no cone Hessian)"""
+  warmstart: bool | None = None
+  """start the solver from the previous step's accelerations (MuJoCo's default and the scenes'); False: from the unconstrained ones, which kept MJX's float32 Newton solver from launching held cubes on the elliptic cone (docs/physics_validation.md#the-contact-in-a-moving-grasp-mjx)"""
   iterations: int | None = None
-  """Newton iterations (the scenes: 8; fewer launched tilted cubes out of the fingers)"""
+  """solver iterations (the scenes: 8; fewer launched tilted cubes out of the fingers)"""
   ls_iterations: int | None = None
   """line-search steps per Newton iteration (the scenes: 4; 2 dropped grasps)"""
   tolerance: float | None = None
@@ -275,8 +279,18 @@ class SolverConfig:
   """friction cone of every contact: pyramidal (the scenes) or elliptic (MuJoCo's exact Coulomb cone; MJX supports both for condim 3)"""
   grip_solimp: tuple[float, float, float] | None = None
   """(dmin, dmax, width m) of the gripper-cube contact pairs (pad_left_cube, pad_right_cube, palm_cube; the scenes: 0.95 0.99 0.001): impedance toward 1 makes friction creep less (docs/physics_validation.md)"""
+  grip_solref: tuple[float, float] | None = None
+  """solref (timeconst s, dampratio) of those pairs (the scenes: 0.01 1; MuJoCo raises a timeconst below 2 sim_dt to 2 sim_dt)"""
+  grip_solreffriction: tuple[float, float] | None = None
+  """solref of the friction rows of those pairs (elliptic cone only; the scenes: their solref): negative (stiffness, damping) given directly; more damping, less creep"""
+  impratio: float | None = None
+  """friction-to-normal impedance ratio of every elliptic contact (the scenes: 1)"""
 
   def validate(self) -> None:
+    if self.solver is not None and self.solver not in SOLVERS:
+      raise ValueError(
+        f"solver.solver must be one of {', '.join(SOLVERS)} or None, got {self.solver!r}"
+      )
     if self.cone is not None and self.cone not in CONES:
       raise ValueError(f"solver.cone must be one of {', '.join(CONES)} or None, got {self.cone!r}")
     imp = self.grip_solimp
@@ -287,6 +301,13 @@ class SolverConfig:
           f"solver.grip_solimp must be (dmin, dmax, width) with 0 < dmin, dmax < 1 and width > 0 "
           f"(m), got {imp!r}; e.g. 0.95 0.99 0.001"
         )
+    for name, eg in (("grip_solref", "0.01 1"), ("grip_solreffriction", "-10000 -400")):
+      v = getattr(self, name)
+      if v is not None and not (len(v) == 2 and all(math.isfinite(x) for x in v)):
+        raise ValueError(f"solver.{name} must be two finite numbers, got {v!r}; e.g. {eg}")
+    r = self.impratio
+    if r is not None and not (math.isfinite(r) and r > 0):
+      raise ValueError(f"solver.impratio must be a finite number > 0 or None (1), got {r}")
     for name in ("iterations", "ls_iterations"):
       v = getattr(self, name)
       if v is not None and not (isinstance(v, int) and v >= 1):
@@ -297,6 +318,7 @@ class SolverConfig:
 
 
 CONES = ("pyramidal", "elliptic")  # MuJoCo's friction cones (SolverConfig.cone)
+SOLVERS = ("newton", "cg")  # MuJoCo's constraint solvers that MJX has (SolverConfig.solver)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -12,6 +12,7 @@ import re
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from dockgrasp_mjx import config, presets
@@ -120,6 +121,42 @@ def test_cone_and_grip_impedance_reach_the_gripper_pairs_only():
     config.SolverConfig(cone="cubic").validate()
   with pytest.raises(ValueError, match="e.g. 0.95 0.99 0.001"):
     config.SolverConfig(grip_solimp=(0.99, 1.5, 0.001)).validate()
+
+
+def test_solver_warmstart_impratio_and_grip_friction_rows_reach_the_model():
+  import mujoco
+
+  from dockgrasp_mjx.physics import scene_params, sim as sim_lib
+
+  solver = config.SolverConfig(
+    solver="cg",
+    warmstart=False,
+    impratio=2.0,
+    grip_solref=(0.02, 1.0),
+    grip_solreffriction=(-1e4, -400.0),
+  )
+  s = sim_lib.Sim(config.SimConfig(scene="static", solver=solver))
+  base = scene_params.load("static").m
+  bit = int(mujoco.mjtDisableBit.mjDSBL_WARMSTART)
+  assert s.m.opt.solver == mujoco.mjtSolver.mjSOL_CG and int(s.mx.opt.solver) == int(s.m.opt.solver)
+  assert s.m.opt.disableflags & bit and int(s.mx.opt.disableflags) & bit
+  assert not base.opt.disableflags & bit  # the loaded scene is not touched
+  assert float(s.mx.opt.impratio) == pytest.approx(2.0)
+  for i in range(base.npair):
+    name = mujoco.mj_id2name(base, mujoco.mjtObj.mjOBJ_PAIR, i)
+    grip = name in scene_params.CUBE_GRIPPER_PAIRS
+    want_ref = (0.02, 1.0) if grip else tuple(base.pair_solref[i])
+    want_fri = (-1e4, -400.0) if grip else tuple(base.pair_solreffriction[i])
+    assert tuple(s.m.pair_solref[i]) == pytest.approx(want_ref), name
+    assert tuple(np.asarray(s.mx.pair_solreffriction[i])) == pytest.approx(want_fri), name
+  on = sim_lib.Sim(config.SimConfig(scene="static", solver=config.SolverConfig(warmstart=True)))
+  assert not on.m.opt.disableflags & bit
+  with pytest.raises(ValueError, match="solver.solver must be one of newton, cg"):
+    config.SolverConfig(solver="pgs").validate()
+  with pytest.raises(ValueError, match="e.g. -10000 -400"):
+    config.SolverConfig(grip_solreffriction=(float("nan"), 1.0)).validate()
+  with pytest.raises(ValueError, match="solver.impratio must be a finite number > 0"):
+    config.SolverConfig(impratio=0.0).validate()
 
 
 def _train(*args, cwd=REPO):

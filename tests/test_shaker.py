@@ -83,6 +83,46 @@ def test_elliptic_cone_loses_the_cube_at_the_coulomb_bound(scene):
   np.testing.assert_allclose(measured, predicted, rtol=COULOMB_RTOL)
 
 
+# The variant that agrees with Coulomb in C MuJoCo (its scripted grasp in MJX drops cubes:
+# docs/physics_validation.md#the-contact-in-a-moving-grasp-mjx).
+COULOMB_CONTACT = shaker.ContactParams(
+  cone="elliptic", solimp=(0.99, 0.995, 0.001, 0.5, 2.0), solreffriction=(-10000.0, -300.0)
+)
+CREEP_MAX_MM_S = 0.15  # its static creep, at most
+
+
+@pytest.fixture(scope="module")
+def coulomb_held(scene):
+  sh = shaker.build(scene, contact=COULOMB_CONTACT)
+  return sh, shaker.hold(sh, scene)
+
+
+def _creep_mm_s(sh, d0, seconds):
+  ref = shaker.reference(sh, d0, 1.0 / seconds, cycles=1.0)  # unshaken for `seconds`
+  return (ref[-1, 0] - ref[0, 0]) / seconds * 1e3
+
+
+@pytest.mark.parametrize("freq_hz", [0.2, 1.0, 5.0])
+def test_the_coulomb_contact_loses_the_cube_at_the_bound_at_every_frequency(coulomb_held, freq_hz):
+  """Coulomb friction holds the cube up to the bound and loses it there; with the elliptic cone,
+  solimp 0.99/0.995 and friction rows damped at 300 /s MuJoCo does so within 5% from 0.2 to 5 Hz
+  (the shipped contacts' creep loses it at 0.2 Hz at 141 m/s^2)."""
+  sh, d0 = coulomb_held
+  predicted = shaker.coulomb_slip_accel(shaker.grip(sh, d0), CUBE_KG)["bound"]
+  measured = shaker.slip_accel(sh, d0, freq_hz, shaker.DROP_M, lo=150.0, hi=260.0, tol=2.0)
+  np.testing.assert_allclose(measured, predicted, rtol=COULOMB_RTOL)
+
+
+def test_the_coulomb_contact_creeps_ten_times_slower_than_the_shipped_one(held, coulomb_held):
+  """Under gravity alone a Coulomb contact does not move; soft friction creeps: the shipped
+  contacts ~1.1 mm/s (33 mm over a 30 s episode), the Coulomb variant <= 0.15 mm/s."""
+  shipped = _creep_mm_s(*held, seconds=2.0)
+  coulomb = _creep_mm_s(*coulomb_held, seconds=5.0)
+  assert 0.8 < shipped < 1.5
+  assert 0.0 < coulomb <= CREEP_MAX_MM_S
+  assert shipped > 8.0 * coulomb
+
+
 def test_soft_contact_displacement_below_the_bound_scales_with_amplitude_over_frequency(held):
   """MuJoCo's soft friction lets the cube move with the load even far below the bound (a
   Coulomb contact would not move at all): ~proportional to a / f."""

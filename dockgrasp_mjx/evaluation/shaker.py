@@ -62,6 +62,7 @@ class ContactParams:
   Attributes:
     solref: (timeconst s, dampratio) of the pad/palm-cube pairs.
     solimp: (dmin, dmax, width m, midpoint, power) of those pairs.
+    solreffriction: solref of those pairs' friction rows (elliptic cone only).
     cone: "pyramidal" or "elliptic" (the model's option).
     impratio: frictional-to-normal impedance ratio (the model's option).
     noslip_iterations: iterations of MuJoCo's no-slip post-solver (the model's option).
@@ -69,6 +70,7 @@ class ContactParams:
 
   solref: tuple[float, float] | None = None
   solimp: tuple[float, float, float, float, float] | None = None
+  solreffriction: tuple[float, float] | None = None
   cone: str | None = None
   impratio: float | None = None
   noslip_iterations: int | None = None
@@ -245,6 +247,8 @@ def build(
       pair.solref = list(contact.solref)
     if contact.solimp is not None:
       pair.solimp = list(contact.solimp)
+    if contact.solreffriction is not None:
+      pair.solreffriction = list(contact.solreffriction)
   if contact.cone is not None:
     spec.option.cone = CONE_TYPES[contact.cone]
   if contact.impratio is not None:

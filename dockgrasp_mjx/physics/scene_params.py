@@ -43,6 +43,8 @@ CONE_TYPES = {
   "pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL,
   "elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC,
 }
+# MuJoCo's constraint solvers by the names of config.SOLVERS (SolverConfig.solver).
+SOLVER_TYPES = {"newton": mujoco.mjtSolver.mjSOL_NEWTON, "cg": mujoco.mjtSolver.mjSOL_CG}
 # Gripper geoms that collide (contacts.xml): the lowest of them at the home pose bounds the cube's top.
 GRIPPER_GEOMS = ("pad_left", "pad_right", "tip_left", "tip_right", "palm")
 # Clearances of the validation (m).

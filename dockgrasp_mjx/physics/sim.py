@@ -107,12 +107,25 @@ def sample_waves(cfg: config.WaveConfig, key: jax.Array) -> waves.WaveParams:
 
 
 def apply_contact_options(m: mujoco.MjModel, solver: config.SolverConfig) -> None:
-  """SolverConfig.cone and .grip_solimp written into the C model m (in place: pass a copy)."""
+  """SolverConfig's cone, impratio and gripper-cube pair overrides written into the C model m (in
+  place: pass a copy)."""
   if solver.cone is not None:
     m.opt.cone = scene_params.CONE_TYPES[solver.cone]
-  if solver.grip_solimp is not None:
-    for name in scene_params.CUBE_GRIPPER_PAIRS:
-      m.pair_solimp[m.pair(name).id, :3] = solver.grip_solimp
+  if solver.solver is not None:
+    m.opt.solver = scene_params.SOLVER_TYPES[solver.solver]
+  if solver.impratio is not None:
+    m.opt.impratio = solver.impratio
+  if solver.warmstart is not None:
+    bit = int(mujoco.mjtDisableBit.mjDSBL_WARMSTART)
+    m.opt.disableflags = (m.opt.disableflags & ~bit) | (0 if solver.warmstart else bit)
+  for name in scene_params.CUBE_GRIPPER_PAIRS:
+    i = m.pair(name).id
+    if solver.grip_solimp is not None:
+      m.pair_solimp[i, :3] = solver.grip_solimp
+    if solver.grip_solref is not None:
+      m.pair_solref[i] = solver.grip_solref
+    if solver.grip_solreffriction is not None:
+      m.pair_solreffriction[i] = solver.grip_solreffriction
 
 
 class Sim:

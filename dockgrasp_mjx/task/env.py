@@ -399,13 +399,18 @@ class DockGraspEnv(brax_base.Env):
     reward = jnp.where(finite, reward, 0.0)
     obs = jnp.concatenate([self.frame(meas, ps.data), state.obs[: self.frame_size * (STACK - 1)]])
     obs = jnp.where(finite, obs, 0.0)
-    metrics = {f"reward/{k}": v for k, v in named.items()}
-    metrics.update(
+    own = {f"reward/{k}": v for k, v in named.items()}
+    own.update(
       success=success,
       distance=meas["distance"],
       lift_m=meas["lift_m"],
       grasped=both.astype(jnp.float32),
     )
+    # Only the env's own keys are overwritten: keys that a wrapper put into metrics or info
+    # (brax's EvalWrapper: metrics["reward"], info["eval_metrics"]; EpisodeWrapper and
+    # AutoResetWrapper: info["episode_metrics"], ...) survive the step, so the state keeps its
+    # pytree structure (the carry of brax's and the rollouts' lax.scan).
+    metrics = {**state.metrics, **own}
     info = dict(state.info, steps=steps, truncation=truncation, success=success)
     return state.replace(
       pipeline_state=ps, obs=obs, reward=reward, done=done, metrics=metrics, info=info

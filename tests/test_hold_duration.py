@@ -1,0 +1,46 @@
+"""benchmarks/hold_duration.py: the table of success at the end per episode length."""
+
+import pytest
+
+from benchmark_scripts import load
+
+hd = load("hold_duration")
+
+
+def _row(agent, ss, seconds, rate, lo, hi):
+  return {
+    "agent": agent,
+    "sea_state": ss,
+    "seconds": seconds,
+    "success_rate": rate,
+    "success_ci95": [lo, hi],
+  }
+
+
+def test_table_has_one_line_per_agent_and_sea_state_and_the_change_from_the_shortest():
+  rows = [
+    _row("scripted", 0, 30.0, 1.0, 0.98, 1.0),
+    _row("policy", 0, 120.0, 0.95, 0.91, 0.97),
+    _row("policy", 0, 30.0, 0.99, 0.97, 1.0),
+    _row("scripted", 0, 120.0, 0.5, 0.44, 0.56),
+  ]
+  lines = hd.table(rows, (30.0, 120.0)).splitlines()
+  assert lines[0] == "| agent | sea state | 30 s | 120 s | longest - 30 s |"
+  assert lines[2] == "| policy | 0 | 0.990 [0.97, 1.00] | 0.950 [0.91, 0.97] | -4.0 points |"
+  assert lines[3] == "| scripted | 0 | 1.000 [0.98, 1.00] | 0.500 [0.44, 0.56] | -50.0 points |"
+  assert len(lines) == 4
+
+
+def test_a_missing_length_leaves_its_cell_and_the_change_empty():
+  line = hd.table([_row("policy", 2, 30.0, 0.9, 0.8, 0.95)], (30.0, 60.0)).splitlines()[2]
+  assert line == "| policy | 2 | 0.900 [0.80, 0.95] |  |  |"
+
+
+@pytest.mark.slow
+def test_main_writes_the_rows_table_and_figure(tmp_path):
+  out = tmp_path / "hold"
+  hd.main(["--episodes", "2", "--seconds", "1", "2", "--sea-states", "0", "--out", str(out)])
+  rows = [line for line in (out / "hold_duration.jsonl").read_text().splitlines() if line]
+  assert len(rows) == 2 * 2  # policy and scripted at two lengths
+  assert (out / "hold_duration.png").stat().st_size > 0
+  assert "| policy | 0 |" in (out / "hold_duration.md").read_text()
