@@ -104,11 +104,12 @@ def device_info() -> dict:
     "cpu_model": cpu_model(),
     "cpu_count": cpu_count(),
     "hostname": platform.node(),
-    "loadavg_1min": _loadavg(),  # other load on the host at the start (shared machines)
+    "loadavg_1min": loadavg(),  # other load on the host at the start (shared machines)
   }
 
 
-def _loadavg() -> float | None:
+def loadavg() -> float | None:
+  """The host's 1-minute load average (2 decimals), None where the OS gives none."""
   try:
     return round(os.getloadavg()[0], 2)
   except (AttributeError, OSError):

@@ -226,8 +226,8 @@ class NumpyHullForcing:
     self.quat_to_rot = t.reshape(16, 9)
     # Gravcomp cancellation: force -sum f_b; torque -sum_b (xipos_b - xipos_hull) x f_b, linear in
     # the flattened xipos: torque = -(xipos.reshape(k, 3 nbody) @ gc_torque).
-    gc = np.asarray(sim._gc_bodies)  # pylint: disable=protected-access
-    gc_force = f64(sim._gc_force)  # (G, 3)  pylint: disable=protected-access
+    gc = np.asarray(sim.gc_bodies)
+    gc_force = f64(sim.gc_force)  # (G, 3)
     self.gc_force_sum = gc_force.sum(0)
     mt = np.zeros((m.nbody, 3, 3))
     for b, f in zip(gc, gc_force):

@@ -137,7 +137,7 @@ class Profiler:
 # -- the child: one run ---------------------------------------------------------------------------
 def child(args) -> int:
   spawn = float(os.environ.get(SPAWN_ENV, T_ENTER))
-  load0 = _common._loadavg()
+  load0 = _common.loadavg()
   prof = Profiler()
   prof.seconds["python_start"] = T_ENTER - spawn
   from dockgrasp_mjx import xla_flags  # no jax: what the CLI runs before importing it

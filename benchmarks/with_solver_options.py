@@ -62,9 +62,9 @@ def match_pad_softness() -> None:
       m0.pair_friction[pairs, 0],
       p.cube_friction,
     )
-    solimp = scene_params._set(m.pair_solimp, (pairs, 0), dmin)
-    out["pair_solimp"] = scene_params._set(solimp, (pairs, 1), dmax)
-    out["pair_solref"] = scene_params._set(m.pair_solref, (pairs, 0), tc)
+    solimp = scene_params.set_at(m.pair_solimp, (pairs, 0), dmin)
+    out["pair_solimp"] = scene_params.set_at(solimp, (pairs, 1), dmax)
+    out["pair_solref"] = scene_params.set_at(m.pair_solref, (pairs, 0), tc)
     return out
 
   scene_params.model_fields = model_fields

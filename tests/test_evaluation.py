@@ -63,7 +63,7 @@ def test_wilson_needs_trials():
 
 def test_first_time_and_summary():
   flags = np.array([[0, 0, 1, 1], [0, 0, 0, 0], [1, 0, 0, 0]], bool)
-  t = rollouts._first_time(flags, 0.1)
+  t = rollouts.first_time(flags, 0.1)
   np.testing.assert_allclose(t[[0, 2]], [0.3, 0.1])
   assert np.isnan(t[1])
   ep = rollouts.Episodes(
@@ -435,7 +435,7 @@ def test_evaluation_draws_the_waves_that_reset_draws():
   )
   cfg = rollouts.sea_state_env(base, 3, "spectral", 1.0)
   key = jax.random.PRNGKey(5)
-  ep_keys, waves = rollouts._draw_episodes((cfg.sim.waves,), key[None], 4)
+  ep_keys, waves = rollouts.draw_episodes((cfg.sim.waves,), key[None], 4)
   states = jax.jit(jax.vmap(DockGraspEnv(cfg).reset))(ep_keys)
   np.testing.assert_array_equal(ep_keys, jax.random.split(key, 4))
   for x, y in zip(jax.tree.leaves(states.pipeline_state.wave), jax.tree.leaves(waves), strict=True):
@@ -522,7 +522,7 @@ def test_cli_overrides_reach_the_env_config():
     "--hull.current-direction-drift-rad=0.3",
     "--hull.current-random-direction",
   ]
-  args = eval_cli.parse(eval_cli._commands(eval_cli.policy_default(train)), argv)
+  args = eval_cli.parse(eval_cli.commands(eval_cli.policy_default(train)), argv)
   env = eval_cli.task_config(train, args)
   hull = env.sim.hull
   assert (hull.current_speed, hull.current_direction_drift_rad, hull.current_random_direction) == (
@@ -534,14 +534,14 @@ def test_cli_overrides_reach_the_env_config():
   assert (hull.buoyancy_samples, hull.keep_damping_xy) == (None, 1500.0)
   assert (hull.samples("mbzirc"), hull.samples("spectral")) == (2, 48)
   given = eval_cli.parse(
-    eval_cli._commands(eval_cli.policy_default(train)), argv + ["--hull.buoyancy-samples", "24"]
+    eval_cli.commands(eval_cli.policy_default(train)), argv + ["--hull.buoyancy-samples", "24"]
   )
   assert eval_cli.task_config(train, given).sim.hull.buoyancy_samples == 24
   assert env.sim.solver == config.SolverConfig(iterations=4)
   assert (env.sim.waves.spectrum, env.sim.waves.n_spectral) == ("jonswap", 48)
   assert env.speed_scale == 1.5 and env.workspace_x == train.workspace_x
   # Nothing given: the training config itself.
-  args = eval_cli.parse(eval_cli._commands(eval_cli.policy_default(train)), ["policy"])
+  args = eval_cli.parse(eval_cli.commands(eval_cli.policy_default(train)), ["policy"])
   as_trained = dataclasses.replace(
     train,
     sim=dataclasses.replace(
@@ -564,17 +564,17 @@ def test_a_policy_trained_with_random_wave_directions_is_evaluated_at_a_fixed_on
   policy = eval_cli.policy_default(train)
   robust = eval_cli.policy_default(train, eval_cli.Robustness)
   for command in ("policy", "robustness"):
-    args = eval_cli.parse(eval_cli._commands(policy, robust), [command])
+    args = eval_cli.parse(eval_cli.commands(policy, robust), [command])
     assert not eval_cli.task_config(train, args).sim.waves.random_direction
   given = eval_cli.parse(
-    eval_cli._commands(eval_cli.policy_default(train)), ["policy", "--waves.random-direction"]
+    eval_cli.commands(eval_cli.policy_default(train)), ["policy", "--waves.random-direction"]
   )
   assert eval_cli.task_config(train, given).sim.waves.random_direction
 
 
 def test_parse_errors_are_one_line(capsys):
   with pytest.raises(SystemExit) as e:
-    eval_cli.parse(eval_cli._commands(eval_cli.Policy()), ["policy", "--episode", "3"])
+    eval_cli.parse(eval_cli.commands(eval_cli.Policy()), ["policy", "--episode", "3"])
   assert e.value.code == 2
   err = capsys.readouterr().err.strip().splitlines()
   assert err == [
@@ -612,7 +612,7 @@ def test_run_interruptibly_stops_a_blocked_worker_at_once():
 
 def test_interrupted_prints_the_conditions_done(capsys):
   rows = _table_rows()
-  assert eval_cli._interrupted([rows[3], rows[0]], 6, ["static_sac_cpu", "scripted"], 0.2) == 130
+  assert eval_cli.interrupted([rows[3], rows[0]], 6, ["static_sac_cpu", "scripted"], 0.2) == 130
   out, err = capsys.readouterr()
   assert out.index("static_sac_cpu") < out.index("scripted")  # agent order
   assert "interrupted: 2 of 6 conditions" in err and "nothing written" in err

@@ -1,7 +1,6 @@
 """benchmarks/hold_duration.py: the table of success at the end per episode length."""
 
 import pytest
-
 from benchmark_scripts import load
 
 hd = load("hold_duration")

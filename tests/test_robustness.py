@@ -235,7 +235,7 @@ def test_cli_flags_reach_the_grid_and_the_task():
   argv = ["robustness", "--no-policy", "--grid.parameters", "support_offset_m", "cube_edge_m"]
   argv += ["--grid.support-offset-m", "-0.1", "0.05", "--grid.cube-edge-m", "0.07"]
   argv += ["--sea-states", "1", "--episodes", "8", "--hull.current-speed", "0.2"]
-  args = eval_cli.parse(eval_cli._commands(eval_cli.Policy()), argv)
+  args = eval_cli.parse(eval_cli.commands(eval_cli.Policy()), argv)
   assert isinstance(args, eval_cli.Robustness) and not args.policy and args.baseline
   assert args.grid.selected == ("support_offset_m", "cube_edge_m")
   assert args.grid.support_offset_m == (-0.1, 0.05) and args.grid.cube_edge_m == (0.07,)
@@ -274,7 +274,7 @@ def test_cli_bad_grid_value_is_one_line_before_anything_compiles():
   ],
 )
 def test_cli_bad_input_is_one_line(args, match, capsys):
-  cmd = eval_cli.parse(eval_cli._commands(eval_cli.Policy()), ["robustness", "--no-policy", *args])
+  cmd = eval_cli.parse(eval_cli.commands(eval_cli.Policy()), ["robustness", "--no-policy", *args])
   assert eval_cli.run_robustness(cmd) == 2
   out, err = capsys.readouterr()
   assert len(err.strip().splitlines()) == 1 and match in err and "cells" not in out
@@ -293,7 +293,7 @@ def test_ctrl_c_keeps_the_cells_done_in_a_partial_file(tmp_path, monkeypatch, ca
   out = tmp_path / "r.json"
   argv = ["robustness", "--no-policy", "--grid.parameters", "cube_mass_kg"]
   argv += ["--json", str(out), "--md", str(tmp_path / "r.md"), "--plot", str(tmp_path / "plot")]
-  args = eval_cli.parse(eval_cli._commands(eval_cli.Policy()), argv)
+  args = eval_cli.parse(eval_cli.commands(eval_cli.Policy()), argv)
   assert eval_cli.run_robustness(args) == 130
   std = capsys.readouterr()
   assert "5 cells (the default once + 4)" in std.out and "| default |" in std.out
@@ -337,8 +337,8 @@ def test_wave_direction_rides_on_the_default_rollout():
 
   base = _with_sim(BASE, waves=dataclasses.replace(BASE.sim.waves, mean_direction_rad=1.2))
   cfg = rollouts.sea_state_env(base, 2, "mbzirc", 1.0)
-  keys, waves = rollouts._draw_episodes((cfg.sim.waves,), jax.random.PRNGKey(3)[None], 2)
-  run = lambda c: rollouts._run_keys(
+  keys, waves = rollouts.draw_episodes((cfg.sim.waves,), jax.random.PRNGKey(3)[None], 2)
+  run = lambda c: rollouts.run_keys(
     DockGraspEnv(c), scripted.policy(), keys, {"wave": waves}, cfg.horizon, 2, None, None
   )
   a, b = run(cfg), run(rollouts.rollout_config(cfg))

@@ -72,9 +72,9 @@ def test_a_higher_support_raises_the_cube_reset_by_the_offset(name):
   assert s1.home_qpos[cz] - s0.home_qpos[cz] == pytest.approx(offset, abs=TOL_F64)
   np.testing.assert_array_equal(np.delete(s1.home_qpos, cz), np.delete(s0.home_qpos, cz))
   # The lift (rewards, success) and the target box are measured from the moved support.
-  assert e1._rest_z - e0._rest_z == pytest.approx(offset, abs=TOL_F64)
-  np.testing.assert_allclose(e1._target_lo - e0._target_lo, [0, 0, offset], atol=TOL_F32_M)
-  np.testing.assert_allclose(e1._target_hi - e0._target_hi, [0, 0, offset], atol=TOL_F32_M)
+  assert e1.rest_z() - e0.rest_z() == pytest.approx(offset, abs=TOL_F64)
+  np.testing.assert_allclose(e1.target_lo - e0.target_lo, [0, 0, offset], atol=TOL_F32_M)
+  np.testing.assert_allclose(e1.target_hi - e0.target_hi, [0, 0, offset], atol=TOL_F32_M)
   # The model MJX runs is the moved one.
   assert float(e1.sim.mx.geom_pos[sup, 2]) == pytest.approx(s1.m.geom_pos[sup, 2], abs=TOL_F32_M)
   if name == "dock":  # the hull is not moved: the dock rises relative to the floating arm
@@ -120,7 +120,7 @@ def test_a_bigger_cube_changes_its_size_and_rest_height_by_the_half_edge_differe
   assert s1.cube_half_m == 0.07 and s1.m.geom_rbound[g] == pytest.approx(0.07 * np.sqrt(3))
   key = jax.random.PRNGKey(0)
   np.testing.assert_allclose(e1.cube_pose(key)[0] - e0.cube_pose(key)[0], [0, 0, dh], atol=1e-6)
-  assert e1._rest_z - e0._rest_z == pytest.approx(dh, abs=TOL_F64)
+  assert e1.rest_z() - e0.rest_z() == pytest.approx(dh, abs=TOL_F64)
   cz = s0.cube_qpos + 2
   assert s1.home_qpos[cz] - s0.home_qpos[cz] == pytest.approx(dh, abs=TOL_F64)
   # Mass kept (the MJCF's), inertia of a solid cube of that mass and edge.
@@ -270,7 +270,7 @@ def test_the_mean_wave_direction_reaches_randomised_seas():
 
 def test_the_current_direction_flag_reaches_the_hull():
   args = eval_cli.parse(
-    eval_cli._commands(eval_cli.Policy()),
+    eval_cli.commands(eval_cli.Policy()),
     ["scripted", "--hull.current-speed", "0.5", "--hull.current-direction-rad", "1.2"],
   )
   hull = eval_cli.task_config(config.EnvConfig(), args).sim.hull
@@ -299,7 +299,7 @@ SCENE_FLAGS = [
 
 @pytest.mark.parametrize("command", ["policy", "scripted"])
 def test_the_eval_cli_takes_the_scene_flags(command):
-  args = eval_cli.parse(eval_cli._commands(eval_cli.Policy()), [command, *SCENE_FLAGS])
+  args = eval_cli.parse(eval_cli.commands(eval_cli.Policy()), [command, *SCENE_FLAGS])
   env = eval_cli.task_config(config.EnvConfig(), args)
   assert env.sim.scene_params == config.SceneParamsConfig(
     support_offset_m=-0.1, cube_edge_m=0.08, cube_mass_kg=2.0, cube_friction=0.7
@@ -312,9 +312,9 @@ def test_the_eval_cli_takes_the_scene_flags(command):
   label = tables.condition_label({"wave_model": "mbzirc", "sea_state": 1, **row})
   assert "(scene cube edge m 0.08)" in label and "(wave direction rad 0.5)" in label
   paper_row = {"scene": "dock", "wave_model": "mbzirc", "sea_state": 1}
-  assert tables._paper(paper_row) == "0.870" and tables._paper({**paper_row, **row}) == ""
+  assert tables.paper_cell(paper_row) == "0.870" and tables.paper_cell({**paper_row, **row}) == ""
   # Left out: the defaults, and no extra row fields.
-  args = eval_cli.parse(eval_cli._commands(eval_cli.Policy()), [command])
+  args = eval_cli.parse(eval_cli.commands(eval_cli.Policy()), [command])
   env = eval_cli.task_config(config.EnvConfig(), args)
   assert env == config.EnvConfig()
   assert not any(k.startswith("scene_") for k in ev.condition_fields(env))

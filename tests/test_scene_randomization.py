@@ -230,7 +230,7 @@ def test_without_ranges_nothing_is_drawn_and_the_state_is_todays():
     "current_direction_rad",
   }
   p, _ = e.cube_pose(env_lib.reset_keys(jax.random.PRNGKey(0))[0])
-  assert float(p[2]) == np.float32(e._rest_z - scene_lib.CUBE_START_PENETRATION_M)
+  assert float(p[2]) == np.float32(e.rest_z() - scene_lib.CUBE_START_PENETRATION_M)
   assert not config.RandomizationConfig().scene_active
   assert e.cube_edge_max_m == 2 * e.scene.cube_half_m
 

@@ -374,7 +374,7 @@ def given_outputs(args) -> list[str]:
   return [f"--{name}" for name in OUTPUTS if getattr(args, name, None) is not None]
 
 
-def _interrupted(
+def interrupted(
   rows: list[dict],
   total: int,
   names: list[str],
@@ -539,7 +539,7 @@ def run_scripted(args: Scripted) -> int:
     agents = [ev.Agent("scripted", scripted.policy())] if args.scripted else []
     if args.oracle:
       agents.append(ev.Agent("oracle", oracle.policy()))
-    code, _ = _evaluate_and_report(spec, agents, args, w)
+    code, _ = evaluate_and_report(spec, agents, args, w)
     if code == 2 or code == INTERRUPTED:
       return code
   if args.video is not None:
@@ -547,7 +547,7 @@ def run_scripted(args: Scripted) -> int:
   return w.code
 
 
-def _evaluate_and_report(
+def evaluate_and_report(
   spec, agents, args, w: Writes, provenance: dict | None = None, note: str = ""
 ):
   """Runs `evaluate` (Ctrl-C / SIGTERM: prints the conditions done and writes them to
@@ -588,7 +588,7 @@ def _evaluate_and_report(
     rows = _in_agent_order(list(done), names)  # a copy: the worker may still be adding
     info = {"conditions_done": len(rows), "conditions_total": total}
     partial = _write_partial(w, args.json, rows, {**info, **payload()})
-    code = _interrupted(
+    code = interrupted(
       rows, total, names, spec.env.reward.success_lift_m, partial, given_outputs(args)
     )
     return stop(code), None
@@ -709,7 +709,7 @@ def run_policy(args: Policy, base: config.EnvConfig | None = None) -> int:
     agents.append(ev.Agent("oracle", oracle.policy()))
   if args.oracle_timed:
     agents += [ev.Agent(f"{a.name}_timed", oracle.timed(a.policy), a.params) for a in trained]
-  code, result = _evaluate_and_report(spec, agents, args, w, provenance, f"; policy {paths[0]}")
+  code, result = evaluate_and_report(spec, agents, args, w, provenance, f"; policy {paths[0]}")
   if code == 2 or code == INTERRUPTED:
     return code
   if args.plot is not None:
@@ -963,7 +963,7 @@ def parse(commands, argv: list[str]):
   )
 
 
-def _commands(policy: Policy, robust: Robustness | None = None):
+def commands(policy: Policy, robust: Robustness | None = None):
   """The subcommands, the defaults of `eval policy` (and `eval robustness`) those of the policy's
   training config."""
   return (
@@ -1012,7 +1012,7 @@ def _main(argv: list[str] | None) -> int:
     except (FileNotFoundError, ValueError, KeyError) as e:
       return error(e)
   try:
-    cmd = parse(_commands(policy_default(base), policy_default(base, Robustness)), argv)
+    cmd = parse(commands(policy_default(base), policy_default(base, Robustness)), argv)
   except SystemExit as e:
     return e.code if isinstance(e.code, int) else 2
   if not isinstance(cmd, Table):  # every other subcommand runs jax

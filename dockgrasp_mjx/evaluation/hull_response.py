@@ -338,5 +338,5 @@ def spectral_band(sea_state: int) -> tuple[float, float]:
   middle of the sea state's Hs range: [0.5, 3] x the Pierson-Moskowitz peak (waves.sample)."""
   s = waves.SEA_STATES[sea_state]
   omega_p = float(waves.pm_peak_omega(0.5 * (s.height_min_m + s.height_max_m)))
-  lo, hi = waves._SPECTRAL_BAND  # the model's own band, relative to the peak
+  lo, hi = waves.SPECTRAL_BAND  # the model's own band, relative to the peak
   return lo * omega_p, hi * omega_p

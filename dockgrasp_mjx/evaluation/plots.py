@@ -16,7 +16,8 @@ import pathlib
 from collections.abc import Callable
 
 
-def _pyplot():
+def pyplot():
+  """matplotlib.pyplot on the headless Agg backend (matplotlib imported on first use)."""
   import matplotlib
 
   matplotlib.use("Agg")
@@ -28,7 +29,7 @@ def _pyplot():
 Write = Callable[[pathlib.Path, bytes], "pathlib.Path | None"]
 
 
-def _save(plt, fig, out: pathlib.Path, write: Write | None = None) -> pathlib.Path | None:
+def save(plt, fig, out: pathlib.Path, write: Write | None = None) -> pathlib.Path | None:
   """fig rendered (in the format of out's suffix, PNG without one) and closed, then written with
   `write` (default files.atomic_write). Returns what `write` returns (where the image went)."""
   import io
@@ -56,7 +57,7 @@ def plot_distance_vs_time(
 
   curves: label -> (N, T) distance array (m).
   """
-  plt = _pyplot()
+  plt = pyplot()
   import numpy as np
 
   labels = list(curves)
@@ -74,7 +75,7 @@ def plot_distance_vs_time(
   axes[0][0].set_ylabel("distance (m)")
   fig.suptitle(title)
   fig.tight_layout()
-  return _save(plt, fig, out, write)
+  return save(plt, fig, out, write)
 
 
 def plot_success_vs_sea_state(
@@ -85,7 +86,7 @@ def plot_success_vs_sea_state(
   write: Write | None = None,
 ) -> pathlib.Path | None:
   """Success rate with 95% intervals per sea state; series: label -> list of summary rows."""
-  plt = _pyplot()
+  plt = pyplot()
 
   fig, ax = plt.subplots(figsize=(6, 4))
   for i, (label, rows) in enumerate(series.items()):
@@ -111,7 +112,7 @@ def _finish_success_plot(
   ax.legend(loc=legend_loc)
   ax.set_title(title)
   fig.tight_layout()
-  return _save(plt, fig, out, write)
+  return save(plt, fig, out, write)
 
 
 def plot_ablation(
@@ -124,7 +125,7 @@ def plot_ablation(
   """Each group's pooled success with its 95% interval per condition (x axis, in table order),
   each agent's own rate as a small dot beside it; body: `tables.table_rows` output; names:
   the groups in legend order (default: as they first appear)."""
-  plt = _pyplot()
+  plt = pyplot()
 
   names = names or list(dict.fromkeys(n for _, stats in body for n in stats))
   fig, ax = plt.subplots(figsize=(max(6.0, 0.8 * len(body) + 2), 4.5))
@@ -158,7 +159,7 @@ def plot_robustness(
   agent (colour) and sea state (line style) with its 95% Wilson band; the default cell at its
   value on each axis that has it (a dotted line across a panel where it has not: a current
   direction, whose default has no such current). rows, defaults: robustness.run's."""
-  plt = _pyplot()
+  plt = pyplot()
   import math
 
   from dockgrasp_mjx.evaluation import robustness, tables
@@ -221,4 +222,4 @@ def plot_robustness(
   fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 4), fontsize=8)
   fig.suptitle(title)
   fig.tight_layout(rect=(0, 0.06 + 0.02 * ((len(labels) - 1) // 4), 1, 1))
-  return _save(plt, fig, out, write)
+  return save(plt, fig, out, write)

@@ -275,7 +275,7 @@ def _cell_episodes(spec, cell: Cell, scene: bool, current: bool):
     rollouts.sea_state_env(cell.env, ss, spec.wave_model, spec.seconds) for ss in spec.sea_states
   ]
   key = jax.random.PRNGKey(spec.seed)
-  keys, wave = rollouts._draw_episodes(
+  keys, wave = rollouts.draw_episodes(
     tuple(c.sim.waves for c in cfgs),
     jnp.stack([jax.random.fold_in(key, ss) for ss in spec.sea_states]),
     spec.episodes,
@@ -376,7 +376,7 @@ def run(
           "wave_model": spec.wave_model,
           "seconds": spec.seconds,
           **rollouts.summarize(
-            rollouts._slice(ep, slice(j * spec.episodes, (j + 1) * spec.episodes))
+            rollouts.slice_episodes(ep, slice(j * spec.episodes, (j + 1) * spec.episodes))
           ),
         }
         for j, ss in enumerate(spec.sea_states)
@@ -397,10 +397,14 @@ def run(
     def done(p, episodes, group=group, many=many):
       i = ends.index(p)
       sl = slice(i * per_cell, p)
-      eps = [rollouts._slice(e, sl) for e in episodes] if many else [rollouts._slice(episodes, sl)]
+      eps = (
+        [rollouts.slice_episodes(e, sl) for e in episodes]
+        if many
+        else [rollouts.slice_episodes(episodes, sl)]
+      )
       rows_of(i, group, eps)
 
-    rollouts._run_keys(
+    rollouts.run_keys(
       env,
       group[0].policy,
       keys,

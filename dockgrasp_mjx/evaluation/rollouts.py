@@ -72,7 +72,8 @@ class Episodes:
   dt: float
 
 
-def _first_time(flags: np.ndarray, dt: float) -> np.ndarray:
+def first_time(flags: np.ndarray, dt: float) -> np.ndarray:
+  """(N,) first time each row of the (N, T) `flags` holds: (step + 1) * dt, s (nan if never)."""
   hit = flags.any(axis=1)
   idx = flags.argmax(axis=1).astype(np.float64)
   return np.where(hit, (idx + 1) * dt, np.nan)
@@ -250,7 +251,7 @@ def run_episodes(
   if episodes <= 0:
     raise ValueError(f"episodes must be >= 1, got {episodes}")
   keys = jax.random.split(key, episodes)
-  return _run_keys(env, policy, keys, None, n_steps, batch, progress, params, n_policies, cache)
+  return run_keys(env, policy, keys, None, n_steps, batch, progress, params, n_policies, cache)
 
 
 class RolloutCache:
@@ -272,7 +273,7 @@ class RolloutCache:
     return len(self._rollouts)
 
 
-def _run_keys(
+def run_keys(
   env,
   policy,
   keys,
@@ -321,15 +322,16 @@ def _to_episodes(arrays, dt: float, n_policies: int) -> Episodes | list[Episodes
 def _episodes(succ, grasp, lift, dist, dt) -> Episodes:
   return Episodes(
     success=succ[:, -1] > 0.5,
-    time_to_grasp_s=_first_time(grasp > 0.5, dt),
-    time_to_success_s=_first_time(succ > 0.5, dt),
+    time_to_grasp_s=first_time(grasp > 0.5, dt),
+    time_to_success_s=first_time(succ > 0.5, dt),
     final_lift_m=lift[:, -1],
     distance=dist,
     dt=dt,
   )
 
 
-def _slice(ep: Episodes, sl: slice) -> Episodes:
+def slice_episodes(ep: Episodes, sl: slice) -> Episodes:
+  """The episodes `sl` of `ep` (each per-episode array sliced, dt kept)."""
   return Episodes(
     success=ep.success[sl],
     time_to_grasp_s=ep.time_to_grasp_s[sl],
@@ -342,12 +344,13 @@ def _slice(ep: Episodes, sl: slice) -> Episodes:
 
 def _split_sea_states(ep: Episodes, sea_states, episodes: int) -> dict[int, Episodes]:
   return {
-    ss: _slice(ep, slice(i * episodes, (i + 1) * episodes)) for i, ss in enumerate(sea_states)
+    ss: slice_episodes(ep, slice(i * episodes, (i + 1) * episodes))
+    for i, ss in enumerate(sea_states)
   }
 
 
 @functools.partial(jax.jit, static_argnums=(0, 2))
-def _draw_episodes(wave_cfgs: tuple, keys: jax.Array, episodes: int):
+def draw_episodes(wave_cfgs: tuple, keys: jax.Array, episodes: int):
   """(episode keys, waves) of every sea state, concatenated: sea state i's `episodes` keys split
   from keys[i] and the waves its reset would draw from each (env.reset_keys; the configs have no
   sea-state randomisation). One program (eager, its ~30 small ops were each compiled as a program
@@ -402,7 +405,7 @@ def run_sea_states(
   sea_states = tuple(sea_states)
   cfgs = {ss: sea_state_env(base, ss, wave_model, seconds) for ss in sea_states}
   env = DockGraspEnv(rollout_config(cfgs[sea_states[0]]))
-  ep_keys, wave = _draw_episodes(
+  ep_keys, wave = draw_episodes(
     tuple(cfgs[ss].sim.waves for ss in sea_states),
     jnp.stack([keys[ss] for ss in sea_states]),
     episodes,
@@ -411,9 +414,11 @@ def run_sea_states(
   def done(p, ep):  # the first p episodes: sea state p // episodes - 1 is complete
     i = p // episodes - 1
     sl = slice(i * episodes, p)
-    on_sea_state(sea_states[i], [_slice(e, sl) for e in ep] if n_policies else _slice(ep, sl))
+    on_sea_state(
+      sea_states[i], [slice_episodes(e, sl) for e in ep] if n_policies else slice_episodes(ep, sl)
+    )
 
-  ep = _run_keys(
+  ep = run_keys(
     env,
     policy,
     ep_keys,

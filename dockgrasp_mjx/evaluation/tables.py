@@ -55,7 +55,8 @@ def _grasp_time(r: dict) -> str:
   return f"{num(med, 1)} {interval(*r['time_to_grasp_iqr_s'], 1)}"
 
 
-def _paper(r: dict) -> str:
+def paper_cell(r: dict) -> str:
+  """The paper's success rate for row r's condition, formatted ("" for another scene or none)."""
   if any(k.startswith("scene_") for k in r):  # another cube or dock height: not the paper's task
     return ""
   paper = rollouts.paper_success(r.get("scene", "dock"), r.get("wave_model", ""), r["sea_state"])
@@ -288,7 +289,7 @@ def console_table(rows: list[dict], legend: bool = True, lift_m: float = 0.20) -
         _success(r),
         num(r.get("success_within_rate")),
         _grasp_time(r),
-        _paper(r) if first else "",
+        paper_cell(r) if first else "",
       ]
       if len(counts) > 1:
         cells.insert(2, str(r["episodes"]))
@@ -343,7 +344,7 @@ def comparison_table(rows: list[dict]) -> str:
       + " | ".join(cells_s)
       + " | "
       + " | ".join(cells_t)
-      + f" | {_paper(r)} |"
+      + f" | {paper_cell(r)} |"
     )
   return "\n".join(lines)
 

@@ -55,7 +55,7 @@ _SQRT3 = math.sqrt(3.0)
 
 
 # -- model fields --------------------------------------------------------------------------------
-def _set(a, idx, value):
+def set_at(a, idx, value):
   """`a` with `a[idx] = value`: a new NumPy array, or jax's functional update."""
   if isinstance(a, np.ndarray):
     a = a.copy()
@@ -99,46 +99,46 @@ def model_fields(m, base: scene_lib.Scene, p) -> dict[str, Any]:
   out: dict[str, Any] = {}
   support = base.geom["support"]
   offset = p.support_offset_m
-  out["geom_pos"] = _set(m.geom_pos, (support, 2), m0.geom_pos[support, 2] + offset)
+  out["geom_pos"] = set_at(m.geom_pos, (support, 2), m0.geom_pos[support, 2] + offset)
   if base.name == "dock":  # the drawn quay under the support plane
     dock = m0.geom("dock").id
-    out["geom_pos"] = _set(out["geom_pos"], (dock, 2), m0.geom_pos[dock, 2] + offset)
+    out["geom_pos"] = set_at(out["geom_pos"], (dock, 2), m0.geom_pos[dock, 2] + offset)
   half0 = base.cube_half_m
   half = half0 if p.cube_edge_m is None else 0.5 * p.cube_edge_m
   cz = base.cube_qpos + 2
-  out["qpos0"] = _set(m.qpos0, cz, m0.qpos0[cz] + offset + (half - half0))
+  out["qpos0"] = set_at(m.qpos0, cz, m0.qpos0[cz] + offset + (half - half0))
 
   b, dof, g = base.cube_body, base.cube_dof, base.geom["cube"]
   if p.cube_edge_m is not None:
-    out["geom_size"] = _set(m.geom_size, g, half * np.ones(3))
-    out["geom_rbound"] = _set(m.geom_rbound, g, _SQRT3 * half)
-    out["geom_aabb"] = _set(m.geom_aabb, (g, slice(3, 6)), half * np.ones(3))
+    out["geom_size"] = set_at(m.geom_size, g, half * np.ones(3))
+    out["geom_rbound"] = set_at(m.geom_rbound, g, _SQRT3 * half)
+    out["geom_aabb"] = set_at(m.geom_aabb, (g, slice(3, 6)), half * np.ones(3))
     if _has(m, "dof_length"):  # a C model's only (MJX does not use it)
-      out["dof_length"] = _set(m.dof_length, slice(dof + 3, dof + 6), _SQRT3 * half * np.ones(3))
+      out["dof_length"] = set_at(m.dof_length, slice(dof + 3, dof + 6), _SQRT3 * half * np.ones(3))
   if p.cube_edge_m is not None or p.cube_mass_kg is not None:
     mass0 = float(m0.body_mass[b])
     mass = mass0 if p.cube_mass_kg is None else p.cube_mass_kg
     inertia = mass * (2.0 * half) ** 2 / 6.0  # a solid cube about its centre, each axis
     ones = np.ones(3)
-    out["body_mass"] = _set(m.body_mass, b, mass)
-    out["body_inertia"] = _set(m.body_inertia, b, inertia * ones)
+    out["body_mass"] = set_at(m.body_mass, b, mass)
+    out["body_inertia"] = set_at(m.body_inertia, b, inertia * ones)
     # The cube is a child of the world: its own subtree and the world's change.
     out["body_subtreemass"] = _add(_add(m.body_subtreemass, 0, mass - mass0), b, mass - mass0)
     # A free body alone in its tree: inverse weights 1/m and 1/I, mass-matrix diagonal m and I.
-    invw = _set(m.body_invweight0, (b, 0), 1.0 / mass)
-    out["body_invweight0"] = _set(invw, (b, 1), 1.0 / inertia)
+    invw = set_at(m.body_invweight0, (b, 0), 1.0 / mass)
+    out["body_invweight0"] = set_at(invw, (b, 1), 1.0 / inertia)
     dofs_t, dofs_r = slice(dof, dof + 3), slice(dof + 3, dof + 6)
-    inv = _set(m.dof_invweight0, dofs_t, ones / mass)
-    out["dof_invweight0"] = _set(inv, dofs_r, ones / inertia)
+    inv = set_at(m.dof_invweight0, dofs_t, ones / mass)
+    out["dof_invweight0"] = set_at(inv, dofs_r, ones / inertia)
     arm = m0.dof_armature
-    m_diag = _set(m.dof_M0, dofs_t, arm[dofs_t] + mass)
-    out["dof_M0"] = _set(m_diag, dofs_r, arm[dofs_r] + inertia)
+    m_diag = set_at(m.dof_M0, dofs_t, arm[dofs_t] + mass)
+    out["dof_M0"] = set_at(m_diag, dofs_r, arm[dofs_r] + inertia)
     d_trace = 3.0 * (mass - mass0) + 3.0 * inertia - float(np.sum(m0.body_inertia[b]))
     out["stat.meaninertia"] = m0.stat.meaninertia + d_trace / m0.nv
     out["stat.meanmass"] = m0.stat.meanmass + (mass - mass0) / (m0.nbody - 1)
   if p.cube_friction is not None:
     pairs = np.array([m0.pair(n).id for n in CUBE_GRIPPER_PAIRS])
-    out["pair_friction"] = _set(
+    out["pair_friction"] = set_at(
       m.pair_friction, (pairs[:, None], np.arange(2)[None, :]), p.cube_friction
     )
   return out

@@ -152,8 +152,8 @@ class Sim:
     # Arm bodies with gravity compensation: their upward force must not lift the hull (sim.py's
     # compensation wrench below cancels the part MuJoCo maps onto the hull's free joint).
     gc = np.nonzero(m.body_gravcomp > 0)[0]
-    self._gc_bodies = gc
-    self._gc_force = (
+    self.gc_bodies = gc
+    self.gc_force = (
       -np.asarray(m.opt.gravity)[None, :] * (m.body_mass[gc] * m.body_gravcomp[gc])[:, None]
     )
     d = mujoco.MjData(m)
@@ -282,8 +282,8 @@ class Sim:
     if current is not None and self._varying_current:
       hull = hull.replace(current_velocity=hydro.current_velocity(current, d.time))
     wrench = hydro.hull_wrench(hull, wave, qp, qv, d.time)
-    lever = d.xipos[self._gc_bodies] - d.xipos[s.hull_body]
-    f = jnp.asarray(self._gc_force)
+    lever = d.xipos[self.gc_bodies] - d.xipos[s.hull_body]
+    f = jnp.asarray(self.gc_force)
     cancel = -jnp.concatenate([f.sum(0), jnp.cross(lever, f).sum(0)])
     return jnp.zeros((self.m.nbody, 6)).at[s.hull_body].set(wrench + cancel)
 

@@ -100,7 +100,8 @@ PM_ALPHA = 0.0081
 
 # Spectral model: frequency band relative to the peak, and the Hs floor used
 # only for the peak frequency (keeps omega_p finite at Hs -> 0).
-_SPECTRAL_BAND = (0.5, 3.0)
+SPECTRAL_BAND = (0.5, 3.0)
+"""The `spectral` model's frequency band, (lowest, highest) omega / omega_p (dimensionless)."""
 _HS_FREQ_FLOOR_M = 1e-3
 _JONSWAP_SIGMA = (0.07, 0.09)  # omega <= omega_p, omega > omega_p
 
@@ -299,7 +300,7 @@ def _sample_spectral(
 
   # Equal bins in x = omega / omega_p over the band, one frequency per bin
   # drawn uniformly inside it (breaks the record's periodicity).
-  lo, hi = _SPECTRAL_BAND
+  lo, hi = SPECTRAL_BAND
   dx = (hi - lo) / n
   x = lo + (jnp.arange(n, dtype=dt) + jax.random.uniform(k_freq, (n,), dt)) * dx
   # Spectrum shape in x: S(omega) d omega ∝ x^-5 exp(-1.25 x^-4) dx (PM),

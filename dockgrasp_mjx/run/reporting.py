@@ -9,7 +9,7 @@ import pathlib
 import time
 
 from dockgrasp_mjx import files
-from dockgrasp_mjx.evaluation.plots import _pyplot, _save
+from dockgrasp_mjx.evaluation.plots import pyplot, save
 
 
 class NullLogger:
@@ -129,7 +129,7 @@ def plot_learning_curve(
 ) -> pathlib.Path:
   """Success (deterministic eval and training) vs wall clock (summed over resumed segments) and
   env steps."""
-  plt = _pyplot()
+  plt = pyplot()
 
   rows = [r for r in rows if "env_steps" in r]
   if all("wall_s" in r for r in rows):
@@ -164,7 +164,7 @@ def plot_learning_curve(
   axes[0].legend(loc="lower right")
   fig.suptitle(title)
   fig.tight_layout()
-  return _save(plt, fig, out)
+  return save(plt, fig, out)
 
 
 def plot_learning_curves(
@@ -172,7 +172,7 @@ def plot_learning_curves(
 ) -> pathlib.Path:
   """Deterministic evaluation success of several runs vs wall clock (compile included) and env
   steps: `runs` maps a label to the metrics rows of each of its runs (one colour per label)."""
-  plt = _pyplot()
+  plt = pyplot()
 
   fig, axes = plt.subplots(1, 2, figsize=(11, 4))
   colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
@@ -202,4 +202,4 @@ def plot_learning_curves(
   axes[0].legend(loc="lower right", fontsize=8)
   fig.suptitle(title)
   fig.tight_layout()
-  return _save(plt, fig, out)
+  return save(plt, fig, out)

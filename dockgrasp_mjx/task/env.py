@@ -177,8 +177,8 @@ class DockGraspEnv(brax_base.Env):
     half = s.cube_half_m
     # Workspace box of the gripper target in the task frame (m): keeps IK targets reachable and
     # the pads above the support (pad bottoms are 0.015 m below the grasp centre).
-    self._target_lo = jnp.array([cfg.workspace_x[0], cfg.workspace_y[0], self._support_z + 0.02])
-    self._target_hi = jnp.array(
+    self.target_lo = jnp.array([cfg.workspace_x[0], cfg.workspace_y[0], self._support_z + 0.02])
+    self.target_hi = jnp.array(
       [cfg.workspace_x[1], cfg.workspace_y[1], self._support_z + cfg.workspace_z_top_m]
     )
     self._rest_z = self._support_z + half
@@ -350,7 +350,7 @@ class DockGraspEnv(brax_base.Env):
     a = jnp.clip(action, -1.0, 1.0)
     meas = self.measure(d, scene)
     target = meas["p_gripper"] + cfg.beta * a[:3] * cfg.step_unit_m
-    lo, hi = self._target_lo, self._target_hi
+    lo, hi = self.target_lo, self.target_hi
     if scene is not None:
       dz = jnp.zeros(3).at[2].set(self.support_z(scene) - self._support_z)
       lo, hi = lo + dz, hi + dz
