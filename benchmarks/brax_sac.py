@@ -4,10 +4,13 @@
   # checks the plumbing end to end)
   python benchmarks/brax_sac.py --num-envs 8 --env-steps 3200 --updates-per-step 2 \
     --batch-size 64 --eval-envs 8 --replay-size 20000 --json /tmp/brax_sac.jsonl
-  # H100, fast-preset size (2048 envs, 16 updates/step, batch 1024, 1024 eval episodes), 3M env
-  # steps = 15 epochs: one side per call, each expected to take ~4-6 min (not yet measured)
-  python benchmarks/brax_sac.py --env-steps 3000000 --no-ours
-  python benchmarks/brax_sac.py --env-steps 3000000 --no-brax
+  # H100, the fast preset's size before 0.7.0 (2048 envs, 16 updates/step, batch 1024, 1024
+  # eval episodes), 3M env steps = 15 epochs: one side per call, each expected to take ~4-6 min
+  # (not yet measured)
+  python benchmarks/brax_sac.py --env-steps 3000000 --num-envs 2048 --updates-per-step 16 \
+    --replay-size 2000000 --eval-envs 1024 --no-ours
+  python benchmarks/brax_sac.py --env-steps 3000000 --num-envs 2048 --updates-per-step 16 \
+    --replay-size 2000000 --eval-envs 1024 --no-brax
 
 Both sides train in the `--preset` (default `fast`) task: the static scene of `TrainConfig.env`,
 horizon 100 control steps, and run the same number of envs, gradient steps per batched env step,
@@ -196,7 +199,7 @@ class StopTraining(Exception):
 
 def build_parser() -> argparse.ArgumentParser:
   p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-  p.add_argument("--preset", default="fast2048", help="train preset the defaults come from")
+  p.add_argument("--preset", default="fast", help="train preset the defaults come from")
   p.add_argument("--num-envs", type=int, default=None, help="parallel envs (default: preset)")
   p.add_argument(
     "--env-steps",

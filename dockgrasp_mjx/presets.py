@@ -1,9 +1,10 @@
 """Training presets: a scale (smoke / cpu / fast / paper) composed with a task (static, waves_*).
 
 One registry lists them (with the help text the CLI prints): `train_preset(scale, task)` builds
-the TrainConfig. The older one-word names (`fast_waves`, `cpu_waves_mbzirc_30s`, ...) stay valid
-as aliases of a (scale, task) pair, so the commands recorded in policies/*/PROVENANCE.md still run
-and give the same configs.
+the TrainConfig. The names removed in 0.10 (the one-word aliases and the scales of before 0.7.0)
+are listed at the end, with the current flags that give their configs: the CLI refuses each with
+that spelling (cli/removed.py), and `legacy_train_preset` rebuilds the config a stored run recorded
+under one of them.
 """
 
 from __future__ import annotations
@@ -46,7 +47,7 @@ def _fast() -> TrainConfig:
   # One GPU: 256 envs with 32 updates per step, batch 1024. On an H200 all three seeds of a
   # sweep reached 0.95 on a 256-episode evaluation at 128k env steps, 95 s for the sweep with
   # compile (docs/training.md, "Fewer envs, more updates"); 2048 envs with 16 updates per step
-  # (fast2048) needed 5.73M env steps and ~5.4 min on an H100.
+  # (this scale before 0.7.0, LEGACY_SCALES) needed 5.73M env steps and ~5.4 min on an H100.
   return TrainConfig(
     sac=SACConfig(learning_rate=3e-4, batch_size=1024),
     num_envs=256,
@@ -54,17 +55,6 @@ def _fast() -> TrainConfig:
     replay_size=1_000_000,
     eval_envs=256,
     target_success=0.95,
-  )
-
-
-def _fast2048() -> TrainConfig:
-  # The `fast` scale before 0.7.0: 93% training success at 5.7M env steps on the H100; 64
-  # updates per step had not one training success after 2.9M env steps (docs/training.md).
-  return TrainConfig(
-    sac=SACConfig(learning_rate=3e-4, batch_size=1024),
-    num_envs=2048,
-    updates_per_step=16,
-    replay_size=2_000_000,
   )
 
 
@@ -94,20 +84,6 @@ def _cpu() -> TrainConfig:
   )
 
 
-def _cpu64() -> TrainConfig:
-  # The `cpu` scale before 0.7.0 (64 envs, 16 updates per step): the recipe of the shipped CPU
-  # policies and of the cpu_waves_* names in their PROVENANCE. 0.19 static success at 14 min.
-  return dataclasses.replace(
-    _cpu(),
-    num_envs=64,
-    replay_size=200_000,
-    updates_per_step=16,
-    target_success=0.93,
-    max_wall_s=840.0,
-    checkpoint_every=10,
-  )
-
-
 def _smoke() -> TrainConfig:
   return TrainConfig(
     env=EnvConfig(horizon=10),
@@ -134,17 +110,11 @@ SCALES: dict[str, Scale] = {
     _fast,
     512_000,
   ),
-  "fast2048": Scale(
-    "the fast scale before 0.7.0: 2048 envs, batch 1024, 16 updates per step", _fast2048, 4_000_000
-  ),
   "cpu": Scale(
     "a 2-core CPU: 256 envs, 32 updates per step, 3 x 128 networks; stops at 0.98 on a "
     "64-episode evaluation or after the epoch past 13 min",
     _cpu,
     512_000,
-  ),
-  "cpu64": Scale(
-    "the cpu scale before 0.7.0: 64 envs, 16 updates per step; stops after 14 min", _cpu64, 128_000
   ),
   "smoke": Scale("end to end in about a minute: 8 envs, 10-step episodes, 3 epochs", _smoke, 160),
 }
@@ -262,31 +232,11 @@ TASKS: dict[str, Task] = {
   ),
 }
 
-# Older one-word preset names -> (scale, task).
-ALIASES: dict[str, tuple[str, str]] = {
-  "fast_waves": ("fast2048", "waves_spectral"),
-  "fast_waves_mbzirc": ("fast2048", "waves_mbzirc"),
-  "cpu_waves_mbzirc": ("cpu64", "waves_mbzirc"),
-  "cpu_waves_mbzirc_30s": ("cpu64", "waves_mbzirc_30s"),
-  "cpu_waves_spectral_30s": ("cpu64", "waves_spectral_30s"),
-  "cpu_waves_mixed_30s": ("cpu64", "waves_mixed_30s"),
-  "smoke_waves": ("smoke", "waves_spectral"),
-}
-
 
 def resolve(preset: str, task: str | None = None) -> tuple[str, str]:
-  """(scale, task) of a --preset (a scale or an alias) and an optional --task."""
-  if preset in ALIASES:
-    scale, alias_task = ALIASES[preset]
-    if task is not None and task != alias_task:
-      raise ValueError(
-        f"--preset {preset} is --preset {scale} --task {alias_task}; it cannot take --task {task}"
-      )
-    return scale, alias_task
+  """(scale, task) of a --preset (a scale) and an optional --task (default static)."""
   if preset not in SCALES:
-    raise ValueError(
-      f"unknown preset {preset!r}; scales: {', '.join(SCALES)} (older names: {', '.join(ALIASES)})"
-    )
+    raise ValueError(f"unknown preset {preset!r}; scales: {', '.join(SCALES)}")
   task = "static" if task is None else task
   if task not in TASKS:
     raise ValueError(f"unknown task {task!r}; valid: {', '.join(TASKS)}")
@@ -294,7 +244,7 @@ def resolve(preset: str, task: str | None = None) -> tuple[str, str]:
 
 
 def train_preset(preset: str = "paper", task: str | None = None) -> TrainConfig:
-  """The TrainConfig of a scale (or alias) and a task (default static)."""
+  """The TrainConfig of a scale and a task (default static)."""
   scale_name, task_name = resolve(preset, task)
   scale, t = SCALES[scale_name], TASKS[task_name]
   cfg = scale.build()
@@ -309,8 +259,80 @@ def help_text() -> str:
   """The registry as --help lines."""
   scales = "; ".join(f"{k}: {v.help}" for k, v in SCALES.items())
   tasks = "; ".join(f"{k}: {v.help}" for k, v in TASKS.items())
-  older = ", ".join(f"{k} = {s} + {t}" for k, (s, t) in ALIASES.items())
-  return f"Scales (--preset): {scales}.\n\nTasks (--task): {tasks}.\n\nOlder names: {older}."
+  return f"Scales (--preset): {scales}.\n\nTasks (--task): {tasks}."
+
+
+# Names removed in 0.10. The scales of before 0.7.0: (the current scale, the TrainConfig fields
+# that differ from it, the curriculum_env_steps of a curriculum task).
+LEGACY_SCALES: dict[str, tuple[str, dict[str, int | float], int]] = {
+  # 64 envs, 16 updates per step: the recipe of the shipped CPU policies (0.19 static success at
+  # 14 min; policies/static_sac_cpu was trained on to 371k env steps).
+  "cpu64": (
+    "cpu",
+    dict(
+      num_envs=64,
+      replay_size=200_000,
+      updates_per_step=16,
+      target_success=0.93,
+      max_wall_s=840.0,
+      checkpoint_every=10,
+    ),
+    128_000,
+  ),
+  # 2048 envs, 16 updates per step: 93% training success at 5.7M env steps on the H100.
+  "fast2048": (
+    "fast",
+    dict(
+      num_envs=2048, replay_size=2_000_000, updates_per_step=16, eval_envs=1024, target_success=0.93
+    ),
+    4_000_000,
+  ),
+}
+# The one-word preset names: (scale, task), the scale a current or a legacy one.
+LEGACY_ALIASES: dict[str, tuple[str, str]] = {
+  "fast_waves": ("fast2048", "waves_spectral"),
+  "fast_waves_mbzirc": ("fast2048", "waves_mbzirc"),
+  "cpu_waves_mbzirc": ("cpu64", "waves_mbzirc"),
+  "cpu_waves_mbzirc_30s": ("cpu64", "waves_mbzirc_30s"),
+  "cpu_waves_spectral_30s": ("cpu64", "waves_spectral_30s"),
+  "cpu_waves_mixed_30s": ("cpu64", "waves_mixed_30s"),
+  "smoke_waves": ("smoke", "waves_spectral"),
+}
+
+
+def replacement_flags(name: str, task: str | None = None) -> list[str]:
+  """The current command-line flags that give the TrainConfig of removed preset `name` (a
+  LEGACY_SCALES or LEGACY_ALIASES name; `task`: the --task given with a legacy scale, default
+  static): `--preset SCALE [--task TASK]` and each field that differs."""
+  if name in LEGACY_ALIASES:
+    name, task = LEGACY_ALIASES[name]
+  task = "static" if task is None else task
+  if name not in LEGACY_SCALES:  # an alias of a current scale
+    return ["--preset", name, "--task", task]
+  scale, fields, curriculum_env_steps = LEGACY_SCALES[name]
+  if TASKS[task].curriculum:
+    fields = {**fields, "curriculum_env_steps": curriculum_env_steps}
+  out = ["--preset", scale] + ([] if task == "static" else ["--task", task])
+  for k, v in fields.items():
+    out += ["--" + k.replace("_", "-"), str(v)]
+  return out
+
+
+def legacy_train_preset(name: str, task: str | None = None) -> TrainConfig:
+  """The loader shim for stored runs that record a removed preset name (their command, configs
+  of version 0.1 such as tests/data/presets_0.1.json): the TrainConfig that `--preset name
+  [--task task]` gave before 0.10, i.e. that of replacement_flags(name, task)."""
+  if name in LEGACY_ALIASES:
+    if task is not None and task != LEGACY_ALIASES[name][1]:
+      raise ValueError(f"{name} names its task ({LEGACY_ALIASES[name][1]}), not {task}")
+    name, task = LEGACY_ALIASES[name]
+  if name not in LEGACY_SCALES:
+    return train_preset(name, task)
+  scale, fields, curriculum_env_steps = LEGACY_SCALES[name]
+  cfg = dataclasses.replace(train_preset(scale, task), **fields)
+  if TASKS[resolve(scale, task)[1]].curriculum:
+    cfg = dataclasses.replace(cfg, curriculum_env_steps=curriculum_env_steps)
+  return cfg
 
 
 def env_preset(name: str) -> EnvConfig:

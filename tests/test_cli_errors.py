@@ -62,6 +62,25 @@ def test_parse_errors_of_train_and_sweep_are_one_line(command, args, fix, tmp_pa
   assert not (tmp_path / "run").exists()
 
 
+@pytest.mark.parametrize(
+  "args, line",
+  [
+    (
+      ["train", "--preset", "smoke_waves"],
+      "error: --preset smoke_waves was removed in 0.10; use --preset smoke --task waves_spectral",
+    ),
+    (
+      ["eval", "motion", "--current-period-s", "60"],
+      "error: --current-period-s was removed in 0.10; use --hull.current-direction-period-s",
+    ),
+  ],
+)
+def test_a_removed_name_is_one_line_naming_its_current_spelling(args, line, tmp_path):
+  """cli/removed.py's table, through the installed entry point: nothing written."""
+  assert _one_error(_dockgrasp(*args, "--out", tmp_path / "run")) == line
+  assert not (tmp_path / "run").exists()
+
+
 def test_a_current_beyond_any_tide_is_refused_with_the_flag_of_help(tmp_path):
   line = _one_error(
     _dockgrasp(

@@ -24,10 +24,10 @@ DATA = pathlib.Path(__file__).resolve().parent / "data"
 def test_configs_stored_by_version_0_1_load_as_the_presets_of_their_names():
   """tests/data/presets_0.1.json: `dataclasses.asdict` of every preset as version 0.1 defined it
   (with EnvConfig.cube_half_size_m, since read from cube.xml). The shim drops that field, and the
-  new scale x task registry gives back the same configs under the old names (the `cpu` and `fast`
-  scales of then are `cpu64` and `fast2048` since 0.7.0; the cpu_waves_* and fast_waves* names
-  still resolve to them; the buoyancy points, 2 then for every wave model, are the wave model's
-  own since 0.8.0: None in the presets)."""
+  loader shim for removed names (presets.legacy_train_preset) gives back the same configs under
+  the old names (the `cpu` and `fast` scales of then are the `cpu64` and `fast2048` of 0.7.0-0.9;
+  the cpu_waves_* and fast_waves* names are aliases of them; the buoyancy points, 2 then for every
+  wave model, are the wave model's own since 0.8.0: None in the presets)."""
   old = json.loads((DATA / "presets_0.1.json").read_text())
   assert len(old) == 11
   for name, d in old.items():
@@ -35,32 +35,164 @@ def test_configs_stored_by_version_0_1_load_as_the_presets_of_their_names():
     assert d["env"]["sim"]["hull"]["buoyancy_samples"] == 2
     d["env"]["sim"]["hull"]["buoyancy_samples"] = None
     now = {"cpu": "cpu64", "fast": "fast2048"}.get(name, name)
-    assert config.from_dict(config.TrainConfig, d) == presets.train_preset(now), name
+    assert config.from_dict(config.TrainConfig, d) == presets.legacy_train_preset(now), name
+  with pytest.raises(ValueError, match="cpu_waves_mbzirc names its task"):
+    presets.legacy_train_preset("cpu_waves_mbzirc", "static")
+
+
+def test_stored_policies_of_removed_preset_names_load():
+  """The shipped runs whose recorded command names a removed preset: their config.json loads
+  (config.load_run) and equals what that command parses to with the removed name spelled as now
+  (presets.replacement_flags; its other flags as they were), but for two fields that were not the
+  command's: num_groups, filled in by the trainer (2: the 2-core CPU's devices), and the buoyancy
+  points, 2 for every wave model before 0.8.0 (None since: the wave model's own)."""
+  import shlex
+
+  from dockgrasp_mjx.cli import train
+
+  removed = (*presets.LEGACY_SCALES, *presets.LEGACY_ALIASES)
+  found = 0
+  for path in sorted((REPO / "policies").glob("**/config.json")):
+    argv = shlex.split(json.loads(path.read_text())["command"])
+    argv = argv[argv.index("--preset") :]
+    name, rest, task = argv[1], argv[2:], None
+    if name not in removed:
+      continue
+    found += 1
+    if "--task" in rest:
+      k = rest.index("--task")
+      task, rest = rest[k + 1], rest[:k] + rest[k + 2 :]
+    cfg, _ = config.load_run(path.parent)
+    now = train.config_of(presets.replacement_flags(name, task) + rest)
+    assert now.num_groups is None and cfg.num_groups in (None, 2), path
+    assert now.env.sim.hull.buoyancy_samples is None, path
+    assert cfg.env.sim.hull.buoyancy_samples in (None, 2), path
+    hull = dataclasses.replace(now.env.sim.hull, buoyancy_samples=cfg.env.sim.hull.buoyancy_samples)
+    now = dataclasses.replace(
+      now,
+      num_groups=cfg.num_groups,
+      env=dataclasses.replace(now.env, sim=dataclasses.replace(now.env.sim, hull=hull)),
+    )
+    assert now == cfg, path
+  assert found == 12  # wave_imu, wave_sac, wave_sac_mixed, wave_sac_spectral (cpu) x 3 seeds
 
 
 def test_presets_compose_a_scale_with_a_task_from_one_registry():
   assert presets.resolve("cpu", "waves_mbzirc") == ("cpu", "waves_mbzirc")
-  assert presets.resolve("cpu_waves_mbzirc") == ("cpu64", "waves_mbzirc")
-  assert presets.train_preset("cpu64", "waves_mbzirc") == presets.train_preset("cpu_waves_mbzirc")
-  fw = presets.train_preset("fast2048", "waves_spectral")
-  assert fw.curriculum_env_steps == presets.SCALES["fast2048"].curriculum_env_steps == 4_000_000
-  assert fw.env.sim.randomize.sea_states == (0, 1, 2, 3, 4) and fw.num_envs == 2048
+  fw = presets.train_preset("fast", "waves_spectral")
+  assert fw.curriculum_env_steps == presets.SCALES["fast"].curriculum_env_steps == 512_000
+  assert fw.env.sim.randomize.sea_states == (0, 1, 2, 3, 4) and fw.num_envs == 256
   assert presets.train_preset("smoke", "waves_mbzirc_30s").env.horizon == 300
   assert presets.train_preset("smoke").env.horizon == 10
   text = presets.help_text()
-  for name in (*presets.SCALES, *presets.TASKS, *presets.ALIASES):
+  for name in (*presets.SCALES, *presets.TASKS):
     assert name in text
+  for name in (*presets.LEGACY_SCALES, *presets.LEGACY_ALIASES):
+    assert not re.search(rf"\b{name}\b", text), name
   for scale in presets.SCALES:
     for task in presets.TASKS:
       presets.train_preset(scale, task).validate()
-  with pytest.raises(
-    ValueError, match="unknown preset 'nope'; scales: paper, fast, fast2048, cpu, cpu64, smoke"
-  ):
+  with pytest.raises(ValueError, match="unknown preset 'nope'; scales: paper, fast, cpu, smoke$"):
     presets.resolve("nope")
+  with pytest.raises(ValueError, match="unknown preset 'cpu64'"):
+    presets.resolve("cpu64")
   with pytest.raises(ValueError, match="unknown task 'calm'"):
     presets.resolve("cpu", "calm")
-  with pytest.raises(ValueError, match="is --preset cpu64 --task waves_mbzirc"):
-    presets.resolve("cpu_waves_mbzirc", "static")
+
+
+def test_each_removed_preset_spelled_now_parses_to_its_old_config():
+  """presets.replacement_flags: the current --preset / --task and flags of a removed name, parsed as
+  `dockgrasp train` parses them, give the TrainConfig the name gave before 0.10 (the loader shim,
+  checked against version 0.1's stored configs above), for every task of a legacy scale."""
+  from dockgrasp_mjx.cli import train
+
+  assert (
+    presets.replacement_flags("cpu64")
+    == (
+      "--preset cpu --num-envs 64 --replay-size 200000 --updates-per-step 16 --target-success 0.93 "
+      "--max-wall-s 840.0 --checkpoint-every 10"
+    ).split()
+  )
+  assert (
+    presets.replacement_flags("fast2048")
+    == (
+      "--preset fast --num-envs 2048 --replay-size 2000000 --updates-per-step 16 --eval-envs 1024 "
+      "--target-success 0.93"
+    ).split()
+  )
+  for name in presets.LEGACY_SCALES:
+    for task in presets.TASKS:
+      flags = presets.replacement_flags(name, task)
+      assert train.config_of(flags) == presets.legacy_train_preset(name, task), (name, task)
+  for name, (scale, task) in presets.LEGACY_ALIASES.items():
+    flags = presets.replacement_flags(name)
+    assert flags == presets.replacement_flags(scale, task)
+    assert train.config_of(flags) == presets.legacy_train_preset(name), name
+  cw = presets.legacy_train_preset("cpu_waves_mbzirc_30s")
+  assert cw.num_envs == 64 and cw.updates_per_step == 16 and cw.env.horizon == 300
+  assert presets.legacy_train_preset("fast_waves").curriculum_env_steps == 4_000_000
+
+
+def test_removed_names_are_refused_with_their_current_spelling(capsys):
+  """cli/removed.py: each removed preset (train, sweep) and eval flag gets one `error: ...` line
+  naming its replacement, exit 2, before anything is parsed or written."""
+  from dockgrasp_mjx import cli
+  from dockgrasp_mjx.cli import removed
+
+  assert set(removed.REMOVED) == {
+    *(f"--preset {n}" for n in (*presets.LEGACY_SCALES, *presets.LEGACY_ALIASES)),
+    "--current",
+    "--current-drift-rad",
+    "--current-period-s",
+    "--current-random-direction",
+    "--buoyancy-samples",
+  }
+  cases = [
+    (
+      ["train", "--preset", "fast_waves"],
+      "--preset fast_waves",
+      "--preset fast --task waves_spectral",
+    ),
+    (
+      ["sweep", "--preset=cpu_waves_mixed_30s"],
+      "--preset cpu_waves_mixed_30s",
+      "--task waves_mixed_30s",
+    ),
+    (
+      ["train", "--preset", "cpu64", "--task", "waves_imu_30s"],
+      "--preset cpu64",
+      " ".join(presets.replacement_flags("cpu64", "waves_imu_30s")),
+    ),
+    (
+      ["train", "--preset", "fast2048"],
+      "--preset fast2048",
+      " ".join(presets.replacement_flags("fast2048")),
+    ),
+    (["eval", "policy", "--current", "0.5"], "--current", "--hull.current-speed"),
+    (
+      ["eval", "scripted", "--current-drift-rad=0.3"],
+      "--current-drift-rad",
+      "--hull.current-direction-drift-rad",
+    ),
+    (
+      ["eval", "policy", "--buoyancy-samples", "8"],
+      "--buoyancy-samples",
+      "--hull.buoyancy-samples",
+    ),
+  ]
+  for argv, spelling, replacement in cases:
+    assert cli.main(argv) == 2, argv
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(
+      f"error: {spelling} was removed in 0.10; use "
+    ), err
+    assert replacement in err, (argv, err)
+  for spelling, replacement in removed.REMOVED.items():
+    assert (
+      removed.message(spelling, replacement) == f"{spelling} was removed in 0.10; use {replacement}"
+    )
+  removed.check(["policy", "--hull.current-speed", "0.5"], "eval")  # the current spellings pass
+  removed.check(["--preset", "cpu", "--task", "waves_imu_30s"], "train")
 
 
 def test_stored_config_with_unknown_fields_is_refused_by_name():
@@ -202,8 +334,10 @@ def test_help_shows_the_chosen_preset_the_registry_and_the_sweep_command():
   text = " ".join(r.stdout.split())
   assert "The defaults shown are those of --preset cpu --task waves_mbzirc" in text
   assert "dockgrasp sweep" in text
-  for name in (*presets.SCALES, *presets.TASKS, *presets.ALIASES):
+  for name in (*presets.SCALES, *presets.TASKS):
     assert name in text
+  for name in (*presets.LEGACY_SCALES, *presets.LEGACY_ALIASES):  # removed in 0.10
+    assert not re.search(rf"\b{name}\b", text), name
   flag = re.search(
     r"--num-envs INT[ │]+parallel environments \(global, over all devices\)[ │]+\(default: (\d+)\)",
     text,

@@ -268,7 +268,7 @@ def test_cli_mismatched_policy(tmp_path):
     (("policy", "--wave-model", "tsunami"), "valid: mbzirc, regular, spectral"),
     (("policy", "--episodes", "0"), "--episodes must be >= 1"),
     (("scripted", "--sea-states", "5"), "valid codes"),
-    (("scripted", "--buoyancy-samples", "0"), "buoyancy_samples must be an integer >= 1"),
+    (("scripted", "--hull.buoyancy-samples", "0"), "buoyancy_samples must be an integer >= 1"),
     (("motion", "--sea-states", "0", "--seconds", "5"), "must exceed"),
   ],
 )
@@ -512,16 +512,13 @@ def test_cli_overrides_reach_the_env_config():
       waves=dataclasses.replace(train.sim.waves, n_spectral=48),
     ),
   )
-  argv = eval_cli.legacy_flags(
-    ["policy", "--current", "0.5", "--current-drift-rad=0.3", "--hull.current-random-direction"]
-    + ["--solver.iterations", "4", "--waves.spectrum", "jonswap", "--speed-scale", "1.5"]
-  )
-  assert argv[1:5] == [
+  argv = [
+    "policy",
     "--hull.current-speed",
     "0.5",
     "--hull.current-direction-drift-rad=0.3",
     "--hull.current-random-direction",
-  ]
+  ] + ["--solver.iterations", "4", "--waves.spectrum", "jonswap", "--speed-scale", "1.5"]
   args = eval_cli.parse(eval_cli.commands(eval_cli.policy_default(train)), argv)
   env = eval_cli.task_config(train, args)
   hull = env.sim.hull

@@ -201,29 +201,31 @@ def test_curriculum_config_errors_and_presets():
   with pytest.raises(ValueError, match="curriculum_env_steps needs randomisation"):
     dataclasses.replace(smoke, curriculum_env_steps=100).validate()
   with pytest.raises(ValueError, match=r"curriculum_start must be in \[0, 1\]"):
-    dataclasses.replace(presets.train_preset("smoke_waves"), curriculum_start=1.5).validate()
-  fw, fast = presets.train_preset("fast_waves"), presets.train_preset("fast2048")
+    dataclasses.replace(
+      presets.train_preset("smoke", "waves_spectral"), curriculum_start=1.5
+    ).validate()
+  fw, fast = presets.train_preset("fast", "waves_spectral"), presets.train_preset("fast")
   fw.validate()
   assert dataclasses.replace(fw, env=fast.env, curriculum_env_steps=0) == fast  # fast + waves
   r = fw.env.sim.randomize
   assert fw.env.sim.scene == "dock" and fw.env.sim.waves.model == "spectral"
   assert r.sea_states == (0, 1, 2, 3, 4) and r.current_max_m_s == 0.5
-  cw, cpu = presets.train_preset("cpu_waves_mbzirc"), presets.train_preset("cpu64")
+  cw, cpu = presets.train_preset("cpu", "waves_mbzirc"), presets.train_preset("cpu")
   cw.validate()
-  assert dataclasses.replace(cw, env=cpu.env) == cpu  # cpu64 + the paper's seas and a current
+  assert dataclasses.replace(cw, env=cpu.env) == cpu  # cpu + the paper's seas and a current
   assert cw.env.sim.waves.model == "mbzirc" and cw.env.sim.randomize.sea_states == (0, 1, 2)
-  cw30 = presets.train_preset("cpu_waves_mbzirc_30s")
+  cw30 = presets.train_preset("cpu", "waves_mbzirc_30s")
   cw30.validate()
   assert cw30.env.horizon == 300 and dataclasses.replace(cw30.env, horizon=100) == cw.env
-  cs30 = presets.train_preset("cpu_waves_spectral_30s")
+  cs30 = presets.train_preset("cpu", "waves_spectral_30s")
   cs30.validate()
   assert dataclasses.replace(cs30.env, horizon=100) == fw.env and cs30.env.horizon == 300
-  assert dataclasses.replace(cs30, env=cpu.env) == cpu  # cpu64 + fast_waves' seas, 30 s
-  mixed = presets.train_preset("cpu_waves_mixed_30s")
+  assert dataclasses.replace(cs30, env=cpu.env) == cpu  # cpu + waves_spectral's seas, 30 s
+  mixed = presets.train_preset("cpu", "waves_mixed_30s")
   mixed.validate()
   assert mixed.env.sim.randomize.mbzirc_fraction == 0.5
   assert dataclasses.replace(mixed.env.sim.randomize, mbzirc_fraction=0.0) == cs30.env.sim.randomize
-  assert dataclasses.replace(mixed, env=cs30.env) == cs30  # cpu_waves_spectral_30s + mbzirc seas
+  assert dataclasses.replace(mixed, env=cs30.env) == cs30  # waves_spectral_30s + mbzirc seas
   assert not config.TrainConfig().env.sim.randomize.active  # off by default
 
 
@@ -265,7 +267,7 @@ def test_mbzirc_fraction_mixes_the_papers_seas_into_spectral_ones():
 
 @pytest.fixture(scope="module")
 def rand_env():
-  return env_lib.DockGraspEnv(presets.train_preset("smoke_waves").env)
+  return env_lib.DockGraspEnv(presets.train_preset("smoke", "waves_spectral").env)
 
 
 @pytest.fixture(scope="module")

@@ -454,7 +454,7 @@ def test_train_config_validation():
 def test_unknown_preset_names_valid_ones():
   with pytest.raises(
     ValueError,
-    match=r"unknown preset 'nope'; scales: paper, fast, fast2048, cpu, cpu64, smoke \(older names: fast_waves, ",
+    match=r"unknown preset 'nope'; scales: paper, fast, cpu, smoke$",
   ):
     presets.train_preset("nope")
 

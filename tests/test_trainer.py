@@ -291,7 +291,7 @@ def test_resume_equivalence(tr, tmp_path):
 
 
 def test_train_config_round_trips_through_json(cfg):
-  waves = presets.train_preset("smoke_waves")
+  waves = presets.train_preset("smoke", "waves_spectral")
   weighted = dataclasses.replace(
     waves.env.sim.randomize, sea_state_weights=(1.0, 2.0, 1.0, 1.0, 0.5)
   )

@@ -18,8 +18,7 @@ its model and sea state are --wave-model and --sea-states; the mean direction
 (config.SolverConfig) and `--scene-params.*` (config.SceneParamsConfig: support height offset,
 cube edge, mass and friction; docs/scene_parameters.md). `eval policy` reads the
 policy's policy.json first, so every override left out keeps the policy's training config (and
---help shows it). Older flags (--current, --current-drift-rad, --current-period-s,
---current-random-direction, --buoyancy-samples) are read as their --hull.* fields.
+--help shows it). A flag removed in 0.10 is refused with its --hull.* spelling (cli/removed.py).
 
 Ctrl-C or SIGTERM (what a batch scheduler sends) stops an evaluation within about a second: the
 conditions already done are printed, with --json written to NAME.partial.json ("complete": false),
@@ -41,22 +40,12 @@ from typing import Annotated
 import tyro
 
 from dockgrasp_mjx import config, files, resources, signals, xla_flags
-from dockgrasp_mjx.cli import backend, parsing
+from dockgrasp_mjx.cli import backend, parsing, removed
 from dockgrasp_mjx.evaluation import robustness
 from dockgrasp_mjx.signals import INTERRUPTED, hard_exit as stop, run_interruptibly
 
 PROG = "dockgrasp eval"
 SUBCOMMANDS = ("policy", "scripted", "motion", "table", "robustness")
-
-# Flags of earlier versions (commands recorded in docs/ and PROVENANCE.md files) -> the config
-# fields they set.
-LEGACY_FLAGS = {
-  "--current": "--hull.current-speed",
-  "--current-drift-rad": "--hull.current-direction-drift-rad",
-  "--current-period-s": "--hull.current-direction-period-s",
-  "--current-random-direction": "--hull.current-random-direction",
-  "--buoyancy-samples": "--hull.buoyancy-samples",
-}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -287,15 +276,6 @@ def error(e: BaseException | str) -> int:
   msg = str(e.args[0]) if isinstance(e, KeyError) and e.args else str(e)
   print(f"error: {' '.join(msg.split())}", file=sys.stderr)
   return 2
-
-
-def legacy_flags(argv: list[str]) -> list[str]:
-  """argv with the flags of earlier versions (LEGACY_FLAGS) renamed to the config fields they set."""
-  out = []
-  for a in argv:
-    name, eq, value = a.partition("=")
-    out.append(LEGACY_FLAGS.get(name, name) + eq + value if name in LEGACY_FLAGS else a)
-  return out
 
 
 def _stderr(msg: str) -> None:
@@ -999,7 +979,11 @@ def _main(argv: list[str] | None) -> int:
   xla_flags.set_cpu_flags()  # before jax is imported: MJX on XLA:CPU 0.10 is ~100x faster
   xla_flags.set_eval_flags()  # no GPU autotuning: a shorter cold compile, the same run time
   xla_flags.set_compile_cache()  # XLA programs kept on disk: a later run skips their compile
-  argv = legacy_flags(list(sys.argv[1:] if argv is None else argv))
+  argv = list(sys.argv[1:] if argv is None else argv)
+  try:
+    removed.check(argv, "eval")
+  except ValueError as e:
+    return error(e)
   if "--video" in argv:
     xla_flags.set_headless_gl()
   base = None

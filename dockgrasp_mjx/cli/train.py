@@ -16,7 +16,7 @@ from typing import Annotated
 import tyro
 
 from dockgrasp_mjx import config, presets, signals, xla_flags
-from dockgrasp_mjx.cli import backend, parsing
+from dockgrasp_mjx.cli import backend, parsing, removed
 
 
 @dataclasses.dataclass(frozen=True)
@@ -24,7 +24,7 @@ class RunOptions:
   """Where the run goes and what it starts from."""
 
   preset: str = "paper"
-  """the scale (paper, fast, fast2048, cpu, cpu64, smoke) or an older one-word name; chosen before the other flags apply (see the list above)"""
+  """the scale (paper, fast, cpu, smoke); chosen before the other flags apply (see the list above)"""
   task: str | None = None
   """what is trained (static, waves_spectral, waves_mbzirc, ...; default static); see the list above"""
   out: pathlib.Path | None = None
@@ -60,6 +60,16 @@ def _first_pass(argv: list[str]) -> argparse.Namespace:
   p.add_argument("--resume", default=None)
   known, _ = p.parse_known_args(argv)
   return known
+
+
+def config_of(argv: list[str]) -> config.TrainConfig:
+  """The TrainConfig that `dockgrasp train ARGV` (no --resume) trains, parsed as `_main` parses
+  it and not validated; a parse error raises SystemExit(2) after its `error: ...` line."""
+  first = _first_pass(argv)
+  removed.check(argv, "train")
+  base = presets.train_preset(first.preset, first.task)
+  default = Train(cfg=base, run=RunOptions(preset=first.preset, task=first.task))
+  return parsing.parse(Train, argv, prog="dockgrasp train", default=default).cfg
 
 
 def _changed(a, b, prefix: str = "") -> list[str]:
@@ -122,6 +132,7 @@ def _main(argv: list[str], sweep: bool) -> int:
   first = _first_pass(argv)
   saved_sweep = None
   try:
+    removed.check(argv, name)
     if first.resume is not None:
       _check_resumable(pathlib.Path(first.resume), name)
       base, saved_sweep = config.load_run(first.resume)
