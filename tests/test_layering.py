@@ -202,3 +202,19 @@ def test_no_module_uses_another_modules_private_names():
   )
   gone = sorted(set(KNOWN) - set(found))
   assert not gone, f"no longer used, remove from KNOWN: {gone}"
+
+
+def test_the_packages_layers_hold(tmp_path):
+  """import-linter's layers contract of pyproject.toml ([tool.importlinter]): cli -> run ->
+  evaluation -> task / sac -> physics / presets -> config -> utilities, no import upward. The
+  same analysis with two layers swapped (run under evaluation) must break, so the check can fail."""
+  from importlinter.cli import lint_imports
+
+  root = pathlib.Path(__file__).resolve().parents[1]
+  assert lint_imports(config_filename=str(root / "pyproject.toml"), no_cache=True) == 0
+  swapped = tmp_path / "swapped.ini"
+  swapped.write_text(
+    "[importlinter]\nroot_package = dockgrasp_mjx\n\n[importlinter:contract:swapped]\n"
+    "name = swapped\ntype = layers\nlayers =\n  dockgrasp_mjx.evaluation\n  dockgrasp_mjx.run\n"
+  )
+  assert lint_imports(config_filename=str(swapped), no_cache=True) == 1
