@@ -108,9 +108,7 @@ def main(argv=None) -> None:
       if code != 0:
         raise SystemExit(f"dockgrasp eval {' '.join(cmd)} exited {code}")
       result = json.loads(js.read_text())
-      import jax  # noqa: PLC0415
-
-      dev = {"device": str(jax.devices()[0]), "cpu_count": _common.cpu_count()}
+      dev = {"device": result["device"], "cpu_count": _common.cpu_count()}
       for r in result["rows"]:
         rows.append(
           {
@@ -123,7 +121,7 @@ def main(argv=None) -> None:
             "success_rate": r["success_rate"],
             "success_ci95": r["success_ci95"],
             "success_within_rate": r.get("success_within_rate"),
-            "policy": str(result.get("policy", result.get("checkpoints", ""))),
+            "policy": result["policy"],
             "solver": {k: v for k, v in r.items() if k.startswith("solver_")},
             "wall_s": round(time.perf_counter() - t0, 1),
           }

@@ -300,18 +300,25 @@ LEGACY_ALIASES: dict[str, tuple[str, str]] = {
 }
 
 
+def _legacy(name: str, task: str | None) -> tuple[str, str, dict[str, int | float]]:
+  """(current scale, task, TrainConfig fields that differ from that scale's) of removed preset
+  `name` (a LEGACY_SCALES or LEGACY_ALIASES name) with `task` (an alias names its own)."""
+  if name in LEGACY_ALIASES:
+    name, task = LEGACY_ALIASES[name]
+  if name not in LEGACY_SCALES:  # an alias of a current scale
+    return (*resolve(name, task), {})
+  scale, fields, curriculum_env_steps = LEGACY_SCALES[name]
+  scale, task = resolve(scale, task)
+  if TASKS[task].curriculum:
+    fields = {**fields, "curriculum_env_steps": curriculum_env_steps}
+  return scale, task, fields
+
+
 def replacement_flags(name: str, task: str | None = None) -> list[str]:
   """The current command-line flags that give the TrainConfig of removed preset `name` (a
   LEGACY_SCALES or LEGACY_ALIASES name; `task`: the --task given with a legacy scale, default
   static): `--preset SCALE [--task TASK]` and each field that differs."""
-  if name in LEGACY_ALIASES:
-    name, task = LEGACY_ALIASES[name]
-  task = "static" if task is None else task
-  if name not in LEGACY_SCALES:  # an alias of a current scale
-    return ["--preset", name, "--task", task]
-  scale, fields, curriculum_env_steps = LEGACY_SCALES[name]
-  if TASKS[task].curriculum:
-    fields = {**fields, "curriculum_env_steps": curriculum_env_steps}
+  scale, task, fields = _legacy(name, task)
   out = ["--preset", scale] + ([] if task == "static" else ["--task", task])
   for k, v in fields.items():
     out += ["--" + k.replace("_", "-"), str(v)]
@@ -322,17 +329,10 @@ def legacy_train_preset(name: str, task: str | None = None) -> TrainConfig:
   """The loader shim for stored runs that record a removed preset name (their command, configs
   of version 0.1 such as tests/data/presets_0.1.json): the TrainConfig that `--preset name
   [--task task]` gave before 0.10, i.e. that of replacement_flags(name, task)."""
-  if name in LEGACY_ALIASES:
-    if task is not None and task != LEGACY_ALIASES[name][1]:
-      raise ValueError(f"{name} names its task ({LEGACY_ALIASES[name][1]}), not {task}")
-    name, task = LEGACY_ALIASES[name]
-  if name not in LEGACY_SCALES:
-    return train_preset(name, task)
-  scale, fields, curriculum_env_steps = LEGACY_SCALES[name]
-  cfg = dataclasses.replace(train_preset(scale, task), **fields)
-  if TASKS[resolve(scale, task)[1]].curriculum:
-    cfg = dataclasses.replace(cfg, curriculum_env_steps=curriculum_env_steps)
-  return cfg
+  if name in LEGACY_ALIASES and task is not None and task != LEGACY_ALIASES[name][1]:
+    raise ValueError(f"{name} names its task ({LEGACY_ALIASES[name][1]}), not {task}")
+  scale, task, fields = _legacy(name, task)
+  return dataclasses.replace(train_preset(scale, task), **fields)
 
 
 def env_preset(name: str) -> EnvConfig:
