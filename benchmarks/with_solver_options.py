@@ -14,9 +14,9 @@ name its file after the options.
 `pad_softness=matched` is not an mjOption: with it, a run's cube friction
 (--scene-params.cube-friction, or drawn per episode) also moves the cube-gripper pairs' solimp
 and solref so that their pyramidal contacts stay as soft as the MJCF's at its own friction
-(friction_grip.pad_softness; docs/scene_parameters.md#why-friction-06-fails): the friction then
-changes only the Coulomb bound. It patches scene_params.model_fields, which both the per-run
-scene and the per-episode draws go through.
+(studies/friction_grip.py `pad_softness`; docs/scene_parameters.md#why-friction-06-fails): the
+friction then changes only the Coulomb bound. It patches scene_params.model_fields, which both the
+per-run scene and the per-episode draws go through.
 """
 
 from __future__ import annotations
@@ -41,11 +41,11 @@ PAD_SOFTNESS = "pad_softness"
 
 def match_pad_softness() -> None:
   """Makes scene_params.model_fields also set the cube-gripper pairs' solimp (dmin, dmax) and
-  solref time constant for a run's cube friction (friction_grip.pad_softness)."""
-  import friction_grip
+  solref time constant for a run's cube friction (studies/friction_grip.py pad_softness)."""
   import numpy as np
 
   from dockgrasp_mjx.physics import scene_params
+  from dockgrasp_mjx.studies import friction_grip
 
   fields_of = scene_params.model_fields
 

@@ -1,12 +1,11 @@
-"""benchmarks/friction_grip.py: the pyramid edges' regularisation against C MuJoCo, and the
+"""studies/friction_grip.py: the pyramid edges' regularisation against C MuJoCo, and the
 release and slip measures on constructed records."""
 
 import mujoco
 import numpy as np
 import pytest
-from benchmark_scripts import load
 
-fg = load("friction_grip")
+from dockgrasp_mjx.studies import friction_grip as fg, shaker_rig
 
 BOX = """
 <mujoco>
@@ -141,7 +140,7 @@ def test_case_model_sets_the_pairs_friction_and_impratio():
 def test_static_creep_of_the_held_cube_does_not_grow_as_friction_falls():
   """The shaker's static hold (C MuJoCo): at mu 0.6 the cube is held and creeps about as slowly as
   at mu 1 (~1 mm/s, not 1/mu times faster)."""
-  lo, hi = (fg.static_creep(mu, fg.shaker.ContactParams(), seconds=1.0) for mu in (0.6, 1.0))
+  lo, hi = (fg.static_creep(mu, shaker_rig.ContactParams(), seconds=1.0) for mu in (0.6, 1.0))
   assert lo["held"] and hi["held"]
   assert 0.0 < lo["creep_mm_s"] < 2.0 and 0.0 < hi["creep_mm_s"] < 2.0
   assert lo["creep_mm_s"] < 1.5 * hi["creep_mm_s"]

@@ -1,13 +1,12 @@
-"""benchmarks/grip_loss_trace.py: the rotation measure against known rotations, and the static
+"""studies/grip_loss_trace.py: the rotation measure against known rotations, and the static
 hold's pad contacts against the finger servos (C MuJoCo)."""
 
 import dataclasses
 
 import numpy as np
 import pytest
-from benchmark_scripts import load
 
-glt = load("grip_loss_trace")
+from dockgrasp_mjx.studies import grip_loss_trace as glt
 
 
 def _rodrigues(axis, angle):

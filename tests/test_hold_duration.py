@@ -1,9 +1,8 @@
-"""benchmarks/hold_duration.py: the table of success at the end per episode length."""
+"""studies/hold_duration.py: the table of success at the end per episode length."""
 
 import pytest
-from benchmark_scripts import load
 
-hd = load("hold_duration")
+from dockgrasp_mjx.studies import hold_duration as hd
 
 
 def _row(agent, ss, seconds, rate, lo, hi):

@@ -1,4 +1,4 @@
-"""evaluation/hull_response.py: the rigid hull's response to regular waves, against closed forms
+"""studies/hull_rao.py: the rigid hull's response to regular waves, against closed forms
 (the point sum and strip integral of a wave along the pontoon), the calm equilibrium of
 hydro.py, the long-wave limit and its own time simulation."""
 
@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from dockgrasp_mjx import config
-from dockgrasp_mjx.evaluation import hull_response as hr
 from dockgrasp_mjx.physics import hydro, sim, waves
+from dockgrasp_mjx.studies import hull_rao as hr
 
 # Tolerances (dimensionless RAO: heave / A, rotation / (k A)).
 LONG_WAVE_TOL = 0.03  # heave within 3% of 1 at 12 s, of a 6 m hull (k L ~ 0.17)

@@ -44,7 +44,7 @@ def project_files() -> list[pathlib.Path]:
 
 def script_names(files) -> set[str]:
   """The top-level module names of our scripts and test helpers (benchmarks/ and tests/ go on
-  sys.path: `import _common`, `import friction_grip`, `from benchmark_scripts import load`)."""
+  sys.path: `import _common`, `from benchmark_scripts import load`)."""
   return {p.stem for p in files if p.parent.name in ("benchmarks", "tests")}
 
 
@@ -205,8 +205,9 @@ def test_no_module_uses_another_modules_private_names():
 
 
 def test_the_packages_layers_hold(tmp_path):
-  """import-linter's layers contract of pyproject.toml ([tool.importlinter]): cli -> run ->
-  evaluation -> task / sac -> physics / presets -> config -> utilities, no import upward. The
+  """import-linter's layers contract of pyproject.toml ([tool.importlinter]): cli -> studies ->
+  run -> evaluation -> task / sac -> physics / presets -> config -> utilities, no import upward
+  but the one it lists (studies.hold_duration runs the eval CLI in its process). The
   same analysis with two layers swapped (run under evaluation) must break, so the check can fail."""
   from importlinter.cli import lint_imports
 

@@ -1,9 +1,6 @@
-"""evaluation/reachability.py: the arm base on the hull against C MuJoCo, the IK residual
+"""studies/arm_reach.py: the arm base on the hull against C MuJoCo, the IK residual
 criterion on points of known reachability, calm water, a hull lifted out of reach, and the
 per-episode summaries on hand-made flags."""
-
-import os
-import sys
 
 import jax
 import jax.numpy as jnp
@@ -12,11 +9,8 @@ import numpy as np
 import pytest
 
 from dockgrasp_mjx import config
-from dockgrasp_mjx.evaluation import reachability as rl
 from dockgrasp_mjx.physics import hydro, kinematics, scene as scene_lib
-
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "benchmarks"))
-import reachability as bench  # noqa: E402  (benchmarks/reachability.py)
+from dockgrasp_mjx.studies import arm_reach as rl, reachability
 
 BASE_TOL_M = 1e-5  # arm-base pose from the hull qpos against C MuJoCo (float32 math)
 HEIGHTS = (0.0, 0.20, 0.38)  # grasp, success lift, scripted lift target (m above rest)
@@ -108,7 +102,7 @@ def test_calm_hull_reaches_everything(mount):
 
   cfg = config.SimConfig(scene="dock", hull=config.HullConfig(buoyancy_samples=16))
 
-  rec = bench.rigid_record(cfg, seconds=2.0, envs=2, key=jax.random.PRNGKey(0))
+  rec = reachability.rigid_record(cfg, seconds=2.0, envs=2, key=jax.random.PRNGKey(0))
   assert rec.hull_qpos.shape == (2, 20, 7)
   np.testing.assert_allclose(rec.hull_qpos[..., 2], mount.hull_qpos0[2], atol=2e-3)
   calm = solver(rec.hull_qpos.astype(np.float32))

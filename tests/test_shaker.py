@@ -1,4 +1,4 @@
-"""The shaker test of the grip (dockgrasp_mjx/evaluation/shaker.py): the static hold against the
+"""The shaker test of the grip (dockgrasp_mjx/studies/shaker_rig.py): the static hold against the
 servo's torque, the fingers' inertia against the measured normal force, and slip against the
 Coulomb bound (C MuJoCo; docs/physics_validation.md#grip-under-base-acceleration-shaker-test)."""
 
@@ -7,8 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dockgrasp_mjx.evaluation import shaker
 from dockgrasp_mjx.physics import scene as scene_lib
+from dockgrasp_mjx.studies import shaker_rig as shaker
 
 CUBE_KG = 1.0
 TORQUE_RTOL = 0.02  # the pads' friction and the fingers' gravity feed-forward add ~0.3%

@@ -62,8 +62,7 @@ def _pairs(out) -> dict[str, tuple[float, ...]]:
 def test_matched_pad_softness_moves_the_cube_gripper_pairs_only(tmp_path):
   """pad_softness=matched: at friction 0.6 the pad and palm pairs get friction_grip.pad_softness's
   solimp and time constant; the support pairs keep theirs."""
-  sys.path.insert(0, str(ROOT / "benchmarks"))
-  import friction_grip
+  from dockgrasp_mjx.studies import friction_grip
 
   plain = _pairs(_run("iterations=8", tmp_path, PAIRS_PROBE))
   matched = _pairs(_run("pad_softness=matched", tmp_path, PAIRS_PROBE))

@@ -1,4 +1,5 @@
-"""The command line: `dockgrasp train | sweep | eval {policy, scripted, motion, table, robustness}`.
+"""The command line: `dockgrasp train | sweep | eval {policy, scripted, motion, table, robustness}
+| study NAME`.
 
   dockgrasp train --preset smoke                       # end to end in about a minute, CPU
   dockgrasp train --preset cpu --out runs/cpu          # a 2-core CPU, <= 15 min
@@ -7,6 +8,7 @@
   dockgrasp train --resume runs/cpu --max-env-steps 2000000   # continue a run, train it longer
   dockgrasp sweep --preset cpu --sweep.seeds 0 1 2 --out runs/sweep_cpu
   dockgrasp eval policy --episodes 200                 # the shipped policy at sea states 0-2
+  dockgrasp study --list                               # the physics and grasp studies
 
 Every flag is a field of a config dataclass (config.py), reached through tyro's nesting
 (`--sac.batch-size`, `--env.sim.waves.model`); `--help` shows the defaults of the preset chosen.
@@ -18,11 +20,12 @@ from __future__ import annotations
 
 import sys
 
-USAGE = """usage: dockgrasp [--version] {train,sweep,eval} ...
+USAGE = """usage: dockgrasp [--version] {train,sweep,eval,study} ...
 
   train   train SAC on the dock-grasp task (one run)
   sweep   train several seeds / hyperparameters in one vmapped program (the same loop)
   eval    evaluate: policy | scripted | motion | table | robustness
+  study   run a physics or grasp study (`dockgrasp study --list`)
 
 `dockgrasp COMMAND --help` for each command's flags."""
 
@@ -44,8 +47,10 @@ def main(argv: list[str] | None = None) -> int:
     return sweep_main(rest)
   if command == "eval":
     return eval_main(rest)
+  if command == "study":
+    return study_main(rest)
   print(
-    f"error: unknown command {command!r}; valid: train, sweep, eval (see `dockgrasp --help`)",
+    f"error: unknown command {command!r}; valid: train, sweep, eval, study (see `dockgrasp --help`)",
     file=sys.stderr,
   )
   return 2
@@ -67,3 +72,22 @@ def eval_main(argv: list[str] | None = None) -> int:
   from dockgrasp_mjx.cli import eval as eval_cli
 
   return eval_cli.main(sys.argv[1:] if argv is None else argv)
+
+
+def study_main(argv: list[str] | None = None) -> int:
+  """`dockgrasp study NAME [ARGS...]`: runs dockgrasp_mjx/studies/NAME.py's main with ARGS;
+  without a name (or with --list) prints the studies."""
+  import importlib
+
+  from dockgrasp_mjx import studies
+
+  argv = sys.argv[1:] if argv is None else list(argv)
+  if not argv or argv[0] in ("--list", "-h", "--help"):
+    print("usage: dockgrasp study NAME [ARGS...]   (`dockgrasp study NAME --help` for its flags)\n")
+    print(studies.listing())
+    return 0
+  name, rest = argv[0], argv[1:]
+  if name not in studies.STUDIES:
+    print(f"error: unknown study {name!r}; `dockgrasp study --list` names them", file=sys.stderr)
+    return 2
+  return importlib.import_module(f"dockgrasp_mjx.studies.{name}").main(rest)

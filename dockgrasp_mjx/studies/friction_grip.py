@@ -12,7 +12,7 @@ the approach axis and the finger angles. It counts "releases" (substeps where on
 no normal force while the other does: the pads chatter) and the cube's slip speed out of the
 fingers, next to the success at the end.
 
-  python benchmarks/friction_grip.py --episodes 8 --out docs/data/friction_grip_static_cpu
+  dockgrasp study friction_grip --episodes 8 --out docs/data/friction_grip_static_cpu
 
 `--configs MU:IMPRATIO ...` picks the cases (default: the grid's frictions at the MJCF's
 impratio 1, mu = 0.6 and 0.8 at the impratio that gives their edges mu = 1's weight, and mu = 1
@@ -29,24 +29,18 @@ import pathlib
 import sys
 import time
 import types
+from typing import TYPE_CHECKING
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-import _common  # noqa: E402
+import numpy as np
 
-from dockgrasp_mjx import xla_flags  # noqa: E402
+from dockgrasp_mjx import config, xla_flags
+from dockgrasp_mjx.studies import report
 
-xla_flags.set_cpu_flags()
+if TYPE_CHECKING:
+  import jax
 
-import jax  # noqa: E402
-import jax.numpy as jnp  # noqa: E402
-import numpy as np  # noqa: E402
-from mujoco.mjx._src import support as mjx_support  # noqa: E402
-
-from dockgrasp_mjx import config  # noqa: E402
-from dockgrasp_mjx.evaluation import shaker  # noqa: E402
-from dockgrasp_mjx.physics import precision, scene as scene_lib, scene_params  # noqa: E402
-from dockgrasp_mjx.task import scripted  # noqa: E402
-from dockgrasp_mjx.task.env import DockGraspEnv  # noqa: E402
+  from dockgrasp_mjx.studies import shaker_rig
+  from dockgrasp_mjx.task.env import DockGraspEnv
 
 LIFTED_M = 0.02  # a substep counts once the cube's centre is this far above its rest height, m
 
@@ -109,12 +103,18 @@ def slip_speed_mm_s(x: np.ndarray, ok: np.ndarray, dt: float) -> float:
 
 def make_env(horizon: int) -> DockGraspEnv:
   """The static-scene env (the MJCF's friction; `rollout` sets each case's)."""
+  from dockgrasp_mjx.task.env import DockGraspEnv
+
   return DockGraspEnv(dataclasses.replace(config.EnvConfig(), horizon=horizon))
 
 
 def case_model(env: DockGraspEnv, mu, impratio):
   """env's mjx.Model with the cube-gripper pairs' sliding friction mu (scene_params, as a run's
   --scene-params.cube-friction sets it) and the option impratio; both may be traced."""
+  import jax.numpy as jnp
+
+  from dockgrasp_mjx.physics import scene_params
+
   mx = env.sim.mx
   p = types.SimpleNamespace(
     support_offset_m=0.0, cube_edge_m=None, cube_mass_kg=None, cube_friction=mu
@@ -130,6 +130,13 @@ def rollout(env: DockGraspEnv, keys: jax.Array, n_steps: int, mu, impratio):
   success per control step (B, n_steps). The substeps are stepped as Sim.step does, then env.step
   advances the state on the same model (the same physics). Trace under jit: the case's model is
   the env's Sim model while tracing."""
+  import jax
+  import jax.numpy as jnp
+  from mujoco.mjx._src import support as mjx_support
+
+  from dockgrasp_mjx.physics import precision
+  from dockgrasp_mjx.task import scripted
+
   s = env.scene
   pads = (s.geom["pad_left"], s.geom["pad_right"])
   cube = s.geom["cube"]
@@ -213,19 +220,29 @@ def summarise(r: dict, success: np.ndarray, dt: float) -> dict:
 
 
 CREEP_FRICTIONS = (0.6, 0.8, 1.0)
-CREEP_CONTACTS = {
-  "shipped": shaker.ContactParams(),
-  "elliptic + solimp 0.99/0.999": shaker.ContactParams(
-    cone="elliptic", solimp=(0.99, 0.999, 0.001, 0.5, 2.0)
-  ),
-}
 
 
-def static_creep(mu: float, contact: shaker.ContactParams, seconds: float = 5.0) -> dict:
-  """The shaker's static hold (C MuJoCo, rigid arm, no base motion; evaluation/shaker.py) with the
-  pad and palm pairs' sliding friction set to mu: pad normal forces (N) and the cube's creep
-  along the approach axis (mm/s, + = out of the fingers) over `seconds`; held False when the
-  settled hold has lost a pad."""
+def creep_contacts() -> dict[str, shaker_rig.ContactParams]:
+  """The contacts of the static-hold creep, by label: the shipped one and the elliptic cone with
+  solimp 0.99/0.999."""
+  from dockgrasp_mjx.studies import shaker_rig as shaker
+
+  return {
+    "shipped": shaker.ContactParams(),
+    "elliptic + solimp 0.99/0.999": shaker.ContactParams(
+      cone="elliptic", solimp=(0.99, 0.999, 0.001, 0.5, 2.0)
+    ),
+  }
+
+
+def static_creep(mu: float, contact: shaker_rig.ContactParams, seconds: float = 5.0) -> dict:
+  """The shaker's static hold (C MuJoCo, rigid arm, no base motion; shaker_rig.py) with the pad
+  and palm pairs' sliding friction set to mu: pad normal forces (N) and the cube's creep along
+  the approach axis (mm/s, + = out of the fingers) over `seconds`; held False when the settled
+  hold has lost a pad."""
+  from dockgrasp_mjx.physics import scene as scene_lib, scene_params
+  from dockgrasp_mjx.studies import shaker_rig as shaker
+
   s = scene_lib.load_scene("static")
   sh = shaker.build(s, contact=contact)
   for name in scene_params.CUBE_GRIPPER_PAIRS:
@@ -277,7 +294,8 @@ DEFAULT_CONFIGS = (
 )
 
 
-def main(argv=None) -> int:
+def main(argv: list[str] | None = None) -> int:
+  argv = sys.argv[1:] if argv is None else list(argv)
   ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
   ap.add_argument("--configs", nargs="+", default=list(DEFAULT_CONFIGS), help="MU[:IMPRATIO]")
   ap.add_argument("--episodes", type=int, default=8)
@@ -287,6 +305,10 @@ def main(argv=None) -> int:
   ap.add_argument("--no-creep", action="store_true", help="skip the static-hold creep (C MuJoCo)")
   ap.add_argument("--out", type=pathlib.Path, required=True)
   args = ap.parse_args(argv)
+  xla_flags.set_cpu_flags()
+  import jax
+  import jax.numpy as jnp
+
   keys = jax.random.split(jax.random.PRNGKey(args.seed), args.episodes)
   cases = []
   t0 = time.time()
@@ -319,17 +341,17 @@ def main(argv=None) -> int:
     )
   creep = []
   if not args.no_creep:
-    for label, cp in CREEP_CONTACTS.items():
+    for label, cp in creep_contacts().items():
       for mu in CREEP_FRICTIONS:
         c = static_creep(mu, cp)
         creep.append(c)
         print(f"static hold, {label}, mu {mu:g}: {c}", flush=True)
   out = dict(
-    command=_common.command(),
-    git=_common.git_sha(),
-    date=_common.timestamp(),
-    device=_common.device_info(),
-    versions=_common.versions(),
+    command=report.study_command("friction_grip", argv),
+    git=report.git_sha(),
+    date=report.timestamp(),
+    device=report.device_info(),
+    versions=report.versions(),
     scene="static",
     episodes=args.episodes,
     control_steps=args.steps,

@@ -1,4 +1,4 @@
-"""Shaker test of the grip (dockgrasp_mjx/evaluation/shaker.py), C MuJoCo on the CPU.
+"""Shaker test of the grip (the shaker rig: shaker_rig.py), C MuJoCo on the CPU.
 
   1. the static grip of the shipped contacts: pad normal forces, the servo torque over the lever
      arm, the fingers' inertia coefficient k, the Coulomb bounds;
@@ -8,9 +8,9 @@
   4. the arm on its own servos at sea-like amplitudes: heave, and roll / pitch about the calm
      hull's axes.
 
-Writes shaker.json and shaker.png into --out.
+Writes rig.json and rig.png into --out.
 
-  python benchmarks/shaker.py --out docs/data/shaker
+  dockgrasp study shaker --out docs/data/shaker
 """
 
 from __future__ import annotations
@@ -22,43 +22,18 @@ import os
 import pathlib
 import sys
 import time
+from typing import TYPE_CHECKING
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-import _common  # noqa: E402
+import numpy as np
 
-os.environ.setdefault("JAX_PLATFORMS", "cpu")
-from dockgrasp_mjx import xla_flags  # noqa: E402
+from dockgrasp_mjx import xla_flags
+from dockgrasp_mjx.studies import report
 
-xla_flags.set_cpu_flags()
-
-import numpy as np  # noqa: E402
-
-from dockgrasp_mjx.evaluation import shaker  # noqa: E402
-from dockgrasp_mjx.physics import scene as scene_lib  # noqa: E402
+if TYPE_CHECKING:
+  from dockgrasp_mjx.studies import shaker_rig as rig
 
 FREQS_HZ = (0.2, 1.0, 5.0)
 SWEEP_MS2 = (2, 5, 10, 20, 50, 100, 150, 175, 200, 225, 250)
-VARIANTS = {
-  "shipped (pyramidal, solref 0.01, solimp 0.95/0.99)": shaker.ContactParams(),
-  "elliptic cone": shaker.ContactParams(cone="elliptic"),
-  "elliptic, impratio 2": shaker.ContactParams(cone="elliptic", impratio=2.0),
-  "elliptic, impratio 5": shaker.ContactParams(cone="elliptic", impratio=5.0),
-  "solimp 0.99/0.999": shaker.ContactParams(solimp=(0.99, 0.999, 0.001, 0.5, 2.0)),
-  "elliptic + solimp 0.99/0.999": shaker.ContactParams(
-    cone="elliptic", solimp=(0.99, 0.999, 0.001, 0.5, 2.0)
-  ),
-  "noslip_iterations 10": shaker.ContactParams(noslip_iterations=10),
-  "elliptic, solimp 0.98/0.995, friction rows damped 400 /s": shaker.ContactParams(
-    cone="elliptic",
-    solimp=(0.98, 0.995, 0.001, 0.5, 2.0),
-    solreffriction=(-10000.0, -400.0),
-  ),
-  "elliptic, solimp 0.99/0.995, friction rows damped 300 /s": shaker.ContactParams(
-    cone="elliptic",
-    solimp=(0.99, 0.995, 0.001, 0.5, 2.0),
-    solreffriction=(-10000.0, -300.0),
-  ),
-}
 SEA_HZ = 0.4  # the hull's motion at spectral sea state 2 (docs/waves_and_currents.md)
 SEA_HEAVE_MS2 = (1.0, 2.0, 5.0)
 SEA_ANGLE_DEG = (2.0, 5.0, 10.0)
@@ -66,13 +41,42 @@ CUBE_MASS_KG = 1.0
 FINGERS = ("finger_left", "finger_right")
 
 
+def variants() -> dict:
+  """The gripper-cube contact variants of part 3, by name (shaker_rig.ContactParams)."""
+  from dockgrasp_mjx.studies import shaker_rig as rig
+
+  return {
+    "shipped (pyramidal, solref 0.01, solimp 0.95/0.99)": rig.ContactParams(),
+    "elliptic cone": rig.ContactParams(cone="elliptic"),
+    "elliptic, impratio 2": rig.ContactParams(cone="elliptic", impratio=2.0),
+    "elliptic, impratio 5": rig.ContactParams(cone="elliptic", impratio=5.0),
+    "solimp 0.99/0.999": rig.ContactParams(solimp=(0.99, 0.999, 0.001, 0.5, 2.0)),
+    "elliptic + solimp 0.99/0.999": rig.ContactParams(
+      cone="elliptic", solimp=(0.99, 0.999, 0.001, 0.5, 2.0)
+    ),
+    "noslip_iterations 10": rig.ContactParams(noslip_iterations=10),
+    "elliptic, solimp 0.98/0.995, friction rows damped 400 /s": rig.ContactParams(
+      cone="elliptic",
+      solimp=(0.98, 0.995, 0.001, 0.5, 2.0),
+      solreffriction=(-10000.0, -400.0),
+    ),
+    "elliptic, solimp 0.99/0.995, friction rows damped 300 /s": rig.ContactParams(
+      cone="elliptic",
+      solimp=(0.99, 0.995, 0.001, 0.5, 2.0),
+      solreffriction=(-10000.0, -300.0),
+    ),
+  }
+
+
 def _finite(x: float):
   return None if not math.isfinite(x) else round(float(x), 2)
 
 
-def grip_record(g: shaker.Grip) -> dict:
-  b = shaker.coulomb_slip_accel(g, CUBE_MASS_KG)
-  b1 = shaker.coulomb_slip_accel(g, CUBE_MASS_KG, mu=g.friction)
+def grip_record(g: rig.Grip) -> dict:
+  from dockgrasp_mjx.studies import shaker_rig as rig
+
+  b = rig.coulomb_slip_accel(g, CUBE_MASS_KG)
+  b1 = rig.coulomb_slip_accel(g, CUBE_MASS_KG, mu=g.friction)
   return {
     "normal_n": g.normal_n.round(2).tolist(),
     "tangential_n": g.tangential_n.round(3).tolist(),
@@ -89,10 +93,12 @@ def grip_record(g: shaker.Grip) -> dict:
 
 
 def sweep(sh, d0, freq_hz: float) -> dict:
-  ref = shaker.reference(sh, d0, freq_hz)
+  from dockgrasp_mjx.studies import shaker_rig as rig
+
+  ref = rig.reference(sh, d0, freq_hz)
   rows = []
   for a in SWEEP_MS2:
-    r = shaker.shake(sh, d0, a, freq_hz, ref=ref)
+    r = rig.shake(sh, d0, a, freq_hz, ref=ref)
     rows.append(
       {
         "accel_ms2": a,
@@ -106,18 +112,20 @@ def sweep(sh, d0, freq_hz: float) -> dict:
   return {
     "freq_hz": freq_hz,
     "rows": rows,
-    "slip_5mm_ms2": _finite(shaker.slip_accel(sh, d0, freq_hz, hi=400.0)),
-    "drop_ms2": _finite(shaker.slip_accel(sh, d0, freq_hz, shaker.DROP_M, hi=400.0)),
+    "slip_5mm_ms2": _finite(rig.slip_accel(sh, d0, freq_hz, hi=400.0)),
+    "drop_ms2": _finite(rig.slip_accel(sh, d0, freq_hz, rig.DROP_M, hi=400.0)),
   }
 
 
-def variant(s, cp: shaker.ContactParams) -> dict:
-  sh = shaker.build(s, contact=cp)
-  d0 = shaker.hold(sh, s)
-  g = shaker.grip(sh, d0)
+def variant(s, cp: rig.ContactParams) -> dict:
+  from dockgrasp_mjx.studies import shaker_rig as rig
+
+  sh = rig.build(s, contact=cp)
+  d0 = rig.hold(sh, s)
+  g = rig.grip(sh, d0)
   if g.contacts.min() == 0:
     return {"contact": cp.label(), "held": False}
-  ref = shaker.reference(sh, d0, 1.0, cycles=5.0)
+  ref = rig.reference(sh, d0, 1.0, cycles=5.0)
   out = {
     "contact": cp.label(),
     "held": True,
@@ -126,25 +134,27 @@ def variant(s, cp: shaker.ContactParams) -> dict:
   }
   for f in (0.2, 1.0, 5.0):
     key = f"{f:g}hz"
-    out[f"slip_at_10ms2_{key}_mm"] = round(shaker.shake(sh, d0, 10.0, f).slip_m * 1e3, 3)
-    out[f"slip_5mm_{key}_ms2"] = _finite(shaker.slip_accel(sh, d0, f, hi=400.0, tol=4.0))
-    out[f"drop_{key}_ms2"] = _finite(shaker.slip_accel(sh, d0, f, shaker.DROP_M, hi=400.0, tol=4.0))
+    out[f"slip_at_10ms2_{key}_mm"] = round(rig.shake(sh, d0, 10.0, f).slip_m * 1e3, 3)
+    out[f"slip_5mm_{key}_ms2"] = _finite(rig.slip_accel(sh, d0, f, hi=400.0, tol=4.0))
+    out[f"drop_{key}_ms2"] = _finite(rig.slip_accel(sh, d0, f, rig.DROP_M, hi=400.0, tol=4.0))
   return out
 
 
 def sea(s) -> list[dict]:
+  from dockgrasp_mjx.studies import shaker_rig as rig
+
   rows = []
   w2 = (2.0 * math.pi * SEA_HZ) ** 2
-  for motion in shaker.MOTIONS:
-    sh = shaker.build(s, motion=motion, rigid_arm=False)
-    d0 = shaker.hold(sh, s)
-    ref = shaker.reference(sh, d0, SEA_HZ, cycles=2.0)
+  for motion in rig.MOTIONS:
+    sh = rig.build(s, motion=motion, rigid_arm=False)
+    d0 = rig.hold(sh, s)
+    ref = rig.reference(sh, d0, SEA_HZ, cycles=2.0)
     if motion == "heave":
       amps = [(a, None) for a in SEA_HEAVE_MS2]
     else:  # angle amplitude th: tangential acceleration th w^2 lever at the grasp centre
       amps = [(math.radians(th) * w2 * sh.lever_m, th) for th in SEA_ANGLE_DEG]
     for a, th in amps:
-      r = shaker.shake(sh, d0, a, SEA_HZ, cycles=2.0, ref=ref)
+      r = rig.shake(sh, d0, a, SEA_HZ, cycles=2.0, ref=ref)
       rows.append(
         {
           "motion": motion,
@@ -161,6 +171,8 @@ def sea(s) -> list[dict]:
 
 def plot(result: dict, path: pathlib.Path) -> None:
   import matplotlib  # noqa: PLC0415
+
+  from dockgrasp_mjx.studies import shaker_rig as rig
 
   matplotlib.use("Agg")
   import matplotlib.pyplot as plt  # noqa: PLC0415
@@ -182,7 +194,7 @@ def plot(result: dict, path: pathlib.Path) -> None:
     label=f"Coulomb bound, pyramid mu_eff = {b['mu_eff_pyramid']:.2f}",
   )
   ax.axvline(b["bound_mu_ms2"]["naive"], color="grey", ls="-.", label="naive 2 mu N / m - g")
-  ax.axhline(shaker.SLIP_M * 1e3, color="r", lw=0.8, label="5 mm")
+  ax.axhline(rig.SLIP_M * 1e3, color="r", lw=0.8, label="5 mm")
   ax.set_xscale("log")
   ax.set_yscale("log")
   ax.set_xlabel("amplitude of the base's vertical acceleration (m/s^2)")
@@ -195,26 +207,32 @@ def plot(result: dict, path: pathlib.Path) -> None:
   plt.close(fig)
 
 
-def main(argv=None) -> None:
+def main(argv: list[str] | None = None) -> int:
+  argv = sys.argv[1:] if argv is None else list(argv)
   p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
   p.add_argument("--out", default="docs/data/shaker", help="output folder")
   args = p.parse_args(argv)
+  os.environ.setdefault("JAX_PLATFORMS", "cpu")
+  xla_flags.set_cpu_flags()
+  from dockgrasp_mjx.physics import scene as scene_lib
+  from dockgrasp_mjx.studies import shaker_rig as rig
+
   out = pathlib.Path(args.out)
   out.mkdir(parents=True, exist_ok=True)
   t0 = time.perf_counter()
   s = scene_lib.load_scene("static")
-  sh = shaker.build(s)
-  d0 = shaker.hold(sh, s)
-  g = shaker.grip(sh, d0)
+  sh = rig.build(s)
+  d0 = rig.hold(sh, s)
+  g = rig.grip(sh, d0)
   result = {
     "benchmark": "shaker",
-    "git_sha": _common.git_sha(),
-    "time": _common.timestamp(),
-    "device": {"cpu_model": _common.cpu_model(), "cpu_count": _common.cpu_count()},
-    "versions": _common.versions(),
+    "git_sha": report.git_sha(),
+    "time": report.timestamp(),
+    "device": {"cpu_model": report.cpu_model(), "cpu_count": report.cpu_count()},
+    "versions": report.versions(),
     "timestep_s": float(sh.m.opt.timestep),
-    "slip_threshold_m": shaker.SLIP_M,
-    "drop_threshold_m": shaker.DROP_M,
+    "slip_threshold_m": rig.SLIP_M,
+    "drop_threshold_m": rig.DROP_M,
     "finger_kp_nm_per_rad": float(sh.m.actuator_gainprm[sh.finger_act[0], 0]),
     "finger_forcerange_nm": sh.m.actuator_forcerange[sh.finger_act[0]].tolist(),
     "finger_angle_rad": [float(d0.qpos[sh.m.joint(j).qposadr[0]]) for j in FINGERS],
@@ -225,7 +243,7 @@ def main(argv=None) -> None:
   for sw in result["heave"]:
     print(f"heave {sw['freq_hz']} Hz: 5 mm at {sw['slip_5mm_ms2']}, lost at {sw['drop_ms2']} m/s^2")
   result["variants"] = []
-  for name, cp in VARIANTS.items():
+  for name, cp in variants().items():
     v = variant(s, cp)
     v["name"] = name
     result["variants"].append(v)
@@ -237,7 +255,8 @@ def main(argv=None) -> None:
   (out / "shaker.json").write_text(json.dumps(result, indent=1) + "\n")
   plot(result, out / "shaker.png")
   print(f"wrote {out / 'shaker.json'} and shaker.png in {result['run_s']} s")
+  return 0
 
 
 if __name__ == "__main__":
-  main()
+  sys.exit(main())

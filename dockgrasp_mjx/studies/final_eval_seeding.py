@@ -3,23 +3,28 @@
 + 7), sea_state)), on the shipped policy at mbzirc sea states 0-2; the rates should agree within
 their Wilson intervals.
 
-  python benchmarks/final_eval_seeding.py --episodes 1000     # ~4 min on one H100
+  dockgrasp study final_eval_seeding --episodes 1000     # ~4 min on one H100
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from dockgrasp_mjx import xla_flags
 
 
-def main(args) -> int:
-  from dockgrasp_mjx import xla_flags
+def build_parser() -> argparse.ArgumentParser:
+  p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+  p.add_argument("--episodes", type=int, default=1000)
+  p.add_argument("--json", default="final_eval_seeding.json")
+  return p
 
+
+def main(argv: list[str] | None = None) -> int:
+  args = build_parser().parse_args(sys.argv[1:] if argv is None else argv)
   xla_flags.set_cpu_flags()
   xla_flags.set_eval_flags()
   import jax
@@ -65,7 +70,4 @@ def main(args) -> int:
 
 
 if __name__ == "__main__":
-  p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-  p.add_argument("--episodes", type=int, default=1000)
-  p.add_argument("--json", default="final_eval_seeding.json")
-  sys.exit(main(p.parse_args()))
+  sys.exit(main())

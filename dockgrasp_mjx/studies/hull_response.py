@@ -1,7 +1,7 @@
 """Buoyancy convergence: the hull's RAO in regular waves for N buoyancy points per pontoon.
 
 For each N (and the strip integral, N -> infinity) and heading (head / beam seas), the rigid hull
-with the arm at home (evaluation/hull_response.py) is
+with the arm at home (hull_rao.py) is
   - solved in the frequency domain, linearised about the calm equilibrium, on a dense grid of
     angular frequencies covering the `spectral` model's band (sea states 1-4), and
   - simulated in regular waves of `--amplitude-m` at the periods `--periods` (a check on the
@@ -13,23 +13,21 @@ rotation / (k A)), the relative error of the heave and pitch std in a long-crest
 Pierson-Moskowitz sea at each band's Hs, and the smallest N within `--tolerance` everywhere.
 Writes hull_response.json and hull_response.png into `--out-dir`.
 
-  python benchmarks/hull_response.py --out-dir docs/data/hull_response
+  dockgrasp study hull_response --out-dir docs/data/hull_response
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import os
 import pathlib
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import _common
 import numpy as np
 
 from dockgrasp_mjx import xla_flags
+from dockgrasp_mjx.studies import report
 
 HEADINGS = ("head", "beam")
 RESPONSES = ("heave", "roll", "pitch")
@@ -148,12 +146,13 @@ def plot(path, lin, sim, omega, bands, periods):
   plt.close(fig)
 
 
-def main(argv=None) -> int:
+def main(argv: list[str] | None = None) -> int:
+  argv = sys.argv[1:] if argv is None else list(argv)
   args = build_parser().parse_args(argv)
   xla_flags.set_cpu_flags()
   from dockgrasp_mjx import config  # noqa: PLC0415
-  from dockgrasp_mjx.evaluation import hull_response as hr  # noqa: PLC0415
   from dockgrasp_mjx.physics import sim as sim_lib  # noqa: PLC0415
+  from dockgrasp_mjx.studies import hull_rao as hr  # noqa: PLC0415
 
   t_start = time.time()
   body = hr.rigid_hull()
@@ -187,7 +186,7 @@ def main(argv=None) -> int:
         )
         for h, b in heading.items()
       }
-    _common.eprint(f"N = {name}: done at {time.time() - t_start:.0f} s")
+    report.eprint(f"N = {name}: done at {time.time() - t_start:.0f} s")
 
   rao_dev, std_dev = deviations(lin, omega, bands, args.sea_states)
   passing = [n for n in args.points if max(rao_dev[label(n)].values()) <= args.tolerance]
@@ -218,7 +217,7 @@ def main(argv=None) -> int:
   cols += [(f"rao_{c}", f"RAO dev SS{c}", ".3f") for c in args.sea_states]
   cols += [(f"std_{c}", f"std err SS{c}", ".3f") for c in args.sea_states]
   cols += [("sim_vs_linear", "sim - linear", ".3f")]
-  print(_common.format_table(rows, cols))
+  print(report.format_table(rows, cols))
   for c in args.sea_states:
     b = bands[c]
     print(
@@ -236,11 +235,11 @@ def main(argv=None) -> int:
       return {str(k): tolist(v) for k, v in x.items()}
     return [float(f"{v:.5g}") for v in np.ravel(x)] if np.ndim(x) else float(f"{x:.5g}")
 
-  dev = _common.device_info()
+  dev = report.device_info()
   out = pathlib.Path(args.out_dir)
   out.mkdir(parents=True, exist_ok=True)
   record = {
-    **_common.row_head("hull_response", dev),
+    **report.row_head("hull_response", dev, report.study_command("hull_response", argv)),
     "config": {
       "points": args.points,
       "periods_s": args.periods,

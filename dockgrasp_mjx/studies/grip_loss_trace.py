@@ -11,39 +11,24 @@ that never lifted it, how far the cube moved on its support and how long one pad
 Writes grip_loss.json into --out and prints a summary. --pad-forces also prints the pads' normal
 forces (C MuJoCo) on the cube held 30 cm up in the static scene by the scripted controller.
 
-  python benchmarks/grip_loss_trace.py --sea-state 3 --episodes 16 --out docs/data/grip_loss_spectral3
-  python benchmarks/grip_loss_trace.py --wave-model mbzirc --sea-state 2 --cube-edge-m 0.06 \
+  dockgrasp study grip_loss_trace --sea-state 3 --episodes 16 --out docs/data/grip_loss_spectral3
+  dockgrasp study grip_loss_trace --wave-model mbzirc --sea-state 2 --cube-edge-m 0.06 \
     --checkpoint policies/static_sac_cpu_randomized --pad-forces --out docs/data/small_cube_mbzirc2
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import pathlib
 import sys
 import time
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-import _common  # noqa: E402
+import numpy as np
 
-from dockgrasp_mjx import xla_flags  # noqa: E402
-
-xla_flags.set_cpu_flags()
-
-import dataclasses  # noqa: E402
-
-import jax  # noqa: E402
-import jax.numpy as jnp  # noqa: E402
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
-from mujoco import mjx  # noqa: E402
-
-from dockgrasp_mjx import config  # noqa: E402
-from dockgrasp_mjx.evaluation import policies, rollouts  # noqa: E402
-from dockgrasp_mjx.run import checkpoints  # noqa: E402
-from dockgrasp_mjx.task import scripted  # noqa: E402
-from dockgrasp_mjx.task.env import ACTION_SIZE, DockGraspEnv  # noqa: E402
+from dockgrasp_mjx import config, xla_flags
+from dockgrasp_mjx.studies import report
 
 
 def with_scene(
@@ -90,6 +75,13 @@ def pad_forces(
   scene after `steps` control steps (about 30 cm up): per contact its normal force (N), position
   in the pad's frame and along the approach axis from the grasp centre (m); per finger the servo's
   joint torque and the contacts' torque about the finger hinge (N m, balancing it at rest)."""
+  import jax
+  import mujoco
+  from mujoco import mjx
+
+  from dockgrasp_mjx.task import scripted
+  from dockgrasp_mjx.task.env import DockGraspEnv
+
   cfg = with_scene(config.EnvConfig(), edge_m, friction)
   env = DockGraspEnv(cfg)
   s = env.scene
@@ -135,7 +127,8 @@ def pad_forces(
   return {"contacts": contacts, "fingers": fingers}
 
 
-def main(argv=None) -> int:
+def main(argv: list[str] | None = None) -> int:
+  argv = sys.argv[1:] if argv is None else list(argv)
   ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
   ap.add_argument("--wave-model", default="spectral")
   ap.add_argument("--sea-state", type=int, default=3)
@@ -152,6 +145,15 @@ def main(argv=None) -> int:
   ap.add_argument("--pad-forces", action="store_true", help="also the pads' forces (C MuJoCo)")
   ap.add_argument("--out", type=pathlib.Path, required=True)
   args = ap.parse_args(argv)
+  xla_flags.set_cpu_flags()
+  import jax
+  import jax.numpy as jnp
+
+  from dockgrasp_mjx.evaluation import policies, rollouts
+  from dockgrasp_mjx.run import checkpoints
+  from dockgrasp_mjx.task import scripted
+  from dockgrasp_mjx.task.env import ACTION_SIZE, DockGraspEnv
+
   base = with_scene(
     config.EnvConfig(),
     args.cube_edge_m,
@@ -296,11 +298,11 @@ def main(argv=None) -> int:
     "creep_down_pads_median_mm_s": float(np.median(creep)) if creep else None,
   }
   out = {
-    "command": _common.command(),
-    "git": _common.git_sha(),
-    "date": _common.timestamp(),
-    "device": _common.device_info(),
-    "versions": _common.versions(),
+    "command": report.study_command("grip_loss_trace", argv),
+    "git": report.git_sha(),
+    "date": report.timestamp(),
+    "device": report.device_info(),
+    "versions": report.versions(),
     "wave_model": args.wave_model,
     "sea_state": args.sea_state,
     "buoyancy_samples": cfg.sim.hull.samples(args.wave_model),

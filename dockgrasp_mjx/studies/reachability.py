@@ -1,5 +1,5 @@
 """Where the task stops being possible: the share of each episode in which the cube's grasp pose
-and its hold pose 20 cm up are reachable by the arm (evaluation/reachability.py).
+and its hold pose 20 cm up are reachable by the arm (arm_reach.py).
 
 Per condition (wave model x sea state; default spectral 0-4 and mbzirc 0-2) it records the hull
 of `--episodes` dock episodes of `--seconds` with the arm held at home, then solves top-grasp IK
@@ -9,15 +9,15 @@ scripted controller's lift target). Hull motion (`--hull-motion`, one or both):
 
   scene   the dock scene in MJX with the arm's servos holding home (evaluation/motion.py record)
   rigid   the floating body (hull + arm at home) as one rigid body under the same hull forcing
-          (hydro.hull_wrench, sim.hull_params; the inertia of evaluation/hull_response.py),
+          (hydro.hull_wrench, sim.hull_params; the inertia of hull_rao.py),
           integrated at sim_dt: ~1000x cheaper on a CPU; both on the same keys see the same waves
 
 Writes reachability.json (one record: config, provenance, one row per condition and hull motion)
 and reachability.png (shares vs sea state; a spectral sea state 4 episode's heave and flags) to
 `--out-dir`, and appends the rows to `--jsonl` if given.
 
-  python benchmarks/reachability.py --episodes 64 --hull-motion rigid --out-dir /tmp/reach
-  python benchmarks/reachability.py --episodes 1000 --out-dir docs/data/reachability_gpu
+  dockgrasp study reachability --episodes 64 --hull-motion rigid --out-dir /tmp/reach
+  dockgrasp study reachability --episodes 1000 --out-dir docs/data/reachability_gpu
 """
 
 from __future__ import annotations
@@ -25,16 +25,14 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import os
 import pathlib
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import _common
 import numpy as np
 
 from dockgrasp_mjx import config, xla_flags
+from dockgrasp_mjx.studies import report
 
 MOTIONS = ("scene", "rigid")
 SAMPLE_DT = 0.1  # s, the control period: one reachability check per sample
@@ -112,11 +110,12 @@ def rigid_record(cfg, seconds: float, envs: int, key, sample_dt: float = SAMPLE_
   import jax  # noqa: PLC0415
   import jax.numpy as jnp  # noqa: PLC0415
 
-  from dockgrasp_mjx.evaluation import hull_response, motion, reachability  # noqa: PLC0415
+  from dockgrasp_mjx.evaluation import motion  # noqa: PLC0415
   from dockgrasp_mjx.physics import hydro, scene as scene_lib, sim as sim_lib, waves  # noqa: PLC0415
+  from dockgrasp_mjx.studies import arm_reach, hull_rao  # noqa: PLC0415
 
   s = scene_lib.load_scene("dock")
-  body = hull_response.rigid_hull()
+  body = hull_rao.rigid_hull()
   hp = sim_lib.hull_params(cfg.hull)
   dt = cfg.sim_dt
   n_sub = max(1, int(round(sample_dt / dt)))
@@ -125,7 +124,7 @@ def rigid_record(cfg, seconds: float, envs: int, key, sample_dt: float = SAMPLE_
   i_com = jnp.asarray(body.inertia_com, jnp.float32)
   weight = jnp.array([0.0, 0.0, -mass * hp.gravity])
   qpos0 = jnp.asarray(s.home_qpos[s.hull_qpos : s.hull_qpos + 7], jnp.float32)
-  p_base = jnp.asarray(reachability.ArmMount.from_scene(s).base_pos_hull, jnp.float32)
+  p_base = jnp.asarray(arm_reach.ArmMount.from_scene(s).base_pos_hull, jnp.float32)
 
   def quat_mul(a, b):
     w1, v1, w2, v2 = a[0], a[1:], b[0], b[1:]
@@ -188,7 +187,7 @@ def ratio_p95(rate: np.ndarray, mask: np.ndarray, limits: np.ndarray) -> float |
 
 def condition_row(reach, rec, heights, xy, vmax, args) -> tuple[dict, dict]:
   """(JSON row, example time series) of one condition from its Reach (B, T, P) and Record."""
-  from dockgrasp_mjx.evaluation import reachability as rl  # noqa: PLC0415
+  from dockgrasp_mjx.studies import arm_reach as rl  # noqa: PLC0415
 
   b, t_len = rec.hull_qpos.shape[:2]
   ok = np.asarray(reach.reachable).reshape(b, t_len, len(xy), len(heights) + 1)
@@ -384,7 +383,8 @@ def write_outputs(record: dict, out: pathlib.Path) -> None:
   print(f"wrote reachability.json, .png and .md to {out}")
 
 
-def main(argv=None) -> int:
+def main(argv: list[str] | None = None) -> int:
+  argv = sys.argv[1:] if argv is None else list(argv)
   args = build_parser().parse_args(argv)
   if args.replot:
     write_outputs(json.loads(pathlib.Path(args.replot).read_text()), pathlib.Path(args.out_dir))
@@ -394,8 +394,9 @@ def main(argv=None) -> int:
   xla_flags.set_cpu_flags()
   import jax  # noqa: PLC0415
 
-  from dockgrasp_mjx.evaluation import motion as motion_lib, reachability as rl  # noqa: PLC0415
+  from dockgrasp_mjx.evaluation import motion as motion_lib  # noqa: PLC0415
   from dockgrasp_mjx.physics import kinematics, scene as scene_lib  # noqa: PLC0415
+  from dockgrasp_mjx.studies import arm_reach as rl  # noqa: PLC0415
   from dockgrasp_mjx.task import scripted  # noqa: PLC0415
 
   env_cfg = config.EnvConfig()
@@ -452,7 +453,7 @@ def main(argv=None) -> int:
       rows.append(row)
       examples[(how, model, code)] = ex
       h = row["positions"][0]["holds"][0]
-      _common.eprint(
+      report.eprint(
         f"{model} {code} {how}: heave p2p {row['heave_p2p_m']:.2f} m, grasp "
         f"{h['grasp_share']['mean']:.3f}, hold {h['hold_share']['mean']:.3f}, end "
         f"{h['hold_end']['rate']:.3f}, ideal {h['ideal']['rate']:.3f} "
@@ -478,11 +479,12 @@ def main(argv=None) -> int:
   cols += [("grasp", "grasp share", ".3f"), ("hold", "hold share", ".3f")]
   cols += [("end", "hold at end", ".3f"), ("ideal", "ideal bound", ".3f")]
   cols += [("win", "median window s", ".1f")]
-  print(_common.format_table(table, cols))
+  print(report.format_table(table, cols))
 
-  dev = _common.device_info()
+  dev = report.device_info()
+  head = report.row_head("reachability", dev, report.study_command("reachability", argv))
   record = {
-    **_common.row_head("reachability", dev),
+    **head,
     "config": {
       **{k: v for k, v in vars(args).items() if k not in ("out_dir", "jsonl", "replot")},
       "cube_xy": [list(p) for p in xy],
@@ -500,7 +502,7 @@ def main(argv=None) -> int:
   }
   write_outputs(record, pathlib.Path(args.out_dir))
   if args.jsonl:
-    _common.finish(args.jsonl, [{**_common.row_head("reachability", dev), **r} for r in rows], dev)
+    report.finish(args.jsonl, [{**head, **r} for r in rows], dev)
   return 0
 
 

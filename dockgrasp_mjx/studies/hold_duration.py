@@ -3,7 +3,7 @@ scripted baseline at mbzirc sea states 0 / 1 / 2, on the same episodes (`dockgra
 length, in one process). A contact whose held cube creeps turns successes into drops as the episode
 grows; one that agrees with Coulomb keeps them (docs/physics_validation.md#a-hold-that-lasts).
 
-  python benchmarks/hold_duration.py --episodes 256 --out docs/data/hold_duration
+  dockgrasp study hold_duration --episodes 256 --out docs/data/hold_duration
 
 Writes hold_duration.jsonl (one row per agent, sea state and length: success, 95% interval,
 device, versions, commit), hold_duration.md (the table) and hold_duration.png into --out.
@@ -19,8 +19,7 @@ import sys
 import tempfile
 import time
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-import _common  # noqa: E402
+from dockgrasp_mjx.studies import report
 
 SECONDS = (30.0, 60.0, 120.0)
 
@@ -81,8 +80,9 @@ def plot(rows: list[dict], path: pathlib.Path) -> None:
   plt.close(fig)
 
 
-def main(argv=None) -> None:
-  argv = list(sys.argv[1:] if argv is None else argv)
+def main(argv: list[str] | None = None) -> int:
+  argv = sys.argv[1:] if argv is None else list(argv)
+  command = report.study_command("hold_duration", argv)
   extra = argv[argv.index("--") + 1 :] if "--" in argv else []
   argv = argv[: argv.index("--")] if "--" in argv else argv
   p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
@@ -108,11 +108,11 @@ def main(argv=None) -> None:
       if code != 0:
         raise SystemExit(f"dockgrasp eval {' '.join(cmd)} exited {code}")
       result = json.loads(js.read_text())
-      dev = {"device": result["device"], "cpu_count": _common.cpu_count()}
+      dev = {"device": result["device"], "cpu_count": report.cpu_count()}
       for r in result["rows"]:
         rows.append(
           {
-            **_common.row_head("hold_duration", dev),
+            **report.row_head("hold_duration", dev, command),
             "agent": r["agent"],
             "sea_state": r["sea_state"],
             "wave_model": r.get("wave_model"),
@@ -126,11 +126,12 @@ def main(argv=None) -> None:
             "wall_s": round(time.perf_counter() - t0, 1),
           }
         )
-  _common.append_jsonl(out / "hold_duration.jsonl", rows)
+  report.append_jsonl(out / "hold_duration.jsonl", rows)
   (out / "hold_duration.md").write_text(table(rows, tuple(args.seconds)))
   plot(rows, out / "hold_duration.png")
   print(table(rows, tuple(args.seconds)))
+  return 0
 
 
 if __name__ == "__main__":
-  main()
+  sys.exit(main())

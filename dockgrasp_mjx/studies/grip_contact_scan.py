@@ -1,8 +1,8 @@
-"""The held cube's static creep (C MuJoCo, the shaker's rigid-arm hold; benchmarks/friction_grip.py
+"""The held cube's static creep (C MuJoCo, the shaker's rigid-arm hold; friction_grip.py
 `static_creep` at friction 1) for gripper-cube contact variants: the friction cone, the pairs'
 solimp (dmin, dmax), solref and the friction rows' solreffriction. One JSON line per variant (--json appends them), and a table.
 
-  python benchmarks/grip_contact_scan.py --json docs/data/grip_contact_scan.jsonl
+  dockgrasp study grip_contact_scan --json docs/data/grip_contact_scan.jsonl
 
 The same variants in MJX, for the scripted grasp: `dockgrasp eval scripted --solver.cone elliptic
 --solver.grip-solimp DMIN DMAX 0.001` (docs/physics_validation.md#the-contact-in-a-moving-grasp-mjx).
@@ -11,14 +11,15 @@ The same variants in MJX, for the scripted grasp: `dockgrasp eval scripted --sol
 from __future__ import annotations
 
 import argparse
-import pathlib
 import sys
+from typing import TYPE_CHECKING
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-import _common  # noqa: E402
-import friction_grip  # noqa: E402
+from dockgrasp_mjx import xla_flags
+from dockgrasp_mjx.studies import friction_grip, report
 
-shaker = friction_grip.shaker
+if TYPE_CHECKING:
+  from dockgrasp_mjx.studies import shaker_rig
+
 WIDTH, MID, POWER = 0.001, 0.5, 2.0  # the pairs' solimp tail (assets/mjcf/contacts.xml)
 SOLIMPS = ((0.95, 0.99), (0.97, 0.995), (0.98, 0.995), (0.99, 0.995), (0.99, 0.999), (0.995, 0.999))
 # solref as (stiffness, damping) given directly (negative): (-1e4, -200) is about the MJCF's
@@ -29,7 +30,11 @@ SOLREFS = ((0.01, 1.0), (-10000.0, -200.0), (-10000.0, -500.0), (-10000.0, -1000
 FRICTION_DAMPING = (300.0, 400.0, 600.0)
 
 
-def variants() -> list[shaker.ContactParams]:
+def variants() -> list[shaker_rig.ContactParams]:
+  """The contacts scanned: the shipped one, then each cone with each solimp, the elliptic cone
+  with each solref and with its friction rows damped."""
+  from dockgrasp_mjx.studies import shaker_rig as shaker
+
   out = [shaker.ContactParams()]
   for cone in ("pyramidal", "elliptic"):
     out += [shaker.ContactParams(cone=cone, solimp=(a, b, WIDTH, MID, POWER)) for a, b in SOLIMPS]
@@ -45,20 +50,24 @@ def variants() -> list[shaker.ContactParams]:
   return out
 
 
-def main(argv=None) -> None:
+def main(argv: list[str] | None = None) -> int:
+  argv = sys.argv[1:] if argv is None else list(argv)
   p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
   p.add_argument("--seconds", type=float, default=5.0, help="the hold's length, s")
   p.add_argument("--json", default=None, help="JSON-lines file appended to")
   args = p.parse_args(argv)
-  dev = {"cpu_model": _common.cpu_model(), "cpu_count": _common.cpu_count()}
+  xla_flags.set_cpu_flags()
+  dev = {"cpu_model": report.cpu_model(), "cpu_count": report.cpu_count()}
+  command = report.study_command("grip_contact_scan", argv)
   rows = []
   for cp in variants():
     r = friction_grip.static_creep(1.0, cp, seconds=args.seconds)
-    rows.append({**_common.row_head("grip_contact_scan", dev), **r})
+    rows.append({**report.row_head("grip_contact_scan", dev, command), **r})
     print(f"{cp.label():70s} " + (f"{r['creep_mm_s']:.3f} mm/s" if r["held"] else "not held"))
   if args.json:
-    _common.append_jsonl(args.json, rows)
+    report.append_jsonl(args.json, rows)
+  return 0
 
 
 if __name__ == "__main__":
-  main()
+  sys.exit(main())
