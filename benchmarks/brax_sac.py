@@ -27,7 +27,7 @@ What is measured
     Eval success = `Trainer.eval_success`: deterministic policy tanh(mean), `eval_envs` fresh
     training episodes of `horizon` steps, success (grasped and lifted >= 20 cm,
     `metrics["success"]`) at the episode's last step.
-  * Brax: `brax.training.agents.sac.train.train` on `BraxTaskAdapter(DockGraspEnv(cfg.env))`,
+  * Brax: `brax.training.agents.sac.train.train` on `BraxTaskAdapter(registry.make(cfg.env))`,
     with brax's own wrapping (`envs.training.wrap`: vmap, EpisodeWrapper(episode_length=horizon,
     action_repeat=1), AutoResetWrapper) and its `Evaluator` (`deterministic_eval=True`,
     `num_eval_envs=eval_envs`, fresh resets per evaluation, `horizon` steps). The evaluator sums
@@ -110,7 +110,7 @@ import numpy as np  # noqa: E402
 from brax.envs import base as brax_base  # noqa: E402
 
 from dockgrasp_mjx import config, presets  # noqa: E402
-from dockgrasp_mjx.task.env import DockGraspEnv  # noqa: E402
+from dockgrasp_mjx.envs import registry  # noqa: E402
 
 THRESHOLDS = (0.5, 0.8, 0.93)
 BRAX_PMAP_AXIS = "i"  # brax.training.agents.sac.train._PMAP_AXIS_NAME
@@ -307,7 +307,7 @@ def run_brax(cfg: config.TrainConfig, num_evals: int, stop_at, clock: CompileClo
     if stop_at is not None and row["eval_success"] >= stop_at:
       raise StopTraining
 
-  env = BraxTaskAdapter(DockGraspEnv(cfg.env))
+  env = BraxTaskAdapter(registry.make(cfg.env))
   s = cfg.sac
   status = "budget"
   try:

@@ -39,7 +39,7 @@ def main(args) -> int:
   import jax
 
   from dockgrasp_mjx import config
-  from dockgrasp_mjx.task.env import DockGraspEnv
+  from dockgrasp_mjx.envs import registry
 
   cfg = config.EnvConfig(
     sim=config.SimConfig(
@@ -49,7 +49,7 @@ def main(args) -> int:
       ),
     )
   )
-  env = DockGraspEnv(cfg)
+  env = registry.make(cfg)
   dev = _common.device_info()
   rows = []
   for n in args.envs:

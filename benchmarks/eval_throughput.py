@@ -69,10 +69,9 @@ def main(args) -> int:
   from dockgrasp_mjx import config
   from dockgrasp_mjx.evaluation import policies, rollouts
   from dockgrasp_mjx.run import checkpoints
-  from dockgrasp_mjx.task.env import ACTION_SIZE, OBS_SIZE
 
   try:
-    nets, params, meta = checkpoints.load_policy(args.checkpoint, OBS_SIZE, ACTION_SIZE)
+    nets, params, meta = checkpoints.load_policy(args.checkpoint)
   except (FileNotFoundError, ValueError) as e:
     print(f"error: {e}", file=sys.stderr)
     return 2

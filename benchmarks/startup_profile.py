@@ -160,7 +160,6 @@ def child(args) -> int:
     from dockgrasp_mjx import config, presets
     from dockgrasp_mjx.physics import scene_params, sim as sim_lib
     from dockgrasp_mjx.run import loop, reporting, trainer as trainer_lib  # noqa: F401
-    from dockgrasp_mjx.task import env as env_lib
   with prof.phase("config"):
     scale, task = presets.resolve(args.preset, args.task)
     base = dataclasses.replace(presets.train_preset(scale, task), seed=args.seed)
@@ -171,9 +170,9 @@ def child(args) -> int:
     cfg.validate(len(devices))
     cfg = dataclasses.replace(cfg, num_groups=cfg.num_groups or len(devices))
   with prof.phase("model_rest"):  # the CLI's scene check
-    env_lib.check_scene(cfg.env)
+    trainer_lib.registry.of(cfg.env).check(cfg.env)
   wrapped = {
-    "DockGraspEnv": prof.wrap(trainer_lib, "DockGraspEnv", "model_rest"),
+    "registry.make": prof.wrap(trainer_lib.registry, "make", "model_rest"),
     "scene_params.load": prof.wrap(scene_params, "load", "model_scene"),
     "mjx.put_model": prof.wrap(sim_lib.mjx, "put_model", "model_put"),
     "mjx.put_data": prof.wrap(sim_lib.mjx, "put_data", "model_put"),

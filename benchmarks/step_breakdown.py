@@ -80,9 +80,9 @@ def main(args) -> int:
   import jax.numpy as jnp
 
   from dockgrasp_mjx import config
+  from dockgrasp_mjx.envs import registry
   from dockgrasp_mjx.physics import precision
   from dockgrasp_mjx.physics.mjx_import import mjx
-  from dockgrasp_mjx.task.env import DockGraspEnv
 
   if args.precision is not None:
     precision.PHYSICS_PRECISION = args.precision  # read at trace time by precision.physics
@@ -91,7 +91,7 @@ def main(args) -> int:
       scene="dock", waves=config.WaveConfig(model=args.wave_model, sea_state=args.sea_state)
     )
   )
-  env = DockGraspEnv(cfg)
+  env = registry.make(cfg)
   sim = env.sim
   opts = {
     "iterations": args.iterations,

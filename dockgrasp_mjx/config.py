@@ -436,6 +436,8 @@ class EnvConfig:
   """The dock-grasp task (docs/design.md §4); the cube and the support are the MJCF's
   (assets/mjcf/) unless sim.scene_params changes them."""
 
+  name: str = "grasp"
+  """the environment (envs/registry.py; `dockgrasp envs` lists them)"""
   sim: SimConfig = SimConfig(scene="static")
   """physics: scene, time step, waves, hull"""
   ctrl_dt: float = 0.1

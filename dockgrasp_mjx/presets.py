@@ -243,8 +243,11 @@ def resolve(preset: str, task: str | None = None) -> tuple[str, str]:
   return preset, task
 
 
-def train_preset(preset: str = "paper", task: str | None = None) -> TrainConfig:
-  """The TrainConfig of a scale and a task (default static)."""
+def train_preset(
+  preset: str = "paper", task: str | None = None, env: str | None = None
+) -> TrainConfig:
+  """The TrainConfig of a scale and a task (default static) for environment `env` (EnvConfig.name;
+  None: the default one)."""
   scale_name, task_name = resolve(preset, task)
   scale, t = SCALES[scale_name], TASKS[task_name]
   cfg = scale.build()
@@ -252,6 +255,8 @@ def train_preset(preset: str = "paper", task: str | None = None) -> TrainConfig:
     cfg = dataclasses.replace(cfg, env=t.env(cfg.env.horizon))
   if t.curriculum:
     cfg = dataclasses.replace(cfg, curriculum_env_steps=scale.curriculum_env_steps)
+  if env is not None:
+    cfg = dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, name=env))
   return cfg
 
 

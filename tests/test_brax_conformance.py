@@ -18,7 +18,7 @@ from brax.training import acting
 from brax.training.agents.ppo import networks as ppo_networks, train as ppo
 
 from dockgrasp_mjx import config
-from dockgrasp_mjx.task import env as env_lib, rewards
+from dockgrasp_mjx.envs.grasp import env as env_lib, rewards
 
 E = 6  # brax's episode_length (control steps); the env's own horizon (100) is not reached
 # The env's own metric keys (reset and step return these and nothing else).

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from dockgrasp_mjx import config, presets
+from dockgrasp_mjx.envs.grasp import env as env_lib, scripted
 from dockgrasp_mjx.evaluation import rollouts
 from dockgrasp_mjx.physics import kinematics, scene
-from dockgrasp_mjx.task import env as env_lib, scripted
 
 H = 5  # short horizon for the flag tests
 

@@ -15,9 +15,9 @@ import pytest
 
 from dockgrasp_mjx import config, presets, signals
 from dockgrasp_mjx.cli import eval as eval_cli
+from dockgrasp_mjx.envs.grasp import scripted
+from dockgrasp_mjx.envs.grasp.env import DockGraspEnv
 from dockgrasp_mjx.evaluation import evaluate as ev, policies, rollouts, tables
-from dockgrasp_mjx.task import scripted
-from dockgrasp_mjx.task.env import DockGraspEnv
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -32,8 +32,8 @@ def cache():
 def _shipped_actor():
   """The shipped policy: (its training EnvConfig, policy function, params); one policy function
   for every test, so that the module's cache serves them all."""
+  from dockgrasp_mjx.envs.grasp.env import ACTION_SIZE, observation_size
   from dockgrasp_mjx.run import checkpoints
-  from dockgrasp_mjx.task.env import ACTION_SIZE, observation_size
 
   path = ROOT / "policies" / "static_sac_cpu"
   base = config.from_dict(config.EnvConfig, checkpoints.policy_meta(path)["env"])
@@ -110,8 +110,8 @@ def test_shipped_policies_load_with_their_task():
   """The default policy is the randomised one trained on from the static policy (today's
   workspace box, the paper's 30 observations); the older GPU policy loads with the legacy box it
   was trained in."""
+  from dockgrasp_mjx.envs.grasp.env import ACTION_SIZE, OBS_SIZE
   from dockgrasp_mjx.run import checkpoints
-  from dockgrasp_mjx.task.env import ACTION_SIZE, OBS_SIZE
 
   assert eval_cli.default_policy().name == "wave_sac_cpu_randomized"  # the CLI names the default
   nets, params, meta = checkpoints.load_policy(eval_cli.default_policy(), OBS_SIZE, ACTION_SIZE)
@@ -155,8 +155,8 @@ def test_shipped_cpu_policy_keeps_its_sac_state_for_init_from():
 def test_three_gpu_seeds_load_and_same_named_folders_get_distinct_columns():
   """policies/static_sac_gpu_3seeds holds three seeds of the paper's experiment (docs/paper_reproduction.md);
   folders named alike (two sweeps' member_00) become distinct table columns."""
+  from dockgrasp_mjx.envs.grasp.env import ACTION_SIZE, OBS_SIZE
   from dockgrasp_mjx.run import checkpoints
-  from dockgrasp_mjx.task.env import ACTION_SIZE, OBS_SIZE
 
   seeds = sorted((ROOT / "policies" / "static_sac_gpu_3seeds").glob("seed_0?"))
   metas = [checkpoints.load_policy(p, OBS_SIZE, ACTION_SIZE)[2] for p in seeds]
@@ -176,8 +176,8 @@ def test_three_gpu_seeds_load_and_same_named_folders_get_distinct_columns():
 def test_three_cpu_preset_seeds_load_with_the_cpu_recipe():
   """policies/static_sac_cpu_3seeds: the `cpu` preset's three seeds (docs/training.md), trained
   in the static scene by `dockgrasp train --preset cpu --seed N`."""
+  from dockgrasp_mjx.envs.grasp.env import ACTION_SIZE, OBS_SIZE
   from dockgrasp_mjx.run import checkpoints
-  from dockgrasp_mjx.task.env import ACTION_SIZE, OBS_SIZE
 
   seeds = sorted((ROOT / "policies" / "static_sac_cpu_3seeds").glob("seed_0?"))
   assert [p.name for p in seeds] == ["seed_00", "seed_01", "seed_02"]
@@ -198,8 +198,8 @@ def test_three_cpu_preset_seeds_load_with_the_cpu_recipe():
 def test_three_wave_seeds_load_and_are_fine_tunes_of_the_shipped_policy(folder, preset, sea_states):
   """policies/wave_sac_*cpu_3seeds: the shipped static policy fine-tuned under waves and currents
   with three seeds (issue #7's ablation, docs/waves_and_currents.md)."""
+  from dockgrasp_mjx.envs.grasp.env import ACTION_SIZE, OBS_SIZE
   from dockgrasp_mjx.run import checkpoints
-  from dockgrasp_mjx.task.env import ACTION_SIZE, OBS_SIZE
 
   seeds = sorted((ROOT / "policies" / folder).glob("seed_0?"))
   loaded = [checkpoints.load_policy(p, OBS_SIZE, ACTION_SIZE) for p in seeds]

@@ -8,8 +8,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from dockgrasp_mjx.envs.grasp import oracle
 from dockgrasp_mjx.physics import waves
-from dockgrasp_mjx.task import oracle
 
 END_S = 30.0
 ENV = types.SimpleNamespace(

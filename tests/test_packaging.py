@@ -22,7 +22,7 @@ import dockgrasp_mjx
 from dockgrasp_mjx import resources
 from dockgrasp_mjx.physics import scene
 from dockgrasp_mjx.run import checkpoints
-from dockgrasp_mjx.task.env import ACTION_SIZE, OBS_SIZE
+from dockgrasp_mjx.envs.grasp.env import ACTION_SIZE, OBS_SIZE
 site = pathlib.Path(sys.argv[1]).resolve()
 assert pathlib.Path(dockgrasp_mjx.__file__).resolve().is_relative_to(site), dockgrasp_mjx.__file__
 assert resources.mjcf_dir().resolve().is_relative_to(site), resources.mjcf_dir()

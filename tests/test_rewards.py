@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from dockgrasp_mjx import config
-from dockgrasp_mjx.task import rewards
+from dockgrasp_mjx.envs.grasp import rewards
 
 CFG = config.RewardConfig()
 

@@ -17,8 +17,8 @@ import pytest
 
 from dockgrasp_mjx import config
 from dockgrasp_mjx.cli import eval as eval_cli
+from dockgrasp_mjx.envs.grasp import scripted
 from dockgrasp_mjx.evaluation import evaluate as ev, plots, robustness, rollouts, tables
-from dockgrasp_mjx.task import scripted
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 BASE = config.EnvConfig()
@@ -123,7 +123,7 @@ def test_a_grid_compiles_one_rollout_per_group_on_an_env_spanning_its_cells():
 
 
 def test_rollout_overrides_need_an_env_that_can_take_them():
-  from dockgrasp_mjx.task.env import DockGraspEnv
+  from dockgrasp_mjx.envs.grasp.env import DockGraspEnv
 
   env = DockGraspEnv(BASE)
   with pytest.raises(ValueError, match="scene ranges on every scene parameter"):
@@ -333,7 +333,7 @@ def test_tiny_robustness_run_end_to_end(tmp_path):
 def test_wave_direction_rides_on_the_default_rollout():
   """rollout_config's rollout (direction 0 compiled, the turned waves passed in) gives the
   episodes that a rollout compiled with the direction in its config gives."""
-  from dockgrasp_mjx.task.env import DockGraspEnv
+  from dockgrasp_mjx.envs.grasp.env import DockGraspEnv
 
   base = _with_sim(BASE, waves=dataclasses.replace(BASE.sim.waves, mean_direction_rad=1.2))
   cfg = rollouts.sea_state_env(base, 2, "mbzirc", 1.0)

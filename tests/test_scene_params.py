@@ -19,6 +19,7 @@ import pytest
 
 from dockgrasp_mjx import config
 from dockgrasp_mjx.cli import eval as eval_cli
+from dockgrasp_mjx.envs.grasp import env as env_lib, scripted
 from dockgrasp_mjx.evaluation import evaluate as ev, tables
 from dockgrasp_mjx.physics import (
   randomization,
@@ -28,7 +29,6 @@ from dockgrasp_mjx.physics import (
   waves,
 )
 from dockgrasp_mjx.physics.mjx_import import mjx
-from dockgrasp_mjx.task import env as env_lib, scripted
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SCENES = ("static", "dock")

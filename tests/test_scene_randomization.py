@@ -24,9 +24,9 @@ from mujoco.mjx._src import support as mjx_support
 
 from dockgrasp_mjx import config, presets
 from dockgrasp_mjx.cli import train as train_cli
+from dockgrasp_mjx.envs.grasp import env as env_lib
 from dockgrasp_mjx.physics import randomization, scene as scene_lib
 from dockgrasp_mjx.run import trainer as trainer_lib
-from dockgrasp_mjx.task import env as env_lib
 
 G = 9.81  # assets/mjcf/common.xml keeps MuJoCo's default gravity
 N_DRAWS = 4096

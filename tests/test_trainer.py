@@ -208,7 +208,7 @@ def test_init_from_widens_to_the_hull_imu_observation(tr, cfg, tmp_path):
   give the source's outputs for any values of the new entries, the normaliser keeps the
   source's statistics at the old entries (mean 0, variance WIDENED_OBS_VARIANCE at the new),
   new weight rows and their optimiser moments are zero; the reverse (fewer fields) is refused."""
-  from dockgrasp_mjx.task import env as env_lib
+  from dockgrasp_mjx.envs.grasp import env as env_lib
 
   src = tr.init(jax.random.PRNGKey(21))
   src, _ = run_epochs(tr, src, 1)  # a normaliser with statistics, optimisers with moments

@@ -1,5 +1,5 @@
 """The command line: `dockgrasp train | sweep | eval {policy, scripted, motion, table, robustness}
-| study NAME`.
+| study NAME | envs`.
 
   dockgrasp train --preset smoke                       # end to end in about a minute, CPU
   dockgrasp train --preset cpu --out runs/cpu          # a 2-core CPU, <= 15 min
@@ -9,6 +9,7 @@
   dockgrasp sweep --preset cpu --sweep.seeds 0 1 2 --out runs/sweep_cpu
   dockgrasp eval policy --episodes 200                 # the shipped policy at sea states 0-2
   dockgrasp study --list                               # the physics and grasp studies
+  dockgrasp envs                                       # the environments (--env NAME)
 
 Every flag is a field of a config dataclass (config.py), reached through tyro's nesting
 (`--sac.batch-size`, `--env.sim.waves.model`); `--help` shows the defaults of the preset chosen.
@@ -20,12 +21,13 @@ from __future__ import annotations
 
 import sys
 
-USAGE = """usage: dockgrasp [--version] {train,sweep,eval,study} ...
+USAGE = """usage: dockgrasp [--version] {train,sweep,eval,study,envs} ...
 
-  train   train SAC on the dock-grasp task (one run)
+  train   train SAC on an environment (one run; default: the paper's grasp task)
   sweep   train several seeds / hyperparameters in one vmapped program (the same loop)
   eval    evaluate: policy | scripted | motion | table | robustness
   study   run a physics or grasp study (`dockgrasp study --list`)
+  envs    list the environments that --env NAME picks
 
 `dockgrasp COMMAND --help` for each command's flags."""
 
@@ -49,8 +51,11 @@ def main(argv: list[str] | None = None) -> int:
     return eval_main(rest)
   if command == "study":
     return study_main(rest)
+  if command == "envs":
+    return envs_main(rest)
   print(
-    f"error: unknown command {command!r}; valid: train, sweep, eval, study (see `dockgrasp --help`)",
+    f"error: unknown command {command!r}; valid: train, sweep, eval, study, envs (see "
+    "`dockgrasp --help`)",
     file=sys.stderr,
   )
   return 2
@@ -91,3 +96,33 @@ def study_main(argv: list[str] | None = None) -> int:
     print(f"error: unknown study {name!r}; `dockgrasp study --list` names them", file=sys.stderr)
     return 2
   return importlib.import_module(f"dockgrasp_mjx.studies.{name}").main(rest)
+
+
+def envs_main(argv: list[str] | None = None) -> int:
+  """`dockgrasp envs`: every registered environment with its scenes, sizes and baselines."""
+  argv = sys.argv[1:] if argv is None else list(argv)
+  if argv and argv[0] not in ("-h", "--help"):
+    print(f"error: `dockgrasp envs` takes no arguments, got {' '.join(argv)}", file=sys.stderr)
+    return 2
+  from dockgrasp_mjx import config
+  from dockgrasp_mjx.envs import registry
+
+  if argv:
+    print("usage: dockgrasp envs\n\nLists the environments (train / eval --env NAME).")
+    return 0
+  for name in registry.names():
+    try:
+      spec = registry.get(name)
+    except Exception as e:  # noqa: BLE001 - a broken plug-in is listed, not fatal
+      print(f"{name:12s} (cannot be loaded: {str(e).splitlines()[0]})")
+      continue
+    cfg = config.EnvConfig(name=name)
+    default = " (default)" if name == registry.DEFAULT else ""
+    print(f"{name}{default}: {spec.summary}")
+    scenes = ", ".join(f"{k} = {v}" for k, v in spec.scenes.items())
+    baselines = ", ".join(spec.baselines) or "none"
+    print(
+      f"  scenes: {scenes}; observation {spec.observation_size(cfg)}, action "
+      f"{spec.action_size}; baselines: {baselines}"
+    )
+  return 0

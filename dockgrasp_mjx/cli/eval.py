@@ -41,6 +41,7 @@ import tyro
 
 from dockgrasp_mjx import config, files, resources, signals, xla_flags
 from dockgrasp_mjx.cli import backend, parsing, removed
+from dockgrasp_mjx.envs import registry
 from dockgrasp_mjx.evaluation import robustness
 from dockgrasp_mjx.signals import INTERRUPTED, hard_exit as stop, run_interruptibly
 
@@ -118,6 +119,8 @@ class Motion:
 class Scripted:
   """Evaluate the privileged scripted controller: static scene (training horizon) and the dock."""
 
+  env: str = registry.DEFAULT
+  """the environment whose scripted baseline runs (`dockgrasp envs` lists them)"""
   sea_states: tuple[int, ...] = (0, 1, 2)
   """WMO sea-state codes of the dock scene"""
   wave_model: str = "mbzirc"
@@ -133,7 +136,7 @@ class Scripted:
   batch: Batch = None
   """environments stepped in parallel (on CPU larger batches gain nothing, and XLA:CPU 0.10 was seen to hang at >= 256)"""
   oracle: bool = False
-  """also evaluate the privileged oracle on the same episodes (task/oracle.py: the scripted controller timing its grasp on the future waves)"""
+  """also evaluate the privileged oracle on the same episodes (envs/grasp/oracle.py: the scripted controller timing its grasp on the future waves)"""
   scripted: bool = True
   """evaluate the scripted controller (--no-scripted --oracle: the oracle alone)"""
   seed: int = 0
@@ -171,7 +174,7 @@ class Policy:
   baseline: bool = True
   """also evaluate the scripted baseline on the same episodes"""
   oracle: bool = False
-  """also evaluate the privileged oracle on the same episodes (task/oracle.py: the scripted controller timing its grasp on the future waves)"""
+  """also evaluate the privileged oracle on the same episodes (envs/grasp/oracle.py: the scripted controller timing its grasp on the future waves)"""
   oracle_timed: bool = False
   """also evaluate each policy with the oracle's timing (privileged: it hovers above the cube until the oracle's start, then the policy acts), as column NAME_timed"""
   static: bool = False
@@ -500,8 +503,8 @@ def run_motion(args: Motion) -> int:
 
 
 def run_scripted(args: Scripted) -> int:
+  from dockgrasp_mjx.envs import registry
   from dockgrasp_mjx.evaluation import evaluate as ev
-  from dockgrasp_mjx.task import oracle, scripted
 
   w = writes()
   episodes = args.episodes if args.episodes is not None else (0 if args.video else 1000)
@@ -511,19 +514,20 @@ def run_scripted(args: Scripted) -> int:
       raise ValueError(f"--episodes must be >= 1, got {episodes}")
     if not args.scripted and not args.oracle and episodes > 0:
       raise ValueError("nothing to evaluate: --no-scripted needs --oracle (the oracle alone)")
-    base = task_config(config.EnvConfig(), args)
+    env_spec = registry.get(args.env)
+    base = task_config(config.EnvConfig(name=args.env), args)
     spec = _eval_spec(base, args, static=args.static, episodes=max(episodes, 1))
+    agents = [ev.Agent("scripted", env_spec.baseline("scripted"))] if args.scripted else []
+    if args.oracle and episodes > 0:
+      agents.append(ev.Agent("oracle", env_spec.baseline("oracle")))
   except ValueError as e:
     return error(e)
   if episodes > 0:
-    agents = [ev.Agent("scripted", scripted.policy())] if args.scripted else []
-    if args.oracle:
-      agents.append(ev.Agent("oracle", oracle.policy()))
     code, _ = evaluate_and_report(spec, agents, args, w)
     if code == 2 or code == INTERRUPTED:
       return code
   if args.video is not None:
-    return _video("scripted", spec, scripted.policy(), args.video, w)
+    return _video("scripted", spec, env_spec.baseline("scripted"), args.video, w)
   return w.code
 
 
@@ -628,18 +632,19 @@ def _load_policies(paths, base: config.EnvConfig | None):
   """(the first policy's training config, [(nets, params, meta)] of every path); `base`: that
   config if already read (None: read here)."""
   from dockgrasp_mjx.run import checkpoints
-  from dockgrasp_mjx.task.env import ACTION_SIZE, OBS_SIZE, observation_size
 
   if base is None:
-    first = checkpoints.policy_meta(paths[0])  # the task (and observation variant) of the run
-    base = config.from_dict(config.EnvConfig, first["env"]) if "env" in first else None
-  obs_size = observation_size(base) if base is not None else OBS_SIZE
-  loaded = [checkpoints.load_policy(p, obs_size, ACTION_SIZE) for p in paths]
-  if base is None:
-    raise ValueError(
-      f"{paths[0]}: its policy.json has no 'env' (the task it was trained on); export the "
-      "policy again with this version of dockgrasp_mjx"
-    )
+    first = checkpoints.policy_meta(paths[0])  # the env (and observation variant) of the run
+    if "env" not in first:
+      raise ValueError(
+        f"{paths[0]}: its policy.json has no 'env' (the environment it was trained on); export "
+        "the policy again with this version of dockgrasp_mjx"
+      )
+    base = config.from_dict(config.EnvConfig, first["env"])
+  spec = registry.of(base)
+  loaded = [
+    checkpoints.load_policy(p, spec.observation_size(base), spec.action_size) for p in paths
+  ]
   return base, loaded
 
 
@@ -670,7 +675,6 @@ def _trained_agents(paths, loaded) -> tuple[list, dict]:
 def run_policy(args: Policy, base: config.EnvConfig | None = None) -> int:
   """`eval policy`; `base`: the training config of the first checkpoint (read again if None)."""
   from dockgrasp_mjx.evaluation import evaluate as ev, plots, rollouts
-  from dockgrasp_mjx.task import oracle, scripted
 
   w = writes()
   paths = list(args.checkpoint) or [default_policy()]
@@ -679,16 +683,19 @@ def run_policy(args: Policy, base: config.EnvConfig | None = None) -> int:
     base, loaded = _load_policies(paths, base)
     env = task_config(base, args)
     spec = _eval_spec(env, args, static=args.static)
+    env_spec = registry.of(env)
+    trained, provenance = _trained_agents(paths, loaded)
+    agents = list(trained)
+    if args.baseline:
+      agents.append(ev.Agent("scripted", env_spec.baseline("scripted")))
+    if args.oracle:
+      agents.append(ev.Agent("oracle", env_spec.baseline("oracle")))
+    if args.oracle_timed:
+      if env_spec.timed is None:
+        raise ValueError(f"environment {env.name!r} has no oracle to time a policy with")
+      agents += [ev.Agent(f"{a.name}_timed", env_spec.timed(a.policy), a.params) for a in trained]
   except (ValueError, FileNotFoundError, KeyError) as e:
     return error(e)
-  trained, provenance = _trained_agents(paths, loaded)
-  agents = list(trained)
-  if args.baseline:
-    agents.append(ev.Agent("scripted", scripted.policy()))
-  if args.oracle:
-    agents.append(ev.Agent("oracle", oracle.policy()))
-  if args.oracle_timed:
-    agents += [ev.Agent(f"{a.name}_timed", oracle.timed(a.policy), a.params) for a in trained]
   code, result = evaluate_and_report(spec, agents, args, w, provenance, f"; policy {paths[0]}")
   if code == 2 or code == INTERRUPTED:
     return code
@@ -726,7 +733,6 @@ def run_robustness(args: Robustness, base: config.EnvConfig | None = None) -> in
   from tqdm import tqdm
 
   from dockgrasp_mjx.evaluation import evaluate as ev, plots, rollouts, tables
-  from dockgrasp_mjx.task import scripted
 
   w = writes()
   paths = (list(args.checkpoint) or [default_policy()]) if args.policy else []
@@ -751,9 +757,12 @@ def run_robustness(args: Robustness, base: config.EnvConfig | None = None) -> in
         "--plot: the grid has only the default cell (every value is the default's), nothing to "
         "plot; give other --grid values or leave out --plot"
       )
+    baseline = (
+      [ev.Agent("scripted", registry.of(env).baseline("scripted"))] if args.baseline else []
+    )
   except (ValueError, FileNotFoundError, KeyError) as e:
     return error(e)
-  agents = trained + ([ev.Agent("scripted", scripted.policy())] if args.baseline else [])
+  agents = trained + baseline
   names = [a.name for a in agents]
   n_ss = len(spec.sea_states)
   per_agent = len(cells) * n_ss * spec.episodes

@@ -39,7 +39,7 @@ class RunOptions:
 
 @dataclasses.dataclass(frozen=True)
 class Train:
-  """Train SAC on the dock-grasp task."""
+  """Train SAC on an environment (default: the paper's grasp task)."""
 
   cfg: Annotated[config.TrainConfig, tyro.conf.arg(name="")]
   run: Annotated[RunOptions, tyro.conf.arg(name="")] = RunOptions()
@@ -58,8 +58,32 @@ def _first_pass(argv: list[str]) -> argparse.Namespace:
   p.add_argument("--preset", default="paper")
   p.add_argument("--task", default=None)
   p.add_argument("--resume", default=None)
+  p.add_argument("--env", default=None)
   known, _ = p.parse_known_args(argv)
   return known
+
+
+def _without_env(argv: list[str]) -> list[str]:
+  """argv less `--env NAME` / `--env=NAME` (read by the first pass; `--env.FIELD` flags stay)."""
+  out, skip = [], False
+  for i, a in enumerate(argv):
+    if skip:
+      skip = False
+    elif a == "--env":
+      skip = i + 1 < len(argv)
+    elif not a.startswith("--env="):
+      out.append(a)
+  return out
+
+
+def _env_name(first: argparse.Namespace) -> str | None:
+  """The --env name after a registry check (ValueError listing the names); None if not given."""
+  if first.env is None:
+    return None
+  from dockgrasp_mjx.envs import registry
+
+  registry.get(first.env)
+  return first.env
 
 
 def config_of(argv: list[str]) -> config.TrainConfig:
@@ -67,9 +91,9 @@ def config_of(argv: list[str]) -> config.TrainConfig:
   it and not validated; a parse error raises SystemExit(2) after its `error: ...` line."""
   first = _first_pass(argv)
   removed.check(argv, "train")
-  base = presets.train_preset(first.preset, first.task)
+  base = presets.train_preset(first.preset, first.task, _env_name(first))
   default = Train(cfg=base, run=RunOptions(preset=first.preset, task=first.task))
-  return parsing.parse(Train, argv, prog="dockgrasp train", default=default).cfg
+  return parsing.parse(Train, _without_env(argv), prog="dockgrasp train", default=default).cfg
 
 
 def _changed(a, b, prefix: str = "") -> list[str]:
@@ -139,10 +163,14 @@ def _main(argv: list[str], sweep: bool) -> int:
       if (saved_sweep is not None) != sweep:
         other = "sweep" if saved_sweep is not None else "train"
         raise ValueError(f"{first.resume} is a {other} run; resume it with `dockgrasp {other}`")
+      if first.env is not None and first.env != base.env.name:
+        raise ValueError(
+          f"{first.resume} trains environment {base.env.name!r}; leave out --env {first.env}"
+        )
       scale, task = "(saved run)", "(saved run)"
     else:
       scale, task = presets.resolve(first.preset, first.task)
-      base = presets.train_preset(scale, task)
+      base = presets.train_preset(scale, task, _env_name(first))
   except (ValueError, FileNotFoundError) as e:
     print(f"error: {e}", file=sys.stderr)
     return 2
@@ -160,12 +188,16 @@ def _main(argv: list[str], sweep: bool) -> int:
     if not sweep
     else "Each member is a full run; a sweep folder holds member_NN/ per member."
   )
+  from dockgrasp_mjx.envs import registry
+
+  envs = ", ".join(registry.names())
   description = (
-    f"{cls.__doc__} {other}\n\nThe defaults shown are those of {source}.\n\n{presets.help_text()}"
+    f"{cls.__doc__} {other}\n\nThe defaults shown are those of {source}.\n\n"
+    f"Environments (--env NAME, default {registry.DEFAULT}): {envs}.\n\n{presets.help_text()}"
   )
   try:
     args = parsing.parse(
-      cls, argv, prog=f"dockgrasp {name}", default=default, description=description
+      cls, _without_env(argv), prog=f"dockgrasp {name}", default=default, description=description
     )
   except SystemExit as e:
     return e.code if isinstance(e.code, int) else 2
@@ -197,9 +229,9 @@ def _main(argv: list[str], sweep: bool) -> int:
     backend.check()
     distributed.initialize(args.dist)
     if args.run.resume is None:  # the scene parameters against the model, before any writing
-      from dockgrasp_mjx.task import env as env_lib
+      from dockgrasp_mjx.envs import registry
 
-      env_lib.check_scene(args.cfg.env)
+      registry.of(args.cfg.env).check(args.cfg.env)
   except ValueError as e:
     print(f"error: {_flags(str(e), sweep)}", file=sys.stderr)
     return 2

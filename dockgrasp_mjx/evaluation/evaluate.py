@@ -22,9 +22,9 @@ from typing import Any
 import jax
 
 from dockgrasp_mjx import config
+from dockgrasp_mjx.envs import registry
 from dockgrasp_mjx.evaluation import rollouts
 from dockgrasp_mjx.evaluation.policies import Policy
-from dockgrasp_mjx.task import env as env_lib
 
 
 @dataclasses.dataclass(frozen=True)
@@ -70,9 +70,11 @@ class EvalSpec:
     for ss in self.sea_states:  # also checks the wave model
       rollouts.sea_state_env(self.env, ss, self.wave_model, self.seconds)
     # The scene parameters against the arm and gripper of each scene run (model-dependent).
-    scenes = ("static", "dock") if self.static else ("dock",)
-    for scene in scenes:
-      env_lib.check_scene(
+    env_spec = registry.of(self.env)  # also: the environment is a registered one
+    kinds = ("static", "dock") if self.static else ("dock",)
+    for kind in kinds:
+      scene = env_spec.scenes[kind]
+      env_spec.check(
         dataclasses.replace(self.env, sim=dataclasses.replace(self.env.sim, scene=scene))
       )
 

@@ -1,6 +1,6 @@
 """Evaluation policies: `policy(params, env, state) -> action (5,)` for one environment.
 
-The scripted controller is `dockgrasp_mjx.task.scripted.policy()` (params None); a trained actor
+An environment's scripted baseline (`registry.get(name).baseline("scripted")`, params None); a trained actor
 is `actor_policy(nets)` with params (actor params, observation normaliser). Params are a jit
 argument, so one compiled rollout serves every actor of one network shape.
 """

@@ -267,9 +267,11 @@ def _cell_episodes(spec, cell: Cell, scene: bool, current: bool):
   import jax
   import jax.numpy as jnp
 
+  from dockgrasp_mjx.envs import registry
   from dockgrasp_mjx.evaluation import rollouts
   from dockgrasp_mjx.physics import randomization, scene_params, sim as sim_lib
-  from dockgrasp_mjx.task.env import reset_keys
+
+  reset_keys = registry.of(cell.env).reset_keys
 
   cfgs = [
     rollouts.sea_state_env(cell.env, ss, spec.wave_model, spec.seconds) for ss in spec.sea_states
@@ -279,6 +281,7 @@ def _cell_episodes(spec, cell: Cell, scene: bool, current: bool):
     tuple(c.sim.waves for c in cfgs),
     jnp.stack([jax.random.fold_in(key, ss) for ss in spec.sea_states]),
     spec.episodes,
+    reset_keys,
   )
   over = {"wave": wave}
   n = keys.shape[0]
@@ -340,8 +343,8 @@ def run(
   import jax
   import numpy as np
 
+  from dockgrasp_mjx.envs import registry
   from dockgrasp_mjx.evaluation import evaluate as ev, rollouts
-  from dockgrasp_mjx.task.env import DockGraspEnv
 
   spec = dataclasses.replace(spec, static=False)
   if cells is None:
@@ -350,7 +353,7 @@ def run(
   cache = cache if cache is not None else rollouts.RolloutCache()
   t0 = time.time()
   scene, current = _varies_scene(cells), _varies_current(cells)
-  env = DockGraspEnv(grid_env(spec, cells))
+  env = registry.make(grid_env(spec, cells))
   parts = [_cell_episodes(spec, c, scene, current) for c in cells]
   keys = np.concatenate([np.asarray(k) for k, _ in parts])
   over = jax.tree.map(lambda *a: np.concatenate([np.asarray(x) for x in a]), *[o for _, o in parts])

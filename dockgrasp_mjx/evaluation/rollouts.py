@@ -23,9 +23,9 @@ import numpy as np
 from jax.sharding import Mesh, PartitionSpec as P
 
 from dockgrasp_mjx import config
+from dockgrasp_mjx.envs import registry
 from dockgrasp_mjx.evaluation.policies import Policy
 from dockgrasp_mjx.physics import sim as sim_lib
-from dockgrasp_mjx.task.env import DockGraspEnv, reset_keys
 
 # The paper's success rates (15 trials each) at WMO sea states 0 / 1 / 2.
 PAPER_SUCCESS = {0: 0.933, 1: 0.87, 2: 0.80}
@@ -79,9 +79,7 @@ def first_time(flags: np.ndarray, dt: float) -> np.ndarray:
   return np.where(hit, (idx + 1) * dt, np.nan)
 
 
-def make_rollout(
-  env: DockGraspEnv, policy: Policy, n_steps: int, n_policies: int = 0, devices=None
-):
+def make_rollout(env, policy: Policy, n_steps: int, n_policies: int = 0, devices=None):
   """jit(fn(params, keys (B, 2), over)) -> per-step (success, held-and-lifted, lift_m,
   distance), each (B, T).
 
@@ -160,9 +158,7 @@ def make_rollout(
   return jax.jit(sharded)
 
 
-def recorded_rollout(
-  env: DockGraspEnv, policy: Policy, params, keys: jax.Array, n_steps: int, record=None
-):
+def recorded_rollout(env, policy: Policy, params, keys: jax.Array, n_steps: int, record=None):
   """The policy on a batch of episodes (keys (B, 2)) for n_steps control steps without resets,
   keeping `record(env, state) -> pytree` after every step (default: the metrics). Returns (final
   states, records with leading axes (B, T)). The step is vmapped inside a scan, as in
@@ -182,7 +178,7 @@ def recorded_rollout(
 OVERRIDES = ("wave", "scene", "current")
 
 
-def check_overrides(env: DockGraspEnv, over: dict) -> None:
+def check_overrides(env, over: dict) -> None:
   """ValueError unless `over` names only OVERRIDES and the env can take each (make_rollout)."""
   unknown = set(over) - set(OVERRIDES)
   if unknown:
@@ -234,7 +230,7 @@ def default_batch(episodes: int, batch: int | None = None, policies: int = 1) ->
 
 
 def run_episodes(
-  env: DockGraspEnv,
+  env,
   policy: Policy,
   episodes: int,
   n_steps: int,
@@ -262,7 +258,7 @@ class RolloutCache:
   def __init__(self):
     self._rollouts: dict = {}
 
-  def rollout(self, env: DockGraspEnv, policy: Policy, n_steps: int, n_policies: int = 0):
+  def rollout(self, env, policy: Policy, n_steps: int, n_policies: int = 0):
     """`make_rollout(env, policy, n_steps, n_policies)`, built on first use."""
     key = (env.cfg, policy, n_steps, n_policies)
     if key not in self._rollouts:
@@ -349,10 +345,10 @@ def _split_sea_states(ep: Episodes, sea_states, episodes: int) -> dict[int, Epis
   }
 
 
-@functools.partial(jax.jit, static_argnums=(0, 2))
-def draw_episodes(wave_cfgs: tuple, keys: jax.Array, episodes: int):
+@functools.partial(jax.jit, static_argnums=(0, 2, 3))
+def draw_episodes(wave_cfgs: tuple, keys: jax.Array, episodes: int, reset_keys):
   """(episode keys, waves) of every sea state, concatenated: sea state i's `episodes` keys split
-  from keys[i] and the waves its reset would draw from each (env.reset_keys; the configs have no
+  from keys[i] and the waves its reset would draw from each (`reset_keys`: the env spec's; the configs have no
   sea-state randomisation). One program (eager, its ~30 small ops were each compiled as a program
   of their own)."""
   ep_keys, wave_list = [], []
@@ -404,11 +400,13 @@ def run_sea_states(
     raise ValueError(f"episodes must be >= 1, got {episodes}")
   sea_states = tuple(sea_states)
   cfgs = {ss: sea_state_env(base, ss, wave_model, seconds) for ss in sea_states}
-  env = DockGraspEnv(rollout_config(cfgs[sea_states[0]]))
+  spec = registry.of(base)
+  env = spec.make(rollout_config(cfgs[sea_states[0]]))
   ep_keys, wave = draw_episodes(
     tuple(cfgs[ss].sim.waves for ss in sea_states),
     jnp.stack([keys[ss] for ss in sea_states]),
     episodes,
+    spec.reset_keys,
   )
 
   def done(p, ep):  # the first p episodes: sea state p // episodes - 1 is complete
@@ -550,10 +548,10 @@ def _condition_rows(
       on_condition(new)
 
   if static:
-    cfg = sea_state_env(base, 0, wave_model, base.horizon * base.ctrl_dt, scene="static")
+    cfg = sea_state_env(base, 0, wave_model, base.horizon * base.ctrl_dt, kind="static")
     t1 = time.time()
     ep = run_episodes(
-      DockGraspEnv(cfg),
+      registry.make(cfg),
       policy,
       episodes,
       cfg.horizon,
@@ -661,14 +659,16 @@ def check_seconds(seconds: float, ctrl_dt: float) -> int:
 
 
 def sea_state_env(
-  base: config.EnvConfig, sea_state: int, wave_model: str, seconds: float, scene: str = "dock"
+  base: config.EnvConfig, sea_state: int, wave_model: str, seconds: float, kind: str = "dock"
 ) -> config.EnvConfig:
-  """The base task config moved to `scene` at the given sea state with a horizon of `seconds`.
+  """The base config moved to its environment's scene of `kind` ("dock": at sea, "static": the
+  calm-water training scene; EnvSpec.scenes) at the given sea state with a horizon of `seconds`.
 
   Randomisation (a wave-aware training config's SimConfig.randomize) is turned off: the condition
   is this sea state and the base's HullConfig current."""
   horizon = check_seconds(seconds, base.ctrl_dt)
   waves_cfg = dataclasses.replace(base.sim.waves, model=wave_model, sea_state=sea_state)
+  scene = registry.of(base).scenes[kind]
   sim_cfg = dataclasses.replace(
     base.sim, scene=scene, waves=waves_cfg, randomize=config.RandomizationConfig()
   )

@@ -201,13 +201,13 @@ def policy_video(
 ) -> pathlib.Path | None:
   """Renders one episode per (label, EnvConfig) with `policy` into one video file (write_video;
   `log`: its log, None raises where the file cannot be written)."""
-  from dockgrasp_mjx.task.env import DockGraspEnv
+  from dockgrasp_mjx.envs import registry
 
   frames = []
   key = jax.random.PRNGKey(seed)
   fps = None
   for label, cfg in cfgs:
-    env = DockGraspEnv(cfg)
+    env = registry.make(cfg)
     key, sub = jax.random.split(key)
     qpos, t, wave, succ = record_episode(env, policy, sub, cfg.horizon, params)
     r = EpisodeRenderer(env.sim.m, width, height)

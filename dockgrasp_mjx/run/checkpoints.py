@@ -30,6 +30,7 @@ import orbax.checkpoint as ocp
 from flax import serialization
 
 from dockgrasp_mjx import config
+from dockgrasp_mjx.envs import registry
 from dockgrasp_mjx.files import atomic_write, write_json
 from dockgrasp_mjx.run import distributed
 from dockgrasp_mjx.run.run_dir import CKPT_DIR, CKPT_RE
@@ -440,11 +441,16 @@ def restore_networks(path: pathlib.Path, ts_template, env: config.EnvConfig | No
   widen = None
   source_env = _source_env(path)
   if env is not None and source_env is not None:
-    from dockgrasp_mjx.task.env import ACTION_SIZE, obs_fields, observation_index, observation_size
-
-    if obs_fields(source_env) != obs_fields(env):
-      index = observation_index(source_env, env)
-      target, widen = _widen_obs(target, index, observation_size(env), ACTION_SIZE)
+    spec = registry.of(env)
+    if source_env.name != env.name:
+      raise ValueError(
+        f"{path} was trained on environment {source_env.name!r}, this run is {env.name!r}; "
+        f"start from a run of {env.name!r}"
+      )
+    if spec.observation_index is not None:
+      index = np.asarray(spec.observation_index(source_env, env))
+      if not np.array_equal(index, np.arange(spec.observation_size(env))):
+        target, widen = _widen_obs(target, index, spec.observation_size(env), spec.action_size)
 
   def misfit(why: str) -> ValueError:
     return ValueError(
@@ -481,16 +487,15 @@ def export_policy(
   run_dir: pathlib.Path, ts, cfg: config.TrainConfig, extra: dict | None = None
 ) -> pathlib.Path:
   """Writes policy.msgpack + policy.json (atomic renames) into run_dir; returns the msgpack path."""
-  from dockgrasp_mjx.task.env import ACTION_SIZE, observation_size
-
+  spec = registry.of(cfg.env)
   run_dir = pathlib.Path(run_dir)
   blob = serialization.to_bytes(
     {"actor": jax.device_get(ts.sac.actor), "normalizer": jax.device_get(ts.sac.normalizer)}
   )
   meta = {
     "format": "dockgrasp_mjx.policy/1",
-    "obs_size": observation_size(cfg.env),
-    "action_size": ACTION_SIZE,
+    "obs_size": spec.observation_size(cfg.env),
+    "action_size": spec.action_size,
     "actor_hidden": list(cfg.sac.actor_hidden),
     "normalize_obs": cfg.sac.normalize_obs,
     "env": json.loads(json.dumps(dataclasses.asdict(cfg.env))),

@@ -42,11 +42,11 @@ from flax import struct
 from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
 
 from dockgrasp_mjx import config
+from dockgrasp_mjx.envs import registry
 from dockgrasp_mjx.evaluation import rollouts
 from dockgrasp_mjx.evaluation.policies import actor_policy
 from dockgrasp_mjx.physics import randomization
 from dockgrasp_mjx.sac import losses, replay as replay_lib
-from dockgrasp_mjx.task.env import DockGraspEnv
 
 
 @struct.dataclass
@@ -94,7 +94,7 @@ class Trainer:
     self.n_per = cfg.num_envs // self.G
     self.b_per = cfg.sac.batch_size // self.G
     self.cap_per = cfg.replay_size // self.G
-    self.env = DockGraspEnv(cfg.env)
+    self.env = registry.make(cfg.env)
     self.obs_size = self.env.observation_size
     self.act_size = self.env.action_size
     self.nets = losses.make_nets(cfg.sac, self.act_size)

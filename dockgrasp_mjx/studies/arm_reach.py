@@ -125,7 +125,7 @@ def to_base(
   mount: ArmMount, hull_qpos: jax.Array, p_task: jax.Array, r_task: jax.Array
 ) -> tuple[jax.Array, jax.Array]:
   """A task-frame pose (position (3,) m, rotation (3, 3)) in the arm-base frame (as
-  DockGraspEnv.control turns its target into the IK's)."""
+  the grasp env's control turns its target into the IK's)."""
   base_pos, base_rot = base_pose(mount, hull_qpos)
   return kinematics.task_to_base(mount.task_pos, mount.task_rot, base_pos, base_rot, p_task, r_task)
 

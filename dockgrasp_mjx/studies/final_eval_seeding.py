@@ -33,11 +33,8 @@ def main(argv: list[str] | None = None) -> int:
   from dockgrasp_mjx.evaluation import evaluate, rollouts
   from dockgrasp_mjx.evaluation.policies import actor_policy
   from dockgrasp_mjx.run import checkpoints
-  from dockgrasp_mjx.task.env import ACTION_SIZE, OBS_SIZE
 
-  nets, params, meta = checkpoints.load_policy(
-    resources.policy_dir(resources.STATIC_POLICY), OBS_SIZE, ACTION_SIZE
-  )
+  nets, params, meta = checkpoints.load_policy(resources.policy_dir(resources.STATIC_POLICY))
   env = config.from_dict(config.EnvConfig, meta["env"])
   policy = actor_policy(nets)
   ss, n = (0, 1, 2), args.episodes

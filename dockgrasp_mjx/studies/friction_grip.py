@@ -40,7 +40,6 @@ if TYPE_CHECKING:
   import jax
 
   from dockgrasp_mjx.studies import shaker_rig
-  from dockgrasp_mjx.task.env import DockGraspEnv
 
 LIFTED_M = 0.02  # a substep counts once the cube's centre is this far above its rest height, m
 
@@ -101,14 +100,14 @@ def slip_speed_mm_s(x: np.ndarray, ok: np.ndarray, dt: float) -> float:
   return float((x[b - 1] - x[a]) / ((b - 1 - a) * dt) * 1e3)
 
 
-def make_env(horizon: int) -> DockGraspEnv:
+def make_env(horizon: int):
   """The static-scene env (the MJCF's friction; `rollout` sets each case's)."""
-  from dockgrasp_mjx.task.env import DockGraspEnv
+  from dockgrasp_mjx.envs import registry
 
-  return DockGraspEnv(dataclasses.replace(config.EnvConfig(), horizon=horizon))
+  return registry.make(dataclasses.replace(config.EnvConfig(), horizon=horizon))
 
 
-def case_model(env: DockGraspEnv, mu, impratio):
+def case_model(env, mu, impratio):
   """env's mjx.Model with the cube-gripper pairs' sliding friction mu (scene_params, as a run's
   --scene-params.cube-friction sets it) and the option impratio; both may be traced."""
   import jax.numpy as jnp
@@ -123,7 +122,7 @@ def case_model(env: DockGraspEnv, mu, impratio):
   return mx.replace(opt=mx.opt.replace(impratio=jnp.asarray(impratio, mx.opt.impratio.dtype)))
 
 
-def rollout(env: DockGraspEnv, keys: jax.Array, n_steps: int, mu, impratio):
+def rollout(env, keys: jax.Array, n_steps: int, mu, impratio):
   """The scripted controller on a batch with the case's model (case_model), with per-substep
   records (B, n_steps * substeps, ...): lift (m), pad normal forces (2, N), cube offset from the
   grasp centre in the gripper frame (3, m; x = the approach axis), finger angles (2, rad); and
@@ -134,8 +133,8 @@ def rollout(env: DockGraspEnv, keys: jax.Array, n_steps: int, mu, impratio):
   import jax.numpy as jnp
   from mujoco.mjx._src import support as mjx_support
 
+  from dockgrasp_mjx.envs.grasp import scripted
   from dockgrasp_mjx.physics import precision
-  from dockgrasp_mjx.task import scripted
 
   s = env.scene
   pads = (s.geom["pad_left"], s.geom["pad_right"])

@@ -79,11 +79,11 @@ def pad_forces(
   import mujoco
   from mujoco import mjx
 
-  from dockgrasp_mjx.task import scripted
-  from dockgrasp_mjx.task.env import DockGraspEnv
+  from dockgrasp_mjx.envs import registry
+  from dockgrasp_mjx.envs.grasp import scripted
 
   cfg = with_scene(config.EnvConfig(), edge_m, friction)
-  env = DockGraspEnv(cfg)
+  env = registry.make(cfg)
   s = env.scene
   step = jax.jit(lambda st: env.step(st, scripted.action(env, st)))
   st = env.reset(jax.random.PRNGKey(seed))
@@ -149,10 +149,10 @@ def main(argv: list[str] | None = None) -> int:
   import jax
   import jax.numpy as jnp
 
+  from dockgrasp_mjx.envs import registry
+  from dockgrasp_mjx.envs.grasp import scripted
   from dockgrasp_mjx.evaluation import policies, rollouts
   from dockgrasp_mjx.run import checkpoints
-  from dockgrasp_mjx.task import scripted
-  from dockgrasp_mjx.task.env import ACTION_SIZE, DockGraspEnv
 
   base = with_scene(
     config.EnvConfig(),
@@ -162,12 +162,14 @@ def main(argv: list[str] | None = None) -> int:
     args.support_offset_m,
   )
   cfg = rollouts.sea_state_env(base, args.sea_state, args.wave_model, args.seconds)
-  env = DockGraspEnv(cfg)
+  env = registry.make(cfg)
   s = env.scene
   if args.checkpoint is None:
     policy, params, agent = scripted.policy(), None, "scripted"
   else:
-    nets, params, _ = checkpoints.load_policy(args.checkpoint, env.observation_size, ACTION_SIZE)
+    nets, params, _ = checkpoints.load_policy(
+      args.checkpoint, env.observation_size, env.action_size
+    )
     policy, agent = policies.actor_policy(nets), str(args.checkpoint)
 
   def rec(e, st):

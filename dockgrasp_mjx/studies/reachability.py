@@ -394,10 +394,10 @@ def main(argv: list[str] | None = None) -> int:
   xla_flags.set_cpu_flags()
   import jax  # noqa: PLC0415
 
+  from dockgrasp_mjx.envs.grasp import scripted  # noqa: PLC0415
   from dockgrasp_mjx.evaluation import motion as motion_lib  # noqa: PLC0415
   from dockgrasp_mjx.physics import kinematics, scene as scene_lib  # noqa: PLC0415
   from dockgrasp_mjx.studies import arm_reach as rl  # noqa: PLC0415
-  from dockgrasp_mjx.task import scripted  # noqa: PLC0415
 
   env_cfg = config.EnvConfig()
   if args.close_s is None:

@@ -38,6 +38,7 @@ import numpy as np
 from brax.envs import base as brax_base
 
 from dockgrasp_mjx import config
+from dockgrasp_mjx.envs.grasp import rewards
 from dockgrasp_mjx.physics import (
   kinematics,
   precision,
@@ -46,7 +47,6 @@ from dockgrasp_mjx.physics import (
   scene_params,
   sim as sim_lib,
 )
-from dockgrasp_mjx.task import rewards
 
 # Layout of one observation frame; the stacked observation is [frame_t, frame_t-1, frame_t-2].
 OBS_FIELDS = (

@@ -1,4 +1,4 @@
-"""A privileged oracle: the scripted controller (task/scripted.py) that also reads the waves,
+"""A privileged oracle: the scripted controller (envs/grasp/scripted.py) that also reads the waves,
 including their future, to time its grasp.
 
 The task is judged at the episode's last step (the cube grasped and >= 20 cm above its rest
@@ -17,7 +17,7 @@ In calm water every candidate costs 0 and the first (the earliest) is taken.
 
 It acts through the same 5-D actions and servo limits as every agent, so its success is what a
 controller with perfect wave foresight and this timing rule achieves: a lower bound on the
-task's ceiling, not the ceiling itself (evaluation/reachability.py gives a kinematic upper
+task's ceiling, not the ceiling itself (studies/arm_reach.py gives a kinematic upper
 bound).
 """
 
@@ -29,9 +29,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from dockgrasp_mjx.envs.grasp import scripted
+from dockgrasp_mjx.envs.grasp.env import DockGraspEnv
 from dockgrasp_mjx.physics import waves as waves_lib
-from dockgrasp_mjx.task import scripted
-from dockgrasp_mjx.task.env import DockGraspEnv
 
 
 @dataclasses.dataclass(frozen=True)

@@ -18,8 +18,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from dockgrasp_mjx.envs.grasp.env import DockGraspEnv, wrap
 from dockgrasp_mjx.physics import kinematics, scene_params
-from dockgrasp_mjx.task.env import DockGraspEnv, wrap
 
 
 @dataclasses.dataclass(frozen=True)

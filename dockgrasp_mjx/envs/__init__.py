@@ -1,0 +1,1 @@
+"""The environments (registry.py: every one by name) and their modules, one package each."""

@@ -1,0 +1,139 @@
+"""The environments by name: the one door through which training, evaluation, checkpoints and the
+CLI reach an environment.
+
+  spec = registry.get("grasp")      # or registry.of(cfg): the spec of cfg.name
+  env = spec.make(cfg)              # a brax Env (reset / step / observation_size / action_size)
+  registry.names()                  # every registered name (`dockgrasp envs` lists them)
+
+A built-in environment is one line of BUILTIN (its name and the module that defines `SPEC`,
+imported on first use); another package adds its own with `register(spec)`, or through the
+entry-point group "dockgrasp_mjx.envs" (an entry whose object is an EnvSpec or a module with
+`SPEC`), so that `--env NAME` finds it once that package is installed.
+
+Every environment's config is a config.EnvConfig (its `name` picks the spec) and its states'
+metrics carry, per step, what the evaluation records (evaluation/rollouts.py): "success" (the
+task's success holds now), "grasped" (the object is held), "lift_m" (its height above its rest)
+and "distance" (gripper to object, m).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+from collections.abc import Callable, Mapping
+from importlib import metadata
+from typing import Any
+
+from dockgrasp_mjx import config
+
+ENTRY_POINT_GROUP = "dockgrasp_mjx.envs"
+# name -> module defining SPEC: the built-in environments.
+BUILTIN: dict[str, str] = {
+  "grasp": "dockgrasp_mjx.envs.grasp",
+}
+DEFAULT = "grasp"
+
+
+@dataclasses.dataclass(frozen=True)
+class EnvSpec:
+  """What the package needs to know of an environment.
+
+  Attributes:
+    name: the registry key (EnvConfig.name, `--env NAME`).
+    summary: one line for `dockgrasp envs` and --help.
+    make: EnvConfig -> the environment (brax Env API).
+    scenes: the scene of each kind of condition: "static" (calm-water training scene) and
+      "dock" (the deployment scene at sea), as config.SCENES names.
+    action_size: length of an action.
+    observation_size: EnvConfig -> length of an observation.
+    check: the model-dependent checks of a config (ValueError with one line naming the fix);
+      run once before an environment is built for training or evaluation.
+    reset_keys: rng -> (object key, sea key) the env's reset splits its key into (the evaluation
+      draws each episode's waves from the sea key outside the rollout).
+    baselines: name -> a function returning a policy `policy(params, env, state) -> action`
+      that needs no training (e.g. "scripted"); evaluated beside trained agents.
+    observation_index: (source cfg, target cfg) -> where each entry of source's observation sits
+      in target's (starting a run with more observation fields from one with fewer); None: the
+      observation has no variants.
+    timed: policy -> that policy started when a privileged oracle would start (None: no oracle).
+  """
+
+  name: str
+  summary: str
+  make: Callable[[config.EnvConfig], Any]
+  scenes: Mapping[str, str]
+  action_size: int
+  observation_size: Callable[[config.EnvConfig], int]
+  check: Callable[[config.EnvConfig], None]
+  reset_keys: Callable[[Any], tuple[Any, Any]]
+  baselines: Mapping[str, Callable[[], Callable]] = dataclasses.field(default_factory=dict)
+  observation_index: Callable[[config.EnvConfig, config.EnvConfig], Any] | None = None
+  timed: Callable[[Callable], Callable] | None = None
+
+  def baseline(self, name: str) -> Callable:
+    """The policy of baseline `name`; ValueError naming this env's baselines."""
+    if name not in self.baselines:
+      have = ", ".join(self.baselines) or "none"
+      raise ValueError(f"environment {self.name!r} has no {name!r} baseline (it has: {have})")
+    return self.baselines[name]()
+
+
+_registered: dict[str, EnvSpec] = {}
+
+
+def register(spec: EnvSpec) -> EnvSpec:
+  """Adds `spec` under spec.name (a plug-in's environment); ValueError if the name is a built-in
+  one or taken by another spec."""
+  if spec.name in BUILTIN:
+    raise ValueError(f"{spec.name!r} is a built-in environment; register yours under another name")
+  old = _registered.get(spec.name)
+  if old is not None and old is not spec:
+    raise ValueError(f"an environment named {spec.name!r} is already registered")
+  _registered[spec.name] = spec
+  return spec
+
+
+def unregister(name: str) -> None:
+  """Removes a plug-in registered with `register` (built-in names stay)."""
+  if name not in BUILTIN:
+    _registered.pop(name, None)
+
+
+def _entry_points() -> dict[str, Any]:
+  return {ep.name: ep for ep in metadata.entry_points(group=ENTRY_POINT_GROUP)}
+
+
+def names() -> tuple[str, ...]:
+  """Every environment's name: the built-in ones, then the registered and installed plug-ins."""
+  extra = [n for n in list(_registered) + list(_entry_points()) if n not in BUILTIN]
+  return tuple(BUILTIN) + tuple(dict.fromkeys(extra))
+
+
+def get(name: str) -> EnvSpec:
+  """The spec of environment `name`; ValueError with one line listing the names."""
+  if name in _registered:
+    return _registered[name]
+  if name in BUILTIN:
+    spec = importlib.import_module(BUILTIN[name]).SPEC
+  else:
+    ep = _entry_points().get(name)
+    if ep is None:
+      raise ValueError(
+        f"unknown environment {name!r}; registered: {', '.join(names())} (`dockgrasp envs`)"
+      )
+    obj = ep.load()
+    spec = obj if isinstance(obj, EnvSpec) else obj.SPEC
+  if spec.name != name:
+    raise ValueError(f"environment {name!r} resolves to a spec named {spec.name!r}")
+  _registered[name] = spec
+  return spec
+
+
+def of(cfg: config.EnvConfig) -> EnvSpec:
+  """The spec of the environment `cfg` configures (cfg.name)."""
+  return get(cfg.name)
+
+
+def make(cfg: config.EnvConfig):
+  """The environment `cfg` configures: of(cfg).make(cfg)."""
+  return of(cfg).make(cfg)
