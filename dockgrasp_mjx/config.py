@@ -661,7 +661,7 @@ class TrainConfig:
       raise ValueError(
         "curriculum_env_steps needs randomisation to act on: set "
         "env.sim.randomize.sea_states and/or env.sim.randomize.current_max_m_s "
-        "(e.g. --task waves_spectral) or a scene range (env.sim.randomize.*_range*)"
+        "(e.g. --conditions waves_spectral) or a scene range (env.sim.randomize.*_range*)"
       )
 
 

@@ -1,7 +1,8 @@
-"""Training presets: a scale (smoke / cpu / fast / paper) composed with a task (static, waves_*).
+"""Training presets: a scale (smoke / cpu / fast / paper) composed with conditions (static,
+waves_*: the seas, currents and randomisation ranges trained in).
 
-One registry lists them (with the help text the CLI prints): `train_preset(scale, task)` builds
-the TrainConfig. The names removed in 0.10 (the one-word aliases and the scales of before 0.7.0)
+One registry of each lists them (with the help text the CLI prints): `train_preset(scale,
+conditions)` builds the TrainConfig. The names removed in 0.10 (the one-word aliases and the scales of before 0.7.0)
 are listed at the end, with the current flags that give their configs: the CLI refuses each with
 that spelling (cli/removed.py), and `legacy_train_preset` rebuilds the config a stored run recorded
 under one of them.
@@ -29,9 +30,9 @@ class Scale:
 
   Attributes:
     help: one line for --help.
-    build: the static-task TrainConfig of this scale.
-    curriculum_env_steps: the env steps over which a curriculum task (waves_spectral) opens its
-      sea states and currents at this scale (~20 epochs).
+    build: the TrainConfig of this scale in the static conditions.
+    curriculum_env_steps: the env steps over which curriculum conditions (waves_spectral) open
+      their sea states and currents at this scale (~20 epochs).
   """
 
   help: str
@@ -166,8 +167,9 @@ def scene_randomized_env(env: EnvConfig) -> EnvConfig:
 
 
 @dataclasses.dataclass(frozen=True)
-class Task:
-  """What is trained: the scene, its seas and currents, the episode length.
+class Conditions:
+  """What a policy is trained in: the scene, its seas and currents, the randomisation ranges, the
+  episode length.
 
   Attributes:
     help: one line for --help.
@@ -180,31 +182,31 @@ class Task:
   curriculum: bool = False
 
 
-TASKS: dict[str, Task] = {
-  "static": Task("the paper's training scene: arm base fixed, cube on a plane", None),
-  "waves_spectral": Task(
+CONDITIONS: dict[str, Conditions] = {
+  "static": Conditions("the paper's training scene: arm base fixed, cube on a plane", None),
+  "waves_spectral": Conditions(
     "dock, spectral sea states 0-4 and a 0-0.5 m/s drifting current per episode, opened by a "
     "curriculum from calm",
     lambda h: wave_training_env(horizon=h),
     curriculum=True,
   ),
-  "waves_mbzirc": Task(
+  "waves_mbzirc": Conditions(
     "dock, the paper's test seas (mbzirc 0-2) and a 0-0.5 m/s drifting current per episode",
     lambda h: wave_training_env("mbzirc", (0, 1, 2), horizon=h),
   ),
-  "waves_mbzirc_30s": Task(
+  "waves_mbzirc_30s": Conditions(
     "waves_mbzirc with 30 s episodes (the evaluation's length); meant for --init-from",
     lambda h: wave_training_env("mbzirc", (0, 1, 2), horizon=300),
   ),
-  "waves_spectral_30s": Task(
+  "waves_spectral_30s": Conditions(
     "spectral sea states 0-4 and the current, 30 s episodes, no curriculum; meant for --init-from",
     lambda h: wave_training_env("spectral", (0, 1, 2, 3, 4), horizon=300),
   ),
-  "waves_mixed_30s": Task(
+  "waves_mixed_30s": Conditions(
     "waves_spectral_30s with half the episodes the paper's mbzirc seas 0-2 instead",
     lambda h: wave_training_env("spectral", (0, 1, 2, 3, 4), horizon=300, mbzirc_fraction=0.5),
   ),
-  "waves_imu_30s": Task(
+  "waves_imu_30s": Conditions(
     "the rough-sea recipe: waves_mixed_30s with the hull's velocity and up axis in each "
     "observation frame (a vessel's IMU; --init-from a paper-observation run widens it), the "
     "sea states opened by a curriculum from calm",
@@ -215,17 +217,17 @@ TASKS: dict[str, Task] = {
     ),
     curriculum=True,
   ),
-  "static_randomized": Task(
+  "static_randomized": Conditions(
     "static with the deployment's scene drawn per episode: support height -0.15..+0.15 m, cube "
     "edge 0.06-0.12 m, mass 0.3-2 kg, cube-gripper friction 0.6-1.2",
     lambda h: scene_randomized_env(EnvConfig(horizon=h)),
   ),
-  "waves_mbzirc_randomized": Task(
+  "waves_mbzirc_randomized": Conditions(
     "waves_mbzirc with static_randomized's scene ranges and a uniform wave direction per episode "
     "(the current's direction is uniform already)",
     lambda h: scene_randomized_env(wave_training_env("mbzirc", (0, 1, 2), horizon=h)),
   ),
-  "waves_mbzirc_randomized_30s": Task(
+  "waves_mbzirc_randomized_30s": Conditions(
     "waves_mbzirc_randomized with 30 s episodes (the robustness table's length: long enough "
     "for a held cube to slide down the pads); meant for --init-from",
     lambda h: scene_randomized_env(wave_training_env("mbzirc", (0, 1, 2), horizon=300)),
@@ -233,27 +235,27 @@ TASKS: dict[str, Task] = {
 }
 
 
-def resolve(preset: str, task: str | None = None) -> tuple[str, str]:
-  """(scale, task) of a --preset (a scale) and an optional --task (default static)."""
+def resolve(preset: str, conditions: str | None = None) -> tuple[str, str]:
+  """(scale, conditions) of a --preset (a scale) and an optional --conditions (default static)."""
   if preset not in SCALES:
     raise ValueError(f"unknown preset {preset!r}; scales: {', '.join(SCALES)}")
-  task = "static" if task is None else task
-  if task not in TASKS:
-    raise ValueError(f"unknown task {task!r}; valid: {', '.join(TASKS)}")
-  return preset, task
+  conditions = "static" if conditions is None else conditions
+  if conditions not in CONDITIONS:
+    raise ValueError(f"unknown conditions {conditions!r}; valid: {', '.join(CONDITIONS)}")
+  return preset, conditions
 
 
 def train_preset(
-  preset: str = "paper", task: str | None = None, env: str | None = None
+  preset: str = "paper", conditions: str | None = None, env: str | None = None
 ) -> TrainConfig:
-  """The TrainConfig of a scale and a task (default static) for environment `env` (EnvConfig.name;
-  None: the default one)."""
-  scale_name, task_name = resolve(preset, task)
-  scale, t = SCALES[scale_name], TASKS[task_name]
+  """The TrainConfig of a scale in the given conditions (default static) for environment `env`
+  (EnvConfig.name; None: the default one)."""
+  scale_name, conditions_name = resolve(preset, conditions)
+  scale, c = SCALES[scale_name], CONDITIONS[conditions_name]
   cfg = scale.build()
-  if t.env is not None:
-    cfg = dataclasses.replace(cfg, env=t.env(cfg.env.horizon))
-  if t.curriculum:
+  if c.env is not None:
+    cfg = dataclasses.replace(cfg, env=c.env(cfg.env.horizon))
+  if c.curriculum:
     cfg = dataclasses.replace(cfg, curriculum_env_steps=scale.curriculum_env_steps)
   if env is not None:
     cfg = dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, name=env))
@@ -263,12 +265,12 @@ def train_preset(
 def help_text() -> str:
   """The registry as --help lines."""
   scales = "; ".join(f"{k}: {v.help}" for k, v in SCALES.items())
-  tasks = "; ".join(f"{k}: {v.help}" for k, v in TASKS.items())
-  return f"Scales (--preset): {scales}.\n\nTasks (--task): {tasks}."
+  conditions = "; ".join(f"{k}: {v.help}" for k, v in CONDITIONS.items())
+  return f"Scales (--preset): {scales}.\n\nConditions (--conditions): {conditions}."
 
 
 # Names removed in 0.10. The scales of before 0.7.0: (the current scale, the TrainConfig fields
-# that differ from it, the curriculum_env_steps of a curriculum task).
+# that differ from it, the curriculum_env_steps of curriculum conditions).
 LEGACY_SCALES: dict[str, tuple[str, dict[str, int | float], int]] = {
   # 64 envs, 16 updates per step: the recipe of the shipped CPU policies (0.19 static success at
   # 14 min; policies/static_sac_cpu was trained on to 371k env steps).
@@ -293,7 +295,7 @@ LEGACY_SCALES: dict[str, tuple[str, dict[str, int | float], int]] = {
     4_000_000,
   ),
 }
-# The one-word preset names: (scale, task), the scale a current or a legacy one.
+# The one-word preset names: (scale, conditions), the scale a current or a legacy one.
 LEGACY_ALIASES: dict[str, tuple[str, str]] = {
   "fast_waves": ("fast2048", "waves_spectral"),
   "fast_waves_mbzirc": ("fast2048", "waves_mbzirc"),
@@ -305,43 +307,44 @@ LEGACY_ALIASES: dict[str, tuple[str, str]] = {
 }
 
 
-def _legacy(name: str, task: str | None) -> tuple[str, str, dict[str, int | float]]:
-  """(current scale, task, TrainConfig fields that differ from that scale's) of removed preset
-  `name` (a LEGACY_SCALES or LEGACY_ALIASES name) with `task` (an alias names its own)."""
+def _legacy(name: str, conditions: str | None) -> tuple[str, str, dict[str, int | float]]:
+  """(current scale, conditions, TrainConfig fields that differ from that scale's) of removed
+  preset `name` (a LEGACY_SCALES or LEGACY_ALIASES name) in `conditions` (an alias names its
+  own)."""
   if name in LEGACY_ALIASES:
-    name, task = LEGACY_ALIASES[name]
+    name, conditions = LEGACY_ALIASES[name]
   if name not in LEGACY_SCALES:  # an alias of a current scale
-    return (*resolve(name, task), {})
+    return (*resolve(name, conditions), {})
   scale, fields, curriculum_env_steps = LEGACY_SCALES[name]
-  scale, task = resolve(scale, task)
-  if TASKS[task].curriculum:
+  scale, conditions = resolve(scale, conditions)
+  if CONDITIONS[conditions].curriculum:
     fields = {**fields, "curriculum_env_steps": curriculum_env_steps}
-  return scale, task, fields
+  return scale, conditions, fields
 
 
-def replacement_flags(name: str, task: str | None = None) -> list[str]:
+def replacement_flags(name: str, conditions: str | None = None) -> list[str]:
   """The current command-line flags that give the TrainConfig of removed preset `name` (a
-  LEGACY_SCALES or LEGACY_ALIASES name; `task`: the --task given with a legacy scale, default
-  static): `--preset SCALE [--task TASK]` and each field that differs."""
-  scale, task, fields = _legacy(name, task)
-  out = ["--preset", scale] + ([] if task == "static" else ["--task", task])
+  LEGACY_SCALES or LEGACY_ALIASES name; `conditions`: those given with a legacy scale, default
+  static): `--preset SCALE [--conditions CONDITIONS]` and each field that differs."""
+  scale, conditions, fields = _legacy(name, conditions)
+  out = ["--preset", scale] + ([] if conditions == "static" else ["--conditions", conditions])
   for k, v in fields.items():
     out += ["--" + k.replace("_", "-"), str(v)]
   return out
 
 
-def legacy_train_preset(name: str, task: str | None = None) -> TrainConfig:
+def legacy_train_preset(name: str, conditions: str | None = None) -> TrainConfig:
   """The loader shim for stored runs that record a removed preset name (their command, configs
   of version 0.1 such as tests/data/presets_0.1.json): the TrainConfig that `--preset name
-  [--task task]` gave before 0.10, i.e. that of replacement_flags(name, task)."""
-  if name in LEGACY_ALIASES and task is not None and task != LEGACY_ALIASES[name][1]:
-    raise ValueError(f"{name} names its task ({LEGACY_ALIASES[name][1]}), not {task}")
-  scale, task, fields = _legacy(name, task)
-  return dataclasses.replace(train_preset(scale, task), **fields)
+  [--task conditions]` gave before 0.10, i.e. that of replacement_flags(name, conditions)."""
+  if name in LEGACY_ALIASES and conditions is not None and conditions != LEGACY_ALIASES[name][1]:
+    raise ValueError(f"{name} names its conditions ({LEGACY_ALIASES[name][1]}), not {conditions}")
+  scale, conditions, fields = _legacy(name, conditions)
+  return dataclasses.replace(train_preset(scale, conditions), **fields)
 
 
 def env_preset(name: str) -> EnvConfig:
-  """Named task configurations: train_static (the paper's training), eval_static (300 control
+  """Named environment configurations: train_static (the paper's training), eval_static (300 control
   steps in the static scene), eval_dock (30 s on the USV)."""
   presets = {
     "train_static": lambda: EnvConfig(),

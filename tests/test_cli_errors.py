@@ -67,7 +67,11 @@ def test_parse_errors_of_train_and_sweep_are_one_line(command, args, fix, tmp_pa
   [
     (
       ["train", "--preset", "smoke_waves"],
-      "error: --preset smoke_waves was removed in 0.10; use --preset smoke --task waves_spectral",
+      "error: --preset smoke_waves was removed in 0.10; use --preset smoke --conditions waves_spectral",
+    ),
+    (
+      ["sweep", "--preset", "cpu", "--task", "waves_mbzirc"],
+      "error: --task was removed in 0.11; use --conditions waves_mbzirc",
     ),
     (
       ["eval", "motion", "--current-period-s", "60"],

@@ -36,7 +36,7 @@ def test_configs_stored_by_version_0_1_load_as_the_presets_of_their_names():
     d["env"]["sim"]["hull"]["buoyancy_samples"] = None
     now = {"cpu": "cpu64", "fast": "fast2048"}.get(name, name)
     assert config.from_dict(config.TrainConfig, d) == presets.legacy_train_preset(now), name
-  with pytest.raises(ValueError, match="cpu_waves_mbzirc names its task"):
+  with pytest.raises(ValueError, match="cpu_waves_mbzirc names its conditions"):
     presets.legacy_train_preset("cpu_waves_mbzirc", "static")
 
 
@@ -55,15 +55,15 @@ def test_stored_policies_of_removed_preset_names_load():
   for path in sorted((REPO / "policies").glob("**/config.json")):
     argv = shlex.split(json.loads(path.read_text())["command"])
     argv = argv[argv.index("--preset") :]
-    name, rest, task = argv[1], argv[2:], None
+    name, rest, conditions = argv[1], argv[2:], None
     if name not in removed:
       continue
     found += 1
-    if "--task" in rest:
+    if "--task" in rest:  # the stored command's spelling of the conditions
       k = rest.index("--task")
-      task, rest = rest[k + 1], rest[:k] + rest[k + 2 :]
+      conditions, rest = rest[k + 1], rest[:k] + rest[k + 2 :]
     cfg, _ = config.load_run(path.parent)
-    now = train.config_of(presets.replacement_flags(name, task) + rest)
+    now = train.config_of(presets.replacement_flags(name, conditions) + rest)
     assert now.num_groups is None and cfg.num_groups in (None, 2), path
     assert now.env.sim.hull.buoyancy_samples is None, path
     assert cfg.env.sim.hull.buoyancy_samples in (None, 2), path
@@ -77,7 +77,7 @@ def test_stored_policies_of_removed_preset_names_load():
   assert found == 12  # wave_imu, wave_sac, wave_sac_mixed, wave_sac_spectral (cpu) x 3 seeds
 
 
-def test_presets_compose_a_scale_with_a_task_from_one_registry():
+def test_presets_compose_a_scale_with_conditions_from_one_registry():
   assert presets.resolve("cpu", "waves_mbzirc") == ("cpu", "waves_mbzirc")
   fw = presets.train_preset("fast", "waves_spectral")
   assert fw.curriculum_env_steps == presets.SCALES["fast"].curriculum_env_steps == 512_000
@@ -85,25 +85,25 @@ def test_presets_compose_a_scale_with_a_task_from_one_registry():
   assert presets.train_preset("smoke", "waves_mbzirc_30s").env.horizon == 300
   assert presets.train_preset("smoke").env.horizon == 10
   text = presets.help_text()
-  for name in (*presets.SCALES, *presets.TASKS):
+  for name in (*presets.SCALES, *presets.CONDITIONS):
     assert name in text
   for name in (*presets.LEGACY_SCALES, *presets.LEGACY_ALIASES):
     assert not re.search(rf"\b{name}\b", text), name
   for scale in presets.SCALES:
-    for task in presets.TASKS:
-      presets.train_preset(scale, task).validate()
+    for conditions in presets.CONDITIONS:
+      presets.train_preset(scale, conditions).validate()
   with pytest.raises(ValueError, match="unknown preset 'nope'; scales: paper, fast, cpu, smoke$"):
     presets.resolve("nope")
   with pytest.raises(ValueError, match="unknown preset 'cpu64'"):
     presets.resolve("cpu64")
-  with pytest.raises(ValueError, match="unknown task 'calm'"):
+  with pytest.raises(ValueError, match="unknown conditions 'calm'"):
     presets.resolve("cpu", "calm")
 
 
 def test_each_removed_preset_spelled_now_parses_to_its_old_config():
-  """presets.replacement_flags: the current --preset / --task and flags of a removed name, parsed as
+  """presets.replacement_flags: the current --preset / --conditions and flags of a removed name, parsed as
   `dockgrasp train` parses them, give the TrainConfig the name gave before 0.10 (the loader shim,
-  checked against version 0.1's stored configs above), for every task of a legacy scale."""
+  checked against version 0.1's stored configs above), in all conditions of a legacy scale."""
   from dockgrasp_mjx.cli import train
 
   assert (
@@ -121,12 +121,12 @@ def test_each_removed_preset_spelled_now_parses_to_its_old_config():
     ).split()
   )
   for name in presets.LEGACY_SCALES:
-    for task in presets.TASKS:
-      flags = presets.replacement_flags(name, task)
-      assert train.config_of(flags) == presets.legacy_train_preset(name, task), (name, task)
-  for name, (scale, task) in presets.LEGACY_ALIASES.items():
+    for conditions in presets.CONDITIONS:
+      flags = presets.replacement_flags(name, conditions)
+      assert train.config_of(flags) == presets.legacy_train_preset(name, conditions), name
+  for name, (scale, conditions) in presets.LEGACY_ALIASES.items():
     flags = presets.replacement_flags(name)
-    assert flags == presets.replacement_flags(scale, task)
+    assert flags == presets.replacement_flags(scale, conditions)
     assert train.config_of(flags) == presets.legacy_train_preset(name), name
   cw = presets.legacy_train_preset("cpu_waves_mbzirc_30s")
   assert cw.num_envs == 64 and cw.updates_per_step == 16 and cw.env.horizon == 300
@@ -146,17 +146,18 @@ def test_removed_names_are_refused_with_their_current_spelling(capsys):
     "--current-period-s",
     "--current-random-direction",
     "--buoyancy-samples",
+    "--task",
   }
   cases = [
     (
       ["train", "--preset", "fast_waves"],
       "--preset fast_waves",
-      "--preset fast --task waves_spectral",
+      "--preset fast --conditions waves_spectral",
     ),
     (
       ["sweep", "--preset=cpu_waves_mixed_30s"],
       "--preset cpu_waves_mixed_30s",
-      "--task waves_mixed_30s",
+      "--conditions waves_mixed_30s",
     ),
     (
       ["train", "--preset", "cpu64", "--task", "waves_imu_30s"],
@@ -180,19 +181,27 @@ def test_removed_names_are_refused_with_their_current_spelling(capsys):
       "--hull.buoyancy-samples",
     ),
   ]
+  cases += [
+    (["train", "--task", "waves_mbzirc"], "--task", "--conditions waves_mbzirc"),
+    (["sweep", "--preset", "cpu", "--task=static"], "--task", "--conditions static"),
+  ]
   for argv, spelling, replacement in cases:
     assert cli.main(argv) == 2, argv
     err = capsys.readouterr().err
+    version = "0.11" if spelling == "--task" else "0.10"
     assert err.count("\n") == 1 and err.startswith(
-      f"error: {spelling} was removed in 0.10; use "
+      f"error: {spelling} was removed in {version}; use "
     ), err
     assert replacement in err, (argv, err)
   for spelling, replacement in removed.REMOVED.items():
+    version = removed.REMOVED_IN[spelling]
+    assert version in ("0.10", "0.11"), spelling
     assert (
-      removed.message(spelling, replacement) == f"{spelling} was removed in 0.10; use {replacement}"
+      removed.message(spelling, replacement)
+      == f"{spelling} was removed in {version}; use {replacement}"
     )
   removed.check(["policy", "--hull.current-speed", "0.5"], "eval")  # the current spellings pass
-  removed.check(["--preset", "cpu", "--task", "waves_imu_30s"], "train")
+  removed.check(["--preset", "cpu", "--conditions", "waves_imu_30s"], "train")
 
 
 def test_stored_config_with_unknown_fields_is_refused_by_name():
@@ -329,12 +338,12 @@ def test_resume_changes_only_the_limits(tmp_path):
 
 
 def test_help_shows_the_chosen_preset_the_registry_and_the_sweep_command():
-  r = _train("--preset", "cpu", "--task", "waves_mbzirc", "--help")
+  r = _train("--preset", "cpu", "--conditions", "waves_mbzirc", "--help")
   assert r.returncode == 0, r.stderr[-2000:]
   text = " ".join(r.stdout.split())
-  assert "The defaults shown are those of --preset cpu --task waves_mbzirc" in text
+  assert "The defaults shown are those of --preset cpu --conditions waves_mbzirc" in text
   assert "dockgrasp sweep" in text
-  for name in (*presets.SCALES, *presets.TASKS):
+  for name in (*presets.SCALES, *presets.CONDITIONS):
     assert name in text
   for name in (*presets.LEGACY_SCALES, *presets.LEGACY_ALIASES):  # removed in 0.10
     assert not re.search(rf"\b{name}\b", text), name

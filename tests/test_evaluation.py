@@ -520,7 +520,7 @@ def test_cli_overrides_reach_the_env_config():
     "--hull.current-random-direction",
   ] + ["--solver.iterations", "4", "--waves.spectrum", "jonswap", "--speed-scale", "1.5"]
   args = eval_cli.parse(eval_cli.commands(eval_cli.policy_default(train)), argv)
-  env = eval_cli.task_config(train, args)
+  env = eval_cli.env_config(train, args)
   hull = env.sim.hull
   assert (hull.current_speed, hull.current_direction_drift_rad, hull.current_random_direction) == (
     0.5,
@@ -533,7 +533,7 @@ def test_cli_overrides_reach_the_env_config():
   given = eval_cli.parse(
     eval_cli.commands(eval_cli.policy_default(train)), argv + ["--hull.buoyancy-samples", "24"]
   )
-  assert eval_cli.task_config(train, given).sim.hull.buoyancy_samples == 24
+  assert eval_cli.env_config(train, given).sim.hull.buoyancy_samples == 24
   assert env.sim.solver == config.SolverConfig(iterations=4)
   assert (env.sim.waves.spectrum, env.sim.waves.n_spectral) == ("jonswap", 48)
   assert env.speed_scale == 1.5 and env.workspace_x == train.workspace_x
@@ -545,8 +545,8 @@ def test_cli_overrides_reach_the_env_config():
       train.sim, hull=dataclasses.replace(train.sim.hull, buoyancy_samples=None)
     ),
   )
-  assert eval_cli.task_config(train, args) == as_trained
-  env = eval_cli.task_config(train, given)
+  assert eval_cli.env_config(train, args) == as_trained
+  env = eval_cli.env_config(train, given)
   row = ev.condition_fields(env)
   assert row["solver_iterations"] == 4 and row["speed_scale"] == 1.5 and row["current_m_s"] == 0.5
   assert tables.condition_label({"wave_model": "mbzirc", "sea_state": 1, **row}) == (
@@ -562,11 +562,11 @@ def test_a_policy_trained_with_random_wave_directions_is_evaluated_at_a_fixed_on
   robust = eval_cli.policy_default(train, eval_cli.Robustness)
   for command in ("policy", "robustness"):
     args = eval_cli.parse(eval_cli.commands(policy, robust), [command])
-    assert not eval_cli.task_config(train, args).sim.waves.random_direction
+    assert not eval_cli.env_config(train, args).sim.waves.random_direction
   given = eval_cli.parse(
     eval_cli.commands(eval_cli.policy_default(train)), ["policy", "--waves.random-direction"]
   )
-  assert eval_cli.task_config(train, given).sim.waves.random_direction
+  assert eval_cli.env_config(train, given).sim.waves.random_direction
 
 
 def test_parse_errors_are_one_line(capsys):

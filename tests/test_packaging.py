@@ -123,7 +123,7 @@ def test_installed_wheel_loads_scenes_and_policy_from_outside_the_checkout(wheel
     env=env,
   )
   assert cli.returncode == 0, cli.stderr[-3000:]
-  assert "The defaults shown are those of --preset smoke --task static" in " ".join(
+  assert "The defaults shown are those of --preset smoke --conditions static" in " ".join(
     cli.stdout.split()
   )
   # A quiet start: mujoco-mjx's notes about its optional Warp backend are filtered at the import.

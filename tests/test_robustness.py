@@ -241,7 +241,7 @@ def test_cli_flags_reach_the_grid_and_the_task():
   assert args.grid.support_offset_m == (-0.1, 0.05) and args.grid.cube_edge_m == (0.07,)
   assert args.grid.cube_mass_kg == robustness.Grid().cube_mass_kg  # untouched
   assert (args.sea_states, args.episodes) == ((1,), 8)
-  env = eval_cli.task_config(config.EnvConfig(), args)
+  env = eval_cli.env_config(config.EnvConfig(), args)
   assert env.sim.hull.current_speed == 0.2
   assert eval_cli.partial_path(pathlib.Path("out/r.json")) == pathlib.Path("out/r.partial.json")
 

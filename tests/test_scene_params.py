@@ -2,7 +2,7 @@
 the support offset moves the cube's reset height by itself, a cube's weight on its support is
 m g, a larger edge moves the rest height by the half-edge difference, the applied fields equal
 those of a compiled MJCF; the wave direction rotates the elevation field; the current direction
-and every new flag reach the task config; each validation error names its fix."""
+and every new flag reach the env config; each validation error names its fix."""
 
 from __future__ import annotations
 
@@ -273,7 +273,7 @@ def test_the_current_direction_flag_reaches_the_hull():
     eval_cli.commands(eval_cli.Policy()),
     ["scripted", "--hull.current-speed", "0.5", "--hull.current-direction-rad", "1.2"],
   )
-  hull = eval_cli.task_config(config.EnvConfig(), args).sim.hull
+  hull = eval_cli.env_config(config.EnvConfig(), args).sim.hull
   assert (hull.current_speed, hull.current_direction_rad) == (0.5, 1.2)
   v = np.asarray(sim_lib.hull_params(hull).current_velocity)
   np.testing.assert_allclose(v, 0.5 * np.array([np.cos(1.2), np.sin(1.2)]), rtol=1e-6)
@@ -300,7 +300,7 @@ SCENE_FLAGS = [
 @pytest.mark.parametrize("command", ["policy", "scripted"])
 def test_the_eval_cli_takes_the_scene_flags(command):
   args = eval_cli.parse(eval_cli.commands(eval_cli.Policy()), [command, *SCENE_FLAGS])
-  env = eval_cli.task_config(config.EnvConfig(), args)
+  env = eval_cli.env_config(config.EnvConfig(), args)
   assert env.sim.scene_params == config.SceneParamsConfig(
     support_offset_m=-0.1, cube_edge_m=0.08, cube_mass_kg=2.0, cube_friction=0.7
   )
@@ -315,7 +315,7 @@ def test_the_eval_cli_takes_the_scene_flags(command):
   assert tables.paper_cell(paper_row) == "0.870" and tables.paper_cell({**paper_row, **row}) == ""
   # Left out: the defaults, and no extra row fields.
   args = eval_cli.parse(eval_cli.commands(eval_cli.Policy()), [command])
-  env = eval_cli.task_config(config.EnvConfig(), args)
+  env = eval_cli.env_config(config.EnvConfig(), args)
   assert env == config.EnvConfig()
   assert not any(k.startswith("scene_") for k in ev.condition_fields(env))
 

@@ -3,11 +3,11 @@ values: the draws lie in their ranges, differ between episodes and follow the ke
 height and cube edge move that episode's cube reset height by the offset and half-edge; a drawn
 mass is what the episode's model has and what its settled cube weighs on the support (m g); the
 curriculum shrinks the ranges about the fixed values; without ranges nothing is drawn and the
-state is the one of before; each validation error names its fix; the new tasks train.
+state is the one of before; each validation error names its fix; the new conditions train.
 
 The pure draws are checked without MJX; one randomised static env is compiled (a batched reset,
 and its step, 24-73 s on 2 cores shared with other work), the dock env's reset once (kinematics
-only); one epoch of the smoke preset on the randomised dock task is `slow`.
+only); one epoch of the smoke preset in the randomised dock conditions is `slow`.
 """
 
 from __future__ import annotations
@@ -236,7 +236,7 @@ def test_without_ranges_nothing_is_drawn_and_the_state_is_todays():
 
 
 # ------------------------------------------------------------------------------------------------
-# Config errors and the tasks
+# Config errors and the conditions
 
 STATIC = presets.train_preset("smoke", "static_randomized").env
 
@@ -273,13 +273,13 @@ def test_invalid_scene_ranges_name_the_fix(change, match):
     env_lib.DockGraspEnv(with_ranges(**change))
 
 
-def test_the_randomised_tasks():
+def test_the_randomised_conditions():
   for scale in ("smoke", "cpu"):
-    for task, base in (
+    for conditions, base in (
       ("static_randomized", "static"),
       ("waves_mbzirc_randomized", "waves_mbzirc"),
     ):
-      cfg, ref = presets.train_preset(scale, task), presets.train_preset(scale, base)
+      cfg, ref = presets.train_preset(scale, conditions), presets.train_preset(scale, base)
       cfg.validate()
       env_lib.check_scene(cfg.env)
       r = cfg.env.sim.randomize

@@ -4,7 +4,7 @@
   dockgrasp train --preset smoke                       # end to end in about a minute, CPU
   dockgrasp train --preset cpu --out runs/cpu          # a 2-core CPU, <= 15 min
   dockgrasp train --preset fast                        # one GPU
-  dockgrasp train --preset fast --task waves_spectral  # one GPU, wave-aware training
+  dockgrasp train --preset fast --conditions waves_spectral  # one GPU, wave-aware training
   dockgrasp train --resume runs/cpu --max-env-steps 2000000   # continue a run, train it longer
   dockgrasp sweep --preset cpu --sweep.seeds 0 1 2 --out runs/sweep_cpu
   dockgrasp eval policy --episodes 200                 # the shipped policy at sea states 0-2
@@ -23,7 +23,7 @@ import sys
 
 USAGE = """usage: dockgrasp [--version] {train,sweep,eval,study,envs} ...
 
-  train   train SAC on an environment (one run; default: the paper's grasp task)
+  train   train SAC on an environment (one run; default: grasp, the paper's)
   sweep   train several seeds / hyperparameters in one vmapped program (the same loop)
   eval    evaluate: policy | scripted | motion | table | robustness
   study   run a physics or grasp study (`dockgrasp study --list`)

@@ -11,7 +11,7 @@ tabulate ablations, tabulate robustness over a grid of scene parameters.
   dockgrasp eval robustness --sea-states 0 1 2 --episodes 256 --json r.json --md r.md --plot r/
   dockgrasp eval robustness --no-policy --grid.parameters cube_mass_kg --grid.cube-mass-kg 0.5 2
 
-The overrides of the task are the env's own config dataclasses: `--waves.*` (config.WaveConfig;
+The overrides of the environment are its own config dataclasses: `--waves.*` (config.WaveConfig;
 its model and sea state are --wave-model and --sea-states; the mean direction
 --waves.mean-direction-rad), `--hull.*` (config.HullConfig: current and its direction
 --hull.current-direction-rad, buoyancy points, station keeping), `--solver.*`
@@ -68,22 +68,22 @@ class Sea(config.WaveConfig):
 
 
 @dataclasses.dataclass(frozen=True)
-class Task:
+class EnvOverrides:
   """Fields of config.EnvConfig that an evaluation may change (flags without a prefix)."""
 
   speed_scale: float = config.EnvConfig.speed_scale
   """joint velocity limits x this (1 = the real Oberon7)"""
 
 
-TaskArg = Annotated[Task, tyro.conf.arg(name="")]
+EnvOverridesArg = Annotated[EnvOverrides, tyro.conf.arg(name="")]
 Batch = Annotated[
   int | None, tyro.conf.arg(help_behavior_hint="(default: 16384 on an accelerator, 64 on CPU)")
 ]
 
 
-def task_config(base: config.EnvConfig, args: Policy | Scripted | Robustness) -> config.EnvConfig:
-  """`base` with the overrides of a subcommand's arguments (its task, waves, hull, solver and
-  scene parameters)."""
+def env_config(base: config.EnvConfig, args: Policy | Scripted | Robustness) -> config.EnvConfig:
+  """`base` with the overrides of a subcommand's arguments (its env fields, waves, hull, solver
+  and scene parameters)."""
   sim = dataclasses.replace(
     base.sim,
     waves=args.waves.wave_config(),
@@ -91,7 +91,7 @@ def task_config(base: config.EnvConfig, args: Policy | Scripted | Robustness) ->
     solver=args.solver,
     scene_params=args.scene_params,
   )
-  return dataclasses.replace(base, speed_scale=args.task.speed_scale, sim=sim)
+  return dataclasses.replace(base, speed_scale=args.overrides.speed_scale, sim=sim)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -147,7 +147,7 @@ class Scripted:
   """write the table as markdown here"""
   video: pathlib.Path | None = None
   """render one dock episode per sea state to this .mp4 or .gif"""
-  task: TaskArg = Task()
+  overrides: EnvOverridesArg = EnvOverrides()
   waves: Sea = Sea()
   hull: config.HullConfig = config.HullConfig()
   solver: config.SolverConfig = config.SolverConfig()
@@ -184,7 +184,7 @@ class Policy:
   seed: int = 0
   """seed of the episodes (cube poses and waves), the same for every agent"""
   json: pathlib.Path | None = None
-  """write the rows (full precision), the policies' provenance and the task config as JSON here"""
+  """write the rows (full precision), the policies' provenance and the env config as JSON here"""
   csv: pathlib.Path | None = None
   """write the rows as CSV here"""
   md: pathlib.Path | None = None
@@ -193,7 +193,7 @@ class Policy:
   """folder for distance_vs_time.png and success_vs_sea_state.png"""
   video: pathlib.Path | None = None
   """render one episode per sea state with the policy (.mp4 or .gif)"""
-  task: TaskArg = Task()
+  overrides: EnvOverridesArg = EnvOverrides()
   waves: Sea = Sea()
   hull: config.HullConfig = config.HullConfig()
   solver: config.SolverConfig = config.SolverConfig()
@@ -246,7 +246,7 @@ class Robustness:
   plot: pathlib.Path | None = None
   """folder for robustness.png (one panel per parameter)"""
   grid: robustness.Grid = robustness.Grid()
-  task: TaskArg = Task()
+  overrides: EnvOverridesArg = EnvOverrides()
   waves: Sea = Sea()
   hull: config.HullConfig = config.HullConfig()
   solver: config.SolverConfig = config.SolverConfig()
@@ -515,7 +515,7 @@ def run_scripted(args: Scripted) -> int:
     if not args.scripted and not args.oracle and episodes > 0:
       raise ValueError("nothing to evaluate: --no-scripted needs --oracle (the oracle alone)")
     env_spec = registry.get(args.env)
-    base = task_config(config.EnvConfig(name=args.env), args)
+    base = env_config(config.EnvConfig(name=args.env), args)
     spec = _eval_spec(base, args, static=args.static, episodes=max(episodes, 1))
     agents = [ev.Agent("scripted", env_spec.baseline("scripted"))] if args.scripted else []
     if args.oracle and episodes > 0:
@@ -536,7 +536,7 @@ def evaluate_and_report(
 ):
   """Runs `evaluate` (Ctrl-C / SIGTERM: prints the conditions done and writes them to
   NAME.partial.json where --json is given), prints the console table (and `note` beside the wall
-  time) and writes --json (rows, `provenance`'s items, device, wall time, seed, task config), --md
+  time) and writes --json (rows, `provenance`'s items, device, wall time, seed, env config), --md
   and --csv if asked (through `w`). Returns (exit code, Result or None)."""
   import jax
   from tqdm import tqdm
@@ -594,7 +594,7 @@ def evaluate_and_report(
 
 
 def _policy_base(argv: list[str]) -> tuple[list[pathlib.Path], config.EnvConfig | None]:
-  """The checkpoints of `eval policy` (first pass over argv) and the first one's training task
+  """The checkpoints of `eval policy` (first pass over argv) and the first one's training env
   config (None if its policy.json has none)."""
   import argparse
 
@@ -620,7 +620,7 @@ def policy_default(base: config.EnvConfig | None, cls: type = Policy):
   if base is None:
     return cls()
   return cls(
-    task=Task(speed_scale=base.speed_scale),
+    overrides=EnvOverrides(speed_scale=base.speed_scale),
     waves=dataclasses.replace(Sea.of(base.sim.waves), random_direction=False),
     hull=dataclasses.replace(base.sim.hull, buoyancy_samples=None),
     solver=base.sim.solver,
@@ -681,7 +681,7 @@ def run_policy(args: Policy, base: config.EnvConfig | None = None) -> int:
   try:
     check_outputs(args)
     base, loaded = _load_policies(paths, base)
-    env = task_config(base, args)
+    env = env_config(base, args)
     spec = _eval_spec(env, args, static=args.static)
     env_spec = registry.of(env)
     trained, provenance = _trained_agents(paths, loaded)
@@ -748,7 +748,7 @@ def run_robustness(args: Robustness, base: config.EnvConfig | None = None) -> in
       trained, provenance = _trained_agents(paths, loaded)
     else:
       base = config.EnvConfig()
-    env = task_config(base, args)
+    env = env_config(base, args)
     spec = _eval_spec(env, args)
     cells = robustness.grid_cells(env, args.grid)
     robustness.check_cells(spec, cells)  # every cell's scene before anything compiles

@@ -1,6 +1,6 @@
 """`dockgrasp train` and `dockgrasp sweep`: one tyro command line over the config dataclasses.
 
-The preset (scale and task, presets.py) or, with --resume, the run's saved config is read first,
+The preset (a scale and the conditions, presets.py) or, with --resume, the run's saved config is read first,
 so that every other flag's default (and --help) is that of the config actually chosen.
 """
 
@@ -25,10 +25,10 @@ class RunOptions:
 
   preset: str = "paper"
   """the scale (paper, fast, cpu, smoke); chosen before the other flags apply (see the list above)"""
-  task: str | None = None
-  """what is trained (static, waves_spectral, waves_mbzirc, ...; default static); see the list above"""
+  conditions: str | None = None
+  """the seas, currents and randomisation ranges trained in (static, waves_spectral, waves_mbzirc, ...; default static); see the list above"""
   out: pathlib.Path | None = None
-  """run folder (default runs/PRESET, or runs/PRESET_TASK for a task other than static)"""
+  """run folder (default runs/PRESET, or runs/PRESET_CONDITIONS for conditions other than static)"""
   resume: pathlib.Path | None = None
   """continue the run in this folder with its saved config; --max-env-steps, --max-wall-s and --target-success given with it change that run's limits (e.g. to train it longer)"""
   init_from: pathlib.Path | None = None
@@ -39,7 +39,7 @@ class RunOptions:
 
 @dataclasses.dataclass(frozen=True)
 class Train:
-  """Train SAC on an environment (default: the paper's grasp task)."""
+  """Train SAC on an environment (default: grasp, the paper's)."""
 
   cfg: Annotated[config.TrainConfig, tyro.conf.arg(name="")]
   run: Annotated[RunOptions, tyro.conf.arg(name="")] = RunOptions()
@@ -56,7 +56,7 @@ class Sweep(Train):
 def _first_pass(argv: list[str]) -> argparse.Namespace:
   p = argparse.ArgumentParser(add_help=False)
   p.add_argument("--preset", default="paper")
-  p.add_argument("--task", default=None)
+  p.add_argument("--conditions", default=None)
   p.add_argument("--resume", default=None)
   p.add_argument("--env", default=None)
   known, _ = p.parse_known_args(argv)
@@ -91,8 +91,8 @@ def config_of(argv: list[str]) -> config.TrainConfig:
   it and not validated; a parse error raises SystemExit(2) after its `error: ...` line."""
   first = _first_pass(argv)
   removed.check(argv, "train")
-  base = presets.train_preset(first.preset, first.task, _env_name(first))
-  default = Train(cfg=base, run=RunOptions(preset=first.preset, task=first.task))
+  base = presets.train_preset(first.preset, first.conditions, _env_name(first))
+  default = Train(cfg=base, run=RunOptions(preset=first.preset, conditions=first.conditions))
   return parsing.parse(Train, _without_env(argv), prog="dockgrasp train", default=default).cfg
 
 
@@ -167,20 +167,22 @@ def _main(argv: list[str], sweep: bool) -> int:
         raise ValueError(
           f"{first.resume} trains environment {base.env.name!r}; leave out --env {first.env}"
         )
-      scale, task = "(saved run)", "(saved run)"
+      scale, conditions = "(saved run)", "(saved run)"
     else:
-      scale, task = presets.resolve(first.preset, first.task)
-      base = presets.train_preset(scale, task, _env_name(first))
+      scale, conditions = presets.resolve(first.preset, first.conditions)
+      base = presets.train_preset(scale, conditions, _env_name(first))
   except (ValueError, FileNotFoundError) as e:
     print(f"error: {e}", file=sys.stderr)
     return 2
-  run = RunOptions(preset=first.preset, task=first.task)
+  run = RunOptions(preset=first.preset, conditions=first.conditions)
   cls = Sweep if sweep else Train
   default = cls(cfg=base, run=run)
   if sweep:
     default = dataclasses.replace(default, sweep=saved_sweep or config.SweepConfig())
   source = (
-    f"the run in {first.resume}" if first.resume is not None else f"--preset {scale} --task {task}"
+    f"the run in {first.resume}"
+    if first.resume is not None
+    else f"--preset {scale} --conditions {conditions}"
   )
   other = (
     "Several seeds or hyperparameters in one vmapped program: `dockgrasp sweep`, the same flags "
@@ -229,8 +231,10 @@ def _main(argv: list[str], sweep: bool) -> int:
     backend.check()
     distributed.initialize(args.dist)
     if args.run.resume is None:  # the scene parameters against the model, before any writing
+      from dockgrasp_mjx.agents import registry as agents
       from dockgrasp_mjx.envs import registry
 
+      agents.of(args.cfg)  # a registered agent
       registry.of(args.cfg.env).check(args.cfg.env)
   except ValueError as e:
     print(f"error: {_flags(str(e), sweep)}", file=sys.stderr)
@@ -239,7 +243,7 @@ def _main(argv: list[str], sweep: bool) -> int:
   if args.run.resume is not None:
     out = args.run.resume
   else:
-    default_out = scale if task == "static" else f"{scale}_{task}"
+    default_out = scale if conditions == "static" else f"{scale}_{conditions}"
     out = args.run.out or pathlib.Path("runs") / (f"sweep_{default_out}" if sweep else default_out)
   try:
     summary = loop.train(
