@@ -67,7 +67,7 @@ def main(args) -> int:
   import jax
 
   from dockgrasp_mjx import config
-  from dockgrasp_mjx.evaluation import policies, rollouts
+  from dockgrasp_mjx.evaluation import evaluate, policies, rollouts
   from dockgrasp_mjx.run import checkpoints
 
   try:
@@ -80,23 +80,20 @@ def main(args) -> int:
   dev = _common.device_info()
   key = jax.random.PRNGKey(0)
   keys = {ss: jax.random.fold_in(key, ss) for ss in args.sea_states}
+  spec = evaluate.EvalSpec(
+    env=base,
+    sea_states=tuple(args.sea_states),
+    wave_model=args.wave_model,
+    episodes=args.episodes,
+    seconds=args.seconds,
+    batch=args.batch,
+  )
   calls, success = [], []
   cache = rollouts.RolloutCache()  # the repeats after the first run the compiled rollout
   for i in range(args.repeats):
     t0 = time.time()
     with _common.CompileTimes() as ct:
-      eps = rollouts.run_sea_states(
-        base,
-        policy,
-        tuple(args.sea_states),
-        args.wave_model,
-        args.episodes,
-        args.seconds,
-        keys,
-        batch=args.batch,
-        params=params,
-        cache=cache,
-      )
+      eps = rollouts.run_sea_states(spec, policy, keys, params=params, cache=cache)
     calls.append(time.time() - t0)
     if i == 0:
       cold_parts = ct.summary()

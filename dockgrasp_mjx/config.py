@@ -730,6 +730,121 @@ class DistributedConfig:
     return self.coordinator_address is not None
 
 
+# Evaluation ---------------------------------------------------------------------------------------
+@dataclasses.dataclass(frozen=True)
+class EvalConfig:
+  """The conditions of an evaluation: the dock at each sea state of one wave model (and the static training scene), the episodes, their length and seed."""
+
+  sea_states: tuple[int, ...] = (0, 1, 2)
+  """WMO sea-state codes of the dock conditions"""
+  wave_model: str = WaveConfig.model
+  """mbzirc | regular | spectral"""
+  episodes: int = 1000
+  """episodes per condition (sea state, static scene, robustness cell), the same ones for every agent"""
+  seconds: float = 30.0
+  """simulated seconds per dock episode"""
+  seed: int = 0
+  """seed of the episodes (cube poses and waves), the same for every agent: static scene fold_in(key, 100), sea state ss fold_in(key, ss)"""
+  static: bool = False
+  """also evaluate the static training scene (the training horizon: 100 control steps)"""
+  batch: int | None = None
+  """environments stepped in parallel (None: 16384 on an accelerator, 64 per CPU device; on CPU larger batches gain nothing, and XLA:CPU 0.10 was seen to hang at >= 256)"""
+
+  @property
+  def n_conditions(self) -> int:
+    return len(self.sea_states) + (1 if self.static else 0)
+
+  def validate(self) -> None:
+    """The fields alone (evaluate.EvalSpec.validate adds the environment's checks)."""
+    if not self.sea_states and not self.static:
+      raise ValueError(
+        "--sea-states is empty; give at least one WMO code, e.g. 0 1 2 (or --static: the static "
+        "scene alone)"
+      )
+    if len(set(self.sea_states)) != len(self.sea_states):
+      raise ValueError(f"--sea-states has repeats {self.sea_states}; list each code once")
+    if not (isinstance(self.episodes, int) and self.episodes >= 1):
+      raise ValueError(f"--episodes must be >= 1, got {self.episodes}")
+    if not (math.isfinite(self.seconds) and self.seconds > 0):
+      raise ValueError(f"--seconds must be a finite number > 0, got {self.seconds}")
+    if self.batch is not None and self.batch < 1:
+      raise ValueError(f"--batch must be >= 1 (or left out: the default), got {self.batch}")
+    for ss in self.sea_states:
+      sea_states.validate(self.wave_model, ss)
+
+
+# The parameters of a robustness grid, in table order: name -> (label, unit).
+GRID_PARAMETERS = {
+  "support_offset_m": ("support offset", "m"),
+  "cube_edge_m": ("cube edge", "m"),
+  "cube_mass_kg": ("cube mass", "kg"),
+  "cube_friction": ("cube-gripper friction", ""),
+  "wave_direction_rad": ("mean wave direction", "rad"),
+  "current_direction_rad": ("current direction", "rad"),
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class GridConfig:
+  """Values of each scene parameter that the robustness table tries, one parameter at a time with the others at the default."""
+
+  parameters: tuple[str, ...] = tuple(GRID_PARAMETERS)
+  """the parameters to vary, in table order (support_offset_m cube_edge_m cube_mass_kg cube_friction wave_direction_rad current_direction_rad; '-' may stand for '_')"""
+  support_offset_m: tuple[float, ...] = (-0.15, -0.075, 0.0, 0.075, 0.15)
+  """support (dock top) heights above the MJCF's, m (scene_params.support_offset_m)"""
+  cube_edge_m: tuple[float, ...] = (0.06, 0.08, 0.10, 0.12)
+  """cube edges, m (scene_params.cube_edge_m; the MJCF's is 0.10)"""
+  cube_mass_kg: tuple[float, ...] = (0.3, 0.6, 1.0, 1.5, 2.0)
+  """cube masses, kg (scene_params.cube_mass_kg; the MJCF's is 1)"""
+  cube_friction: tuple[float, ...] = (0.6, 0.8, 1.0, 1.2)
+  """cube-gripper sliding friction coefficients (scene_params.cube_friction; the MJCF's is 1)"""
+  wave_direction_rad: tuple[float, ...] = (0.0, math.pi / 4, math.pi / 2, 3 * math.pi / 4, math.pi)
+  """mean wave directions, rad from world +x (waves.mean_direction_rad; the dock lies along +y)"""
+  current_direction_rad: tuple[float, ...] = (0.0, math.pi / 2, math.pi, 3 * math.pi / 2)
+  """directions of a current of current_speed_m_s, rad from world +x (hull.current_direction_rad)"""
+  current_speed_m_s: float = 0.3
+  """speed of the current in the current-direction cells, m/s (every other cell keeps the base's current)"""
+
+  @property
+  def selected(self) -> tuple[str, ...]:
+    """`parameters` with '-' read as '_'."""
+    return tuple(p.replace("-", "_") for p in self.parameters)
+
+  def values(self, parameter: str) -> tuple[float, ...]:
+    return tuple(float(v) for v in getattr(self, parameter))
+
+  def validate(self) -> None:
+    names = self.selected
+    valid = ", ".join(GRID_PARAMETERS)
+    if not names:
+      raise ValueError(f"--grid.parameters is empty; give one or more of: {valid}")
+    for p in names:
+      if p not in GRID_PARAMETERS:
+        raise ValueError(f"--grid.parameters: unknown parameter {p!r}; valid: {valid}")
+    if len(set(names)) != len(names):
+      raise ValueError(f"--grid.parameters has repeats {names}; list each parameter once")
+    for p in names:
+      flag = f"--grid.{p.replace('_', '-')}"
+      values = self.values(p)
+      if not values:
+        raise ValueError(
+          f"{flag} is empty; give one or more values (or drop {p} from --grid.parameters)"
+        )
+      if not all(math.isfinite(v) for v in values):
+        raise ValueError(f"{flag} must be finite numbers, got {values}")
+      if len(set(values)) != len(values):
+        raise ValueError(f"{flag} has repeats {values}; list each value once")
+      if p in ("cube_edge_m", "cube_mass_kg", "cube_friction") and min(values) <= 0:
+        raise ValueError(f"{flag} values must be > 0, got {values}")
+    if "current_direction_rad" in names and not (
+      math.isfinite(self.current_speed_m_s) and self.current_speed_m_s > 0
+    ):
+      raise ValueError(
+        f"--grid.current-speed-m-s must be > 0 for the current-direction cells, got "
+        f"{self.current_speed_m_s}; e.g. 0.3 (or drop current_direction_rad from --grid.parameters)"
+      )
+
+
 # Stored configs ----------------------------------------------------------------------------------
 # Fields that older run folders and policies hold but this version no longer has, with why.
 _DROPPED = {

@@ -144,6 +144,11 @@ def wave_training_env(
   )
 
 
+def mbzirc_training_env(horizon: int) -> EnvConfig:
+  """wave_training_env in the paper's test seas: mbzirc sea states 0-2 (and the current)."""
+  return wave_training_env("mbzirc", (0, 1, 2), horizon=horizon)
+
+
 # The deployment's scene ranges: dock top +-0.15 m, cube edge 6-12 cm, mass 0.3-2 kg,
 # cube-gripper friction 0.6-1.2, each uniform per episode.
 DEPLOYMENT_SCENE_RANGES = dict(
@@ -192,11 +197,11 @@ CONDITIONS: dict[str, Conditions] = {
   ),
   "waves_mbzirc": Conditions(
     "dock, the paper's test seas (mbzirc 0-2) and a 0-0.5 m/s drifting current per episode",
-    lambda h: wave_training_env("mbzirc", (0, 1, 2), horizon=h),
+    mbzirc_training_env,
   ),
   "waves_mbzirc_30s": Conditions(
     "waves_mbzirc with 30 s episodes (the evaluation's length); meant for --init-from",
-    lambda h: wave_training_env("mbzirc", (0, 1, 2), horizon=300),
+    lambda h: mbzirc_training_env(300),
   ),
   "waves_spectral_30s": Conditions(
     "spectral sea states 0-4 and the current, 30 s episodes, no curriculum; meant for --init-from",
@@ -225,12 +230,12 @@ CONDITIONS: dict[str, Conditions] = {
   "waves_mbzirc_randomized": Conditions(
     "waves_mbzirc with static_randomized's scene ranges and a uniform wave direction per episode "
     "(the current's direction is uniform already)",
-    lambda h: scene_randomized_env(wave_training_env("mbzirc", (0, 1, 2), horizon=h)),
+    lambda h: scene_randomized_env(mbzirc_training_env(h)),
   ),
   "waves_mbzirc_randomized_30s": Conditions(
     "waves_mbzirc_randomized with 30 s episodes (the robustness table's length: long enough "
     "for a held cube to slide down the pads); meant for --init-from",
-    lambda h: scene_randomized_env(wave_training_env("mbzirc", (0, 1, 2), horizon=300)),
+    lambda h: scene_randomized_env(mbzirc_training_env(300)),
   ),
 }
 

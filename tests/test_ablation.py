@@ -99,11 +99,12 @@ def test_cli_table(tmp_path, capsys):
   out = tmp_path / "t.md"
   png = tmp_path / "t.png"
   assert (
-    eval_cli.run_table(eval_cli.Table(results=(path,), group=("s=seed_*",), md=out, plot=png)) == 0
+    eval_cli.table.run(eval_cli.table.Table(results=(path,), group=("s=seed_*",), md=out, plot=png))
+    == 0
   )
   assert "0.850 ± 0.071 (0.900 / 0.800; pooled 1700/2000" in out.read_text()
   assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-  assert eval_cli.run_table(eval_cli.Table(results=(tmp_path / "none.json",))) == 2
+  assert eval_cli.table.run(eval_cli.table.Table(results=(tmp_path / "none.json",))) == 2
   assert "no such file" in capsys.readouterr().err
 
 
@@ -121,11 +122,11 @@ def test_cli_table_keeps_alike_folders_of_two_files_apart(tmp_path):
   files = (write("w.json", "wave_set", [90, 80]), write("s.json", "static_set", [50, 30]))
   out = tmp_path / "t.md"
   groups = ("waves=*wave_set/seed_*", "static=*static_set/*")
-  assert eval_cli.run_table(eval_cli.Table(results=files, group=groups, md=out)) == 0
+  assert eval_cli.table.run(eval_cli.table.Table(results=files, group=groups, md=out)) == 0
   line = out.read_text().splitlines()[2]
   assert "pooled 170/200" in line and "pooled 80/200" in line
   # a pattern on the last folder alone takes both sets' seeds
-  assert eval_cli.run_table(eval_cli.Table(results=files, group=("all=seed_*",), md=out)) == 0
+  assert eval_cli.table.run(eval_cli.table.Table(results=files, group=("all=seed_*",), md=out)) == 0
   assert "pooled 250/400" in out.read_text()
 
 

@@ -15,6 +15,7 @@ import pytest
 
 from dockgrasp_mjx import config, presets, signals
 from dockgrasp_mjx.cli import eval as eval_cli
+from dockgrasp_mjx.envs import registry
 from dockgrasp_mjx.envs.grasp import scripted
 from dockgrasp_mjx.envs.grasp.env import DockGraspEnv
 from dockgrasp_mjx.evaluation import evaluate as ev, policies, rollouts, tables
@@ -113,8 +114,12 @@ def test_shipped_policies_load_with_their_task():
   from dockgrasp_mjx.envs.grasp.env import ACTION_SIZE, OBS_SIZE
   from dockgrasp_mjx.run import checkpoints
 
-  assert eval_cli.default_policy().name == "wave_sac_cpu_randomized"  # the CLI names the default
-  nets, params, meta = checkpoints.load_policy(eval_cli.default_policy(), OBS_SIZE, ACTION_SIZE)
+  assert (
+    eval_cli.policy.default_policy().name == "wave_sac_cpu_randomized"
+  )  # the CLI names the default
+  nets, params, meta = checkpoints.load_policy(
+    eval_cli.policy.default_policy(), OBS_SIZE, ACTION_SIZE
+  )
   env = config.from_dict(config.EnvConfig, meta["env"])
   default = config.EnvConfig()
   assert (env.workspace_x, env.workspace_y, env.workspace_z_top_m) == (
@@ -162,15 +167,18 @@ def test_three_gpu_seeds_load_and_same_named_folders_get_distinct_columns():
   metas = [checkpoints.load_policy(p, OBS_SIZE, ACTION_SIZE)[2] for p in seeds]
   assert [m["sweep_member"]["seed"] for m in metas] == [0, 1, 2]
   assert all(m["env"]["sim"]["scene"] == "static" for m in metas)
-  assert eval_cli.agent_names(seeds) == ["seed_00", "seed_01", "seed_02"]
-  assert eval_cli.agent_names(
+  assert eval_cli.policy.agent_names(seeds) == ["seed_00", "seed_01", "seed_02"]
+  assert eval_cli.policy.agent_names(
     [
       pathlib.Path("a/static/member_00"),
       pathlib.Path("a/waves/member_00"),
       pathlib.Path("a/waves/member_01/policy.msgpack"),
     ]
   ) == ["static/member_00", "waves/member_00", "waves/member_01"]
-  assert eval_cli.agent_names([pathlib.Path("x/s/m"), pathlib.Path("y/s/m")]) == ["x/s/m", "y/s/m"]
+  assert eval_cli.policy.agent_names([pathlib.Path("x/s/m"), pathlib.Path("y/s/m")]) == [
+    "x/s/m",
+    "y/s/m",
+  ]
 
 
 def test_three_cpu_preset_seeds_load_with_the_cpu_recipe():
@@ -284,7 +292,8 @@ def test_sea_states_in_one_rollout_match_separate_rollouts():
   base = config.EnvConfig()
   keys = {1: jax.random.PRNGKey(11), 2: jax.random.PRNGKey(12)}
   policy = scripted.policy()
-  eps = rollouts.run_sea_states(base, policy, (1, 2), "mbzirc", 3, 1.0, keys, batch=4)
+  spec = ev.EvalSpec(env=base, sea_states=(1, 2), wave_model="mbzirc", episodes=3, seconds=1.0)
+  eps = rollouts.run_sea_states(dataclasses.replace(spec, batch=4), policy, keys)
   # Sea state 2 (the second block of the batch; one separate compile keeps the test short).
   cfg = rollouts.sea_state_env(base, 2, "mbzirc", 1.0)
   env = DockGraspEnv(cfg)
@@ -340,20 +349,13 @@ def test_policies_side_by_side_match_one_at_a_time(cache):
   base, policy, params = _shipped_actor()
   actor, normalizer = params
   both = [params, (jax.tree.map(lambda a: 0.8 * a, actor), normalizer)]
-  kw = dict(
-    sea_states=(1, 2),
-    wave_model="mbzirc",
-    episodes=3,
-    seconds=1.0,
-    key=jax.random.PRNGKey(4),
-    cache=cache,
-  )
+  spec = ev.EvalSpec(env=base, sea_states=(1, 2), episodes=3, seconds=1.0, seed=4, batch=4)
   many = rollouts.condition_rows_many(
-    base, policy, both, batch=4, extras=[{"agent": "a"}, {"agent": "b"}], **kw
+    spec, policy, both, extras=[{"agent": "a"}, {"agent": "b"}], cache=cache
   )
   for (rows_m, eps_m), prm, name in zip(many, both, "ab"):
     rows_1, eps_1 = rollouts.condition_rows(
-      base, policy, batch=4, params=prm, extra={"agent": name}, **kw
+      spec, policy, params=prm, extra={"agent": name}, cache=cache
     )
     for ss in (1, 2):
       np.testing.assert_allclose(eps_m[ss].distance, eps_1[ss].distance, rtol=0, atol=1e-5)
@@ -363,7 +365,7 @@ def test_policies_side_by_side_match_one_at_a_time(cache):
     assert all(r["policies_in_batch"] == 2 for r in rows_m)
   assert not np.allclose(many[0][1][2].distance, many[1][1][2].distance, atol=1e-4)
   with pytest.raises(ValueError, match="2 policies but 1 extras"):
-    rollouts.condition_rows_many(base, policy, both, extras=[{}], **kw)
+    rollouts.condition_rows_many(spec, policy, both, extras=[{}], cache=cache)
 
 
 def test_default_batch_shares_the_envs_between_policies():
@@ -414,7 +416,7 @@ def test_evaluate_runs_agents_side_by_side_as_each_alone(cache):
   with pytest.raises(ValueError, match="names must be distinct"):
     ev.evaluate(spec, [a, a])
   with pytest.raises(ValueError, match="valid codes"):
-    ev.evaluate(dataclasses.replace(spec, sea_states=(3,)), [s])
+    dataclasses.replace(spec, sea_states=(3,)).validate()
 
 
 def test_stacked_agents_are_the_members():
@@ -435,7 +437,9 @@ def test_evaluation_draws_the_waves_that_reset_draws():
   )
   cfg = rollouts.sea_state_env(base, 3, "spectral", 1.0)
   key = jax.random.PRNGKey(5)
-  ep_keys, waves = rollouts.draw_episodes((cfg.sim.waves,), key[None], 4)
+  ep_keys, waves = rollouts.draw_episodes(
+    (cfg.sim.waves,), key[None], 4, registry.of(cfg).reset_keys
+  )
   states = jax.jit(jax.vmap(DockGraspEnv(cfg).reset))(ep_keys)
   np.testing.assert_array_equal(ep_keys, jax.random.split(key, 4))
   for x, y in zip(jax.tree.leaves(states.pipeline_state.wave), jax.tree.leaves(waves), strict=True):
@@ -519,8 +523,8 @@ def test_cli_overrides_reach_the_env_config():
     "--hull.current-direction-drift-rad=0.3",
     "--hull.current-random-direction",
   ] + ["--solver.iterations", "4", "--waves.spectrum", "jonswap", "--speed-scale", "1.5"]
-  args = eval_cli.parse(eval_cli.commands(eval_cli.policy_default(train)), argv)
-  env = eval_cli.env_config(train, args)
+  args = eval_cli.parse(eval_cli.commands(eval_cli.policy.policy_default(train)), argv)
+  env = args.overrides.apply(train)
   hull = env.sim.hull
   assert (hull.current_speed, hull.current_direction_drift_rad, hull.current_random_direction) == (
     0.5,
@@ -531,22 +535,23 @@ def test_cli_overrides_reach_the_env_config():
   assert (hull.buoyancy_samples, hull.keep_damping_xy) == (None, 1500.0)
   assert (hull.samples("mbzirc"), hull.samples("spectral")) == (2, 48)
   given = eval_cli.parse(
-    eval_cli.commands(eval_cli.policy_default(train)), argv + ["--hull.buoyancy-samples", "24"]
+    eval_cli.commands(eval_cli.policy.policy_default(train)),
+    argv + ["--hull.buoyancy-samples", "24"],
   )
-  assert eval_cli.env_config(train, given).sim.hull.buoyancy_samples == 24
+  assert given.overrides.apply(train).sim.hull.buoyancy_samples == 24
   assert env.sim.solver == config.SolverConfig(iterations=4)
   assert (env.sim.waves.spectrum, env.sim.waves.n_spectral) == ("jonswap", 48)
   assert env.speed_scale == 1.5 and env.workspace_x == train.workspace_x
   # Nothing given: the training config itself.
-  args = eval_cli.parse(eval_cli.commands(eval_cli.policy_default(train)), ["policy"])
+  args = eval_cli.parse(eval_cli.commands(eval_cli.policy.policy_default(train)), ["policy"])
   as_trained = dataclasses.replace(
     train,
     sim=dataclasses.replace(
       train.sim, hull=dataclasses.replace(train.sim.hull, buoyancy_samples=None)
     ),
   )
-  assert eval_cli.env_config(train, args) == as_trained
-  env = eval_cli.env_config(train, given)
+  assert args.overrides.apply(train) == as_trained
+  env = given.overrides.apply(train)
   row = ev.condition_fields(env)
   assert row["solver_iterations"] == 4 and row["speed_scale"] == 1.5 and row["current_m_s"] == 0.5
   assert tables.condition_label({"wave_model": "mbzirc", "sea_state": 1, **row}) == (
@@ -558,20 +563,20 @@ def test_cli_overrides_reach_the_env_config():
 def test_a_policy_trained_with_random_wave_directions_is_evaluated_at_a_fixed_one():
   train = presets.train_preset("smoke", "waves_mbzirc_randomized").env
   assert train.sim.waves.random_direction
-  policy = eval_cli.policy_default(train)
-  robust = eval_cli.policy_default(train, eval_cli.Robustness)
+  policy = eval_cli.policy.policy_default(train)
+  robust = eval_cli.policy.policy_default(train, eval_cli.robustness.Robustness)
   for command in ("policy", "robustness"):
     args = eval_cli.parse(eval_cli.commands(policy, robust), [command])
-    assert not eval_cli.env_config(train, args).sim.waves.random_direction
+    assert not args.overrides.apply(train).sim.waves.random_direction
   given = eval_cli.parse(
-    eval_cli.commands(eval_cli.policy_default(train)), ["policy", "--waves.random-direction"]
+    eval_cli.commands(eval_cli.policy.policy_default(train)), ["policy", "--waves.random-direction"]
   )
-  assert eval_cli.env_config(train, given).sim.waves.random_direction
+  assert given.overrides.apply(train).sim.waves.random_direction
 
 
 def test_parse_errors_are_one_line(capsys):
   with pytest.raises(SystemExit) as e:
-    eval_cli.parse(eval_cli.commands(eval_cli.Policy()), ["policy", "--episode", "3"])
+    eval_cli.parse(eval_cli.commands(eval_cli.policy.Policy()), ["policy", "--episode", "3"])
   assert e.value.code == 2
   err = capsys.readouterr().err.strip().splitlines()
   assert err == [
@@ -609,7 +614,9 @@ def test_run_interruptibly_stops_a_blocked_worker_at_once():
 
 def test_interrupted_prints_the_conditions_done(capsys):
   rows = _table_rows()
-  assert eval_cli.interrupted([rows[3], rows[0]], 6, ["static_sac_cpu", "scripted"], 0.2) == 130
+  assert (
+    eval_cli.outputs.interrupted([rows[3], rows[0]], 6, ["static_sac_cpu", "scripted"], 0.2) == 130
+  )
   out, err = capsys.readouterr()
   assert out.index("static_sac_cpu") < out.index("scripted")  # agent order
   assert "interrupted: 2 of 6 conditions" in err and "nothing written" in err

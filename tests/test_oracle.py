@@ -62,7 +62,7 @@ def test_eval_oracle_flag_adds_the_oracle_beside_the_others(monkeypatch):
     seen["agents"] = [a.name for a in agents]
     return 0, None
 
-  monkeypatch.setattr(eval_cli, "evaluate_and_report", fake_report)
+  monkeypatch.setattr(eval_cli.report, "evaluate_and_report", fake_report)
   argv = [
     "scripted",
     "--oracle",
@@ -73,17 +73,17 @@ def test_eval_oracle_flag_adds_the_oracle_beside_the_others(monkeypatch):
     "--wave-model",
     "spectral",
   ]
-  args = eval_cli.parse(eval_cli.commands(eval_cli.Policy()), argv)
-  assert eval_cli.run_scripted(args) == 0 and seen["agents"] == ["scripted", "oracle"]
-  args = eval_cli.parse(eval_cli.commands(eval_cli.Policy()), argv[:1] + argv[2:])
-  assert eval_cli.run_scripted(args) == 0 and seen["agents"] == ["scripted"]
-  args = eval_cli.parse(eval_cli.commands(eval_cli.Policy()), argv + ["--no-scripted"])
-  assert eval_cli.run_scripted(args) == 0 and seen["agents"] == ["oracle"]
+  args = eval_cli.parse(eval_cli.commands(eval_cli.policy.Policy()), argv)
+  assert eval_cli.scripted.run(args) == 0 and seen["agents"] == ["scripted", "oracle"]
+  args = eval_cli.parse(eval_cli.commands(eval_cli.policy.Policy()), argv[:1] + argv[2:])
+  assert eval_cli.scripted.run(args) == 0 and seen["agents"] == ["scripted"]
+  args = eval_cli.parse(eval_cli.commands(eval_cli.policy.Policy()), argv + ["--no-scripted"])
+  assert eval_cli.scripted.run(args) == 0 and seen["agents"] == ["oracle"]
   seen.clear()
   args = eval_cli.parse(
-    eval_cli.commands(eval_cli.Policy()), argv[:1] + argv[2:] + ["--no-scripted"]
+    eval_cli.commands(eval_cli.policy.Policy()), argv[:1] + argv[2:] + ["--no-scripted"]
   )
-  assert eval_cli.run_scripted(args) == 2 and not seen  # nothing to evaluate: one-line error
+  assert eval_cli.scripted.run(args) == 2 and not seen  # nothing to evaluate: one-line error
 
 
 def _state(t: float):
@@ -115,8 +115,8 @@ def test_eval_policy_oracle_timed_adds_each_policy_with_the_oracles_timing(monke
     seen["agents"] = [(a.name, a.params is None) for a in agents]
     return 0, None
 
-  monkeypatch.setattr(eval_cli, "evaluate_and_report", fake_report)
+  monkeypatch.setattr(eval_cli.report, "evaluate_and_report", fake_report)
   argv = ["policy", "--checkpoint", "policies/static_sac_cpu", "--no-baseline", "--oracle-timed"]
-  args = eval_cli.parse(eval_cli.commands(eval_cli.Policy()), argv + ["--episodes", "2"])
-  assert eval_cli.run_policy(args) == 0
+  args = eval_cli.parse(eval_cli.commands(eval_cli.policy.Policy()), argv + ["--episodes", "2"])
+  assert eval_cli.policy.run(args) == 0
   assert seen["agents"] == [("policy", False), ("policy_timed", False)]

@@ -17,6 +17,7 @@ import pytest
 
 from dockgrasp_mjx import config
 from dockgrasp_mjx.cli import eval as eval_cli
+from dockgrasp_mjx.envs import registry
 from dockgrasp_mjx.envs.grasp import scripted
 from dockgrasp_mjx.evaluation import evaluate as ev, plots, robustness, rollouts, tables
 
@@ -29,7 +30,7 @@ def _with_sim(base, **sim):
 
 
 def test_default_grid_expands_to_its_cells_with_the_default_once():
-  grid = robustness.Grid()
+  grid = config.GridConfig()
   cells = robustness.grid_cells(BASE, grid)
   assert cells[0] == robustness.Cell("default", None, BASE)
   assert [c.parameter for c in cells].count("default") == 1
@@ -77,7 +78,7 @@ def test_default_grid_expands_to_its_cells_with_the_default_once():
 
 
 def test_grid_subset_and_a_base_with_the_grids_current():
-  grid = robustness.Grid(
+  grid = config.GridConfig(
     parameters=("cube-mass-kg", "current_direction_rad"),
     cube_mass_kg=(0.5, 1.0),
     current_direction_rad=(0.0, math.pi),
@@ -93,7 +94,7 @@ def test_grid_subset_and_a_base_with_the_grids_current():
 
 
 def test_a_grid_compiles_one_rollout_per_group_on_an_env_spanning_its_cells():
-  grid = robustness.Grid()
+  grid = config.GridConfig()
   cells = robustness.grid_cells(BASE, grid)
   spec = ev.EvalSpec(env=BASE, sea_states=(0, 1, 2), episodes=256)
   scripted_only = [ev.Agent("scripted", scripted.policy())]
@@ -110,7 +111,7 @@ def test_a_grid_compiles_one_rollout_per_group_on_an_env_spanning_its_cells():
   assert r.cube_mass_range_kg == (0.3, 2.0) and r.cube_friction_range == (0.6, 1.2)
   assert env.sim.hull.current_varies and env.sim.waves.mean_direction_rad == 0.0
   # A grid of wave directions alone changes neither the scene nor the current.
-  only_waves = robustness.grid_cells(BASE, robustness.Grid(parameters=("wave_direction_rad",)))
+  only_waves = robustness.grid_cells(BASE, config.GridConfig(parameters=("wave_direction_rad",)))
   env = robustness.grid_env(spec, only_waves)
   assert not env.sim.randomize.scene_ranges and not env.sim.hull.current_varies
   waves = lambda d: rollouts.sea_state_env(
@@ -150,7 +151,7 @@ def test_rollout_overrides_need_an_env_that_can_take_them():
 )
 def test_bad_grids_are_one_line_errors_naming_the_fix(grid, match):
   with pytest.raises(ValueError, match=match) as e:
-    robustness.grid_cells(BASE, robustness.Grid(**grid))
+    robustness.grid_cells(BASE, config.GridConfig(**grid))
   assert "\n" not in str(e.value)
 
 
@@ -162,14 +163,14 @@ def test_scene_parameter_checks_of_every_cell_name_the_grid_flag():
     (dict(parameters=("cube_edge_m",), cube_edge_m=(0.06, 0.3)), "use an edge <= 0.243 m"),
     (dict(parameters=("support_offset_m",), support_offset_m=(-0.4,)), "use an offset >= -0.29"),
   ):
-    g = robustness.Grid(**grid)
+    g = config.GridConfig(**grid)
     with pytest.raises(ValueError, match=match) as e:
       robustness.check_cells(spec, robustness.grid_cells(BASE, g))
     flag = "--grid." + g.parameters[0].replace("_", "-")
     assert str(e.value).startswith(f"{flag} value "), str(e.value)
   random_waves = _with_sim(BASE, waves=dataclasses.replace(BASE.sim.waves, random_direction=True))
   with pytest.raises(ValueError, match="leave out --waves.random-direction"):
-    robustness.grid_cells(random_waves, robustness.Grid())
+    robustness.grid_cells(random_waves, config.GridConfig())
 
 
 def _row(parameter, value, agent, ss, rate, lo, hi, n=256, current=0.0):
@@ -235,15 +236,17 @@ def test_cli_flags_reach_the_grid_and_the_task():
   argv = ["robustness", "--no-policy", "--grid.parameters", "support_offset_m", "cube_edge_m"]
   argv += ["--grid.support-offset-m", "-0.1", "0.05", "--grid.cube-edge-m", "0.07"]
   argv += ["--sea-states", "1", "--episodes", "8", "--hull.current-speed", "0.2"]
-  args = eval_cli.parse(eval_cli.commands(eval_cli.Policy()), argv)
-  assert isinstance(args, eval_cli.Robustness) and not args.policy and args.baseline
+  args = eval_cli.parse(eval_cli.commands(eval_cli.policy.Policy()), argv)
+  assert isinstance(args, eval_cli.robustness.Robustness) and not args.policy and args.baseline
   assert args.grid.selected == ("support_offset_m", "cube_edge_m")
   assert args.grid.support_offset_m == (-0.1, 0.05) and args.grid.cube_edge_m == (0.07,)
-  assert args.grid.cube_mass_kg == robustness.Grid().cube_mass_kg  # untouched
-  assert (args.sea_states, args.episodes) == ((1,), 8)
-  env = eval_cli.env_config(config.EnvConfig(), args)
+  assert args.grid.cube_mass_kg == config.GridConfig().cube_mass_kg  # untouched
+  assert (args.evaluation.sea_states, args.evaluation.episodes) == ((1,), 8)
+  env = args.overrides.apply(config.EnvConfig())
   assert env.sim.hull.current_speed == 0.2
-  assert eval_cli.partial_path(pathlib.Path("out/r.json")) == pathlib.Path("out/r.partial.json")
+  assert eval_cli.outputs.partial_path(pathlib.Path("out/r.json")) == pathlib.Path(
+    "out/r.partial.json"
+  )
 
 
 def _run(*args):
@@ -274,8 +277,10 @@ def test_cli_bad_grid_value_is_one_line_before_anything_compiles():
   ],
 )
 def test_cli_bad_input_is_one_line(args, match, capsys):
-  cmd = eval_cli.parse(eval_cli.commands(eval_cli.Policy()), ["robustness", "--no-policy", *args])
-  assert eval_cli.run_robustness(cmd) == 2
+  cmd = eval_cli.parse(
+    eval_cli.commands(eval_cli.policy.Policy()), ["robustness", "--no-policy", *args]
+  )
+  assert eval_cli.robustness.run(cmd) == 2
   out, err = capsys.readouterr()
   assert len(err.strip().splitlines()) == 1 and match in err and "cells" not in out
 
@@ -293,8 +298,8 @@ def test_ctrl_c_keeps_the_cells_done_in_a_partial_file(tmp_path, monkeypatch, ca
   out = tmp_path / "r.json"
   argv = ["robustness", "--no-policy", "--grid.parameters", "cube_mass_kg"]
   argv += ["--json", str(out), "--md", str(tmp_path / "r.md"), "--plot", str(tmp_path / "plot")]
-  args = eval_cli.parse(eval_cli.commands(eval_cli.Policy()), argv)
-  assert eval_cli.run_robustness(args) == 130
+  args = eval_cli.parse(eval_cli.commands(eval_cli.policy.Policy()), argv)
+  assert eval_cli.robustness.run(args) == 130
   std = capsys.readouterr()
   assert "5 cells (the default once + 4)" in std.out and "| default |" in std.out
   assert "interrupted: 1 of 5 cells done" in std.err and "r.partial.json" in std.err
@@ -337,7 +342,8 @@ def test_wave_direction_rides_on_the_default_rollout():
 
   base = _with_sim(BASE, waves=dataclasses.replace(BASE.sim.waves, mean_direction_rad=1.2))
   cfg = rollouts.sea_state_env(base, 2, "mbzirc", 1.0)
-  keys, waves = rollouts.draw_episodes((cfg.sim.waves,), jax.random.PRNGKey(3)[None], 2)
+  reset_keys = registry.of(cfg).reset_keys
+  keys, waves = rollouts.draw_episodes((cfg.sim.waves,), jax.random.PRNGKey(3)[None], 2, reset_keys)
   run = lambda c: rollouts.run_keys(
     DockGraspEnv(c), scripted.policy(), keys, {"wave": waves}, cfg.horizon, 2, None, None
   )
@@ -351,7 +357,7 @@ def test_grid_cells_run_the_episodes_of_their_own_configs():
   """All cells in one rollout (scene, current and waves passed in per episode) give each cell the
   episodes an evaluation of its own config runs: the same successes and grasp times, lifts and
   distances to float32 rounding of the model built inside the program."""
-  grid = robustness.Grid(
+  grid = config.GridConfig(
     parameters=("cube_edge_m", "current_direction_rad"),
     cube_edge_m=(0.12,),
     current_direction_rad=(1.0,),

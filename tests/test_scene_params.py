@@ -270,10 +270,10 @@ def test_the_mean_wave_direction_reaches_randomised_seas():
 
 def test_the_current_direction_flag_reaches_the_hull():
   args = eval_cli.parse(
-    eval_cli.commands(eval_cli.Policy()),
+    eval_cli.commands(eval_cli.policy.Policy()),
     ["scripted", "--hull.current-speed", "0.5", "--hull.current-direction-rad", "1.2"],
   )
-  hull = eval_cli.env_config(config.EnvConfig(), args).sim.hull
+  hull = args.overrides.apply(config.EnvConfig()).sim.hull
   assert (hull.current_speed, hull.current_direction_rad) == (0.5, 1.2)
   v = np.asarray(sim_lib.hull_params(hull).current_velocity)
   np.testing.assert_allclose(v, 0.5 * np.array([np.cos(1.2), np.sin(1.2)]), rtol=1e-6)
@@ -299,8 +299,8 @@ SCENE_FLAGS = [
 
 @pytest.mark.parametrize("command", ["policy", "scripted"])
 def test_the_eval_cli_takes_the_scene_flags(command):
-  args = eval_cli.parse(eval_cli.commands(eval_cli.Policy()), [command, *SCENE_FLAGS])
-  env = eval_cli.env_config(config.EnvConfig(), args)
+  args = eval_cli.parse(eval_cli.commands(eval_cli.policy.Policy()), [command, *SCENE_FLAGS])
+  env = args.overrides.apply(config.EnvConfig())
   assert env.sim.scene_params == config.SceneParamsConfig(
     support_offset_m=-0.1, cube_edge_m=0.08, cube_mass_kg=2.0, cube_friction=0.7
   )
@@ -314,8 +314,8 @@ def test_the_eval_cli_takes_the_scene_flags(command):
   paper_row = {"scene": "dock", "wave_model": "mbzirc", "sea_state": 1}
   assert tables.paper_cell(paper_row) == "0.870" and tables.paper_cell({**paper_row, **row}) == ""
   # Left out: the defaults, and no extra row fields.
-  args = eval_cli.parse(eval_cli.commands(eval_cli.Policy()), [command])
-  env = eval_cli.env_config(config.EnvConfig(), args)
+  args = eval_cli.parse(eval_cli.commands(eval_cli.policy.Policy()), [command])
+  env = args.overrides.apply(config.EnvConfig())
   assert env == config.EnvConfig()
   assert not any(k.startswith("scene_") for k in ev.condition_fields(env))
 

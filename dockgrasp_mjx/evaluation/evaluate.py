@@ -1,7 +1,8 @@
 """The evaluation entry point: agents (policies with their params) on the same episodes of a set of
 conditions (the static training scene, the dock at each sea state of one wave model).
 
-  spec = EvalSpec(env=base, sea_states=(0, 1, 2), episodes=1000)
+  spec = EvalSpec(env=base, episodes=1000)  # config.EvalConfig's conditions on `base`
+  spec.validate()
   agents = [Agent("policy", actor_policy(nets), params), Agent("scripted", scripted.policy())]
   result = evaluate(spec, agents)
   print(tables.console_table(result.rows))
@@ -9,7 +10,8 @@ conditions (the static training scene, the dock at each sea state of one wave mo
 Every agent runs the same episodes (cube poses and waves from `spec.seed`). Trained agents of one
 network shape (the same policy function, params of the same shapes) run side by side in one batch
 (`rollouts.condition_rows_many`); the scripted controller (params None) runs alone. Compiled
-rollouts live in the `rollouts.RolloutCache` passed in (none: compiled for this call).
+rollouts live in the `rollouts.RolloutCache` passed in (none: compiled for this call). The spec is
+validated once, where it is made (EvalSpec.validate), not here.
 """
 
 from __future__ import annotations
@@ -28,48 +30,35 @@ from dockgrasp_mjx.evaluation.policies import Policy
 
 
 @dataclasses.dataclass(frozen=True)
-class EvalSpec:
-  """What an evaluation runs: conditions, episodes and their seed.
+class EvalSpec(config.EvalConfig):
+  """What an evaluation runs: the conditions of config.EvalConfig (sea states, wave model,
+  episodes, seconds, seed, static, batch; their defaults) on an environment config.
 
   Attributes:
-    env: base task config (a policy's training config with any overrides); each condition
+    env: base env config (a policy's training config with any overrides); each condition
       replaces its scene, wave model, sea state and horizon and turns randomisation off
-      (rollouts.sea_state_env).
-    sea_states: WMO codes of the dock conditions (empty: the static scene alone).
-    wave_model: mbzirc | regular | spectral.
-    episodes: episodes per condition (the same ones for every agent).
-    seconds: simulated seconds of a dock episode (the static scene keeps env.horizon).
-    seed: seed of the episodes: static scene fold_in(key, 100), sea state ss fold_in(key, ss).
-    static: also run the static training scene (before the dock conditions).
-    batch: environments stepped in parallel (None: rollouts.default_batch).
+      (rollouts.sea_state_env). The static scene keeps env.horizon.
   """
 
   env: config.EnvConfig = config.EnvConfig()
-  sea_states: tuple[int, ...] = (0, 1, 2)
-  wave_model: str = "mbzirc"
-  episodes: int = 1000
-  seconds: float = 30.0
-  seed: int = 0
-  static: bool = False
-  batch: int | None = None
+
+  @classmethod
+  def of(cls, env: config.EnvConfig, conditions: config.EvalConfig, **changes) -> EvalSpec:
+    """The spec of `conditions` (a config.EvalConfig or a subclass's instance: its fields) on
+    `env`, with `changes` to its fields."""
+    fields = {f.name: getattr(conditions, f.name) for f in dataclasses.fields(config.EvalConfig)}
+    return cls(env=env, **{**fields, **changes})
 
   def validate(self) -> None:
+    """Everything an evaluation of this spec needs, checked before anything compiles (called
+    once, where the spec is made: the CLI, robustness.check_cells): the env config, the
+    conditions, each sea state's waves, the episode length against ctrl_dt, and the scene
+    parameters against the arm and gripper of each scene run (model-dependent)."""
     self.env.validate()
-    if not self.sea_states and not self.static:
-      raise ValueError(
-        "--sea-states is empty; give at least one WMO code, e.g. 0 1 2 (or --static: the static "
-        "scene alone)"
-      )
-    if len(set(self.sea_states)) != len(self.sea_states):
-      raise ValueError(f"--sea-states has repeats {self.sea_states}; list each code once")
-    if not (isinstance(self.episodes, int) and self.episodes >= 1):
-      raise ValueError(f"--episodes must be >= 1, got {self.episodes}")
+    super().validate()
+    for ss in self.sea_states:  # the env's wave settings (n_spectral) with the evaluated model
+      dataclasses.replace(self.env.sim.waves, model=self.wave_model, sea_state=ss).validate()
     rollouts.check_seconds(self.seconds, self.env.ctrl_dt)
-    if self.batch is not None and self.batch < 1:
-      raise ValueError(f"--batch must be >= 1 (or left out: the default), got {self.batch}")
-    for ss in self.sea_states:  # also checks the wave model
-      rollouts.sea_state_env(self.env, ss, self.wave_model, self.seconds)
-    # The scene parameters against the arm and gripper of each scene run (model-dependent).
     env_spec = registry.of(self.env)  # also: the environment is a registered one
     kinds = ("static", "dock") if self.static else ("dock",)
     for kind in kinds:
@@ -77,10 +66,6 @@ class EvalSpec:
       env_spec.check(
         dataclasses.replace(self.env, sim=dataclasses.replace(self.env.sim, scene=scene))
       )
-
-  @property
-  def n_conditions(self) -> int:
-    return len(self.sea_states) + (1 if self.static else 0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -188,7 +173,7 @@ def evaluate(
   """Runs every agent on the spec's conditions.
 
   Args:
-    spec: conditions, episodes and seed.
+    spec: conditions, episodes and seed (validated: EvalSpec.validate).
     agents: the agents, names distinct.
     progress: called with the number of episodes just done (over all agents); the total is
       spec.episodes x spec.n_conditions x len(agents).
@@ -200,7 +185,6 @@ def evaluate(
   Returns:
     Result: rows, the dock Episodes per agent and sea state, wall time.
   """
-  spec.validate()
   if not agents:
     raise ValueError("evaluate needs at least one agent")
   names = [a.name for a in agents]
@@ -209,19 +193,7 @@ def evaluate(
   cache = cache if cache is not None else rollouts.RolloutCache()
   groups = agent_groups(agents)
   fields = condition_fields(spec.env, spec.wave_model)
-  key = jax.random.PRNGKey(spec.seed)  # the same for each agent: same cubes and waves
-  cond = dict(
-    sea_states=spec.sea_states,
-    wave_model=spec.wave_model,
-    episodes=spec.episodes,
-    seconds=spec.seconds,
-    key=key,
-    static=spec.static,
-    batch=spec.batch,
-    progress=progress,
-    cache=cache,
-    on_condition=on_condition,
-  )
+  run = dict(progress=progress, cache=cache, on_condition=on_condition)
   t0 = time.time()
   results = {}  # agent name -> (rows, Episodes per sea state)
   for group in groups:
@@ -229,11 +201,11 @@ def evaluate(
     if len(group) == 1:
       a = group[0]
       results[a.name] = rollouts.condition_rows(
-        spec.env, a.policy, params=a.params, extra=extras[0], **cond
+        spec, a.policy, params=a.params, extra=extras[0], **run
       )
     else:
       many = rollouts.condition_rows_many(
-        spec.env, group[0].policy, [a.params for a in group], extras=extras, **cond
+        spec, group[0].policy, [a.params for a in group], extras=extras, **run
       )
       results.update({a.name: r for a, r in zip(group, many)})
   rows = [row for a in agents for row in results[a.name][0]]

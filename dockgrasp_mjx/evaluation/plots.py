@@ -15,6 +15,8 @@ from __future__ import annotations
 import pathlib
 from collections.abc import Callable
 
+from dockgrasp_mjx import config
+
 
 def pyplot():
   """matplotlib.pyplot on the headless Agg backend (matplotlib imported on first use)."""
@@ -165,7 +167,7 @@ def plot_robustness(
   from dockgrasp_mjx.evaluation import robustness, tables
 
   present = {r.get("parameter") for r in rows}
-  params = [p for p in robustness.PARAMETERS if p in present]
+  params = [p for p in config.GRID_PARAMETERS if p in present]
   if not params:
     raise ValueError("no parameter cells to plot (only the default cell was run)")
   default = [r for r in rows if r.get("parameter") == robustness.DEFAULT]

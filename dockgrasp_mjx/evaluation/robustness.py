@@ -1,14 +1,14 @@
 """The robustness table: success over a grid of scene parameters, one parameter at a time with the
 others at the default, at each sea state, for several agents on the same episodes.
 
-  grid = Grid(parameters=("cube_mass_kg",), cube_mass_kg=(0.5, 1.0, 2.0))
+  grid = config.GridConfig(parameters=("cube_mass_kg",), cube_mass_kg=(0.5, 1.0, 2.0))
   cells = grid_cells(base, grid)          # the default cell once, then one cell per other value
   result = run(spec, grid, agents)        # spec: sea states, episodes, seed (its env the default)
   print(tables.robustness_tables(result.rows, result.defaults))
 
 A cell is one EnvConfig: the base (a policy's training config with any overrides) with one
 parameter changed: the support offset, cube edge, mass or friction (SceneParamsConfig), the mean
-wave direction (WaveConfig), or the direction of a current of Grid.current_speed_m_s
+wave direction (WaveConfig), or the direction of a current of GridConfig.current_speed_m_s
 (HullConfig). A grid value equal to the default's (for edge, mass and friction: the MJCF's where
 the base leaves them at None) is the default cell, run once and shared by every parameter's table.
 Every cell runs `evaluate.evaluate` on the same episodes (the seed's cube poses and waves), so
@@ -24,93 +24,22 @@ episodes are those an evaluation of that cell's config would run (same cube pose
 current); the model comes from the passed scene parameters inside the program instead of being
 compiled in, which can change the last float bits and so, through contacts, a few episodes.
 
-This module imports only the config at import time (the CLI builds its flags from Grid).
+The grid's values are config.GridConfig (`--grid.*`); this module imports only the config at
+import time.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
 from dockgrasp_mjx import config
 
-# The parameters of a grid, in table order: name -> (label, unit).
-PARAMETERS = {
-  "support_offset_m": ("support offset", "m"),
-  "cube_edge_m": ("cube edge", "m"),
-  "cube_mass_kg": ("cube mass", "kg"),
-  "cube_friction": ("cube-gripper friction", ""),
-  "wave_direction_rad": ("mean wave direction", "rad"),
-  "current_direction_rad": ("current direction", "rad"),
-}
 SCENE_FIELDS = config.SCENE_PARAMETERS
 DEFAULT = "default"  # the "parameter" of the default cell's rows
 _SAME = 1e-9  # a grid value this close to the default's is the default
-
-
-@dataclasses.dataclass(frozen=True)
-class Grid:
-  """Values of each scene parameter that the robustness table tries, one parameter at a time with the others at the default."""
-
-  parameters: tuple[str, ...] = tuple(PARAMETERS)
-  """the parameters to vary, in table order (support_offset_m cube_edge_m cube_mass_kg cube_friction wave_direction_rad current_direction_rad; '-' may stand for '_')"""
-  support_offset_m: tuple[float, ...] = (-0.15, -0.075, 0.0, 0.075, 0.15)
-  """support (dock top) heights above the MJCF's, m (scene_params.support_offset_m)"""
-  cube_edge_m: tuple[float, ...] = (0.06, 0.08, 0.10, 0.12)
-  """cube edges, m (scene_params.cube_edge_m; the MJCF's is 0.10)"""
-  cube_mass_kg: tuple[float, ...] = (0.3, 0.6, 1.0, 1.5, 2.0)
-  """cube masses, kg (scene_params.cube_mass_kg; the MJCF's is 1)"""
-  cube_friction: tuple[float, ...] = (0.6, 0.8, 1.0, 1.2)
-  """cube-gripper sliding friction coefficients (scene_params.cube_friction; the MJCF's is 1)"""
-  wave_direction_rad: tuple[float, ...] = (0.0, math.pi / 4, math.pi / 2, 3 * math.pi / 4, math.pi)
-  """mean wave directions, rad from world +x (waves.mean_direction_rad; the dock lies along +y)"""
-  current_direction_rad: tuple[float, ...] = (0.0, math.pi / 2, math.pi, 3 * math.pi / 2)
-  """directions of a current of current_speed_m_s, rad from world +x (hull.current_direction_rad)"""
-  current_speed_m_s: float = 0.3
-  """speed of the current in the current-direction cells, m/s (every other cell keeps the base's current)"""
-
-  @property
-  def selected(self) -> tuple[str, ...]:
-    """`parameters` with '-' read as '_'."""
-    return tuple(p.replace("-", "_") for p in self.parameters)
-
-  def values(self, parameter: str) -> tuple[float, ...]:
-    return tuple(float(v) for v in getattr(self, parameter))
-
-  def validate(self) -> None:
-    names = self.selected
-    if not names:
-      raise ValueError(f"--grid.parameters is empty; give one or more of: {', '.join(PARAMETERS)}")
-    for p in names:
-      if p not in PARAMETERS:
-        raise ValueError(
-          f"--grid.parameters: unknown parameter {p!r}; valid: {', '.join(PARAMETERS)}"
-        )
-    if len(set(names)) != len(names):
-      raise ValueError(f"--grid.parameters has repeats {names}; list each parameter once")
-    for p in names:
-      flag = f"--grid.{p.replace('_', '-')}"
-      values = self.values(p)
-      if not values:
-        raise ValueError(
-          f"{flag} is empty; give one or more values (or drop {p} from --grid.parameters)"
-        )
-      if not all(math.isfinite(v) for v in values):
-        raise ValueError(f"{flag} must be finite numbers, got {values}")
-      if len(set(values)) != len(values):
-        raise ValueError(f"{flag} has repeats {values}; list each value once")
-      if p in ("cube_edge_m", "cube_mass_kg", "cube_friction") and min(values) <= 0:
-        raise ValueError(f"{flag} values must be > 0, got {values}")
-    if "current_direction_rad" in names and not (
-      math.isfinite(self.current_speed_m_s) and self.current_speed_m_s > 0
-    ):
-      raise ValueError(
-        f"--grid.current-speed-m-s must be > 0 for the current-direction cells, got "
-        f"{self.current_speed_m_s}; e.g. 0.3 (or drop current_direction_rad from --grid.parameters)"
-      )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -142,7 +71,9 @@ def mjcf_values(scene: str = "dock") -> dict[str, float]:
   return scene_params.cube_values(scene_lib.load_scene(scene))
 
 
-def _with(base: config.EnvConfig, parameter: str, value: float, grid: Grid, mjcf: dict):
+def _with(
+  base: config.EnvConfig, parameter: str, value: float, grid: config.GridConfig, mjcf: dict
+):
   """`base` with `parameter` at `value` (edge, mass, friction at the MJCF's value: None)."""
   sim = base.sim
   if parameter in SCENE_FIELDS:
@@ -158,7 +89,7 @@ def _with(base: config.EnvConfig, parameter: str, value: float, grid: Grid, mjcf
     )
     sim = dataclasses.replace(sim, hull=hull)
   else:
-    raise ValueError(f"unknown parameter {parameter!r}; valid: {', '.join(PARAMETERS)}")
+    raise ValueError(f"unknown parameter {parameter!r}; valid: {', '.join(config.GRID_PARAMETERS)}")
   return dataclasses.replace(base, sim=sim)
 
 
@@ -176,7 +107,7 @@ def _check_axis(base: config.EnvConfig, parameter: str) -> None:
     )
 
 
-def defaults(base: config.EnvConfig, grid: Grid) -> dict[str, float | None]:
+def defaults(base: config.EnvConfig, grid: config.GridConfig) -> dict[str, float | None]:
   """Each selected parameter's value in the default cell (None where the default cell is not on
   that parameter's axis: a current direction where the base has no current of the grid's speed)."""
   from dockgrasp_mjx.physics import scene_params
@@ -195,7 +126,7 @@ def defaults(base: config.EnvConfig, grid: Grid) -> dict[str, float | None]:
   return out
 
 
-def grid_cells(base: config.EnvConfig, grid: Grid) -> list[Cell]:
+def grid_cells(base: config.EnvConfig, grid: config.GridConfig) -> list[Cell]:
   """The default cell (the base), then per selected parameter each value whose config is not the
   default's, in the grid's order. Validates the grid (not the cells' scene: `check_cells`)."""
   grid.validate()
@@ -211,8 +142,9 @@ def grid_cells(base: config.EnvConfig, grid: Grid) -> list[Cell]:
 
 
 def check_cells(spec, cells: Sequence[Cell]) -> None:
-  """Each cell's evaluation spec validated (config fields, sea states, and the scene parameters
-  against the gripper and the arm's reach: nothing compiles); the error names the grid flag."""
+  """Each cell's evaluation spec validated, once (the default cell's is `spec` on the base env:
+  config fields, sea states, and the scene parameters against the gripper and the arm's reach;
+  nothing compiles); the error names the grid flag of a cell other than the default."""
   for c in cells:
     try:
       dataclasses.replace(spec, env=c.env).validate()
@@ -276,10 +208,10 @@ def _cell_episodes(spec, cell: Cell, scene: bool, current: bool):
   cfgs = [
     rollouts.sea_state_env(cell.env, ss, spec.wave_model, spec.seconds) for ss in spec.sea_states
   ]
-  key = jax.random.PRNGKey(spec.seed)
+  _, ss_keys = rollouts.episode_keys(spec)
   keys, wave = rollouts.draw_episodes(
     tuple(c.sim.waves for c in cfgs),
-    jnp.stack([jax.random.fold_in(key, ss) for ss in spec.sea_states]),
+    jnp.stack([ss_keys[ss] for ss in spec.sea_states]),
     spec.episodes,
     reset_keys,
   )
@@ -316,7 +248,7 @@ class Result:
 
 def run(
   spec,
-  grid: Grid,
+  grid: config.GridConfig,
   agents,
   *,
   cache=None,

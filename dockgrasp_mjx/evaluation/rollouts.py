@@ -16,6 +16,7 @@ import dataclasses
 import functools
 import math
 import time
+import typing
 
 import jax
 import jax.numpy as jnp
@@ -26,6 +27,9 @@ from dockgrasp_mjx import config
 from dockgrasp_mjx.envs import registry
 from dockgrasp_mjx.evaluation.policies import Policy
 from dockgrasp_mjx.physics import sim as sim_lib
+
+if typing.TYPE_CHECKING:
+  from dockgrasp_mjx.evaluation.evaluate import EvalSpec
 
 # The paper's success rates (15 trials each) at WMO sea states 0 / 1 / 2.
 PAPER_SUCCESS = {0: 0.933, 1: 0.87, 2: 0.80}
@@ -373,40 +377,46 @@ def rollout_config(cfg: config.EnvConfig) -> config.EnvConfig:
   return dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, waves=waves_cfg))
 
 
+def episode_keys(spec: EvalSpec) -> tuple[jax.Array, dict[int, jax.Array]]:
+  """The keys of an evaluation's episodes, the same for every agent: (the static scene's
+  fold_in(key, 100), {ss: fold_in(key, ss)} of the dock's sea states), key = PRNGKey(spec.seed)."""
+  key = jax.random.PRNGKey(spec.seed)
+  return jax.random.fold_in(key, 100), {ss: jax.random.fold_in(key, ss) for ss in spec.sea_states}
+
+
 def run_sea_states(
-  base: config.EnvConfig,
+  spec: EvalSpec,
   policy: Policy,
-  sea_states,
-  wave_model: str,
-  episodes: int,
-  seconds: float,
-  keys: dict,
-  batch: int | None = None,
-  progress=None,
+  keys: dict | None = None,
+  *,
   params=None,
   n_policies: int = 0,
+  progress=None,
   cache: RolloutCache | None = None,
   on_sea_state=None,
 ) -> dict[int, Episodes] | list[dict[int, Episodes]]:
-  """Dock episodes at several sea states of one wave model in one compiled rollout.
+  """Dock episodes of `spec.env` at each of spec.sea_states of spec.wave_model (spec.episodes of
+  spec.seconds each, in batches of spec.batch) in one compiled rollout.
 
-  `keys[ss]` is the key of sea state ss; each episode's cube and waves are those that
-  `run_episodes` with that key would draw (the waves are drawn per sea state and passed in).
-  n_policies >= 1: params stacked along a first axis, all run the same episodes; one dict per
-  policy. `on_sea_state(ss, episodes)`, if given, gets each sea state's Episodes (a list of P
-  with n_policies) as soon as its episodes are done.
+  `keys[ss]` is the key of sea state ss (None: episode_keys(spec)'s); each episode's cube and
+  waves are those that `run_episodes` with that key would draw (the waves are drawn per sea state
+  and passed in). n_policies >= 1: params stacked along a first axis, all run the same episodes;
+  one dict per policy. `on_sea_state(ss, episodes)`, if given, gets each sea state's Episodes (a
+  list of P with n_policies) as soon as its episodes are done.
   """
+  episodes = spec.episodes
   if episodes <= 0:
     raise ValueError(f"episodes must be >= 1, got {episodes}")
-  sea_states = tuple(sea_states)
-  cfgs = {ss: sea_state_env(base, ss, wave_model, seconds) for ss in sea_states}
-  spec = registry.of(base)
-  env = spec.make(rollout_config(cfgs[sea_states[0]]))
+  keys = episode_keys(spec)[1] if keys is None else keys
+  sea_states = tuple(spec.sea_states)
+  cfgs = {ss: sea_state_env(spec.env, ss, spec.wave_model, spec.seconds) for ss in sea_states}
+  env_spec = registry.of(spec.env)
+  env = env_spec.make(rollout_config(cfgs[sea_states[0]]))
   ep_keys, wave = draw_episodes(
     tuple(cfgs[ss].sim.waves for ss in sea_states),
     jnp.stack([keys[ss] for ss in sea_states]),
     episodes,
-    spec.reset_keys,
+    env_spec.reset_keys,
   )
 
   def done(p, ep):  # the first p episodes: sea state p // episodes - 1 is complete
@@ -422,7 +432,7 @@ def run_sea_states(
     ep_keys,
     {"wave": wave},
     cfgs[sea_states[0]].horizon,
-    batch,
+    spec.batch,
     progress,
     params,
     n_policies,
@@ -436,58 +446,30 @@ def run_sea_states(
 
 
 def condition_rows(
-  base: config.EnvConfig,
+  spec: EvalSpec,
   policy: Policy,
-  sea_states,
-  wave_model: str,
-  episodes: int,
-  seconds: float,
-  key: jax.Array,
-  static: bool = False,
-  batch: int | None = None,
-  progress=None,
   params=None,
   extra: dict | None = None,
+  *,
+  progress=None,
   cache: RolloutCache | None = None,
   on_condition=None,
 ) -> tuple[list[dict], dict[int, Episodes]]:
-  """Summary rows of one agent: the static scene (training horizon; key fold_in(key, 100)) if
-  `static`, then the dock at each sea state (key fold_in(key, ss)) in one compiled rollout.
-  Every row gets `extra`'s items; `on_condition([row])` gets each row as soon as its condition
-  is done (a dock row's wall_s_all_sea_states is None until all sea states are). Also returns the
-  dock Episodes per sea state."""
-  return _condition_rows(
-    base,
-    policy,
-    sea_states,
-    wave_model,
-    episodes,
-    seconds,
-    key,
-    static,
-    batch,
-    progress,
-    params,
-    0,
-    [extra or {}],
-    cache,
-    on_condition,
-  )[0]
+  """Summary rows of one agent on the spec's conditions: the static scene (training horizon; key
+  fold_in(key, 100)) if spec.static, then the dock at each sea state (key fold_in(key, ss)) in
+  one compiled rollout (episode_keys). Every row gets `extra`'s items; `on_condition([row])` gets
+  each row as soon as its condition is done (a dock row's wall_s_all_sea_states is None until all
+  sea states are). Also returns the dock Episodes per sea state."""
+  return _condition_rows(spec, policy, params, 0, [extra or {}], progress, cache, on_condition)[0]
 
 
 def condition_rows_many(
-  base: config.EnvConfig,
+  spec: EvalSpec,
   policy: Policy,
   params_list: list,
-  sea_states,
-  wave_model: str,
-  episodes: int,
-  seconds: float,
-  key: jax.Array,
-  static: bool = False,
-  batch: int | None = None,
-  progress=None,
   extras: list[dict] | None = None,
+  *,
+  progress=None,
   cache: RolloutCache | None = None,
   on_condition=None,
 ) -> list[tuple[list[dict], dict]]:
@@ -501,45 +483,17 @@ def condition_rows_many(
     raise ValueError(f"{len(params_list)} policies but {len(extras)} extras")
   stacked = jax.tree.map(lambda *a: jnp.stack(a), *params_list)
   return _condition_rows(
-    base,
-    policy,
-    sea_states,
-    wave_model,
-    episodes,
-    seconds,
-    key,
-    static,
-    batch,
-    progress,
-    stacked,
-    len(params_list),
-    extras,
-    cache,
-    on_condition,
+    spec, policy, stacked, len(params_list), extras, progress, cache, on_condition
   )
 
 
-def _condition_rows(
-  base,
-  policy,
-  sea_states,
-  wave_model,
-  episodes,
-  seconds,
-  key,
-  static,
-  batch,
-  progress,
-  params,
-  n_policies,
-  extras,
-  cache,
-  on_condition,
-):
+def _condition_rows(spec, policy, params, n_policies, extras, progress, cache, on_condition):
+  base = spec.env
   many = n_policies > 0
   cache = cache if cache is not None else RolloutCache()
   rows = [[] for _ in extras]
   shared = {"policies_in_batch": n_policies} if many else {}
+  static_key, keys = episode_keys(spec)
 
   def add(new: list[dict]) -> None:
     for r, row in zip(rows, new):
@@ -547,16 +501,16 @@ def _condition_rows(
     if on_condition is not None:
       on_condition(new)
 
-  if static:
-    cfg = sea_state_env(base, 0, wave_model, base.horizon * base.ctrl_dt, kind="static")
+  if spec.static:
+    cfg = sea_state_env(base, 0, spec.wave_model, base.horizon * base.ctrl_dt, kind="static")
     t1 = time.time()
     ep = run_episodes(
       registry.make(cfg),
       policy,
-      episodes,
+      spec.episodes,
       cfg.horizon,
-      jax.random.fold_in(key, 100),
-      batch=batch,
+      static_key,
+      batch=spec.batch,
       progress=progress,
       params=params,
       n_policies=n_policies,
@@ -578,7 +532,7 @@ def _condition_rows(
         for e, x in zip(ep if many else [ep], extras)
       ]
     )
-  if not sea_states:  # the static scene alone
+  if not spec.sea_states:  # the static scene alone
     return [(r, {}) for r in rows]
   dock = []
 
@@ -588,8 +542,8 @@ def _condition_rows(
         **x,
         "scene": "dock",
         "sea_state": ss,
-        "wave_model": wave_model,
-        "seconds": seconds,
+        "wave_model": spec.wave_model,
+        "seconds": spec.seconds,
         "wall_s_all_sea_states": None,  # set once every sea state is done
         **shared,
         **summarize(e),
@@ -600,19 +554,13 @@ def _condition_rows(
     add(new)
 
   t1 = time.time()
-  keys = {ss: jax.random.fold_in(key, ss) for ss in sea_states}
   eps = run_sea_states(
-    base,
+    spec,
     policy,
-    tuple(sea_states),
-    wave_model,
-    episodes,
-    seconds,
     keys,
-    batch=batch,
-    progress=progress,
     params=params,
     n_policies=n_policies,
+    progress=progress,
     cache=cache,
     on_sea_state=sea_state_done,
   )

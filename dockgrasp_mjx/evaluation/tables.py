@@ -23,6 +23,7 @@ import dataclasses
 import fnmatch
 import math
 
+from dockgrasp_mjx import config
 from dockgrasp_mjx.evaluation import rollouts
 
 # What the two success rates of a row mean (rollouts.summarize), for a table's legend.
@@ -404,9 +405,7 @@ def robustness_value(parameter: str, value: float, default: bool = False) -> str
 
 def robustness_heading(parameter: str, rows: list[dict] | None = None) -> str:
   """A parameter's name and unit; a current direction's with the current's speed (from rows)."""
-  from dockgrasp_mjx.evaluation import robustness
-
-  label, unit = robustness.PARAMETERS[parameter]
+  label, unit = config.GRID_PARAMETERS[parameter]
   text = f"{label} ({unit})" if unit else label
   if parameter == "current_direction_rad" and rows:
     speeds = {r["current_m_s"] for r in rows if r.get("parameter") == parameter}
@@ -469,14 +468,14 @@ def robustness_table(rows: list[dict], defaults: dict, parameter: str) -> str:
 
 
 def robustness_tables(rows: list[dict], defaults: dict) -> str:
-  """Every parameter's robustness_table (those with rows, in robustness.PARAMETERS order), each
+  """Every parameter's robustness_table (those with rows, in config.GRID_PARAMETERS order), each
   under a bold heading, then a line with the episodes per cell."""
   from dockgrasp_mjx.evaluation import robustness
 
   present = {r.get("parameter") for r in rows}
   parts = [
     f"**{robustness_heading(p, rows)}**\n\n{robustness_table(rows, defaults, p)}"
-    for p in robustness.PARAMETERS
+    for p in config.GRID_PARAMETERS
     if p in present
   ]
   if not parts and robustness.DEFAULT in present:  # the default cell alone (an interrupted run)

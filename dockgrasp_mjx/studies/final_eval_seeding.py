@@ -37,15 +37,14 @@ def main(argv: list[str] | None = None) -> int:
   nets, params, meta = checkpoints.load_policy(resources.policy_dir(resources.STATIC_POLICY))
   env = config.from_dict(config.EnvConfig, meta["env"])
   policy = actor_policy(nets)
-  ss, n = (0, 1, 2), args.episodes
+  spec = evaluate.EvalSpec(env=env, episodes=args.episodes, seed=7)  # mbzirc 0-2, 30 s
+  spec.validate()
+  ss, n = spec.sea_states, spec.episodes
   t0 = time.time()
-  keys = dict(zip(ss, jax.random.split(jax.random.PRNGKey(7), 3)))
-  eps = rollouts.run_sea_states(env, policy, ss, "mbzirc", n, 30.0, keys, params=params)
+  keys = dict(zip(ss, jax.random.split(jax.random.PRNGKey(7), len(ss))))
+  eps = rollouts.run_sea_states(spec, policy, keys, params=params)
   old = [{"sea_state": s, **rollouts.summarize(eps[s])} for s in ss]
   t1 = time.time()
-  spec = evaluate.EvalSpec(
-    env=env, sea_states=ss, wave_model="mbzirc", episodes=n, seconds=30.0, seed=7
-  )
   new = evaluate.evaluate(spec, [evaluate.Agent("policy", policy, params)]).rows
   out = {
     "device": str(jax.devices()[0]),
