@@ -24,7 +24,7 @@ What is measured
   * Ours: `Trainer(cfg)`, `init`, the epoch compiled ahead of time, then epochs (one episode of
     every env each) with `Trainer.evaluate` after each, as `train_loop.train` does, but without
     its run folder, checkpoints, logs and final dock evaluation (none of which brax does either).
-    Eval success = `Trainer.eval_success`: deterministic policy tanh(mean), `eval_envs` fresh
+    Eval success = `TrainingEval.success` (run/train_eval.py): deterministic policy tanh(mean), `eval_envs` fresh
     training episodes of `horizon` steps, success (grasped and lifted >= 20 cm,
     `metrics["success"]`) at the episode's last step.
   * Brax: `brax.training.agents.sac.train.train` on `BraxTaskAdapter(registry.make(cfg.env))`,
@@ -342,12 +342,14 @@ def run_brax(cfg: config.TrainConfig, num_evals: int, stop_at, clock: CompileClo
 
 
 def run_ours(cfg: config.TrainConfig, stop_at, clock: CompileClock) -> dict:
-  from dockgrasp_mjx.run import trainer as trainer_lib  # noqa: PLC0415
+  from dockgrasp_mjx.agents.sac import trainer as trainer_lib  # noqa: PLC0415
+  from dockgrasp_mjx.run import train_eval  # noqa: PLC0415
 
   curve = []
   t0 = time.time()
   clock.side = "ours"
   tr = trainer_lib.Trainer(cfg)
+  ev = train_eval.TrainingEval(tr)
   ts = tr.init(jax.random.PRNGKey(cfg.seed))
   epoch_fn = tr.epoch.lower(ts).compile()
   status = "budget"
@@ -357,7 +359,7 @@ def run_ours(cfg: config.TrainConfig, stop_at, clock: CompileClock) -> dict:
     m = jax.device_get(m)
     epoch_s = time.time() - t_epoch
     t_eval = time.time()
-    success = tr.evaluate(ts, tr.eval_key(int(ts.epoch)))
+    success = ev.success(ts, ev.key(int(ts.epoch)))
     row = {
       "wall_s": round(time.time() - t0, 2),
       "env_steps": int(ts.env_steps),

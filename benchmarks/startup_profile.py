@@ -11,7 +11,7 @@ through the same public pieces: the CLI's XLA flags, the imports, the preset par
 validated, the devices (`trainer.usable_devices`: the first touch of jax's backend), the scene
 check, `trainer.Trainer` (its DockGraspEnv: the MJCF loaded and compiled by MuJoCo, then
 `mjx.put_model` / `put_data`), `tr.init`, `tr.epoch.lower(ts).compile()`, the run's logger, the
-first epoch and `tr.evaluate`. Every phase ends with `block_until_ready` (or a host value). The
+first epoch and the first evaluation (run/train_eval.py). Every phase ends with `block_until_ready` (or a host value). The
 env's parts are timed by wrapping `scene_params.load` and `mjx.put_model` / `put_data` in the
 child process (nothing in the package changes); `trainer` is the Trainer's construction without
 them. `python_start` is the time from the parent's spawn to the child's first line; `other` what
@@ -63,11 +63,11 @@ PHASES = (
   ("epoch_compile", "`.compile()`: XLA compile (or cache load) of the epoch"),
   ("logger", "run logger (metrics.jsonl, TensorBoard writer)"),
   ("epoch_run", "first epoch, metrics to the host"),
-  ("eval_first", "first `tr.evaluate`: trace + compile + run"),
+  ("eval_first", "first evaluation: trace + compile + run"),
   ("other", "between the phases"),
 )
 EXTRAS = (
-  ("eval_again", "`tr.evaluate` again, compiled (same key)"),
+  ("eval_again", "the evaluation again, compiled (same key)"),
   ("epoch_again", "second epoch, compiled"),
 )
 EVENTS = {  # jax.monitoring names -> the row's keys (durations summed, others counted)
@@ -158,11 +158,12 @@ def child(args) -> int:
     import tyro
 
     from dockgrasp_mjx import config, presets
+    from dockgrasp_mjx.agents.sac import trainer as trainer_lib
     from dockgrasp_mjx.physics import scene_params, sim as sim_lib
-    from dockgrasp_mjx.run import loop, reporting, trainer as trainer_lib  # noqa: F401
+    from dockgrasp_mjx.run import loop, reporting, train_eval  # noqa: F401
   with prof.phase("config"):
-    scale, task = presets.resolve(args.preset, args.task)
-    base = dataclasses.replace(presets.train_preset(scale, task), seed=args.seed)
+    scale, conditions = presets.resolve(args.preset, args.conditions)
+    base = dataclasses.replace(presets.train_preset(scale, conditions), seed=args.seed)
     cfg = tyro.cli(config.TrainConfig, default=base, args=[], prog="dockgrasp train")
     cfg.validate()
   with prof.phase("backend_init"):  # loop.train's choice of devices
@@ -179,6 +180,7 @@ def child(args) -> int:
   }
   with prof.phase("trainer"):
     tr = trainer_lib.Trainer(cfg, devices=devices)
+    ev = train_eval.TrainingEval(tr)
   with prof.phase("state_init"):
     ts = jax.block_until_ready(tr.init(jax.random.PRNGKey(cfg.seed)))
   with prof.phase("epoch_lower"):
@@ -194,14 +196,14 @@ def child(args) -> int:
     jax.block_until_ready(ts)
   with prof.phase("eval_first"):
     epoch = int(np.max(ts.epoch))
-    success = float(tr.evaluate(ts, tr.eval_key(epoch)))
+    success = float(ev.success(ts, ev.key(epoch)))
     logger.log({"epoch": epoch, "env_steps": int(np.max(ts.env_steps)), "eval_success": success})
   total = time.time() - spawn
   prof.seconds["other"] = total - sum(prof.seconds.values())
   extras = {}
   if not args.no_extras:
     with prof.phase("eval_again"):
-      again = float(tr.evaluate(ts, tr.eval_key(epoch)))
+      again = float(ev.success(ts, ev.key(epoch)))
     with prof.phase("epoch_again"):
       ts, _ = epoch_fn(ts)
       jax.block_until_ready(ts)
@@ -224,7 +226,7 @@ def child(args) -> int:
     "first_eval_success": success,
     "config": {
       "preset": scale,
-      "task": task,
+      "conditions": conditions,
       "seed": cfg.seed,
       "num_envs": cfg.num_envs,
       "horizon": cfg.env.horizon,
@@ -251,7 +253,7 @@ def cache_entries(path: pathlib.Path) -> int:
 def run_child(args, cache: pathlib.Path, report: pathlib.Path) -> tuple[int, float]:
   cmd = [sys.executable, os.path.abspath(__file__), "--child", "--report", str(report)]
   cmd += ["--preset", args.preset, "--seed", str(args.seed)]
-  cmd += ["--task", args.task] if args.task else []
+  cmd += ["--conditions", args.conditions] if args.conditions else []
   cmd += ["--no-extras"] if args.no_extras else []
   env = {k: v for k, v in os.environ.items() if k != "JAX_ENABLE_COMPILATION_CACHE"}
   env.update(JAX_COMPILATION_CACHE_DIR=str(cache), PYTHONUNBUFFERED="1")
@@ -398,7 +400,7 @@ def build_parser() -> argparse.ArgumentParser:
   p.add_argument(
     "--preset", default=None, help="training scale (fast on a GPU, smoke / cpu on a CPU)"
   )
-  p.add_argument("--task", default=None, help="training task (default: static)")
+  p.add_argument("--conditions", default=None, help="training conditions (default: static)")
   p.add_argument("--seed", type=int, default=0)
   p.add_argument("--runs", type=int, default=2, help="fresh processes on one cache (1st: cold)")
   p.add_argument("--compile-cache", default=None, metavar="DIR", help="default: a fresh temp dir")

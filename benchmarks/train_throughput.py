@@ -39,7 +39,7 @@ def main(args) -> int:
   xla_flags.set_cpu_flags()
   import jax
 
-  from dockgrasp_mjx.run import trainer as trainer_lib
+  from dockgrasp_mjx.agents.sac import trainer as trainer_lib
 
   if args.epochs < 1:
     raise SystemExit("--epochs must be >= 1")

@@ -574,13 +574,40 @@ class SACConfig:
 
 
 @dataclasses.dataclass(frozen=True)
+class BCConfig:
+  """Behaviour cloning of the environment's scripted baseline (agents/bc/; --agent bc)."""
+
+  action_noise: float = 0.3
+  """std of the Gaussian noise on the expert's actions while collecting (its action stays the label)"""
+  learning_rate: float = 1e-3
+  """Adam learning rate of the actor"""
+  batch_size: int = 1024
+  """demonstrations per gradient step"""
+  updates_per_step: int = 1
+  """gradient steps per control step of all envs"""
+
+  def validate(self) -> None:
+    if self.action_noise < 0:
+      raise ValueError(f"bc.action_noise must be >= 0, got {self.action_noise}")
+    if self.learning_rate <= 0 or self.batch_size < 1 or self.updates_per_step < 1:
+      raise ValueError(
+        "bc.learning_rate must be > 0, bc.batch_size and bc.updates_per_step >= 1; defaults "
+        "1e-3, 1024, 1"
+      )
+
+
+@dataclasses.dataclass(frozen=True)
 class TrainConfig:
-  """A training run: task, SAC, parallelism and budget."""
+  """A training run: environment, agent, parallelism and budget."""
 
   env: EnvConfig = EnvConfig()
-  """the task"""
+  """the environment and its task"""
+  agent: str = "sac"
+  """the learning agent (agents/registry.py)"""
   sac: SACConfig = SACConfig()
-  """Soft Actor-Critic hyperparameters"""
+  """Soft Actor-Critic hyperparameters (with --agent bc: its actor network)"""
+  bc: BCConfig = BCConfig()
+  """behaviour cloning's hyperparameters (--agent bc)"""
   num_envs: int = 4096
   """parallel environments (global, over all devices)"""
   num_groups: int | None = None
@@ -625,6 +652,7 @@ class TrainConfig:
   def validate(self, n_devices: int = 1) -> None:
     self.env.validate()
     self.sac.validate()
+    self.bc.validate()
     g = self.num_groups or n_devices
     if self.num_envs <= 0 or self.num_envs % g:
       raise ValueError(

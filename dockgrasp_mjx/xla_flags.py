@@ -12,7 +12,7 @@ JAX_COMPILATION_CACHE_DIR=PATH.
 XLA:CPU runs one jitted program on one core, so the CLIs and tests also split the host into as
 many XLA devices as the process may use (`--xla_force_host_platform_device_count`, from the CPU
 affinity; DOCKGRASP_CPU_DEVICES=N overrides it, 1 turns it off); training and evaluation spread
-their batch over them with `shard_map` (run/trainer.py, evaluation/rollouts.py). On a GPU
+their batch over them with `shard_map` (agents/sac/trainer.py, evaluation/rollouts.py). On a GPU
 machine the host devices are unused.
 
 `dockgrasp eval` also turns XLA's GPU autotuning off (`set_eval_flags`): on the H100 the shipped

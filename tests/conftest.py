@@ -25,7 +25,7 @@ import jax  # noqa: E402
 import pytest  # noqa: E402
 
 from dockgrasp_mjx import presets  # noqa: E402
-from dockgrasp_mjx.run import trainer as trainer_lib  # noqa: E402
+from dockgrasp_mjx.agents.sac import trainer as trainer_lib  # noqa: E402
 
 
 @pytest.fixture(scope="module")

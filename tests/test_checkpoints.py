@@ -19,9 +19,9 @@ import numpy as np
 import pytest
 
 from dockgrasp_mjx import config
+from dockgrasp_mjx.agents.sac import losses, replay as replay_lib, trainer
 from dockgrasp_mjx.envs.grasp.env import ACTION_SIZE, observation_size
-from dockgrasp_mjx.run import checkpoints, trainer
-from dockgrasp_mjx.sac import losses, replay as replay_lib
+from dockgrasp_mjx.run import checkpoints
 
 CFG = config.TrainConfig(sac=config.SACConfig(actor_hidden=(32, 32), critic_hidden=(32, 32)))
 OBS = observation_size(CFG.env)

@@ -24,7 +24,7 @@ TWO_DEVICE_SCRIPT = textwrap.dedent("""
     import dataclasses, sys
     import jax, numpy as np
     from dockgrasp_mjx import presets
-    from dockgrasp_mjx.run import trainer
+    from dockgrasp_mjx.agents.sac import trainer
     assert len(jax.devices()) == 2, jax.devices()
     cfg = dataclasses.replace(presets.train_preset("smoke"), num_groups=2)
     for name, devs in (("one", jax.devices()[:1]), ("two", jax.devices())):

@@ -106,3 +106,24 @@ def test_eval_scripted_refuses_an_unknown_env(capsys):
   assert cli.main(["eval", "scripted", "--env", "nope", "--episodes", "1"]) == 2
   err = capsys.readouterr().err.strip().splitlines()
   assert err[-1].startswith("error: unknown environment 'nope'; registered: grasp")
+
+
+def test_agent_registry_and_the_train_flag():
+  from dockgrasp_mjx.agents import registry as agents
+  from dockgrasp_mjx.agents.sac import trainer
+  from dockgrasp_mjx.cli import train
+
+  spec = agents.get("sac")
+  assert spec.trainer is trainer.Trainer and agents.DEFAULT == "sac" == config.TrainConfig().agent
+  assert agents.of(train.config_of(["--preset", "smoke", "--agent", "sac"])) is spec
+  with pytest.raises(ValueError, match=r"unknown agent 'ppo'; registered: sac"):
+    agents.get("ppo")
+
+
+def test_train_refuses_an_unknown_agent_in_one_line(capsys, tmp_path):
+  from dockgrasp_mjx import cli
+
+  code = cli.main(["train", "--preset", "smoke", "--agent", "ppo", "--out", str(tmp_path / "r")])
+  assert code == 2
+  assert capsys.readouterr().err.strip().splitlines()[-1].startswith("error: unknown agent 'ppo'")
+  assert not (tmp_path / "r").exists()

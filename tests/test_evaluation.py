@@ -141,7 +141,8 @@ def test_shipped_cpu_policy_keeps_its_sac_state_for_init_from():
   """policies/static_sac_cpu/checkpoints/epoch_000058 (networks, alpha, optimisers, normaliser; no
   replay) is the state whose actor was exported: `train.py --init-from policies/static_sac_cpu`
   fine-tunes the shipped policy itself."""
-  from dockgrasp_mjx.run import checkpoints, trainer
+  from dockgrasp_mjx.agents.sac import trainer
+  from dockgrasp_mjx.run import checkpoints
 
   path = ROOT / "policies" / "static_sac_cpu"
   cfg = dataclasses.replace(config.load_run(path)[0], replay_size=1024)

@@ -206,7 +206,7 @@ def test_no_module_uses_another_modules_private_names():
 
 def test_the_packages_layers_hold(tmp_path):
   """import-linter's layers contract of pyproject.toml ([tool.importlinter]): cli -> studies ->
-  run -> evaluation -> envs / sac -> physics / presets -> config -> utilities, no import upward
+  run -> evaluation -> agents -> envs -> physics / presets -> config -> utilities, no import upward
   but the one it lists (studies.hold_duration runs the eval CLI in its process). The
   same analysis with two layers swapped (run under evaluation) must break, so the check can fail."""
   from importlinter.cli import lint_imports

@@ -6,9 +6,9 @@ import jax.numpy as jnp
 import pytest
 
 from dockgrasp_mjx import config
+from dockgrasp_mjx.agents.sac import losses
 from dockgrasp_mjx.envs.grasp.env import DockGraspEnv
 from dockgrasp_mjx.physics import precision
-from dockgrasp_mjx.sac import losses
 
 HIGHEST = "precision=(Precision.HIGHEST, Precision.HIGHEST)"
 

@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from dockgrasp_mjx import config, presets
+from dockgrasp_mjx.agents.sac import trainer
 from dockgrasp_mjx.envs.grasp import env as env_lib
 from dockgrasp_mjx.physics import hydro, randomization, sim as sim_lib, waves
-from dockgrasp_mjx.run import trainer
 
 N_DRAWS = 4096
 TOL_SHARE = 0.03  # ~4 sigma of a share near 0.5 over 4096 draws

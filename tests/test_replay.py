@@ -1,4 +1,4 @@
-"""Tests of the ring-buffer replay (dockgrasp_mjx.sac.replay): shapes, counters, wrap-around, sampling
+"""Tests of the ring-buffer replay (dockgrasp_mjx.agents.sac.replay): shapes, counters, wrap-around, sampling
 of valid entries only, the memory estimate and its guard."""
 
 import jax
@@ -6,7 +6,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from dockgrasp_mjx.sac import replay
+from dockgrasp_mjx.agents.sac import replay
 
 OBS, ACT = 3, 2
 

@@ -1,4 +1,4 @@
-"""Tests of SAC (dockgrasp_mjx.sac.losses, networks) on synthetic transitions with known answers.
+"""Tests of SAC (dockgrasp_mjx.agents.sac.losses, networks) on synthetic transitions with known answers.
 
 Value probes: a one-step terminal problem (Q = r), a two-step chain (Q = r + gamma Q'), a 1-D
 continuous bandit SAC must solve; then the temperature, Polyak averaging, masking, the
@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from dockgrasp_mjx import config, presets
-from dockgrasp_mjx.sac import losses, networks
-from dockgrasp_mjx.sac.replay import Transition
+from dockgrasp_mjx.agents.sac import losses, networks
+from dockgrasp_mjx.agents.sac.replay import Transition
 
 SMALL = dict(actor_hidden=(32, 32), critic_hidden=(32, 32), learning_rate=1e-3)
 

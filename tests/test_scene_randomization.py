@@ -23,10 +23,11 @@ import tyro
 from mujoco.mjx._src import support as mjx_support
 
 from dockgrasp_mjx import config, presets
+from dockgrasp_mjx.agents.sac import trainer as trainer_lib
 from dockgrasp_mjx.cli import train as train_cli
 from dockgrasp_mjx.envs.grasp import env as env_lib
 from dockgrasp_mjx.physics import randomization, scene as scene_lib
-from dockgrasp_mjx.run import trainer as trainer_lib
+from dockgrasp_mjx.run import train_eval
 
 G = 9.81  # assets/mjcf/common.xml keeps MuJoCo's default gravity
 N_DRAWS = 4096
@@ -334,4 +335,5 @@ def test_the_smoke_preset_trains_an_epoch_on_the_randomised_dock_task():
   for name, field in FIELD_RANGE.items():
     lo, hi = RANGES[field]
     assert lo <= float(m[f"train_scene_mean/{name}"]) <= hi
-  assert 0.0 <= tr.evaluate(ts, tr.eval_key(1)) <= 1.0
+  ev = train_eval.TrainingEval(tr)
+  assert 0.0 <= ev.success(ts, ev.key(1)) <= 1.0

@@ -10,8 +10,8 @@ import pytest
 from test_trainer import assert_trees_equal, host, random_obs, run_epochs
 
 from dockgrasp_mjx import config
+from dockgrasp_mjx.agents.sac import losses
 from dockgrasp_mjx.run import checkpoints, loop
-from dockgrasp_mjx.sac import losses
 
 
 def test_sweep_is_the_one_loop_with_a_members_axis(tr, cfg, tmp_path):

@@ -19,8 +19,8 @@ import numpy as np
 import pytest
 
 from dockgrasp_mjx import config, presets
-from dockgrasp_mjx.run import checkpoints, loop, trainer as trainer_lib
-from dockgrasp_mjx.sac import losses
+from dockgrasp_mjx.agents.sac import losses, trainer as trainer_lib
+from dockgrasp_mjx.run import checkpoints, loop
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 

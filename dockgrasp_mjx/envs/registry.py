@@ -5,10 +5,10 @@ CLI reach an environment.
   env = spec.make(cfg)              # a brax Env (reset / step / observation_size / action_size)
   registry.names()                  # every registered name (`dockgrasp envs` lists them)
 
-A built-in environment is one line of BUILTIN (its name and the module that defines `SPEC`,
-imported on first use); another package adds its own with `register(spec)`, or through the
-entry-point group "dockgrasp_mjx.envs" (an entry whose object is an EnvSpec or a module with
-`SPEC`), so that `--env NAME` finds it once that package is installed.
+A built-in environment is one line of the table below (its name and the module that defines
+`SPEC`, imported on first use); another package adds its own with `register(spec)`, or through
+the entry-point group "dockgrasp_mjx.envs" (an entry whose object is an EnvSpec or a module with
+`SPEC`), so that `--env NAME` finds it once that package is installed (plugins.py).
 
 Every environment's config is a config.EnvConfig (its `name` picks the spec) and its states'
 metrics carry, per step, what the evaluation records (evaluation/rollouts.py): "success" (the
@@ -19,18 +19,11 @@ and "distance" (gripper to object, m).
 from __future__ import annotations
 
 import dataclasses
-import importlib
 from collections.abc import Callable, Mapping
-from importlib import metadata
 from typing import Any
 
-from dockgrasp_mjx import config
+from dockgrasp_mjx import config, plugins
 
-ENTRY_POINT_GROUP = "dockgrasp_mjx.envs"
-# name -> module defining SPEC: the built-in environments.
-BUILTIN: dict[str, str] = {
-  "grasp": "dockgrasp_mjx.envs.grasp",
-}
 DEFAULT = "grasp"
 
 
@@ -78,55 +71,15 @@ class EnvSpec:
     return self.baselines[name]()
 
 
-_registered: dict[str, EnvSpec] = {}
-
-
-def register(spec: EnvSpec) -> EnvSpec:
-  """Adds `spec` under spec.name (a plug-in's environment); ValueError if the name is a built-in
-  one or taken by another spec."""
-  if spec.name in BUILTIN:
-    raise ValueError(f"{spec.name!r} is a built-in environment; register yours under another name")
-  old = _registered.get(spec.name)
-  if old is not None and old is not spec:
-    raise ValueError(f"an environment named {spec.name!r} is already registered")
-  _registered[spec.name] = spec
-  return spec
-
-
-def unregister(name: str) -> None:
-  """Removes a plug-in registered with `register` (built-in names stay)."""
-  if name not in BUILTIN:
-    _registered.pop(name, None)
-
-
-def _entry_points() -> dict[str, Any]:
-  return {ep.name: ep for ep in metadata.entry_points(group=ENTRY_POINT_GROUP)}
-
-
-def names() -> tuple[str, ...]:
-  """Every environment's name: the built-in ones, then the registered and installed plug-ins."""
-  extra = [n for n in list(_registered) + list(_entry_points()) if n not in BUILTIN]
-  return tuple(BUILTIN) + tuple(dict.fromkeys(extra))
-
-
-def get(name: str) -> EnvSpec:
-  """The spec of environment `name`; ValueError with one line listing the names."""
-  if name in _registered:
-    return _registered[name]
-  if name in BUILTIN:
-    spec = importlib.import_module(BUILTIN[name]).SPEC
-  else:
-    ep = _entry_points().get(name)
-    if ep is None:
-      raise ValueError(
-        f"unknown environment {name!r}; registered: {', '.join(names())} (`dockgrasp envs`)"
-      )
-    obj = ep.load()
-    spec = obj if isinstance(obj, EnvSpec) else obj.SPEC
-  if spec.name != name:
-    raise ValueError(f"environment {name!r} resolves to a spec named {spec.name!r}")
-  _registered[name] = spec
-  return spec
+_ENVS = plugins.Registry(
+  "environment",
+  {
+    "grasp": "dockgrasp_mjx.envs.grasp",
+  },
+  "dockgrasp_mjx.envs",
+  "dockgrasp envs",
+)
+register, unregister, names, get = _ENVS.register, _ENVS.unregister, _ENVS.names, _ENVS.get
 
 
 def of(cfg: config.EnvConfig) -> EnvSpec:

@@ -1,8 +1,9 @@
 """Evaluation policies: `policy(params, env, state) -> action (5,)` for one environment.
 
 An environment's scripted baseline (`registry.get(name).baseline("scripted")`, params None); a trained actor
-is `actor_policy(nets)` with params (actor params, observation normaliser). Params are a jit
-argument, so one compiled rollout serves every actor of one network shape.
+is `actor_policy(nets)` (the exported policy's network, agents/sac/losses.py) with params (actor
+params, observation normaliser). Params are a jit argument, so one compiled rollout serves every
+actor of one network shape.
 """
 
 from __future__ import annotations
@@ -11,18 +12,7 @@ from collections.abc import Callable
 
 import jax
 
-from dockgrasp_mjx.sac import losses
+from dockgrasp_mjx.agents.sac.losses import actor_policy
 
 Policy = Callable[[object, object, object], jax.Array]
-
-
-def actor_policy(nets: losses.Nets) -> Policy:
-  """Deterministic actor (the mode of its action distribution) as an evaluation policy; params =
-  (actor params, normalizer)."""
-
-  def policy(params, env, state):
-    del env
-    actor, normalizer = params
-    return losses.policy_mode(nets, actor, normalizer, state.obs)
-
-  return policy
+__all__ = ["Policy", "actor_policy"]

@@ -30,11 +30,11 @@ import orbax.checkpoint as ocp
 from flax import serialization
 
 from dockgrasp_mjx import config
+from dockgrasp_mjx.agents.sac import losses, networks
 from dockgrasp_mjx.envs import registry
 from dockgrasp_mjx.files import atomic_write, write_json
 from dockgrasp_mjx.run import distributed
 from dockgrasp_mjx.run.run_dir import CKPT_DIR, CKPT_RE
-from dockgrasp_mjx.sac import losses, networks
 
 DAMAGED_PREFIX = "damaged_"
 _ORBAX_TMP = ".orbax-checkpoint-tmp"  # in the name of orbax's unfinished (temporary) folders
@@ -50,13 +50,6 @@ def list_checkpoints(run_dir: pathlib.Path) -> list[pathlib.Path]:
 def latest_checkpoint(run_dir: pathlib.Path) -> pathlib.Path | None:
   c = list_checkpoints(run_dir)
   return c[-1] if c else None
-
-
-def _payload(ts, with_replay: bool) -> dict:
-  out = {"sac": ts.sac, "key": ts.key, "env_steps": ts.env_steps, "epoch": ts.epoch}
-  if with_replay:
-    out["replay"] = ts.replay
-  return out
 
 
 def save(run_dir: pathlib.Path, ts, with_replay: bool, keep: int = 3) -> pathlib.Path:
@@ -77,7 +70,7 @@ def save(run_dir: pathlib.Path, ts, with_replay: bool, keep: int = 3) -> pathlib
   distributed.barrier(f"checkpoint {path.name} clear")
   try:
     with ocp.StandardCheckpointer() as ckpt:  # close(): waits for the write, ends its threads
-      ckpt.save(path, _payload(ts, with_replay))
+      ckpt.save(path, ts.payload(with_replay))
       ckpt.wait_until_finished()
     if distributed.is_primary():
       atomic_write(
@@ -218,15 +211,10 @@ def restore(path: pathlib.Path, ts_template):
   """
   path, side = _complete_checkpoint(path)
   with_replay = bool(side["with_replay"])
-  target = jax.tree.map(ocp.utils.to_shape_dtype_struct, _payload(ts_template, with_replay))
+  target = jax.tree.map(ocp.utils.to_shape_dtype_struct, ts_template.payload(with_replay))
   with _draining_event_loops(), ocp.StandardCheckpointer() as ckpt:
     got = ckpt.restore(path, target)
-  ts = ts_template.replace(
-    sac=got["sac"], key=got["key"], env_steps=got["env_steps"], epoch=got["epoch"]
-  )
-  if with_replay:
-    ts = ts.replace(replay=got["replay"])
-  return ts, with_replay
+  return ts_template.restored(got), with_replay
 
 
 # The libraries under orbax's restore, whose loggers are silenced while a checkpoint is tried.
@@ -383,6 +371,30 @@ def _source_env(ckpt_path: pathlib.Path) -> config.EnvConfig | None:
     return None
 
 
+def source_agent(path: pathlib.Path) -> str | None:
+  """The agent (TrainConfig.agent) of the run in folder `path` (None: no readable config)."""
+  try:
+    return config.load_run(pathlib.Path(path))[0].agent
+  except (OSError, ValueError):
+    return None
+
+
+def start_from_policy(path: pathlib.Path, ts_template, env: config.EnvConfig):
+  """`ts_template` (a fresh state) with the exported policy of the run in `path` as its policy's
+  params (its actor and normaliser; critics, temperature and optimisers stay fresh): a run that
+  starts from another agent's policy, e.g. SAC from behaviour cloning. Returns (ts, the source's
+  env steps). ValueError with one line if the networks do not fit."""
+  spec = registry.of(env)
+  _, params, meta = load_policy(path, spec.observation_size(env), spec.action_size)
+  have = [np.shape(x) for x in jax.tree.leaves(ts_template.policy_params())]
+  if [np.shape(x) for x in jax.tree.leaves(params)] != have:
+    raise ValueError(
+      f"the policy of {path} (actor {meta['actor_hidden']}) does not fit this run's actor; use "
+      "the source run's --sac.actor-hidden"
+    )
+  return ts_template.with_policy_params(params), int(meta["env_steps"])
+
+
 def _widen_obs(target, index: np.ndarray, obs_size: int, action_size: int):
   """(the source-shaped restore target, a function widening a restored tree to `target`): the
   leaves whose first axis is the observation (actor's first kernel, normaliser, their optimiser
@@ -409,7 +421,7 @@ def _widen_obs(target, index: np.ndarray, obs_size: int, action_size: int):
       names = [_key_name(k) for k in keys]
       out = np.zeros(leaf.shape, leaf.dtype)
       if "normalizer" in names and names[-1] == "m2":
-        count = float(got["sac"].normalizer.count)
+        count = _normalizer_count(got)
         out[:] = max(count - 1.0, 0.0) * WIDENED_OBS_VARIANCE
       out[full[leaf.shape[0]]] = np.asarray(value)
       return jnp.asarray(out)
@@ -417,6 +429,15 @@ def _widen_obs(target, index: np.ndarray, obs_size: int, action_size: int):
     return jax.tree_util.tree_map_with_path(one, target, got)
 
   return jax.tree.map(narrow, target), widen
+
+
+def _normalizer_count(tree) -> float:
+  """The observation count of the (first) normaliser in a restored tree."""
+  for keys, leaf in jax.tree_util.tree_flatten_with_path(tree)[0]:
+    names = [_key_name(k) for k in keys]
+    if "normalizer" in names and names[-1] == "count":
+      return float(leaf)
+  raise ValueError("the restored networks hold no observation normaliser")
 
 
 def restore_networks(path: pathlib.Path, ts_template, env: config.EnvConfig | None = None):
@@ -437,7 +458,7 @@ def restore_networks(path: pathlib.Path, ts_template, env: config.EnvConfig | No
       )
     path = last
   path, side = _complete_checkpoint(path)
-  target = jax.tree.map(ocp.utils.to_shape_dtype_struct, {"sac": ts_template.sac})
+  target = jax.tree.map(ocp.utils.to_shape_dtype_struct, ts_template.networks_payload())
   widen = None
   source_env = _source_env(path)
   if env is not None and source_env is not None:
@@ -476,7 +497,7 @@ def restore_networks(path: pathlib.Path, ts_template, env: config.EnvConfig | No
       raise misfit(str(e).splitlines()[0]) from None
   if widen is not None:
     got = widen(got)
-  return ts_template.replace(sac=got["sac"]), int(side["env_steps"])
+  return ts_template.restored(got), int(side["env_steps"])
 
 
 # -------------------------------------------------------------------------------------------------
@@ -490,7 +511,7 @@ def export_policy(
   spec = registry.of(cfg.env)
   run_dir = pathlib.Path(run_dir)
   blob = serialization.to_bytes(
-    {"actor": jax.device_get(ts.sac.actor), "normalizer": jax.device_get(ts.sac.normalizer)}
+    dict(zip(("actor", "normalizer"), jax.device_get(ts.policy_params())))
   )
   meta = {
     "format": "dockgrasp_mjx.policy/1",
@@ -500,7 +521,7 @@ def export_policy(
     "normalize_obs": cfg.sac.normalize_obs,
     "env": json.loads(json.dumps(dataclasses.asdict(cfg.env))),
     "env_steps": int(ts.env_steps),
-    "grad_steps": int(ts.sac.grad_steps),
+    "grad_steps": int(ts.grad_steps()),
     "epoch": int(ts.epoch),
   }
   meta.update(extra or {})

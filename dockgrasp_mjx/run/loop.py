@@ -22,15 +22,15 @@ import jax
 import numpy as np
 
 from dockgrasp_mjx import config, files, resources, signals
+from dockgrasp_mjx.agents import registry as agent_registry
 from dockgrasp_mjx.evaluation import evaluate, tables
-from dockgrasp_mjx.evaluation.policies import actor_policy
 from dockgrasp_mjx.run import (
   checkpoints,
   distributed,
   reporting,
   run_dir as run_dir_lib,
   sweep as sweep_lib,
-  trainer as trainer_lib,
+  train_eval,
 )
 
 
@@ -159,13 +159,13 @@ def _train(
     cfg = dataclasses.replace(cfg, num_groups=1)
     sweep.validate(cfg.sac)
     members = sweep.members(cfg.sac)
-    devices = trainer_lib.usable_devices(cfg, len(members))
+    devices = agent_registry.of(cfg).usable_devices(cfg, len(members))
     cfg.validate(1)
   else:
     members = None
     if resume and cfg.num_groups is None:  # stored before the group count was recorded
       cfg = dataclasses.replace(cfg, num_groups=1 if jax.process_count() == 1 else None)
-    devices = trainer_lib.usable_devices(cfg)
+    devices = agent_registry.of(cfg).usable_devices(cfg, None)
     cfg.validate(len(devices))
     # The run is defined by its group count (not by the devices that hold it): record it.
     cfg = dataclasses.replace(cfg, num_groups=cfg.num_groups or len(devices))
@@ -189,7 +189,8 @@ def _train(
   # -- nothing is written before the networks are built (and restored) ---------------------------
   t_start = time.time()
   n_members = None if members is None else len(members)
-  tr = trainer_lib.Trainer(cfg, devices=devices, members=n_members)
+  tr = agent_registry.of(cfg).trainer(cfg, devices=devices, members=n_members)
+  ev = train_eval.TrainingEval(tr)
   if members is None:
     ts = tr.init(jax.random.PRNGKey(cfg.seed))
   else:
@@ -206,7 +207,21 @@ def _train(
       + ("" if had_replay else " (no replay saved: buffer starts empty)")
     )
   elif init_from is not None:
-    if members is None:
+    src_agent = checkpoints.source_agent(init_from)
+    if src_agent not in (None, cfg.agent):
+      if members is not None:
+        raise ValueError(
+          f"--init-from {init_from} is a {src_agent} run; a sweep starts from runs of its own "
+          f"agent ({cfg.agent})"
+        )
+      ts, src_steps = checkpoints.start_from_policy(init_from, ts, cfg.env)
+      ts = tr.place(ts)
+      sources = {"path": str(init_from.resolve()), "env_steps": src_steps, "agent": src_agent}
+      print(
+        f"policy of the {src_agent} run {init_from} ({src_steps:,} env steps there); the rest "
+        "of the learner, env steps, epochs and replay fresh"
+      )
+    elif members is None:
       ts, src_steps = checkpoints.restore_networks(init_from, ts, cfg.env)
       ts = tr.place(ts)
       sources = {"path": str(init_from.resolve()), "env_steps": src_steps}
@@ -271,7 +286,7 @@ def _train(
 
   def finish_epoch(epoch: int) -> None:
     nonlocal eval_success
-    got = signals.run_interruptibly(functools.partial(tr.evaluate, ts, tr.eval_key(epoch)))
+    got = signals.run_interruptibly(functools.partial(ev.success, ts, ev.key(epoch)))
     eval_success = np.atleast_1d(np.asarray(got, np.float64))
 
   # the epochs (a first signal: stop after the current one, then save)
@@ -306,7 +321,7 @@ def _train(
     eval_total_s += eval_s
     wall = time.time() - t_start
     steps = int(np.max(ts.env_steps))
-    grad = np.atleast_1d(jax.device_get(ts.sac.grad_steps))
+    grad = np.atleast_1d(jax.device_get(ts.grad_steps()))
     for i, (logger, mi) in enumerate(zip(loggers, rows_m)):
       e_i = float(eval_success[i]) if evaluated else math.nan
       curves[i].append(e_i)
@@ -354,7 +369,7 @@ def _train(
   summary = {
     "status": status,
     "env_steps": env_steps,
-    "grad_steps": int(np.max(jax.device_get(ts.sac.grad_steps))),
+    "grad_steps": int(np.max(jax.device_get(ts.grad_steps()))),
     "epochs": int(np.max(ts.epoch)),
     "eval_success": float(eval_success[0]) if members is None else eval_success.tolist(),
     "wall_s": wall_s,
@@ -428,13 +443,13 @@ def _train(
   return summary
 
 
-def final_evaluation(tr: trainer_lib.Trainer, ts, cfg: config.TrainConfig) -> list[dict]:
+def final_evaluation(tr, ts, cfg: config.TrainConfig) -> list[dict]:
   """The trained deterministic policy (each member of a sweep, side by side on the same
   episodes) on the dock at each of cfg.final_eval_sea_states, with the run's own wave model
   (cfg.env.sim.waves.model), episodes seeded by cfg.seed + 7."""
-  policy = actor_policy(tr.nets)
+  policy = tr.policy
   # Host copies: the rollout then runs on this process's devices alone (multi-process safe).
-  params = jax.device_get((ts.sac.actor, ts.sac.normalizer))
+  params = jax.device_get(ts.policy_params())
   spec = evaluate.EvalSpec(
     env=cfg.env,
     sea_states=tuple(cfg.final_eval_sea_states),

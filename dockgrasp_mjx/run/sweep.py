@@ -63,27 +63,12 @@ def start_members_from(init_from: pathlib.Path, ts, n: int, env=None):
   task) widens a source with fewer observation fields (checkpoints.restore_networks). Returns
   (ts, source paths)."""
   srcs = member_sources(init_from, n)
-
-  def keep_lr(opt, fresh):
-    return opt._replace(
-      hyperparams={**opt.hyperparams, "learning_rate": fresh.hyperparams["learning_rate"]}
-    )
-
-  sacs = []
+  started = []
   for i, src in enumerate(srcs):
     fresh = member_state(ts, i)
     got, _ = checkpoints.restore_networks(src, fresh, env)
-    f = fresh.sac
-    sacs.append(
-      got.sac.replace(
-        hyper=f.hyper,
-        actor_opt=keep_lr(got.sac.actor_opt, f.actor_opt),
-        critic_opt=keep_lr(got.sac.critic_opt, f.critic_opt),
-        alpha_opt=keep_lr(got.sac.alpha_opt, f.alpha_opt),
-      )
-    )
-  sac_state = jax.tree.map(lambda *a: jnp.stack([jnp.asarray(x) for x in a]), *sacs)
-  return ts.replace(sac=sac_state), srcs
+    started.append(fresh.learned_from(got))
+  return jax.tree.map(lambda *a: jnp.stack([jnp.asarray(x) for x in a]), *started), srcs
 
 
 def write_summary(

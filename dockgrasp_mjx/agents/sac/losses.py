@@ -15,9 +15,9 @@ import numpy as np
 import optax
 from flax import struct
 
+from dockgrasp_mjx.agents.sac import networks
+from dockgrasp_mjx.agents.sac.replay import Transition
 from dockgrasp_mjx.config import SACConfig
-from dockgrasp_mjx.sac import networks
-from dockgrasp_mjx.sac.replay import Transition
 
 
 @struct.dataclass
@@ -163,6 +163,18 @@ def policy_mode(nets: Nets, actor_params, normalizer: networks.Normalizer, obs: 
   """Deterministic action tanh(mean) for raw observations."""
   mean, _ = nets.actor.apply(actor_params, normalizer(obs, nets.normalize))
   return jnp.tanh(mean)
+
+
+def actor_policy(nets: Nets):
+  """The deterministic actor (its action distribution's mode) as a policy `policy(params, env,
+  state) -> action` with params = (actor params, normaliser): the policy every agent exports."""
+
+  def policy(params, env, state):
+    del env
+    actor, normalizer = params
+    return policy_mode(nets, actor, normalizer, state.obs)
+
+  return policy
 
 
 def make_losses(nets: Nets, axis_name: str | None = None):

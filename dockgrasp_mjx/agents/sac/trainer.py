@@ -42,11 +42,9 @@ from flax import struct
 from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
 
 from dockgrasp_mjx import config
+from dockgrasp_mjx.agents.sac import losses, replay as replay_lib
 from dockgrasp_mjx.envs import registry
-from dockgrasp_mjx.evaluation import rollouts
-from dockgrasp_mjx.evaluation.policies import actor_policy
 from dockgrasp_mjx.physics import randomization
-from dockgrasp_mjx.sac import losses, replay as replay_lib
 
 
 @struct.dataclass
@@ -67,6 +65,58 @@ class TrainerState:
   env_steps: jax.Array
   epoch: jax.Array
 
+  def payload(self, with_replay: bool) -> dict:
+    """What a checkpoint stores (run/checkpoints.py), the replay only `with_replay`."""
+    out = {"sac": self.sac, "key": self.key, "env_steps": self.env_steps, "epoch": self.epoch}
+    if with_replay:
+      out["replay"] = self.replay
+    return out
+
+  def restored(self, got: dict) -> TrainerState:
+    """This state with what a checkpoint's payload holds (payload or networks_payload: the
+    parts `got` lacks stay this state's)."""
+    ts = self.replace(sac=got["sac"])
+    if "epoch" in got:
+      ts = ts.replace(key=got["key"], env_steps=got["env_steps"], epoch=got["epoch"])
+    return ts.replace(replay=got["replay"]) if "replay" in got else ts
+
+  def networks_payload(self) -> dict:
+    """The part of the payload another run starts from (--init-from): networks, temperature,
+    optimisers, normaliser."""
+    return {"sac": self.sac}
+
+  def learned_from(self, got: TrainerState) -> TrainerState:
+    """This fresh state with the SAC state (networks, temperature, normaliser, optimiser moments)
+    of `got`, a restored source run, keeping this state's hyperparameters and learning rates (a
+    sweep member started from another run); env steps, epochs, key and replay stay this one's."""
+
+    def keep_lr(opt, fresh):
+      return opt._replace(
+        hyperparams={**opt.hyperparams, "learning_rate": fresh.hyperparams["learning_rate"]}
+      )
+
+    f, g = self.sac, got.sac
+    sac = g.replace(
+      hyper=f.hyper,
+      actor_opt=keep_lr(g.actor_opt, f.actor_opt),
+      critic_opt=keep_lr(g.critic_opt, f.critic_opt),
+      alpha_opt=keep_lr(g.alpha_opt, f.alpha_opt),
+    )
+    return self.replace(sac=sac)
+
+  def with_policy_params(self, params) -> TrainerState:
+    """This state with `params` = (actor, normaliser) of an exported policy (another agent's)."""
+    actor, normalizer = params
+    return self.replace(sac=self.sac.replace(actor=actor, normalizer=normalizer))
+
+  def grad_steps(self) -> jax.Array:
+    """Gradient steps taken (one per member of a sweep)."""
+    return self.sac.grad_steps
+
+  def policy_params(self):
+    """The deterministic policy's params: (actor params, observation normaliser)."""
+    return (self.sac.actor, self.sac.normalizer)
+
 
 class Trainer:
   """Builds the jitted epoch and evaluation of a TrainConfig."""
@@ -86,10 +136,8 @@ class Trainer:
           f"a sweep spreads its {members} members over devices whose number divides it, with "
           f"num_groups=1; got {len(devices)} devices and num_groups={cfg.num_groups}"
         )
-      cfg.validate(1)
       self.G = 1
-    else:
-      cfg.validate(len(devices))
+    else:  # cfg is validated for these devices where the run starts (run/loop.py)
       self.G = cfg.num_groups or len(devices)
     self.n_per = cfg.num_envs // self.G
     self.b_per = cfg.sac.batch_size // self.G
@@ -105,16 +153,13 @@ class Trainer:
       cfg.replay_size * held // len(devices), self.obs_size, self.act_size, free
     )
     self.epoch = jax.jit(self._build_epoch(), donate_argnums=0)
-    self._eval_members = None
-    # Evaluation runs on this process's devices (each process evaluates the same episodes); a
-    # sweep's on one of them per member group (the members are spread over the devices).
-    local = [d for d in devices if d.process_index == jax.process_index()]
-    self._eval_rollout = rollouts.make_rollout(
-      self.env,
-      actor_policy(self.nets),
-      cfg.env.horizon,
-      devices=local[:1] if members is not None else local,
-    )
+    # The deterministic policy `policy(params, env, state) -> action` of state.policy_params().
+    self.policy = losses.actor_policy(self.nets)
+    # What an exported policy file records of the networks (checkpoints.export_policy).
+    self.export_meta = {
+      "actor_hidden": list(cfg.sac.actor_hidden),
+      "normalize_obs": cfg.sac.normalize_obs,
+    }
 
   def _build_epoch(self):
     D = len(self.devices)
@@ -311,37 +356,6 @@ class Trainer:
       metrics.update(randomization_metrics(r, end, difficulty))
     ts = TrainerState(sac=s, replay=replay, key=key, env_steps=steps, epoch=ts.epoch + 1)
     return ts, metrics
-
-  # ---------------------------------------------------------------------------------------------
-  def evaluate(self, ts: TrainerState, key: jax.Array):
-    """Deterministic-policy success rate on `eval_envs` fresh training episodes: a float, or
-    for a sweep a numpy array of one rate per member (all on the same episodes)."""
-    keys = jax.random.split(key, self.cfg.eval_envs)
-    params = (ts.sac.actor, ts.sac.normalizer)
-    if jax.process_count() > 1:  # this process's copy: the rollout runs on its own devices
-      params = jax.tree.map(lambda x: np.asarray(x.addressable_data(0)), params)
-    if self.members is None:
-      succ, *_ = self._eval_rollout(params, keys, None)
-      return float(jnp.mean(succ[:, -1]))
-    if self._eval_members is None:
-      f = jax.vmap(self.eval_success, in_axes=(0, None))
-      if len(self.devices) > 1:
-        f = jax.shard_map(
-          f, mesh=self.mesh, in_specs=(P("g"), P()), out_specs=P("g"), check_vma=False
-        )
-      self._eval_members = jax.jit(f)
-    return np.asarray(self._eval_members(params, keys))
-
-  def eval_success(self, params, keys: jax.Array) -> jax.Array:
-    """Success rate of the deterministic policy with params (actor, normalizer) on keys (B, 2),
-    on one device (a sweep spreads its members instead)."""
-    succ, *_ = self._eval_rollout(params, keys, None)
-    return jnp.mean(succ[:, -1])
-
-  def eval_key(self, epoch: int) -> jax.Array:
-    """Evaluation key of an epoch (a function of the config's seed and the epoch: resume-exact;
-    a sweep's members share it, so they are compared on the same episodes)."""
-    return jax.random.fold_in(jax.random.PRNGKey(self.cfg.seed + 1_000_003), int(epoch))
 
 
 def _weighted_nanmean(v: jax.Array, w: jax.Array) -> jax.Array:

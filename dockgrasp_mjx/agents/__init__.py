@@ -1,0 +1,1 @@
+"""The learning agents (registry.py: every one by name) and their modules, one package each."""
