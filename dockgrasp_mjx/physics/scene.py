@@ -9,8 +9,10 @@ and the name -> index lookups every other module needs.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
+import pathlib
 
 import jax
 import mujoco
@@ -145,6 +147,22 @@ def _dock_equilibrium(home_q: np.ndarray) -> tuple[mujoco.MjModel, tuple[float, 
   m.qpos0[adr : adr + 3] = [0.0, 0.0, z]  # free joints: qpos0 is the absolute initial pose
   m.qpos0[adr + 3 : adr + 7] = hydro.euler_rp_to_quat(roll, pitch)
   return m, (z, roll, pitch)
+
+
+@contextlib.contextmanager
+def mjcf_from(path):
+  """Scenes loaded inside come from the MJCF folder `path` (a model variant, e.g. a study's),
+  with the same file names as assets/mjcf/; the cache of loaded scenes is emptied on entry and
+  exit. Envs and Sims built inside keep their models afterwards."""
+  global ASSETS
+  old = ASSETS
+  ASSETS = pathlib.Path(path)
+  _load.cache_clear()
+  try:
+    yield
+  finally:
+    ASSETS = old
+    _load.cache_clear()
 
 
 @functools.cache

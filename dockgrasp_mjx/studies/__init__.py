@@ -16,6 +16,7 @@ STUDIES: dict[str, str] = {
   "hull_response": "buoyancy convergence: the hull's RAO in regular waves per buoyancy points",
   "reachability": "the share of each episode in which the grasp and hold poses are reachable",
   "final_eval_seeding": "the training run's final evaluation under its old and new seedings",
+  "pad_hinge": "fixed against hinged pads: contact points, creep and the scripted grasp (C, MJX)",
 }
 """Study name (its module's name) -> one-line description, in the order `dockgrasp study --list`
 prints them."""
