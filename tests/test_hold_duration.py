@@ -42,3 +42,24 @@ def test_main_writes_the_rows_table_and_figure(tmp_path):
   assert len(rows) == 2 * 2  # policy and scripted at two lengths
   assert (out / "hold_duration.png").stat().st_size > 0
   assert "| policy | 0 |" in (out / "hold_duration.md").read_text()
+
+
+def test_plot_takes_rates_of_zero_and_one(tmp_path):
+  """A Wilson bound at a rate of exactly 0 or 1 may miss it by a rounding; the plot's error bars
+  are then 0, not negative (matplotlib refuses those)."""
+  from dockgrasp_mjx.evaluation import rollouts
+  from dockgrasp_mjx.studies import hold_duration
+
+  rows = [
+    {
+      "agent": a,
+      "sea_state": 0,
+      "seconds": s,
+      "success_rate": k / 256,
+      "success_ci95": list(rollouts.wilson_interval(k, 256)),
+    }
+    for a, k in (("policy", 0), ("scripted", 256))
+    for s in (30.0, 60.0)
+  ]
+  hold_duration.plot(rows, tmp_path / "h.png")
+  assert (tmp_path / "h.png").stat().st_size > 1000

@@ -43,6 +43,17 @@ def test_edge_contact_on_fixed_pads_face_contact_on_hinged(hinged):
   )
 
 
+def test_envs_built_inside_get_the_variant(hinged):
+  from dockgrasp_mjx import config
+  from dockgrasp_mjx.envs import registry
+
+  shipped = registry.make(config.EnvConfig()).sim.m.njnt
+  with scene_lib.mjcf_from(hinged):
+    inside = registry.make(config.EnvConfig())
+  assert inside.sim.m.njnt == shipped + 2 and inside.sim.m.joint("pad_hinge_left") is not None
+  assert registry.make(config.EnvConfig()).sim.m.njnt == shipped
+
+
 def test_unknown_pad_geometry_is_refused(tmp_path):
   src = tmp_path / "src"
   src.mkdir()

@@ -149,20 +149,38 @@ def _dock_equilibrium(home_q: np.ndarray) -> tuple[mujoco.MjModel, tuple[float, 
   return m, (z, roll, pitch)
 
 
+_DERIVED_CACHES: list = []  # functools caches of what other modules build from loaded scenes
+
+
+def derived_cache(fn):
+  """functools.cache for a function of loaded scenes (scene_params.load, ...), emptied with the
+  scene cache when the MJCF folder changes (mjcf_from)."""
+  cached = functools.cache(fn)
+  _DERIVED_CACHES.append(cached)
+  return cached
+
+
+def _clear_caches() -> None:
+  _load.cache_clear()
+  for c in _DERIVED_CACHES:
+    c.cache_clear()
+
+
 @contextlib.contextmanager
 def mjcf_from(path):
   """Scenes loaded inside come from the MJCF folder `path` (a model variant, e.g. a study's),
-  with the same file names as assets/mjcf/; the cache of loaded scenes is emptied on entry and
-  exit. Envs and Sims built inside keep their models afterwards."""
+  with the same file names as assets/mjcf/; the caches of loaded scenes (and of what is derived
+  from them, derived_cache) are emptied on entry and exit. Envs and Sims built inside keep their
+  models afterwards."""
   global ASSETS
   old = ASSETS
   ASSETS = pathlib.Path(path)
-  _load.cache_clear()
+  _clear_caches()
   try:
     yield
   finally:
     ASSETS = old
-    _load.cache_clear()
+    _clear_caches()
 
 
 @functools.cache

@@ -26,7 +26,6 @@ compiled MjSpec. The MJCF files are never copied or edited.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 from typing import Any
 
@@ -213,7 +212,7 @@ def _copy(m: mujoco.MjModel) -> mujoco.MjModel:
   return copy.copy(m)  # MjModel's copy is a full copy of the model (mj_copyModel)
 
 
-@functools.cache
+@scene_lib.derived_cache
 def load(name: str, p: config.SceneParamsConfig = config.SceneParamsConfig()) -> scene_lib.Scene:
   """The scene `name` with the parameters `p` (cached; treat its model as read-only)."""
   return with_params(scene_lib.load_scene(name), p)
@@ -287,7 +286,7 @@ def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
   return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)
 
 
-@functools.cache
+@scene_lib.derived_cache
 def geometry(name: str) -> Geometry:
   """The Geometry of the MJCF's scene `name` (cached)."""
   s = scene_lib.load_scene(name)

@@ -57,9 +57,9 @@ def plot(rows: list[dict], path: pathlib.Path) -> None:
     )
     x = [r["seconds"] for r in rs]
     y = [r["success_rate"] for r in rs]
-    err = [
-      [r["success_rate"] - r["success_ci95"][0] for r in rs],
-      [r["success_ci95"][1] - r["success_rate"] for r in rs],
+    err = [  # >= 0: a Wilson bound at a rate of 0 or 1 can miss it by a rounding
+      [max(r["success_rate"] - r["success_ci95"][0], 0.0) for r in rs],
+      [max(r["success_ci95"][1] - r["success_rate"], 0.0) for r in rs],
     ]
     ax.errorbar(
       x,
