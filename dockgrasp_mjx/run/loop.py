@@ -15,7 +15,6 @@ import functools
 import json
 import math
 import pathlib
-import subprocess
 import time
 
 import jax
@@ -24,6 +23,7 @@ import numpy as np
 from dockgrasp_mjx import config, files, resources, signals
 from dockgrasp_mjx.agents import registry as agent_registry
 from dockgrasp_mjx.evaluation import evaluate, tables
+from dockgrasp_mjx.provenance import git_sha
 from dockgrasp_mjx.run import (
   checkpoints,
   distributed,
@@ -36,19 +36,6 @@ from dockgrasp_mjx.run import (
 
 class TrainingDiverged(RuntimeError):
   """A loss became non-finite; the run folder keeps the last good checkpoint."""
-
-
-def git_sha() -> str:
-  try:
-    return subprocess.run(
-      ["git", "rev-parse", "--short", "HEAD"],
-      capture_output=True,
-      text=True,
-      check=True,
-      cwd=pathlib.Path(__file__).parent,
-    ).stdout.strip()
-  except Exception:
-    return "unknown"
 
 
 def _write_config(run_dir, cfg, sweep, command: str, init_from=None) -> None:

@@ -14,40 +14,9 @@ import os
 import pathlib
 import platform
 import shlex
-import subprocess
 import sys
 
-HERE = pathlib.Path(__file__).resolve().parent
-
-
-def git_sha() -> str:
-  """Short commit hash of the checkout this package lives in, with "-dirty" if tracked files
-  differ; "unknown" on failure (e.g. an installed wheel)."""
-  try:
-    sha = subprocess.run(
-      ["git", "rev-parse", "--short", "HEAD"],
-      cwd=HERE,
-      capture_output=True,
-      text=True,
-      timeout=10,
-      check=True,
-    ).stdout.strip()
-  except (OSError, subprocess.SubprocessError):
-    return "unknown"
-  if not sha:
-    return "unknown"
-  try:
-    dirty = subprocess.run(
-      ["git", "status", "--porcelain", "--untracked-files=no"],
-      cwd=HERE,
-      capture_output=True,
-      text=True,
-      timeout=10,
-      check=True,
-    ).stdout.strip()
-  except (OSError, subprocess.SubprocessError):
-    dirty = ""
-  return sha + ("-dirty" if dirty else "")
+from dockgrasp_mjx.provenance import git_sha
 
 
 def timestamp() -> str:
