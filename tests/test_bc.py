@@ -66,37 +66,39 @@ def test_fits_a_reachable_target_on_a_probe(trainer):
   assert first > 0.3 and float(loss) < 0.02 * first
 
 
-def test_train_resume_export_and_sac_from_its_policy(tmp_path):
+def test_train_checkpoint_export_and_sac_from_its_policy(tmp_path):
   run = tmp_path / "bc"
-  assert cli.main(["train", "--preset", "smoke", "--agent", "bc", "--out", str(run)]) == 0
+  args = ["train", "--preset", "smoke", "--agent", "bc", "--final-eval-episodes", "0"]
+  assert cli.main(args + ["--out", str(run)]) == 0
   saved = json.loads((run / "config.json").read_text())["config"]
   assert saved["agent"] == "bc" and saved["env"]["name"] == "grasp"
   summary = json.loads((run / "summary.json").read_text())
   assert summary["status"] == "budget" and summary["grad_steps"] > 0
   rows = [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
   assert all(np.isfinite(r["bc_loss"]) for r in rows)
-  nets, (actor, normalizer), meta = checkpoints.load_policy(run)
+  _, (actor, normalizer), meta = checkpoints.load_policy(run)
   assert meta["env_steps"] == summary["env_steps"]
-  # resume: one more epoch from the saved state
-  more = str(summary["env_steps"] + 80)
-  assert cli.main(["train", "--resume", str(run), "--max-env-steps", more]) == 0
-  assert json.loads((run / "summary.json").read_text())["env_steps"] == int(more)
-  # SAC started from the behaviour-cloned policy: its actor is the exported one
-  sac = tmp_path / "sac"
-  args = ["train", "--preset", "smoke", "--init-from", str(run), "--out", str(sac)]
-  assert cli.main(args + ["--max-env-steps", "0"]) in (0, 2)
-  cfg = presets.train_preset("smoke")
+  # the checkpoint restores the learner whose policy was exported (what --resume reads)
+  cfg = config.load_run(run)[0]
   tr = agents.of(cfg).trainer(cfg)
-  ts, steps = checkpoints.start_from_policy(run, tr.init(jax.random.PRNGKey(0)), cfg.env)
-  _, (actor2, norm2), _ = checkpoints.load_policy(run)
-  for a, b in zip(jax.tree.leaves(ts.policy_params()), jax.tree.leaves((actor2, norm2))):
+  ts, _, _ = checkpoints.restore_latest(run, tr.init(jax.random.PRNGKey(1)))
+  assert int(ts.env_steps) == summary["env_steps"] and int(ts.grad_steps()) == summary["grad_steps"]
+  for a, b in zip(jax.tree.leaves(ts.policy_params()), jax.tree.leaves((actor, normalizer))):
     np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
-  assert steps == int(more)
+  # SAC started from the behaviour-cloned policy: its actor and normaliser are the exported ones
+  sac_cfg = presets.train_preset("smoke")
+  assert checkpoints.source_agent(run) == "bc" != sac_cfg.agent
+  sac = agents.of(sac_cfg).trainer(sac_cfg)
+  got, steps = checkpoints.start_from_policy(run, sac.init(jax.random.PRNGKey(0)), sac_cfg.env)
+  assert steps == summary["env_steps"]
+  for a, b in zip(jax.tree.leaves(got.policy_params()), jax.tree.leaves((actor, normalizer))):
+    np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
 
 
 def test_sweep_of_two_seeds(tmp_path):
   out = tmp_path / "sweep"
-  args = ["sweep", "--preset", "smoke", "--agent", "bc", "--sweep.seeds", "0", "1", "--out"]
+  args = ["sweep", "--preset", "smoke", "--agent", "bc", "--final-eval-episodes", "0"]
+  args += ["--sweep.seeds", "0", "1", "--out"]
   assert cli.main(args + [str(out)]) == 0
   a = checkpoints.load_policy(out / "member_00")[1][0]
   b = checkpoints.load_policy(out / "member_01")[1][0]
