@@ -597,6 +597,8 @@ def test_run_interruptibly_stops_a_blocked_worker_at_once():
   # No garbage collection meanwhile: jax's gc callback would otherwise be the Python code that the
   # signal interrupts (an "exception ignored" warning instead of the KeyboardInterrupt).
   gc.disable()
+  # Python's own SIGINT handler, whatever an earlier test of this process left installed.
+  previous = signal.signal(signal.SIGINT, signal.default_int_handler)
   try:
     threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT)).start()
     t0 = time.time()
@@ -604,6 +606,7 @@ def test_run_interruptibly_stops_a_blocked_worker_at_once():
       signals.run_interruptibly(lambda: time.sleep(3))
   finally:
     gc.enable()
+    signal.signal(signal.SIGINT, previous)
   assert time.time() - t0 < 1.5
   assert signals.workers_running()  # abandoned, still asleep: hard_exit would exit at once
   while signals.workers_running():  # (as it would in a later test of this process)
