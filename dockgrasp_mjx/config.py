@@ -268,7 +268,7 @@ class SolverConfig:
   solver: str | None = None
   """constraint solver: newton (the scenes) or cg (conjugate gradient: no cone Hessian)"""
   warmstart: bool | None = None
-  """start the solver from the previous step's accelerations (MuJoCo's default and the scenes'); False: from the unconstrained ones, which kept MJX's float32 Newton solver from launching held cubes on the elliptic cone (docs/physics_validation.md#the-contact-in-a-moving-grasp-mjx)"""
+  """start the solver from the previous step's accelerations (MuJoCo's default); False (the scenes'): from the unconstrained ones, which keeps MJX's float32 Newton solver from launching held cubes on the elliptic cone (docs/physics_validation.md#the-contact-in-a-moving-grasp-mjx)"""
   iterations: int | None = None
   """solver iterations (the scenes: 8; fewer launched tilted cubes out of the fingers)"""
   ls_iterations: int | None = None
@@ -276,13 +276,13 @@ class SolverConfig:
   tolerance: float | None = None
   """solver tolerance (the scenes: 1e-8)"""
   cone: str | None = None
-  """friction cone of every contact: pyramidal (the scenes) or elliptic (MuJoCo's exact Coulomb cone; MJX supports both for condim 3)"""
+  """friction cone of every contact: elliptic (the scenes: MuJoCo's exact Coulomb cone) or pyramidal (MJX supports both for condim 3)"""
   grip_solimp: tuple[float, float, float] | None = None
-  """(dmin, dmax, width m) of the gripper-cube contact pairs (pad_left_cube, pad_right_cube, palm_cube; the scenes: 0.95 0.99 0.001): impedance toward 1 makes friction creep less (docs/physics_validation.md)"""
+  """(dmin, dmax, width m) of the gripper-cube contact pairs (pad_left_cube, pad_right_cube, palm_cube; the scenes: 0.95 0.995 0.0003): impedance toward 1 makes friction creep less (docs/physics_validation.md)"""
   grip_solref: tuple[float, float] | None = None
   """solref (timeconst s, dampratio) of those pairs (the scenes: 0.01 1; MuJoCo raises a timeconst below 2 sim_dt to 2 sim_dt)"""
   grip_solreffriction: tuple[float, float] | None = None
-  """solref of the friction rows of those pairs (elliptic cone only; the scenes: their solref): negative (stiffness, damping) given directly; more damping, less creep"""
+  """solref of the friction rows of those pairs (elliptic cone only; the scenes: -10000 -350): negative (stiffness, damping) given directly; more damping, less creep"""
   impratio: float | None = None
   """friction-to-normal impedance ratio of every elliptic contact (the scenes: 1)"""
 

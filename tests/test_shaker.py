@@ -13,7 +13,7 @@ from dockgrasp_mjx.studies import shaker_rig as shaker
 CUBE_KG = 1.0
 TORQUE_RTOL = 0.02  # the pads' friction and the fingers' gravity feed-forward add ~0.3%
 K_RTOL = 0.15  # the finger-inertia coefficient k against the normal force's measured drop
-COULOMB_RTOL = 0.05  # elliptic cone: the measured loss against the Coulomb bound
+COULOMB_RTOL = 0.05  # the shipped (elliptic) contact: the measured loss against the bound
 
 
 @pytest.fixture(scope="module")
@@ -75,25 +75,17 @@ def test_the_cube_is_lost_well_above_the_coulomb_bound(held, bound):
   assert shaker.shake(sh, d0, 1.25 * bound, 5.0).dropped
 
 
-def test_elliptic_cone_loses_the_cube_at_the_coulomb_bound(scene):
-  sh = shaker.build(scene, contact=shaker.ContactParams(cone="elliptic"))
-  d0 = shaker.hold(sh, scene)
-  predicted = shaker.coulomb_slip_accel(shaker.grip(sh, d0), CUBE_KG)["bound"]
-  measured = shaker.slip_accel(sh, d0, 1.0, shaker.DROP_M, lo=150.0, hi=260.0, tol=2.0)
-  np.testing.assert_allclose(measured, predicted, rtol=COULOMB_RTOL)
-
-
-# The variant that agrees with Coulomb in C MuJoCo (its scripted grasp in MJX drops cubes:
-# docs/physics_validation.md#the-contact-in-a-moving-grasp-mjx).
-COULOMB_CONTACT = shaker.ContactParams(
-  cone="elliptic", solimp=(0.99, 0.995, 0.001, 0.5, 2.0), solreffriction=(-10000.0, -300.0)
+# The gripper-cube contact before 0.11 (pyramidal cone, solimp 0.95/0.99 with a 1 mm width):
+# soft friction that creeps (docs/physics_validation.md#grip-under-base-acceleration-shaker-test).
+EARLIER_CONTACT = shaker.ContactParams(
+  cone="pyramidal", solimp=(0.95, 0.99, 0.001, 0.5, 2.0), solreffriction=(0.0, 0.0)
 )
-CREEP_MAX_MM_S = 0.15  # its static creep, at most
+CREEP_MAX_MM_S = 0.15  # the shipped contact's static creep, at most
 
 
 @pytest.fixture(scope="module")
-def coulomb_held(scene):
-  sh = shaker.build(scene, contact=COULOMB_CONTACT)
+def earlier_held(scene):
+  sh = shaker.build(scene, contact=EARLIER_CONTACT)
   return sh, shaker.hold(sh, scene)
 
 
@@ -103,30 +95,30 @@ def _creep_mm_s(sh, d0, seconds):
 
 
 @pytest.mark.parametrize("freq_hz", [0.2, 1.0, 5.0])
-def test_the_coulomb_contact_loses_the_cube_at_the_bound_at_every_frequency(coulomb_held, freq_hz):
-  """Coulomb friction holds the cube up to the bound and loses it there; with the elliptic cone,
-  solimp 0.99/0.995 and friction rows damped at 300 /s MuJoCo does so within 5% from 0.2 to 5 Hz
-  (the shipped contacts' creep loses it at 0.2 Hz at 141 m/s^2)."""
-  sh, d0 = coulomb_held
-  predicted = shaker.coulomb_slip_accel(shaker.grip(sh, d0), CUBE_KG)["bound"]
-  measured = shaker.slip_accel(sh, d0, freq_hz, shaker.DROP_M, lo=150.0, hi=260.0, tol=2.0)
-  np.testing.assert_allclose(measured, predicted, rtol=COULOMB_RTOL)
-
-
-def test_the_coulomb_contact_creeps_ten_times_slower_than_the_shipped_one(held, coulomb_held):
-  """Under gravity alone a Coulomb contact does not move; soft friction creeps: the shipped
-  contacts ~1.1 mm/s (33 mm over a 30 s episode), the Coulomb variant <= 0.15 mm/s."""
-  shipped = _creep_mm_s(*held, seconds=2.0)
-  coulomb = _creep_mm_s(*coulomb_held, seconds=5.0)
-  assert 0.8 < shipped < 1.5
-  assert 0.0 < coulomb <= CREEP_MAX_MM_S
-  assert shipped > 8.0 * coulomb
-
-
-def test_soft_contact_displacement_below_the_bound_scales_with_amplitude_over_frequency(held):
-  """MuJoCo's soft friction lets the cube move with the load even far below the bound (a
-  Coulomb contact would not move at all): ~proportional to a / f."""
+def test_the_shipped_contact_loses_the_cube_at_the_bound_at_every_frequency(held, bound, freq_hz):
+  """Coulomb friction holds the cube up to the bound and loses it there; the shipped contact
+  (elliptic cone, solimp 0.95/0.995 within 0.3 mm, friction rows damped at 350 /s) does so within
+  5% from 0.2 to 5 Hz (the contact before 0.11 crept and lost it at 0.2 Hz at ~0.7 of the bound)."""
   sh, d0 = held
+  measured = shaker.slip_accel(sh, d0, freq_hz, shaker.DROP_M, lo=120.0, hi=260.0, tol=2.0)
+  np.testing.assert_allclose(measured, bound, rtol=COULOMB_RTOL)
+
+
+def test_the_shipped_contact_creeps_several_times_slower_than_the_earlier_one(held, earlier_held):
+  """Under gravity alone a Coulomb contact does not move; soft friction creeps: the shipped
+  contact <= 0.15 mm/s (4.5 mm over a 30 s episode), the earlier one several times faster."""
+  shipped = _creep_mm_s(*held, seconds=5.0)
+  earlier = _creep_mm_s(*earlier_held, seconds=2.0)
+  assert 0.0 < shipped <= CREEP_MAX_MM_S
+  assert earlier > 4.0 * shipped
+
+
+def test_soft_contact_displacement_below_the_bound_scales_with_amplitude_over_frequency(
+  earlier_held,
+):
+  """MuJoCo's soft friction (the earlier contact) lets the cube move with the load even far below
+  the bound (a Coulomb contact would not move at all): ~proportional to a / f."""
+  sh, d0 = earlier_held
   low = shaker.shake(sh, d0, 10.0, 0.2, cycles=1.0).slip_m
   high = shaker.shake(sh, d0, 10.0, 1.0, cycles=1.0).slip_m
   double = shaker.shake(sh, d0, 20.0, 1.0, cycles=1.0).slip_m

@@ -7,11 +7,15 @@
      ls_iterations every Newton iteration, converged or not; with 4 the same 512 evaluation
      episodes (static scene, mbzirc 0-2; two policies and the scripted baseline) ended
      identically and the CPU evaluation took 8-12% less time, and ls_iterations 2 with 4
-     iterations dropped grasps (docs/solver.md). -->
+     iterations dropped grasps (docs/solver.md).
+     cone="elliptic" (MuJoCo's exact Coulomb cone) and warmstart="disable": the stiff gripper
+     contacts of contacts.xml hold without creeping only on the elliptic cone, and MJX's float32
+     Newton solver, started from the previous step's accelerations, launched held cubes on it;
+     started from the unconstrained accelerations it does not (docs/physics_validation.md). -->
 <mujoco>
   <compiler angle="radian" eulerseq="XYZ" autolimits="true" inertiafromgeom="false"/>
-  <option timestep="0.005" integrator="implicitfast" cone="pyramidal" iterations="8" ls_iterations="4">
-    <flag eulerdamp="disable"/>
+  <option timestep="0.005" integrator="implicitfast" cone="elliptic" iterations="8" ls_iterations="4">
+    <flag eulerdamp="disable" warmstart="disable"/>
   </option>
   <size memory="4M"/>
   <visual>

@@ -3,7 +3,13 @@
      Body frame = SDF joint frame; inertias are the SDF diagonal values at the listed COM.
      Arm bodies carry gravcomp routed through the joint actuators (a gravity feed-forward; sim.py
      removes its side effect on the hull so the hull still carries the arm's weight).
-     Only the pads, the palm and the fingertip spheres take part in contacts (pairs in the scenes). -->
+     Only the pads, the palm and the fingertip spheres take part in contacts (pairs in the scenes).
+     Each pad hangs on a hinge (pad_hinge_*: axis parallel to the finger joint through the centre
+     of the pad's inner face) tied to its finger joint by a joint equality (pad_link_*,
+     oberon7_actuators.xml), as a parallel-jaw linkage: the pads stay parallel to the palm's
+     closing plane at every opening and meet a cube face to face (4 contact points each), where
+     pads fixed to the rotary fingers met a 10 cm cube ~22 deg off, along one edge, and a contact
+     that does not creep wedged the cube out (docs/physics_validation.md#pads-that-meet-the-cubes-face). -->
 <mujoco>
   <body name="arm_base">
     <inertial pos="-0.101581 -0.001371 -0.009781" mass="9.674677" diaginertia="0.0511732 0.0836772 0.0958033"/>
@@ -43,7 +49,11 @@
                   <body name="finger_tip_left" gravcomp="1" pos="0.06431 0 0" euler="3.141593 0 0">
                     <inertial pos="0.027744 0.017278 0" mass="1.125505" diaginertia="0.000611047 0.00134903 0.00121556"/>
                     <geom class="visual" type="box" size="0.04 0.008 0.015" pos="0.035 0.02 0" material="arm_dark"/>
-                    <geom name="pad_left" class="collision" type="box" size="0.015 0.0025 0.019" pos="0.073 0.0348 0" material="pad" group="1"/>
+                    <body name="pad_body_left" pos="0.073 0.0323 0">
+                      <joint name="pad_hinge_left" type="hinge" axis="0 0 1" damping="0.05" armature="0.001"/>
+                      <inertial pos="0 0.0025 0" mass="0.02" diaginertia="1e-5 1e-5 1e-5"/>
+                      <geom name="pad_left" class="collision" type="box" size="0.015 0.0025 0.019" pos="0 0.0025 0" material="pad" group="1"/>
+                    </body>
                     <geom name="tip_left" class="collision" type="sphere" size="0.006" pos="0.082 0.0348 0"/>
                   </body>
                 </body>
@@ -54,7 +64,11 @@
                   <body name="finger_tip_right" gravcomp="1" pos="0.06431 0 0">
                     <inertial pos="0.027744 0.017278 0" mass="1.125505" diaginertia="0.000611047 0.00134903 0.00121556"/>
                     <geom class="visual" type="box" size="0.04 0.008 0.015" pos="0.035 0.02 0" material="arm_dark"/>
-                    <geom name="pad_right" class="collision" type="box" size="0.015 0.0025 0.019" pos="0.073 0.0348 0" material="pad" group="1"/>
+                    <body name="pad_body_right" pos="0.073 0.0323 0">
+                      <joint name="pad_hinge_right" type="hinge" axis="0 0 1" damping="0.05" armature="0.001"/>
+                      <inertial pos="0 0.0025 0" mass="0.02" diaginertia="1e-5 1e-5 1e-5"/>
+                      <geom name="pad_right" class="collision" type="box" size="0.015 0.0025 0.019" pos="0 0.0025 0" material="pad" group="1"/>
+                    </body>
                     <geom name="tip_right" class="collision" type="sphere" size="0.006" pos="0.082 0.0348 0"/>
                   </body>
                 </body>

@@ -1,6 +1,8 @@
 <!-- Joint position servos of the Oberon7 arm and gripper. forcerange = the SDF effort limits.
      Gravity compensation is routed through the actuators (actuatorgravcomp), so its reaction acts on
-     the hull like a real feed-forward torque. Joint speed limits are enforced on the targets (kinematics.py). -->
+     the hull like a real feed-forward torque. Joint speed limits are enforced on the targets (kinematics.py).
+     The equality ties each pad's hinge to its finger (pad angle = finger angle): the pads' parallel
+     linkage (oberon7.xml). -->
 <mujoco>
   <default>
     <default class="servo">
@@ -17,4 +19,8 @@
     <position class="servo" name="finger_left" joint="finger_left" kp="50" kv="0.5" ctrlrange="0 1.047092831" forcerange="-30 30"/>
     <position class="servo" name="finger_right" joint="finger_right" kp="50" kv="0.5" ctrlrange="0 1.047092831" forcerange="-30 30"/>
   </actuator>
+  <equality>
+    <joint name="pad_link_left" joint1="pad_hinge_left" joint2="finger_left" polycoef="0 1 0 0 0"/>
+    <joint name="pad_link_right" joint1="pad_hinge_right" joint2="finger_right" polycoef="0 1 0 0 0"/>
+  </equality>
 </mujoco>

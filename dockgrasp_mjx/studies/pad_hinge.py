@@ -1,12 +1,16 @@
-"""Fixed pads against hinged pads: how the gripper's pads meet the cube, and what that does to a
+"""Fixed, hinged and linked pads: how the gripper's pads meet the cube, and what that does to a
 contact stiff enough to hold without creeping.
 
-The Oberon7's pads are fixed to its rotary fingers, so on a 10 cm cube (fingers at ~0.38 rad) each
-meets the cube's face ~22 deg off, along one edge: 2 contact points. A passive hinge between each
-fingertip and its pad (axis parallel to the finger joint, at the centre of the pad's inner face,
-a weak spring to its open pose) lets the pad lie flat on the face: 4 points. For each pad model
-and each gripper-cube contact ("shipped": the MJCF's; "stiff": elliptic cone, solimp 0.95 0.995
-with a 0.1 mm width, cold-started solver), this writes:
+Rigid pads on the Oberon7's rotary fingers would meet a 10 cm cube (fingers at ~0.38 rad) ~22 deg
+off its faces, along one edge: 2 contact points ("fixed", the model before 0.11). A passive hinge
+between each fingertip and its pad (axis parallel to the finger joint, through the centre of the
+pad's inner face, a weak spring to its open pose) lets the pad lie flat on the face: 4 points
+("hinged"). The shipped model ("linked", assets/mjcf/oberon7.xml and oberon7_actuators.xml) ties
+each pad hinge to its finger joint by a joint equality, as a parallel-jaw linkage does: the pads
+stay parallel to the palm's closing plane at every opening, and a held cube cannot swivel with
+the free pads. For each pad model and gripper-cube contact ("shipped": the MJCF's; "earlier": the
+pyramidal cone, solimp 0.95 0.99 with a 1 mm width, warm-started solver, the contact before
+0.11), this writes:
   C MuJoCo static hold (the shaker's rigid-arm hold, shaker_rig.py): contact points and normal
     force per pad, the held cube's creep along the approach axis over 5 s (mm/s);
   MJX scripted grasp (static scene, `--episodes` episodes of 10 s): success at the end, the
@@ -14,8 +18,8 @@ with a 0.1 mm width, cold-started solver), this writes:
 
   dockgrasp study pad_hinge --episodes 32 --json docs/data/pad_hinge/pad_hinge.jsonl
 
-The hinged model is the repository's MJCF with the pad geoms of assets/mjcf/oberon7.xml replaced
-(`hinged_mjcf`), written to a temporary folder and loaded with physics/scene.mjcf_from.
+The fixed and hinged models are the shipped MJCF with its pad bodies (and the linkage) rewritten
+(`variant_mjcf`), written to a temporary folder and loaded with physics/scene.mjcf_from.
 """
 
 from __future__ import annotations
@@ -30,51 +34,77 @@ import tempfile
 from dockgrasp_mjx import xla_flags
 from dockgrasp_mjx.studies import report
 
-# The pad geoms of assets/mjcf/oberon7.xml (the same line on both fingertips).
-PAD_GEOM = (
+PAD_MODELS = ("fixed", "hinged", "linked")
+# The shipped pad hinge joint and the linkage lines (assets/mjcf/oberon7.xml, oberon7_actuators.xml).
+HINGE_JOINT = (
+  '<joint name="pad_hinge_{side}" type="hinge" axis="0 0 1" damping="0.05" armature="0.001"/>'
+)
+LINK = (
+  '<joint name="pad_link_{side}" joint1="pad_hinge_{side}" joint2="finger_{side}" '
+  'polycoef="0 1 0 0 0"/>'
+)
+# A rigid pad at the pose the hinged one has at hinge angle 0 (the pad's centre 2.5 mm off the
+# hinge axis, which lies in its inner face).
+FIXED_PAD = (
   '<geom name="pad_{side}" class="collision" type="box" size="0.015 0.0025 0.019" '
   'pos="0.073 0.0348 0" material="pad" group="1"/>'
 )
-PAD_HALF_THICKNESS_M = 0.0025
-STIFF_SOLIMP = (0.95, 0.995, 1e-4)  # dmin, dmax, width (m): d reaches dmax within 0.1 mm
+EARLIER_SOLIMP = (0.95, 0.99, 1e-3)  # dmin, dmax, width (m) of the contact before 0.11
 
 
 @dataclasses.dataclass(frozen=True)
 class Hinge:
-  """The passive pad hinge: spring (N m/rad), damping (N m s/rad), range (+-rad), armature
-  (kg m^2; 1e-4 is unstable at the 5 ms step) and the pad body's mass (kg)."""
+  """The passive pad hinge ("hinged"): spring (N m/rad), damping (N m s/rad), range (+-rad)."""
 
   stiffness: float = 0.5
   damping: float = 0.05
   range_rad: float = 0.6
-  armature: float = 1e-3
-  mass_kg: float = 0.02
 
 
-def hinged_mjcf(out: pathlib.Path, src: pathlib.Path, hinge: Hinge = Hinge()) -> pathlib.Path:
-  """A copy of the MJCF folder `src` in `out` whose pads hang on passive hinges (see the module
-  docstring); ValueError if a pad geom is not the one this study knows."""
+def _pad_body(xml: str, side: str) -> tuple[int, int]:
+  """(start, end) of pad_body_{side}'s element in oberon7.xml; ValueError if not one."""
+  tag = f'<body name="pad_body_{side}"'
+  if xml.count(tag) != 1:
+    raise ValueError(f"oberon7.xml has no single pad_body_{side} as this study expects")
+  start = xml.index(tag)
+  return start, xml.index("</body>", start) + len("</body>")
+
+
+def variant_mjcf(
+  out: pathlib.Path, src: pathlib.Path, pads: str, hinge: Hinge = Hinge()
+) -> pathlib.Path:
+  """A copy of the MJCF folder `src` in `out` with the pad model `pads` (PAD_MODELS; see the
+  module docstring); ValueError if the pads or the linkage are not the ones this study knows."""
+  if pads not in PAD_MODELS:
+    raise ValueError(f"pads must be one of {', '.join(PAD_MODELS)}, got {pads!r}")
   out = pathlib.Path(out)
   shutil.copytree(src, out, dirs_exist_ok=True)
-  xml = (out / "oberon7.xml").read_text()
-  y_face = 0.0348 - PAD_HALF_THICKNESS_M  # the pad's inner face: the hinge axis goes through it
+  if pads == "linked":
+    return out
+  arm, act = (out / "oberon7.xml").read_text(), (out / "oberon7_actuators.xml").read_text()
   for side in ("left", "right"):
-    old = PAD_GEOM.format(side=side)
-    if xml.count(old) != 1:
-      raise ValueError(f"oberon7.xml has no single pad_{side} geom as this study expects")
-    h = hinge
-    new = (
-      f'<body name="pad_body_{side}" pos="0.073 {y_face:.4f} 0">'
-      f'<joint name="pad_hinge_{side}" type="hinge" axis="0 0 1" stiffness="{h.stiffness}" '
-      f'springref="0" damping="{h.damping}" range="{-h.range_rad} {h.range_rad}" '
-      f'armature="{h.armature}"/>'
-      f'<inertial pos="0 {PAD_HALF_THICKNESS_M} 0" mass="{h.mass_kg}" '
-      'diaginertia="1e-5 1e-5 1e-5"/>'
-      f'<geom name="pad_{side}" class="collision" type="box" size="0.015 0.0025 0.019" '
-      f'pos="0 {PAD_HALF_THICKNESS_M} 0" material="pad" group="1"/></body>'
-    )
-    xml = xml.replace(old, new)
-  (out / "oberon7.xml").write_text(xml)
+    link = LINK.format(side=side)
+    if act.count(link) != 1:
+      raise ValueError(f"oberon7_actuators.xml has no single pad_link_{side} as expected")
+    act = act.replace(link, "")
+    if pads == "fixed":
+      a, b = _pad_body(arm, side)
+      arm = arm[:a] + FIXED_PAD.format(side=side) + arm[b:]
+    else:
+      joint = HINGE_JOINT.format(side=side)
+      if arm.count(joint) != 1:
+        raise ValueError(f"oberon7.xml has no single pad_hinge_{side} joint as expected")
+      h = hinge
+      arm = arm.replace(
+        joint,
+        f'<joint name="pad_hinge_{side}" type="hinge" axis="0 0 1" stiffness="{h.stiffness}" '
+        f'springref="0" damping="{h.damping}" range="{-h.range_rad} {h.range_rad}" '
+        'armature="0.001"/>',
+      )
+  if "<joint " not in act.split("<equality>")[-1]:
+    act = act.replace("<equality>", "").replace("</equality>", "")
+  (out / "oberon7.xml").write_text(arm)
+  (out / "oberon7_actuators.xml").write_text(act)
   return out
 
 
@@ -83,13 +113,12 @@ def contacts():
   from dockgrasp_mjx import config
   from dockgrasp_mjx.studies import shaker_rig
 
-  stiff_imp = (*STIFF_SOLIMP, 0.5, 2.0)
   return {
-    "shipped": (shaker_rig.ContactParams(), config.SolverConfig(), True),
-    "stiff": (
-      shaker_rig.ContactParams(cone="elliptic", solimp=stiff_imp),
-      config.SolverConfig(cone="elliptic", grip_solimp=STIFF_SOLIMP, warmstart=False),
-      False,
+    "shipped": (shaker_rig.ContactParams(), config.SolverConfig(), False),
+    "earlier": (
+      shaker_rig.ContactParams(cone="pyramidal", solimp=(*EARLIER_SOLIMP, 0.5, 2.0)),
+      config.SolverConfig(cone="pyramidal", grip_solimp=EARLIER_SOLIMP, warmstart=True),
+      True,
     ),
   }
 
@@ -104,8 +133,8 @@ def static_hold(contact: str, seconds: float = 5.0) -> dict:
   cp, _, warm = contacts()[contact]
   s = scene_lib.load_scene("static")
   sh = shaker_rig.build(s, contact=cp)
-  if not warm:
-    sh.m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_WARMSTART)
+  bit = int(mujoco.mjtDisableBit.mjDSBL_WARMSTART)
+  sh.m.opt.disableflags = (sh.m.opt.disableflags & ~bit) | (0 if warm else bit)
   d0 = shaker_rig.hold(sh, s)
   g = shaker_rig.grip(sh, d0)
   out = {
@@ -172,11 +201,8 @@ def main(argv: list[str] | None = None) -> int:
 
   rows = []
   with tempfile.TemporaryDirectory() as tmp:
-    models = {
-      "fixed": resources.mjcf_dir(),
-      "hinged": hinged_mjcf(pathlib.Path(tmp), resources.mjcf_dir()),
-    }
-    for pads, path in models.items():
+    for pads in PAD_MODELS:
+      path = variant_mjcf(pathlib.Path(tmp) / pads, resources.mjcf_dir(), pads)
       with scene_lib.mjcf_from(path):
         for contact in contacts():
           row = {"pads": pads, "contact": contact, **static_hold(contact)}

@@ -1,6 +1,6 @@
 """Shaker test of the grip (the shaker rig: shaker_rig.py), C MuJoCo on the CPU.
 
-  1. the static grip of the shipped contacts: pad normal forces, the servo torque over the lever
+  1. the static grip of the shipped pads and contacts: pad normal forces, the servo torque over the lever
      arm, the fingers' inertia coefficient k, the Coulomb bounds;
   2. heave sweeps (rigid arm) at several frequencies: the cube's displacement from the unshaken
      hold against the amplitude, and the amplitudes at which it moves 5 mm and is lost;
@@ -46,25 +46,25 @@ def variants() -> dict:
   from dockgrasp_mjx.studies import shaker_rig as rig
 
   return {
-    "shipped (pyramidal, solref 0.01, solimp 0.95/0.99)": rig.ContactParams(),
-    "elliptic cone": rig.ContactParams(cone="elliptic"),
-    "elliptic, impratio 2": rig.ContactParams(cone="elliptic", impratio=2.0),
-    "elliptic, impratio 5": rig.ContactParams(cone="elliptic", impratio=5.0),
-    "solimp 0.99/0.999": rig.ContactParams(solimp=(0.99, 0.999, 0.001, 0.5, 2.0)),
-    "elliptic + solimp 0.99/0.999": rig.ContactParams(
-      cone="elliptic", solimp=(0.99, 0.999, 0.001, 0.5, 2.0)
+    "shipped (elliptic, solimp 0.95/0.995/0.3 mm, friction rows damped 350 /s)": (
+      rig.ContactParams()
+    ),
+    "before 0.11 (pyramidal, solimp 0.95/0.99/1 mm)": rig.ContactParams(
+      cone="pyramidal", solimp=(0.95, 0.99, 0.001, 0.5, 2.0), solreffriction=(0.0, 0.0)
+    ),
+    "elliptic, solimp 0.95/0.99/1 mm": rig.ContactParams(
+      solimp=(0.95, 0.99, 0.001, 0.5, 2.0), solreffriction=(0.0, 0.0)
+    ),
+    "elliptic, solimp 0.95/0.995/0.3 mm (no friction-row damping)": rig.ContactParams(
+      solreffriction=(0.0, 0.0)
+    ),
+    "elliptic, solimp 0.95/0.995/0.1 mm": rig.ContactParams(
+      solimp=(0.95, 0.995, 1e-4, 0.5, 2.0), solreffriction=(0.0, 0.0)
+    ),
+    "elliptic, solimp 0.99/0.995/0.3 mm": rig.ContactParams(
+      solimp=(0.99, 0.995, 3e-4, 0.5, 2.0), solreffriction=(0.0, 0.0)
     ),
     "noslip_iterations 10": rig.ContactParams(noslip_iterations=10),
-    "elliptic, solimp 0.98/0.995, friction rows damped 400 /s": rig.ContactParams(
-      cone="elliptic",
-      solimp=(0.98, 0.995, 0.001, 0.5, 2.0),
-      solreffriction=(-10000.0, -400.0),
-    ),
-    "elliptic, solimp 0.99/0.995, friction rows damped 300 /s": rig.ContactParams(
-      cone="elliptic",
-      solimp=(0.99, 0.995, 0.001, 0.5, 2.0),
-      solreffriction=(-10000.0, -300.0),
-    ),
   }
 
 
