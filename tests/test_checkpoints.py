@@ -287,3 +287,21 @@ def test_damaged_policy_json(policy):
   meta_path.write_text(json.dumps(good))
   with pytest.raises(ValueError, match=r"policy\.json is damaged \(no obs_size, env\); re-export"):
     checkpoints.policy_meta(mp.parent)
+
+
+def test_ship_keeps_the_networks_drops_the_replay_and_replaces_nothing(run, tmp_path):
+  run_dir, refs = run
+  checkpoints.export_policy(run_dir, make_state(2, 2), CFG)
+  out = tmp_path / "shipped"
+  ckpt = checkpoints.ship(run_dir, out)
+  assert ckpt == out / "checkpoints" / "epoch_000002"
+  assert (out / "policy.msgpack").exists() and not (tmp_path / "shipped.partial").exists()
+  assert json.loads((out / "checkpoints" / "epoch_000002.json").read_text())["with_replay"] is False
+  ts, path, had_replay = checkpoints.restore_latest(out, make_state(9, 0))
+  assert path == ckpt and not had_replay
+  assert_trees_equal(ts.sac, refs[2].sac)  # the networks, optimisers and temperature
+  assert_trees_equal(ts.replay, make_state(9, 0).replay)  # the template's buffer, not the run's
+  with pytest.raises(FileExistsError, match="nothing was replaced"):
+    checkpoints.ship(run_dir, out)
+  with pytest.raises(FileNotFoundError, match="train it first"):
+    checkpoints.ship(tmp_path / "empty", tmp_path / "other")

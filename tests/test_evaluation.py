@@ -138,7 +138,7 @@ def test_shipped_policies_load_with_their_task():
 
 
 def test_shipped_cpu_policy_keeps_its_sac_state_for_init_from():
-  """policies/static_sac_cpu/checkpoints/epoch_000058 (networks, alpha, optimisers, normaliser; no
+  """policies/static_sac_cpu/checkpoints/epoch_000006 (networks, alpha, optimisers, normaliser; no
   replay) is the state whose actor was exported: `train.py --init-from policies/static_sac_cpu`
   fine-tunes the shipped policy itself."""
   from dockgrasp_mjx.agents.sac import trainer
@@ -148,7 +148,7 @@ def test_shipped_cpu_policy_keeps_its_sac_state_for_init_from():
   cfg = dataclasses.replace(config.load_run(path)[0], replay_size=1024)
   template = trainer.Trainer(cfg).init(jax.random.PRNGKey(0))
   got, steps = checkpoints.restore_networks(path, template)
-  assert steps == 371_200
+  assert steps == 153_600
   _, (actor, normalizer), _ = checkpoints.load_policy(path)
   for a, b in zip(
     jax.tree.leaves((got.sac.actor, got.sac.normalizer)),

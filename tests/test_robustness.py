@@ -160,7 +160,7 @@ def test_scene_parameter_checks_of_every_cell_name_the_grid_flag():
   parameters' own validation, for the cell's flag, before anything compiles."""
   spec = ev.EvalSpec(env=BASE, sea_states=(0,), episodes=2, seconds=1.0)
   for grid, match in (
-    (dict(parameters=("cube_edge_m",), cube_edge_m=(0.06, 0.3)), "use an edge <= 0.243 m"),
+    (dict(parameters=("cube_edge_m",), cube_edge_m=(0.06, 0.3)), "use an edge <= 0.264 m"),
     (dict(parameters=("support_offset_m",), support_offset_m=(-0.4,)), "use an offset >= -0.29"),
   ):
     g = config.GridConfig(**grid)
@@ -264,7 +264,7 @@ def test_cli_bad_grid_value_is_one_line_before_anything_compiles():
   lines = [ln for ln in p.stderr.splitlines() if ln.startswith("error:")]
   assert p.returncode == 2 and len(lines) == 1, p.stderr[-2000:]
   assert lines[0].startswith("error: --grid.cube-edge-m value 0.3: scene_params.cube_edge_m")
-  assert lines[0].endswith("use an edge <= 0.243 m") and "cells" not in p.stdout
+  assert lines[0].endswith("use an edge <= 0.264 m") and "cells" not in p.stdout
 
 
 @pytest.mark.parametrize(

@@ -10,7 +10,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from dockgrasp_mjx.physics import hydro, kinematics, scene
+from dockgrasp_mjx.physics import hydro, kinematics, scene, scene_params
 from dockgrasp_mjx.physics.mjx_import import mjx
 
 ASSETS = scene.ASSETS
@@ -205,13 +205,16 @@ def base_frame(m, d):
   return d.xpos[b].copy(), d.xmat[b].reshape(3, 3).copy()
 
 
-def data_with_arm(name, q_arm=np.zeros(6), q_finger=0.0):
-  """C data of the loaded scene at its home state with the given arm/finger joint angles."""
+def data_with_arm(name, q_arm=np.zeros(6), q_finger=0.0, linked=False):
+  """C data of the loaded scene at its home state with the given arm/finger joint angles; the
+  pads' hinges at 0 (the SDF's rigid pads) or, `linked`, at the fingers' angles (the linkage)."""
   s = scene.load_scene(name)
   d = mujoco.MjData(s.m)
   d.qpos[:] = s.home_qpos
   d.qpos[s.arm_qpos] = q_arm
-  d.qpos[s.finger_qpos] = q_finger
+  scene.set_fingers(s.m, d.qpos, q_finger)
+  if not linked:
+    d.qpos[[s.m.joint(j).qposadr[0] for j in kinematics.PAD_JOINTS]] = 0.0
   mujoco.mj_forward(s.m, d)
   return s, d
 
@@ -301,7 +304,9 @@ def test_link_inertials_match_reference(name):
   m = scene.load_scene(name).m
   for body, (mass, com, diag) in LINK_TABLE.items():
     b = m.body(body)
-    np.testing.assert_allclose(b.mass, mass, atol=TOL_TABLE, err_msg=body)
+    # A fingertip's SDF mass includes its pad, a body of its own on the pad's hinge here.
+    pad = m.body(body.replace("finger_tip", "pad_body")).mass[0] if "finger_tip" in body else 0.0
+    np.testing.assert_allclose(b.mass + pad, mass, atol=TOL_TABLE, err_msg=body)
     np.testing.assert_allclose(b.ipos, com, atol=TOL_TABLE, err_msg=body)
     assert same_quat(b.iquat, (1, 0, 0, 0), atol=TOL_ROT), body  # principal axes = link axes
     np.testing.assert_allclose(b.inertia, diag, atol=TOL_TABLE, err_msg=body)
@@ -339,12 +344,22 @@ def test_gripper_joint_table_matches_reference(name):
     assert m.body_jntnum[b.id] == 0, tip  # locked tip joints (lower = upper = 0): welded
     np.testing.assert_allclose(b.pos, xyz, atol=TOL_TABLE, err_msg=tip)
     np.testing.assert_allclose(quat_to_mat(b.quat), rpy_to_mat(rpy), atol=TOL_ROT, err_msg=tip)
-  # Contact pads: reference §3 collision_1 = box 0.03 x 0.005 x 0.038 at (0.073, 0.0348, 0).
-  for pad in ("pad_left", "pad_right"):
-    g = m.geom(pad)
-    assert g.type[0] == mujoco.mjtGeom.mjGEOM_BOX
-    np.testing.assert_allclose(g.size, (0.015, 0.0025, 0.019), atol=TOL_TABLE, err_msg=pad)
-    np.testing.assert_allclose(g.pos, (0.073, 0.0348, 0.0), atol=TOL_TABLE, err_msg=pad)
+  # Contact pads: reference §3 collision_1 = box 0.03 x 0.005 x 0.038 at (0.073, 0.0348, 0) in the
+  # fingertip's frame, here at hinge angle 0: each on a hinge (axis parallel to the finger joint's,
+  # through the pad's inner face) tied to the finger's angle (the parallel linkage).
+  for side in ("left", "right"):
+    g, b = m.geom(f"pad_{side}"), m.body(f"pad_body_{side}")
+    assert g.type[0] == mujoco.mjtGeom.mjGEOM_BOX and g.bodyid[0] == b.id
+    assert m.body_parentid[b.id] == m.body(f"finger_tip_{side}").id
+    np.testing.assert_allclose(b.quat, (1, 0, 0, 0), atol=TOL_TABLE)
+    np.testing.assert_allclose(g.size, (0.015, 0.0025, 0.019), atol=TOL_TABLE, err_msg=side)
+    np.testing.assert_allclose(b.pos + g.pos, (0.073, 0.0348, 0.0), atol=TOL_TABLE, err_msg=side)
+    np.testing.assert_allclose(b.pos[1], 0.0348 - 0.0025, atol=TOL_TABLE)  # the inner face
+    hinge = m.joint(f"pad_hinge_{side}")
+    assert m.jnt_bodyid[hinge.id] == b.id and not m.jnt_limited[hinge.id]
+    np.testing.assert_allclose(hinge.axis, (0, 0, 1), atol=TOL_TABLE)
+    link = m.equality(f"pad_link_{side}")
+    assert (link.obj1id[0], link.obj2id[0]) == (hinge.id, m.joint(f"finger_{side}").id)
   # Gripper total mass (reference DERIVED 7.472 kg).
   np.testing.assert_allclose(m.body_subtreemass[ee], 7.472, atol=1e-3)
 
@@ -549,3 +564,17 @@ def test_dock_hull_starts_at_calm_equilibrium_of_its_own_mass():
   # Sanity of the numbers: the arm on the +y side lowers the +y side (roll < 0), draft ~0.18 m.
   assert -0.02 < roll < 0 and abs(pitch) < 1e-4
   assert 0.15 < hydro.HullParams().fluid_level_m - z < 0.2
+
+
+@pytest.mark.parametrize("q_finger", [0.2, 0.343, 0.6, 1.047])
+def test_linked_pads_stay_parallel_to_the_palm(q_finger):
+  """The linkage (pad hinge = finger angle) keeps each pad's faces parallel to the end effector's
+  x-z plane at every opening, facing each other: a parallel gripper's pads."""
+  s, d = data_with_arm("static", q_finger=q_finger, linked=True)
+  ee = s.m.body("end_effector").id
+  r_ee = d.xmat[ee].reshape(3, 3)
+  for g in ("pad_left", "pad_right"):
+    normal = r_ee.T @ d.geom_xmat[s.geom[g]].reshape(3, 3)[:, 1]  # the pad box's thin axis
+    np.testing.assert_allclose(np.abs(normal), (0.0, 1.0, 0.0), atol=1e-6)
+  gap = [scene_params.finger_gap_m(s, q) for q in (0.2, 0.343, 0.6)]
+  assert gap[0] < gap[1] < gap[2]

@@ -321,7 +321,10 @@ def test_the_eval_cli_takes_the_scene_flags(command):
 
 
 def test_stored_configs_without_the_fields_load_with_the_defaults():
-  body = json.loads((ROOT / "policies" / "static_sac_cpu" / "policy.json").read_text())["env"]
+  # a policy exported before the scene parameters and the wave direction existed
+  body = json.loads(
+    (ROOT / "policies" / "static_sac_gpu_3seeds" / "seed_00" / "policy.json").read_text()
+  )["env"]
   assert "scene_params" not in body["sim"] and "mean_direction_rad" not in body["sim"]["waves"]
   env = config.from_dict(config.EnvConfig, body)
   assert env.sim.scene_params == config.SceneParamsConfig()
@@ -341,7 +344,7 @@ def test_stored_configs_without_the_fields_load_with_the_defaults():
     (dict(scene_params=dict(support_offset_m=float("nan"))), r"support_offset_m must be a finite"),
     (
       dict(scene_params=dict(cube_edge_m=0.3)),
-      r"does not fit between the open finger pads \(0\.253",
+      r"does not fit between the open finger pads \(0\.274",
     ),
     (dict(scene_params=dict(cube_edge_m=0.003)), r"narrower than the closed finger pads' gap"),
     (

@@ -1,6 +1,7 @@
 <!-- Oberon7 arm + two-finger rotary gripper (reference/mbzirc_model.md §1, §3).
      Included inside a mount body whose frame is the arm's arm_mount_point (base origin, azimuth axis).
-     Body frame = SDF joint frame; inertias are the SDF diagonal values at the listed COM.
+     Body frame = SDF joint frame; inertias are the SDF diagonal values at the listed COM (a
+     fingertip's mass is the SDF's 1.125505 kg less its pad body's 0.02 kg).
      Arm bodies carry gravcomp routed through the joint actuators (a gravity feed-forward; sim.py
      removes its side effect on the hull so the hull still carries the arm's weight).
      Only the pads, the palm and the fingertip spheres take part in contacts (pairs in the scenes).
@@ -47,7 +48,7 @@
                   <inertial pos="0.025268 -0.001931 -7.9e-5" mass="0.879771" diaginertia="0.000378331 0.000886148 0.000919231"/>
                   <geom class="visual" type="box" size="0.035 0.012 0.015" pos="0.03 0 0" material="arm_dark"/>
                   <body name="finger_tip_left" gravcomp="1" pos="0.06431 0 0" euler="3.141593 0 0">
-                    <inertial pos="0.027744 0.017278 0" mass="1.125505" diaginertia="0.000611047 0.00134903 0.00121556"/>
+                    <inertial pos="0.027744 0.017278 0" mass="1.105505" diaginertia="0.000611047 0.00134903 0.00121556"/>
                     <geom class="visual" type="box" size="0.04 0.008 0.015" pos="0.035 0.02 0" material="arm_dark"/>
                     <body name="pad_body_left" pos="0.073 0.0323 0">
                       <joint name="pad_hinge_left" type="hinge" axis="0 0 1" damping="0.05" armature="0.001"/>
@@ -62,7 +63,7 @@
                   <inertial pos="0.025268 0.001931 -7.9e-5" mass="0.879771" diaginertia="0.000378331 0.000886148 0.000919231"/>
                   <geom class="visual" type="box" size="0.035 0.012 0.015" pos="0.03 0 0" material="arm_dark"/>
                   <body name="finger_tip_right" gravcomp="1" pos="0.06431 0 0">
-                    <inertial pos="0.027744 0.017278 0" mass="1.125505" diaginertia="0.000611047 0.00134903 0.00121556"/>
+                    <inertial pos="0.027744 0.017278 0" mass="1.105505" diaginertia="0.000611047 0.00134903 0.00121556"/>
                     <geom class="visual" type="box" size="0.04 0.008 0.015" pos="0.035 0.02 0" material="arm_dark"/>
                     <body name="pad_body_right" pos="0.073 0.0323 0">
                       <joint name="pad_hinge_right" type="hinge" axis="0 0 1" damping="0.05" armature="0.001"/>

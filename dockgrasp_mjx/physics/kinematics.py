@@ -24,6 +24,8 @@ import numpy as np
 ARM_JOINTS = ("azimuth", "shoulder", "elbow", "roll", "pitch", "wrist")
 ARM_BODIES = ("shoulder_link", "upper_arm", "elbow_link", "forearm", "wrist_link", "end_effector")
 FINGER_JOINTS = ("finger_left", "finger_right")
+# The pads' hinges, each held at its finger's angle by a joint equality (oberon7_actuators.xml).
+PAD_JOINTS = ("pad_hinge_left", "pad_hinge_right")
 
 # Oberon7 joint velocity limits, rad/s (reference §1 / §3): azimuth..wrist, then both fingers.
 ARM_VELOCITY_LIMITS = (0.17, 0.17, 0.15, 0.25, 0.30, 0.15)

@@ -127,8 +127,23 @@ def _set_arm(m: mujoco.MjModel, qpos: np.ndarray, q: np.ndarray) -> None:
   """
   for name, qi in zip(kinematics.ARM_JOINTS, q):
     qpos[m.joint(name).qposadr[0]] = qi
-  for name in kinematics.FINGER_JOINTS:
-    qpos[m.joint(name).qposadr[0]] = kinematics.FINGER_OPEN_RAD
+  set_fingers(m, qpos, kinematics.FINGER_OPEN_RAD)
+
+
+def set_fingers(m: mujoco.MjModel, qpos: np.ndarray, q) -> None:
+  """Writes finger angle(s) `q` (rad; one or one per finger) into `qpos`, and the same into the
+  pads' hinges, which the linkage holds at their fingers' angles."""
+  adr = [m.joint(j).qposadr[0] for j in kinematics.FINGER_JOINTS]
+  qpos[adr] = q
+  pads = _pad_qpos(m)
+  if pads.size:
+    qpos[pads] = q
+
+
+def _pad_qpos(m: mujoco.MjModel) -> np.ndarray:
+  """qpos addresses of the pads' hinges (empty if the model's pads are fixed)."""
+  names = {m.joint(j).name for j in range(m.njnt)}
+  return np.array([m.joint(j).qposadr[0] for j in kinematics.PAD_JOINTS if j in names], dtype=int)
 
 
 def _dock_equilibrium(home_q: np.ndarray) -> tuple[mujoco.MjModel, tuple[float, float, float]]:

@@ -258,7 +258,7 @@ def finger_gap_m(base: scene_lib.Scene, q_finger: float) -> float:
   m = base.m
   d = mujoco.MjData(m)
   d.qpos[:] = base.home_qpos
-  d.qpos[base.finger_qpos] = q_finger
+  scene_lib.set_fingers(m, d.qpos, q_finger)
   mujoco.mj_kinematics(m, d)
   left, right = (d.geom_xpos[base.geom[g]] for g in ("pad_left", "pad_right"))
   across = (left - right) / np.linalg.norm(left - right)

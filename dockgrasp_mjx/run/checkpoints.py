@@ -504,6 +504,44 @@ def restore_networks(path: pathlib.Path, ts_template, env: config.EnvConfig | No
 # Exported policy
 
 
+SHIPPED_FILES = ("config.json", "metrics.jsonl", "summary.json", "policy.json", "policy.msgpack")
+
+
+def ship(run_dir: pathlib.Path, out: pathlib.Path) -> pathlib.Path:
+  """A policy folder for policies/ from run folder `run_dir`: its config, metrics, summary and
+  exported policy, and its newest checkpoint without the replay buffer (all `--init-from` and
+  `eval` read; a few MB instead of the buffer's tens). `out` must not exist yet (nothing is
+  replaced). Returns the checkpoint written."""
+  import shutil
+
+  run_dir, out = pathlib.Path(run_dir), pathlib.Path(out)
+  if out.exists():
+    raise FileExistsError(f"{out} exists; ship into a new folder (nothing was replaced)")
+  last = latest_checkpoint(run_dir)
+  if last is None or not (run_dir / "policy.msgpack").exists():
+    raise FileNotFoundError(f"{run_dir} has no finished checkpoint and policy; train it first")
+  path, side = _complete_checkpoint(last)
+  one = jax.sharding.SingleDeviceSharding(jax.devices()[0])  # any topology it was saved with
+  with _draining_event_loops(), ocp.StandardCheckpointer() as ckpt:
+    meta = ckpt.metadata(path).item_metadata
+    target = jax.tree.map(lambda a: jax.ShapeDtypeStruct(a.shape, a.dtype, sharding=one), meta)
+    got = ckpt.restore(path, dict(target))
+  got.pop("replay", None)
+  tmp = out.with_name(out.name + ".partial")
+  _rmtree(tmp)
+  (tmp / CKPT_DIR).mkdir(parents=True)
+  for name in SHIPPED_FILES:
+    if (run_dir / name).exists():
+      shutil.copy2(run_dir / name, tmp / name)
+  dest = tmp / CKPT_DIR / path.name
+  with ocp.StandardCheckpointer() as ckpt:
+    ckpt.save(dest.resolve(), got)
+    ckpt.wait_until_finished()
+  atomic_write(_sidecar(dest), json.dumps({**side, "with_replay": False}).encode())
+  tmp.rename(out)
+  return out / CKPT_DIR / path.name
+
+
 def export_policy(
   run_dir: pathlib.Path, ts, cfg: config.TrainConfig, extra: dict | None = None
 ) -> pathlib.Path:

@@ -295,8 +295,8 @@ def _initial(m: mujoco.MjModel, scene: scene_lib.Scene, rigid_arm: bool) -> mujo
   mujoco.mj_kinematics(m, d)
   edge = 2.0 * float(m.geom_size[m.geom("cube").id][0])
   touch = _contact_angle_at(m, d, edge)
+  scene_lib.set_fingers(m, d.qpos, touch)
   for name in kinematics.FINGER_JOINTS:
-    d.qpos[m.joint(name).qposadr[0]] = touch
     d.ctrl[m.actuator(name).id] = 0.0
   mujoco.mj_kinematics(m, d)
   ee = m.body("end_effector").id
@@ -310,11 +310,10 @@ def _contact_angle_at(m: mujoco.MjModel, d: mujoco.MjData, edge_m: float) -> flo
   """Finger angle (rad) at which the pads' nearest points are edge_m apart, for the arm as posed
   in d (bisection over both fingers' angle; d is left as it was)."""
   left, right = m.geom("pad_left").id, m.geom("pad_right").id
-  adr = [m.joint(j).qposadr[0] for j in kinematics.FINGER_JOINTS]
   q0 = d.qpos.copy()
 
   def gap(q):
-    d.qpos[adr] = q
+    scene_lib.set_fingers(m, d.qpos, q)
     mujoco.mj_kinematics(m, d)
     return mujoco.mj_geomDistance(m, d, left, right, 1.0, None)
 
