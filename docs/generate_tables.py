@@ -73,6 +73,13 @@ SLS = D + "solver_line_search/"
 ABL = D + "ablation_cpu_1000/"
 H100 = D + "paper_experiment_h100_1000/"
 SEEDS_H100 = {"member_00": "seed 0", "member_01": "seed 1", "member_02": "seed 2"}
+LINKED = D + "linked_pads_h200_1000/"
+SEEDS_LINKED = {
+  "seed_00": "seed 0 (static_sac_cpu)",
+  "seed_01": "seed 1",
+  "seed_02": "seed 2",
+  "scripted": "scripted baseline",
+}
 
 TABLES = {
   # README: the default policy, the paper's experiment (the static-scene policy) and the scripted
@@ -99,6 +106,24 @@ TABLES = {
   "robustness_256_scripted": {
     "kind": "robustness",
     "file": D + "robustness_h100_256/robustness_scripted.json",
+  },
+  # docs/paper_reproduction.md: the model of 0.11 (linked pads, the Coulomb contact), one H200
+  "paper_linked_h200": {
+    "kind": "comparison",
+    "files": [
+      {"path": LINKED + "seeds_static_1000.partial.json", "rename": SEEDS_LINKED},
+      {"path": LINKED + "seeds_mbzirc_1000.json", "rename": SEEDS_LINKED},
+      {"path": LINKED + "seeds_regular_1000.json", "rename": SEEDS_LINKED},
+      {"path": LINKED + "scripted_1000.json", "rename": SEEDS_LINKED},
+    ],
+    "agents": ["seed 0 (static_sac_cpu)", "seed 1", "seed 2", "scripted baseline"],
+    "cells": ["success_within"],
+    "paper": True,
+  },
+  "paper_linked_h200_seeds": {
+    "kind": "ablation",
+    "files": [LINKED + "seeds_mbzirc_1000.json", LINKED + "seeds_regular_1000.json"],
+    "groups": [("three_cpu_seeds", "seed_*")],
   },
   # docs/paper_reproduction.md
   "paper_cpu_200": {

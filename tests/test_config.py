@@ -245,11 +245,11 @@ def test_cone_and_grip_impedance_reach_the_gripper_pairs_only():
 
   from dockgrasp_mjx.physics import scene_params, sim as sim_lib
 
-  solver = config.SolverConfig(cone="elliptic", grip_solimp=(0.99, 0.999, 0.002))
+  solver = config.SolverConfig(cone="pyramidal", grip_solimp=(0.99, 0.999, 0.002))
   s = sim_lib.Sim(config.SimConfig(scene="static", solver=solver))
   base = scene_params.load("static").m
-  assert s.m.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC and int(s.mx.opt.cone) == int(s.m.opt.cone)
-  assert base.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL  # the loaded scene is not touched
+  assert s.m.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL and int(s.mx.opt.cone) == int(s.m.opt.cone)
+  assert base.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC  # the loaded scene is not touched
   for i in range(base.npair):
     name = mujoco.mj_id2name(base, mujoco.mjtObj.mjOBJ_PAIR, i)
     want = (
@@ -271,7 +271,7 @@ def test_solver_warmstart_impratio_and_grip_friction_rows_reach_the_model():
 
   solver = config.SolverConfig(
     solver="cg",
-    warmstart=False,
+    warmstart=True,
     impratio=2.0,
     grip_solref=(0.02, 1.0),
     grip_solreffriction=(-1e4, -400.0),
@@ -280,8 +280,8 @@ def test_solver_warmstart_impratio_and_grip_friction_rows_reach_the_model():
   base = scene_params.load("static").m
   bit = int(mujoco.mjtDisableBit.mjDSBL_WARMSTART)
   assert s.m.opt.solver == mujoco.mjtSolver.mjSOL_CG and int(s.mx.opt.solver) == int(s.m.opt.solver)
-  assert s.m.opt.disableflags & bit and int(s.mx.opt.disableflags) & bit
-  assert not base.opt.disableflags & bit  # the loaded scene is not touched
+  assert not s.m.opt.disableflags & bit and not int(s.mx.opt.disableflags) & bit
+  assert base.opt.disableflags & bit  # the scenes' cold start; the loaded scene is not touched
   assert float(s.mx.opt.impratio) == pytest.approx(2.0)
   for i in range(base.npair):
     name = mujoco.mj_id2name(base, mujoco.mjtObj.mjOBJ_PAIR, i)

@@ -80,9 +80,11 @@ def test_one_and_two_devices_same_streams_and_the_same_run(two_device_runs):
   keys = [k for k in one.files if k.startswith("arr_")]
   assert len(keys) == 6  # 3 Dense layers x (kernel, bias)
   diff = max(float(np.abs(one[k] - two[k]).max()) for k in keys)
-  print(f"one vs two devices: max |actor param difference| = {diff:.3g}")  # seen: 8.9e-8
+  # seen: 8.9e-8 on the model before 0.11, 3.5e-5 on the cold-started elliptic contact of 0.11,
+  # whose solver carries the devices' rounding further through the contacts
+  print(f"one vs two devices: max |actor param difference| = {diff:.3g}")
   for k in keys:
-    np.testing.assert_allclose(one[k], two[k], rtol=1e-5, atol=1e-6, err_msg=k)
+    np.testing.assert_allclose(one[k], two[k], rtol=1e-4, atol=1e-4, err_msg=k)
   # Float32 rounding of the summed gradient shares, carried through two epochs of contacts
   # (seen: 1.2e-5 at most, in 3 of 60,000 entries).
   np.testing.assert_allclose(one["obs"], two["obs"], rtol=0, atol=3e-5)

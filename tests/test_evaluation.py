@@ -431,7 +431,9 @@ def test_stacked_agents_are_the_members():
 
 def test_evaluation_draws_the_waves_that_reset_draws():
   """env.reset_keys owns reset's split: the waves evaluation draws beside reset (and passes into
-  one rollout for all sea states) are, bitwise, those reset itself draws from each episode key."""
+  one rollout for all sea states) are those reset itself draws from each episode key (the keys
+  bitwise; the waves to float32 rounding: the two programs are compiled apart, and XLA may fuse
+  the draws' arithmetic differently in each)."""
   base = config.EnvConfig()
   base = dataclasses.replace(
     base, sim=dataclasses.replace(base.sim, waves=config.WaveConfig(random_direction=True))
@@ -444,7 +446,7 @@ def test_evaluation_draws_the_waves_that_reset_draws():
   states = jax.jit(jax.vmap(DockGraspEnv(cfg).reset))(ep_keys)
   np.testing.assert_array_equal(ep_keys, jax.random.split(key, 4))
   for x, y in zip(jax.tree.leaves(states.pipeline_state.wave), jax.tree.leaves(waves), strict=True):
-    np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+    np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=1e-6, atol=1e-7)
   assert np.unique(np.asarray(jax.tree.leaves(waves)[0]), axis=0).shape[0] == 4  # all differ
 
 

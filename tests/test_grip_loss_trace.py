@@ -32,15 +32,14 @@ def test_rotation_angle_axis_of_the_identity_is_zero():
   assert angle == 0.0 and not axis.any()
 
 
-def test_static_hold_pads_touch_at_their_upper_edge_and_balance_the_finger_servos():
+def test_static_hold_pads_lie_flat_on_the_cube_and_balance_the_finger_servos():
   hold = glt.pad_forces(None)
   pads = [c["pad"] for c in hold["contacts"]]
-  assert sorted(pads) == ["pad_left", "pad_left", "pad_right", "pad_right"]
+  assert sorted(pads) == ["pad_left"] * 4 + ["pad_right"] * 4  # the linked pads' faces: 4 corners
   for c in hold["contacts"]:
-    x, _, z = c[
-      "at_in_pad_m"
-    ]  # pad half sizes 0.015 (along the finger; -x: towards the palm) x 0.019 (hinge axis)
-    assert x == pytest.approx(-0.015, abs=5e-4) and abs(z) == pytest.approx(0.019, abs=5e-4)
+    x, _, z = c["at_in_pad_m"]
+    # pad half sizes 0.015 (along the finger) x 0.019 (hinge axis): the face's corners
+    assert abs(x) == pytest.approx(0.015, abs=5e-4) and abs(z) == pytest.approx(0.019, abs=5e-4)
     assert c["normal_N"] > 0
   for f in hold["fingers"].values():
     # at rest the contacts' torque about the hinge balances the servo's: -kp q (target closed,

@@ -256,7 +256,7 @@ def with_ranges(**kw) -> config.EnvConfig:
     (dict(support_offset_range_m=(float("nan"), 0.1)), r"support_offset_range_m must be .*finite"),
     (
       dict(cube_edge_range_m=(0.06, 0.3)),
-      r"an end of randomize.cube_edge_range_m = 0.3 m does not fit .*use an edge <= 0\.24",
+      r"an end of randomize.cube_edge_range_m = 0.3 m does not fit .*use an edge <= 0\.26",
     ),
     (dict(cube_edge_range_m=(0.003, 0.1)), r"cube_edge_range_m = 0.003 m is narrower than"),
     (

@@ -52,7 +52,8 @@ def test_sweep_is_the_one_loop_with_a_members_axis(tr, cfg, tmp_path):
   for i in range(3):
     nets, params, _ = checkpoints.load_policy(sweep.member_dir(out, i))
     acts.append(np.asarray(losses.policy_mode(nets, params[0], params[1], obs)))
-  np.testing.assert_allclose(acts[0], ref, rtol=0, atol=1e-4)  # vmapped vs plain arithmetic
+  # vmapped vs plain arithmetic, carried through two epochs of contacts (seen: 3.2e-4)
+  np.testing.assert_allclose(acts[0], ref, rtol=0, atol=1e-3)
   assert np.abs(acts[0] - acts[1]).max() > 1e-2 and np.abs(acts[1] - acts[2]).max() > 1e-2
 
   with pytest.raises(FileExistsError, match="--force"):
