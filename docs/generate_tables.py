@@ -88,10 +88,13 @@ TABLES = {
     "kind": "comparison",
     "files": [
       {
-        "path": D + "quickstart/policy_200.json",
-        "rename": {"policy": "default SAC", "scripted": "scripted baseline"},
+        "path": D + "quickstart/policies_64.json",
+        "rename": {
+          "wave_sac_cpu_randomized": "default SAC",
+          "static_sac_cpu": "static-scene SAC",
+          "scripted": "scripted baseline",
+        },
       },
-      {"path": D + "quickstart/static_policy_200.json", "rename": {"policy": "static-scene SAC"}},
     ],
     "agents": ["default SAC", "static-scene SAC", "scripted baseline"],
     "where": {"scene": "dock", "wave_model": "mbzirc"},
