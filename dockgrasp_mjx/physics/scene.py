@@ -133,17 +133,9 @@ def _set_arm(m: mujoco.MjModel, qpos: np.ndarray, q: np.ndarray) -> None:
 def set_fingers(m: mujoco.MjModel, qpos: np.ndarray, q) -> None:
   """Writes finger angle(s) `q` (rad; one or one per finger) into `qpos`, and the same into the
   pads' hinges, which the linkage holds at their fingers' angles."""
-  adr = [m.joint(j).qposadr[0] for j in kinematics.FINGER_JOINTS]
-  qpos[adr] = q
-  pads = _pad_qpos(m)
-  if pads.size:
-    qpos[pads] = q
-
-
-def _pad_qpos(m: mujoco.MjModel) -> np.ndarray:
-  """qpos addresses of the pads' hinges (empty if the model's pads are fixed)."""
-  names = {m.joint(j).name for j in range(m.njnt)}
-  return np.array([m.joint(j).qposadr[0] for j in kinematics.PAD_JOINTS if j in names], dtype=int)
+  qpos[[m.joint(j).qposadr[0] for j in kinematics.FINGER_JOINTS]] = q
+  pads = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in kinematics.PAD_JOINTS]
+  qpos[m.jnt_qposadr[[i for i in pads if i >= 0]]] = q  # none if the model's pads are fixed
 
 
 def _dock_equilibrium(home_q: np.ndarray) -> tuple[mujoco.MjModel, tuple[float, float, float]]:
