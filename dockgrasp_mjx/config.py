@@ -13,8 +13,6 @@ from typing import Literal
 
 from dockgrasp_mjx import sea_states
 
-SCENES = ("static", "dock")
-
 
 @dataclasses.dataclass(frozen=True)
 class WaveConfig:
@@ -368,7 +366,7 @@ class SimConfig:
   """Physics of one environment: scene, time step, waves, hull forcing."""
 
   scene: str = "dock"
-  """static (arm base fixed, cube on a plane: the paper's training scene) or dock (floating USV)"""
+  """static (arm base fixed, cube on a plane: the paper's training scene), dock (floating USV) or an environment's own scene (physics/scene.py SCENES; checked with the environment)"""
   sim_dt: float = 0.005
   """physics substep, s (<= 0.005)"""
   waves: WaveConfig = WaveConfig()
@@ -385,8 +383,8 @@ class SimConfig:
   def validate(self) -> None:
     self.solver.validate()
     self.scene_params.validate()
-    if self.scene not in SCENES:
-      raise ValueError(f"unknown scene {self.scene!r}; valid: {', '.join(SCENES)}")
+    if not self.scene:
+      raise ValueError("scene must name a scene, e.g. 'dock' or 'static'")
     if not (0 < self.sim_dt <= 0.005):
       raise ValueError(
         f"sim_dt must be in (0, 0.005] s, got {self.sim_dt}; use e.g. 0.005 or 0.004"
@@ -394,11 +392,6 @@ class SimConfig:
     self.waves.validate()
     self.hull.validate()
     self.randomize.validate(self.waves.model)
-    if self.randomize.active and self.scene != "dock":
-      raise ValueError(
-        f"randomize (sea states / current) needs scene='dock'; the {self.scene} "
-        "scene has no waves or hull"
-      )
 
 
 @dataclasses.dataclass(frozen=True)

@@ -127,3 +127,12 @@ def test_train_refuses_an_unknown_agent_in_one_line(capsys, tmp_path):
   assert code == 2
   assert capsys.readouterr().err.strip().splitlines()[-1].startswith("error: unknown agent 'ppo'")
   assert not (tmp_path / "r").exists()
+
+
+def test_validate_refuses_a_scene_the_environment_does_not_have():
+  spec = registry.get("grasp")
+  cfg = config.EnvConfig()
+  spec.validate(cfg)  # its own scenes pass
+  other = dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, scene="stow"))
+  with pytest.raises(ValueError, match=r"no scene 'stow'; set sim.scene to one of: static, dock"):
+    spec.validate(other)

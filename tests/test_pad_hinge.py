@@ -14,7 +14,7 @@ CREEP_MAX_MM_S = 0.15  # the grip's target for a held cube's creep under gravity
 
 
 def _model(path):
-  return mujoco.MjModel.from_xml_path(str(path / scene_lib.SCENE_FILES["static"]))
+  return mujoco.MjModel.from_xml_path(str(path / scene_lib.SCENES["static"].file))
 
 
 @pytest.fixture(scope="module")

@@ -180,7 +180,6 @@ def rnd(**kw):
     (lambda: rnd(current_max_m_s=-0.1), "current_max_m_s must be a finite speed >= 0"),
     (lambda: rnd(mbzirc_fraction=1.5), r"mbzirc_fraction must be a share in \[0, 1\]"),
     (lambda: rnd(mbzirc_fraction=0.5), "set waves.model='spectral' \\(got 'mbzirc'\\)"),
-    (lambda: dataclasses.replace(rnd(sea_states=(0, 1)), scene="static"), "needs scene='dock'"),
     (
       lambda: dataclasses.replace(DOCK, hull=config.HullConfig(current_direction_drift_rad=-1.0)),
       "current_direction_drift_rad must be a finite number >= 0",

@@ -10,6 +10,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from dockgrasp_mjx import config
 from dockgrasp_mjx.physics import hydro, kinematics, scene, scene_params
 from dockgrasp_mjx.physics.mjx_import import mjx
 
@@ -197,7 +198,7 @@ def same_quat(q1, q2, atol):
 
 
 def raw_model(name):
-  return mujoco.MjModel.from_xml_path(str(ASSETS / scene.SCENE_FILES[name]))
+  return mujoco.MjModel.from_xml_path(str(ASSETS / scene.SCENES[name].file))
 
 
 def base_frame(m, d):
@@ -578,3 +579,34 @@ def test_linked_pads_stay_parallel_to_the_palm(q_finger):
     np.testing.assert_allclose(np.abs(normal), (0.0, 1.0, 0.0), atol=1e-6)
   gap = [scene_params.finger_gap_m(s, q) for q in (0.2, 0.343, 0.6)]
   assert gap[0] < gap[1] < gap[2]
+
+
+def test_a_registered_scene_loads_like_the_built_in_one_of_its_file():
+  # A plug-in environment's own scenes: a floating one and a fixed-base one copying its base pose.
+  try:
+    scene.register("dock_plugin_test", scene.SceneFile("scene_dock.xml"))
+    scene.register(
+      "static_plugin_test",
+      scene.SceneFile("scene_static.xml", floating=False, base_from="dock_plugin_test"),
+    )
+    for name, builtin in (("dock_plugin_test", "dock"), ("static_plugin_test", "static")):
+      s, ref = scene.load_scene(name), scene.load_scene(builtin)
+      assert s.name == name and s.floating == ref.floating
+      np.testing.assert_array_equal(s.home_qpos, ref.home_qpos)
+      np.testing.assert_array_equal(s.task_pos, ref.task_pos)
+      np.testing.assert_array_equal(s.m.body_pos, ref.m.body_pos)
+  finally:
+    for name in ("static_plugin_test", "dock_plugin_test"):
+      scene.SCENES.pop(name, None)
+
+
+def test_scene_table_errors_name_the_fix():
+  with pytest.raises(ValueError, match=r"unknown scene 'nope'; valid: static, dock"):
+    scene.load_scene("nope")
+  with pytest.raises(ValueError, match=r"needs base_from = a registered floating scene"):
+    scene.register("bad", scene.SceneFile("scene_static.xml", floating=False, base_from="static"))
+  assert "bad" not in scene.SCENES
+  rnd = config.RandomizationConfig(sea_states=(0, 1))
+  with pytest.raises(ValueError, match="needs a floating scene such as 'dock'"):
+    scene.check(config.SimConfig(scene="static", randomize=rnd))
+  scene.check(config.SimConfig(scene="dock", randomize=rnd))  # no error

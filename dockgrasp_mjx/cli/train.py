@@ -235,7 +235,7 @@ def _main(argv: list[str], sweep: bool) -> int:
       from dockgrasp_mjx.envs import registry
 
       agents.of(args.cfg)  # a registered agent
-      registry.of(args.cfg.env).check(args.cfg.env)
+      registry.of(args.cfg.env).validate(args.cfg.env)
   except ValueError as e:
     print(f"error: {_flags(str(e), sweep)}", file=sys.stderr)
     return 2

@@ -36,11 +36,12 @@ class EnvSpec:
     summary: one line for `dockgrasp envs` and --help.
     make: EnvConfig -> the environment (brax Env API).
     scenes: the scene of each kind of condition: "static" (calm-water training scene) and
-      "dock" (the deployment scene at sea), as config.SCENES names.
+      "dock" (the deployment scene at sea), as physics/scene.py SCENES names (an environment
+      with scenes of its own registers them there where its module is imported).
     action_size: length of an action.
     observation_size: EnvConfig -> length of an observation.
     check: the model-dependent checks of a config (ValueError with one line naming the fix);
-      run once before an environment is built for training or evaluation.
+      run once, by `validate`, before an environment is built for training or evaluation.
     reset_keys: rng -> (object key, sea key) the env's reset splits its key into (the evaluation
       draws each episode's waves from the sea key outside the rollout).
     baselines: name -> a function returning a policy `policy(params, env, state) -> action`
@@ -62,6 +63,20 @@ class EnvSpec:
   baselines: Mapping[str, Callable[[], Callable]] = dataclasses.field(default_factory=dict)
   observation_index: Callable[[config.EnvConfig, config.EnvConfig], Any] | None = None
   timed: Callable[[Callable], Callable] | None = None
+
+  def validate(self, cfg: config.EnvConfig) -> None:
+    """The checks of `cfg` against this environment, once, before one is built: its scene is
+    one of this environment's, randomised seas only where that scene floats (scene.check), and
+    the environment's own `check`. ValueError with one line naming the fix."""
+    from dockgrasp_mjx.physics import scene
+
+    if cfg.sim.scene not in self.scenes.values():
+      have = ", ".join(dict.fromkeys(self.scenes.values()))
+      raise ValueError(
+        f"environment {self.name!r} has no scene {cfg.sim.scene!r}; set sim.scene to one of: {have}"
+      )
+    scene.check(cfg.sim)
+    self.check(cfg)
 
   def baseline(self, name: str) -> Callable:
     """The policy of baseline `name`; ValueError naming this env's baselines."""

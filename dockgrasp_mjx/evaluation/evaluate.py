@@ -61,11 +61,11 @@ class EvalSpec(config.EvalConfig):
     rollouts.check_seconds(self.seconds, self.env.ctrl_dt)
     env_spec = registry.of(self.env)  # also: the environment is a registered one
     kinds = ("static", "dock") if self.static else ("dock",)
-    for kind in kinds:
-      scene = env_spec.scenes[kind]
-      env_spec.check(
-        dataclasses.replace(self.env, sim=dataclasses.replace(self.env.sim, scene=scene))
+    for kind in kinds:  # each condition's scene, randomisation off (rollouts.sea_state_env)
+      sim = dataclasses.replace(
+        self.env.sim, scene=env_spec.scenes[kind], randomize=config.RandomizationConfig()
       )
+      env_spec.validate(dataclasses.replace(self.env, sim=sim))
 
 
 @dataclasses.dataclass(frozen=True)

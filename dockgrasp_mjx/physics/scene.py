@@ -2,14 +2,25 @@
 
 `load_scene(name)` returns the compiled C model with:
   - the arm at its home pose (grasp centre above the cube region, pointing down, fingers open),
-  - in the dock scene, the hull at its calm-water equilibrium (draft and trim from hydro.py),
-  - in the static scene, the fixed arm base at exactly the dock scene's calm-water base pose,
+  - in a floating scene (the dock), the hull at its calm-water equilibrium (draft and trim from
+    hydro.py),
+  - in a fixed-base scene (the static training scene), the arm base at exactly its floating
+    scene's calm-water base pose,
 and the name -> index lookups every other module needs.
+
+The scenes are the table SCENES (name -> SceneFile); an environment with a scene of its own adds
+it with `register(name, SceneFile(...))` where its module is imported (envs/registry.py imports
+an environment before its configs are checked). What a scene's MJCF must name: the bodies
+"arm_base" and "cube" (free joint "cube", geom "cube"), the geoms "support", "pad_left",
+"pad_right", "palm", "tip_left", "tip_right", the site "grasp_center", the arm and finger joints
+and actuators of kinematics.py; a floating scene the body and free joint "hull"; a fixed-base
+scene the bodies "pedestal" and "arm_slot_0" (the arm's mount, placed here).
 """
 
 from __future__ import annotations
 
 import contextlib
+import copy
 import dataclasses
 import functools
 import pathlib
@@ -22,7 +33,63 @@ from dockgrasp_mjx import resources
 from dockgrasp_mjx.physics import hydro, kinematics
 
 ASSETS = resources.mjcf_dir()
-SCENE_FILES = {"static": "scene_static.xml", "dock": "scene_dock.xml"}
+
+
+@dataclasses.dataclass(frozen=True)
+class SceneFile:
+  """One scene of the table SCENES.
+
+  Attributes:
+    file: its MJCF, a file name in the MJCF folder (ASSETS).
+    floating: the arm rides the wave-driven hull (free joint "hull"); False: a fixed base.
+    base_from: a fixed-base scene's floating scene, whose calm-water arm-base pose it copies (so
+      that one task frame serves both).
+  """
+
+  file: str
+  floating: bool = True
+  base_from: str = ""
+
+
+SCENES: dict[str, SceneFile] = {
+  "static": SceneFile("scene_static.xml", floating=False, base_from="dock"),
+  "dock": SceneFile("scene_dock.xml"),
+}
+
+
+def register(name: str, scene: SceneFile) -> None:
+  """Adds scene `name` to SCENES (an environment's own scene; replacing one drops what was
+  loaded of it). ValueError: a fixed-base scene without a registered floating `base_from`."""
+  if not scene.floating:
+    ref = SCENES.get(scene.base_from)
+    if ref is None or not ref.floating:
+      have = ", ".join(n for n, s in SCENES.items() if s.floating)
+      raise ValueError(
+        f"fixed-base scene {name!r} needs base_from = a registered floating scene "
+        f"(got {scene.base_from!r}; floating scenes: {have})"
+      )
+  replaced = name in SCENES
+  SCENES[name] = scene
+  if replaced:
+    _clear_caches()
+
+
+def get(name: str) -> SceneFile:
+  """SCENES[name]; ValueError naming the registered scenes."""
+  if name not in SCENES:
+    raise ValueError(f"unknown scene {name!r}; valid: {', '.join(SCENES)}")
+  return SCENES[name]
+
+
+def check(sim) -> None:
+  """The checks of a config.SimConfig against the scene table: its scene is registered and
+  randomised seas or currents only where the scene floats; ValueError with one line."""
+  if sim.randomize.active and not get(sim.scene).floating:
+    raise ValueError(
+      f"randomize (sea states / current) needs a floating scene such as 'dock'; the "
+      f"{sim.scene} scene has no waves or hull"
+    )
+
 
 # Home grasp-centre position in the task frame (m) and yaw (rad): 0.25 m above a cube in the
 # middle of the reset region.
@@ -38,7 +105,7 @@ class Scene:
   """A compiled scene and its lookups.
 
   Attributes:
-    name: "static" or "dock".
+    name: its SCENES name ("static", "dock", ...).
     m: the C MuJoCo model (its qpos0 holds the hull at calm equilibrium and the cube centred).
     chain: arm kinematic constants.
     task_pos: (3,) task-frame origin in the world (the calm-water arm base position), m.
@@ -138,8 +205,11 @@ def set_fingers(m: mujoco.MjModel, qpos: np.ndarray, q) -> None:
   qpos[m.jnt_qposadr[[i for i in pads if i >= 0]]] = q  # none if the model's pads are fixed
 
 
-def _dock_equilibrium(home_q: np.ndarray) -> tuple[mujoco.MjModel, tuple[float, float, float]]:
-  m = mujoco.MjModel.from_xml_path(str(ASSETS / SCENE_FILES["dock"]))
+def _hull_equilibrium(
+  file: str, home_q: np.ndarray
+) -> tuple[mujoco.MjModel, tuple[float, float, float]]:
+  """The floating scene `file` with its hull at calm equilibrium in qpos0, and (z, roll, pitch)."""
+  m = mujoco.MjModel.from_xml_path(str(ASSETS / file))
   hull = m.body("hull").id
   adr = m.joint("hull").qposadr[0]
   d = mujoco.MjData(m)
@@ -169,6 +239,7 @@ def derived_cache(fn):
 
 def _clear_caches() -> None:
   _load.cache_clear()
+  _calm_base.cache_clear()
   for c in _DERIVED_CACHES:
     c.cache_clear()
 
@@ -198,38 +269,62 @@ def _load(name: str) -> Scene:
     return _build(name)
 
 
-def _build(name: str) -> Scene:
-  if name not in SCENE_FILES:
-    raise ValueError(f"unknown scene {name!r}; valid: {', '.join(SCENE_FILES)}")
-  chain = kinematics.ArmChain.from_model(
-    mujoco.MjModel.from_xml_path(str(ASSETS / SCENE_FILES["dock"]))
-  )
-  yaw = np.pi / 2  # arm_slot_0 on the hull at rest (yaw 0): arm +x along hull +y
-  task_rot = np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1.0]])
+@dataclasses.dataclass(frozen=True)
+class _CalmBase:
+  """A floating scene at calm equilibrium with the arm at home: what its fixed-base scenes copy."""
+
+  m: mujoco.MjModel  # its hull at equilibrium in qpos0
+  chain: kinematics.ArmChain
+  home_q: np.ndarray
+  equilibrium: tuple[float, float, float]
+  base_pos: np.ndarray
+  base_quat: np.ndarray
+
+
+TASK_YAW = np.pi / 2  # arm_slot_0 on the hull at rest (yaw 0): arm +x along hull +y
+TASK_ROT = np.array(
+  [[np.cos(TASK_YAW), -np.sin(TASK_YAW), 0], [np.sin(TASK_YAW), np.cos(TASK_YAW), 0], [0, 0, 1.0]]
+)
+
+
+@functools.cache
+def _calm_base(file: str) -> _CalmBase:
+  chain = kinematics.ArmChain.from_model(mujoco.MjModel.from_xml_path(str(ASSETS / file)))
   # The calm trim depends on the arm's COM and the home pose on the trim: two fixed-point rounds
   # (the second changes roll by ~4e-6 rad).
   ik = _home_ik(chain)
   home_q = _home_q(ik)
   for _ in range(2):
-    mdock, eq = _dock_equilibrium(home_q)
+    mdock, eq = _hull_equilibrium(file, home_q)
     ddock = mujoco.MjData(mdock)
     _set_arm(mdock, ddock.qpos, home_q)
     mujoco.mj_forward(mdock, ddock)
     base = mdock.body("arm_base").id
-    home_q = _home_q(ik, task_rot.T @ ddock.xmat[base].reshape(3, 3))
-  mdock, eq = _dock_equilibrium(home_q)
+    home_q = _home_q(ik, TASK_ROT.T @ ddock.xmat[base].reshape(3, 3))
+  mdock, eq = _hull_equilibrium(file, home_q)
   ddock = mujoco.MjData(mdock)
   _set_arm(mdock, ddock.qpos, home_q)
   mujoco.mj_forward(mdock, ddock)
-  base_pos = ddock.xpos[base].copy()
-  base_quat = ddock.xquat[base].copy()
+  return _CalmBase(mdock, chain, home_q, eq, ddock.xpos[base].copy(), ddock.xquat[base].copy())
 
-  if name == "dock":
-    m = mdock
+
+def _build(name: str) -> Scene:
+  spec = get(name)
+  calm = _calm_base(spec.file if spec.floating else get(spec.base_from).file)
+  chain, home_q, eq, base_pos, task_rot = (
+    calm.chain,
+    calm.home_q,
+    calm.equilibrium,
+    calm.base_pos,
+    TASK_ROT,
+  )
+  mdock = calm.m
+  if spec.floating:
+    m = copy.copy(mdock)  # the cached calm model stays as its fixed-base scenes read it
   else:
-    m = mujoco.MjModel.from_xml_path(str(ASSETS / SCENE_FILES["static"]))
+    m = mujoco.MjModel.from_xml_path(str(ASSETS / spec.file))
     m.body_pos[m.body("pedestal").id] = base_pos
-    m.body_quat[m.body("arm_slot_0").id] = base_quat
+    m.body_quat[m.body("arm_slot_0").id] = calm.base_quat
     m.body_pos[m.body("arm_slot_0").id] = 0.0
 
   support = m.geom("support").id
@@ -244,7 +339,7 @@ def _build(name: str) -> Scene:
   home_qpos = m.qpos0.copy()
   _set_arm(m, home_qpos, home_q)
 
-  floating = name == "dock"
+  floating = spec.floating
   arm_qpos = np.array([m.joint(j).qposadr[0] for j in kinematics.ARM_JOINTS])
   return Scene(
     name=name,
@@ -279,7 +374,8 @@ def _build(name: str) -> Scene:
 
 
 def load_scene(name: str) -> Scene:
-  """The compiled scene `name` ("static" or "dock"); cached, so treat the model as read-only."""
+  """The compiled scene `name` (SCENES: "static", "dock", ...); cached, so treat the model as
+  read-only."""
   return _load(name)
 
 

@@ -99,8 +99,8 @@ def model_fields(m, base: scene_lib.Scene, p) -> dict[str, Any]:
   support = base.geom["support"]
   offset = p.support_offset_m
   out["geom_pos"] = set_at(m.geom_pos, (support, 2), m0.geom_pos[support, 2] + offset)
-  if base.name == "dock":  # the drawn quay under the support plane
-    dock = m0.geom("dock").id
+  dock = mujoco.mj_name2id(m0, mujoco.mjtObj.mjOBJ_GEOM, "dock")
+  if dock >= 0:  # a drawn quay under the support plane (the dock scene's) moves with it
     out["geom_pos"] = set_at(out["geom_pos"], (dock, 2), m0.geom_pos[dock, 2] + offset)
   half0 = base.cube_half_m
   half = half0 if p.cube_edge_m is None else 0.5 * p.cube_edge_m

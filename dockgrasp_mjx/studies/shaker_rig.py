@@ -208,7 +208,7 @@ def build(
   if scene.name != "static":
     raise ValueError("the shaker copies the static scene")
   m0 = scene.m
-  spec = mujoco.MjSpec.from_file(str(scene_lib.ASSETS / scene_lib.SCENE_FILES["static"]))
+  spec = mujoco.MjSpec.from_file(str(scene_lib.ASSETS / scene_lib.SCENES["static"].file))
   # The placement scene.py gives the compiled static model.
   pedestal = spec.body("pedestal")
   pedestal.pos = m0.body_pos[m0.body("pedestal").id]

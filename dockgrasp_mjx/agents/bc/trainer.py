@@ -22,6 +22,7 @@ import optax
 from flax import struct
 
 from dockgrasp_mjx import config
+from dockgrasp_mjx.agents import training_state
 from dockgrasp_mjx.agents.sac import losses, networks, replay as replay_lib
 from dockgrasp_mjx.envs import registry
 
@@ -37,9 +38,11 @@ class BCState:
 
 
 @struct.dataclass
-class TrainerState:
+class TrainerState(training_state.TrainingState):
   """The full training state (what a checkpoint holds): the learner, the demonstrations (a ring
   buffer whose `action` is the expert's label), the run's key and counters."""
+
+  LEARNER = "bc"
 
   bc: BCState
   replay: replay_lib.Replay
@@ -47,37 +50,12 @@ class TrainerState:
   env_steps: jax.Array
   epoch: jax.Array
 
-  def payload(self, with_replay: bool) -> dict:
-    out = {"bc": self.bc, "key": self.key, "env_steps": self.env_steps, "epoch": self.epoch}
-    if with_replay:
-      out["replay"] = self.replay
-    return out
-
-  def restored(self, got: dict) -> TrainerState:
-    ts = self.replace(bc=got["bc"])
-    if "epoch" in got:
-      ts = ts.replace(key=got["key"], env_steps=got["env_steps"], epoch=got["epoch"])
-    return ts.replace(replay=got["replay"]) if "replay" in got else ts
-
-  def networks_payload(self) -> dict:
-    return {"bc": self.bc}
-
   def learned_from(self, got: TrainerState) -> TrainerState:
     """This fresh state with `got`'s learner, keeping this state's learning rate."""
     opt = got.bc.opt
     lr = self.bc.opt.hyperparams["learning_rate"]
     opt = opt._replace(hyperparams={**opt.hyperparams, "learning_rate": lr})
     return self.replace(bc=got.bc.replace(opt=opt))
-
-  def with_policy_params(self, params) -> TrainerState:
-    actor, normalizer = params
-    return self.replace(bc=self.bc.replace(actor=actor, normalizer=normalizer))
-
-  def grad_steps(self) -> jax.Array:
-    return self.bc.grad_steps
-
-  def policy_params(self):
-    return (self.bc.actor, self.bc.normalizer)
 
 
 def usable_devices(cfg: config.TrainConfig, members: int | None = None) -> list:

@@ -42,14 +42,15 @@ from flax import struct
 from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
 
 from dockgrasp_mjx import config
+from dockgrasp_mjx.agents import training_state
 from dockgrasp_mjx.agents.sac import losses, replay as replay_lib
 from dockgrasp_mjx.envs import registry
 from dockgrasp_mjx.physics import randomization
 
 
 @struct.dataclass
-class TrainerState:
-  """The full training state (what a checkpoint holds).
+class TrainerState(training_state.TrainingState):
+  """The full training state (what a checkpoint holds; its interface: training_state.py).
 
   Attributes:
     sac: networks, optimisers, temperature, hyperparameters, normaliser, gradient-step counter.
@@ -59,31 +60,13 @@ class TrainerState:
     epoch: epochs completed.
   """
 
+  LEARNER = "sac"
+
   sac: losses.SACState
   replay: replay_lib.Replay
   key: jax.Array
   env_steps: jax.Array
   epoch: jax.Array
-
-  def payload(self, with_replay: bool) -> dict:
-    """What a checkpoint stores (run/checkpoints.py), the replay only `with_replay`."""
-    out = {"sac": self.sac, "key": self.key, "env_steps": self.env_steps, "epoch": self.epoch}
-    if with_replay:
-      out["replay"] = self.replay
-    return out
-
-  def restored(self, got: dict) -> TrainerState:
-    """This state with what a checkpoint's payload holds (payload or networks_payload: the
-    parts `got` lacks stay this state's)."""
-    ts = self.replace(sac=got["sac"])
-    if "epoch" in got:
-      ts = ts.replace(key=got["key"], env_steps=got["env_steps"], epoch=got["epoch"])
-    return ts.replace(replay=got["replay"]) if "replay" in got else ts
-
-  def networks_payload(self) -> dict:
-    """The part of the payload another run starts from (--init-from): networks, temperature,
-    optimisers, normaliser."""
-    return {"sac": self.sac}
 
   def learned_from(self, got: TrainerState) -> TrainerState:
     """This fresh state with the SAC state (networks, temperature, normaliser, optimiser moments)
@@ -103,19 +86,6 @@ class TrainerState:
       alpha_opt=keep_lr(g.alpha_opt, f.alpha_opt),
     )
     return self.replace(sac=sac)
-
-  def with_policy_params(self, params) -> TrainerState:
-    """This state with `params` = (actor, normaliser) of an exported policy (another agent's)."""
-    actor, normalizer = params
-    return self.replace(sac=self.sac.replace(actor=actor, normalizer=normalizer))
-
-  def grad_steps(self) -> jax.Array:
-    """Gradient steps taken (one per member of a sweep)."""
-    return self.sac.grad_steps
-
-  def policy_params(self):
-    """The deterministic policy's params: (actor params, observation normaliser)."""
-    return (self.sac.actor, self.sac.normalizer)
 
 
 class Trainer:
