@@ -68,6 +68,7 @@ def test_wheel_holds_the_scenes_and_the_shipped_policies(wheel):
     "scene_dock.xml",
     "oberon7.xml",
     "usv.xml",
+    "usv_hull.xml",
     "cube.xml",
     "common.xml",
     "contacts.xml",
