@@ -1,5 +1,7 @@
 """studies/hold_duration.py: the table of success at the end per episode length."""
 
+import pathlib
+
 import pytest
 
 from dockgrasp_mjx.studies import hold_duration as hd
@@ -40,6 +42,7 @@ def test_main_writes_the_rows_table_and_figure(tmp_path):
   hd.main(["--episodes", "2", "--seconds", "1", "2", "--sea-states", "0", "--out", str(out)])
   rows = [line for line in (out / "hold_duration.jsonl").read_text().splitlines() if line]
   assert len(rows) == 2 * 2  # policy and scripted at two lengths
+  assert (out / "eval_1s.json").exists() and (out / "eval_2s.json").exists()
   assert (out / "hold_duration.png").stat().st_size > 0
   assert "| policy | 0 |" in (out / "hold_duration.md").read_text()
 
@@ -63,3 +66,34 @@ def test_plot_takes_rates_of_zero_and_one(tmp_path):
   ]
   hold_duration.plot(rows, tmp_path / "h.png")
   assert (tmp_path / "h.png").stat().st_size > 1000
+
+
+def test_a_length_cut_short_keeps_the_lengths_done(tmp_path, monkeypatch):
+  """Ctrl-C or SIGTERM in the second length: the first one's rows, table and figure are written,
+  and the study exits with the evaluation's code."""
+  import json
+
+  from dockgrasp_mjx.cli import eval as eval_cli
+  from dockgrasp_mjx.signals import INTERRUPTED
+
+  calls = []
+
+  def fake_eval(cmd):
+    calls.append(cmd)
+    if len(calls) == 2:
+      return INTERRUPTED
+    rows = [
+      {"agent": a, "sea_state": 0, "episodes": 4, "success_rate": 1.0, "success_ci95": [0.5, 1.0]}
+      for a in ("policy", "scripted")
+    ]
+    js = cmd[cmd.index("--json") + 1]
+    pathlib.Path(js).write_text(json.dumps({"rows": rows, "device": "cpu", "policy": "p"}))
+    return 0
+
+  monkeypatch.setattr(eval_cli, "main", fake_eval)
+  out = tmp_path / "hold"
+  code = hd.main(["--episodes", "4", "--seconds", "1", "2", "--sea-states", "0", "--out", str(out)])
+  assert code == INTERRUPTED and len(calls) == 2
+  rows = [line for line in (out / "hold_duration.jsonl").read_text().splitlines() if line]
+  assert len(rows) == 2 and all(json.loads(r)["seconds"] == 1.0 for r in rows)
+  assert "| policy | 0 | 1.000 [0.50, 1.00] |" in (out / "hold_duration.md").read_text()

@@ -5,8 +5,11 @@ grows; one that agrees with Coulomb keeps them (docs/physics_validation.md#a-hol
 
   dockgrasp study hold_duration --episodes 256 --out docs/data/hold_duration
 
-Writes hold_duration.jsonl (one row per agent, sea state and length: success, 95% interval,
-device, versions, commit), hold_duration.md (the table) and hold_duration.png into --out.
+Writes into --out each length's evaluation as it finishes (eval_<L>s.json, the rows of `dockgrasp
+eval policy --json`; eval_<L>s.partial.json for a length cut short by Ctrl-C or SIGTERM), and at
+the end, or after the lengths done when one is cut short, hold_duration.jsonl (one row per agent,
+sea state and length: success, 95% interval, device, versions, commit), hold_duration.md (the
+table) and hold_duration.png.
 Extra arguments after `--` go to every `dockgrasp eval policy` call (e.g. `-- --checkpoint DIR`).
 """
 
@@ -16,7 +19,6 @@ import argparse
 import json
 import pathlib
 import sys
-import tempfile
 import time
 
 from dockgrasp_mjx.studies import report
@@ -98,39 +100,46 @@ def main(argv: list[str] | None = None) -> int:
   from dockgrasp_mjx.cli import eval as eval_cli  # noqa: PLC0415 (sets XLA flags before jax)
 
   rows: list[dict] = []
-  with tempfile.TemporaryDirectory() as tmp:
-    for s in args.seconds:
-      t0 = time.perf_counter()
-      js = pathlib.Path(tmp) / f"s{s:g}.json"
-      cmd = ["policy", "--episodes", str(args.episodes), "--seconds", f"{s:g}", "--no-static"]
-      cmd += ["--sea-states", *map(str, args.sea_states), "--json", str(js), *extra]
-      code = eval_cli.main(cmd)
-      if code != 0:
-        raise SystemExit(f"dockgrasp eval {' '.join(cmd)} exited {code}")
-      result = json.loads(js.read_text())
-      dev = {"device": result["device"], "cpu_count": report.cpu_count()}
-      for r in result["rows"]:
-        rows.append(
-          {
-            **report.row_head("hold_duration", dev, command),
-            "agent": r["agent"],
-            "sea_state": r["sea_state"],
-            "wave_model": r.get("wave_model"),
-            "seconds": s,
-            "episodes": r["episodes"],
-            "success_rate": r["success_rate"],
-            "success_ci95": r["success_ci95"],
-            "success_within_rate": r.get("success_within_rate"),
-            "policy": result["policy"],
-            "solver": {k: v for k, v in r.items() if k.startswith("solver_")},
-            "wall_s": round(time.perf_counter() - t0, 1),
-          }
-        )
-  report.append_jsonl(out / "hold_duration.jsonl", rows)
-  (out / "hold_duration.md").write_text(table(rows, tuple(args.seconds)))
-  plot(rows, out / "hold_duration.png")
+  for s in args.seconds:
+    t0 = time.perf_counter()
+    js = out / f"eval_{s:g}s.json"
+    cmd = ["policy", "--episodes", str(args.episodes), "--seconds", f"{s:g}", "--no-static"]
+    cmd += ["--sea-states", *map(str, args.sea_states), "--json", str(js), *extra]
+    code = eval_cli.main(cmd)
+    if code != 0:  # the lengths done stay written; this one's partial file is eval's
+      if rows:
+        write_outputs(rows, out, tuple(dict.fromkeys(r["seconds"] for r in rows)))
+      print(f"dockgrasp eval {' '.join(cmd)} exited {code}", file=sys.stderr)
+      return code
+    result = json.loads(js.read_text())
+    dev = {"device": result["device"], "cpu_count": report.cpu_count()}
+    for r in result["rows"]:
+      rows.append(
+        {
+          **report.row_head("hold_duration", dev, command),
+          "agent": r["agent"],
+          "sea_state": r["sea_state"],
+          "wave_model": r.get("wave_model"),
+          "seconds": s,
+          "episodes": r["episodes"],
+          "success_rate": r["success_rate"],
+          "success_ci95": r["success_ci95"],
+          "success_within_rate": r.get("success_within_rate"),
+          "policy": result["policy"],
+          "solver": {k: v for k, v in r.items() if k.startswith("solver_")},
+          "wall_s": round(time.perf_counter() - t0, 1),
+        }
+      )
+  write_outputs(rows, out, tuple(args.seconds))
   print(table(rows, tuple(args.seconds)))
   return 0
+
+
+def write_outputs(rows: list[dict], out: pathlib.Path, seconds: tuple[float, ...]) -> None:
+  """hold_duration.jsonl (appended), .md and .png of `rows` (lengths `seconds`) into `out`."""
+  report.append_jsonl(out / "hold_duration.jsonl", rows)
+  (out / "hold_duration.md").write_text(table(rows, seconds))
+  plot(rows, out / "hold_duration.png")
 
 
 if __name__ == "__main__":
