@@ -81,20 +81,20 @@ SEEDS_LINKED = {
   "scripted": "scripted baseline",
 }
 
+HEADLINE = {
+  "wave_sac_cpu_randomized": "default SAC",
+  "static_sac_cpu": "static-scene SAC",
+  "scripted": "scripted baseline",
+}
+
 TABLES = {
   # README: the default policy, the paper's experiment (the static-scene policy) and the scripted
   # baseline on the same episodes.
   "headline": {
     "kind": "comparison",
     "files": [
-      {
-        "path": D + "quickstart/policies_64.json",
-        "rename": {
-          "wave_sac_cpu_randomized": "default SAC",
-          "static_sac_cpu": "static-scene SAC",
-          "scripted": "scripted baseline",
-        },
-      },
+      {"path": D + "headline_h100_1000/policies_1000.partial.json", "rename": HEADLINE},
+      {"path": D + "headline_h100_1000/scripted_1000.json", "rename": HEADLINE},
     ],
     "agents": ["default SAC", "static-scene SAC", "scripted baseline"],
     "where": {"scene": "dock", "wave_model": "mbzirc"},
@@ -109,6 +109,17 @@ TABLES = {
   "robustness_256_scripted": {
     "kind": "robustness",
     "file": D + "robustness_h100_256/robustness_scripted.json",
+  },
+  # docs/scene_parameters.md: the model of 0.11 (one H100, 256 episodes per cell); the policies'
+  # run stopped at its time limit after 7 of the 23 cells
+  "robustness_linked_policies": {
+    "kind": "robustness",
+    "file": D + "robustness_linked_h100_256/robustness_policies.partial.json",
+    "partial": True,
+  },
+  "robustness_linked_scripted": {
+    "kind": "robustness",
+    "file": D + "robustness_linked_h100_256/robustness_scripted.json",
   },
   # docs/paper_reproduction.md: the model of 0.11 (linked pads, the Coulomb contact), one H200
   "paper_linked_h200": {
@@ -592,7 +603,8 @@ def robustness(spec: dict) -> str:
   """The tables of an `eval.py robustness --json` file (one parameter's with "parameter")."""
   path = ROOT / spec["file"]
   data = json.loads(path.read_text())
-  if data.get("complete") is not True or "defaults" not in data:
+  partial = spec.get("partial", False)  # the cells an interrupted run finished, said so in the page
+  if (data.get("complete") is not True and not partial) or "defaults" not in data:
     raise RuntimeError(
       f"{spec['file']}: not a complete `eval.py robustness --json` file (interrupted runs write "
       'NAME.partial.json with "complete": false); run the command again to its end'

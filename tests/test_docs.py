@@ -31,7 +31,7 @@ def test_readme_is_short_and_starts_with_the_two_command_quickstart():
   assert len(text.splitlines()) <= 150
   quick = text.split("## Quickstart", 1)[1].split("```bash\n", 1)[1].split("```", 1)[0]
   assert quick.splitlines() == [
-    "pip install . && dockgrasp eval policy --episodes 200",
+    "pip install . && dockgrasp eval policy --episodes 64",
     'pip install -e ".[test]" && python -m pytest',
   ]
   ci = (REPO / ".ci" / "run").read_text()
