@@ -610,3 +610,5 @@ def test_scene_table_errors_name_the_fix():
   with pytest.raises(ValueError, match="needs a floating scene such as 'dock'"):
     scene.check(config.SimConfig(scene="static", randomize=rnd))
   scene.check(config.SimConfig(scene="dock", randomize=rnd))  # no error
+  with pytest.raises(ValueError, match=r"unknown scene 'nope'"):
+    scene.check(config.SimConfig(scene="nope"))

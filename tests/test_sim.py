@@ -297,9 +297,11 @@ def test_batched_reset_and_step(sims, rollout, home_ctrl):
 def test_config_validation():
   config.SimConfig().validate()
   config.SimConfig(scene="static", sim_dt=0.004).validate()
-  with pytest.raises(ValueError) as e:
-    config.SimConfig(scene="boat").validate()
+  with pytest.raises(ValueError) as e:  # the scene table's check (EnvSpec.validate calls it)
+    scene_lib.check(config.SimConfig(scene="boat"))
   assert "static" in str(e.value) and "dock" in str(e.value)
+  with pytest.raises(ValueError, match="scene must name a scene"):
+    config.SimConfig(scene="").validate()
   with pytest.raises(ValueError, match="static"):
     sim_lib.Sim(config.SimConfig(scene="boat"))
   for dt in (0.01, 0.0, -0.001):

@@ -84,7 +84,8 @@ def get(name: str) -> SceneFile:
 def check(sim) -> None:
   """The checks of a config.SimConfig against the scene table: its scene is registered and
   randomised seas or currents only where the scene floats; ValueError with one line."""
-  if sim.randomize.active and not get(sim.scene).floating:
+  floating = get(sim.scene).floating  # an unknown name raises here
+  if sim.randomize.active and not floating:
     raise ValueError(
       f"randomize (sea states / current) needs a floating scene such as 'dock'; the "
       f"{sim.scene} scene has no waves or hull"
