@@ -22,8 +22,12 @@ class TrainingState:
 
   def payload(self, with_replay: bool) -> dict:
     """What a checkpoint stores (run/checkpoints.py), the replay only `with_replay`."""
-    out = {self.LEARNER: self.learner, "key": self.key, "env_steps": self.env_steps}
-    out["epoch"] = self.epoch
+    out = {
+      self.LEARNER: self.learner,
+      "key": self.key,
+      "env_steps": self.env_steps,
+      "epoch": self.epoch,
+    }
     if with_replay:
       out["replay"] = self.replay
     return out

@@ -312,16 +312,9 @@ def _calm_base(file: str) -> _CalmBase:
 def _build(name: str) -> Scene:
   spec = get(name)
   calm = _calm_base(spec.file if spec.floating else get(spec.base_from).file)
-  chain, home_q, eq, base_pos, task_rot = (
-    calm.chain,
-    calm.home_q,
-    calm.equilibrium,
-    calm.base_pos,
-    TASK_ROT,
-  )
-  mdock = calm.m
+  base_pos = calm.base_pos
   if spec.floating:
-    m = copy.copy(mdock)  # the cached calm model stays as its fixed-base scenes read it
+    m = copy.copy(calm.m)  # the cached calm model stays as its fixed-base scenes read it
   else:
     m = mujoco.MjModel.from_xml_path(str(ASSETS / spec.file))
     m.body_pos[m.body("pedestal").id] = base_pos
@@ -334,25 +327,25 @@ def _build(name: str) -> Scene:
   cube_j = m.joint("cube")
   half = float(m.geom_size[m.geom("cube").id][2])
   cube_task = np.array([HOME_GRASP_TASK[0], 0.0, support_z_task + half - CUBE_START_PENETRATION_M])
-  m.qpos0[cube_j.qposadr[0] : cube_j.qposadr[0] + 3] = base_pos + task_rot @ cube_task
+  m.qpos0[cube_j.qposadr[0] : cube_j.qposadr[0] + 3] = base_pos + TASK_ROT @ cube_task
   m.qpos0[cube_j.qposadr[0] + 3 : cube_j.qposadr[0] + 7] = [1, 0, 0, 0]
 
   home_qpos = m.qpos0.copy()
-  _set_arm(m, home_qpos, home_q)
+  _set_arm(m, home_qpos, calm.home_q)
 
   floating = spec.floating
   arm_qpos = np.array([m.joint(j).qposadr[0] for j in kinematics.ARM_JOINTS])
   return Scene(
     name=name,
     m=m,
-    chain=chain,
+    chain=calm.chain,
     task_pos=base_pos,
-    task_rot=task_rot,
+    task_rot=TASK_ROT,
     support_z_task=support_z_task,
     cube_half_m=half,
-    home_q=home_q,
+    home_q=calm.home_q,
     home_qpos=home_qpos,
-    equilibrium=eq,
+    equilibrium=calm.equilibrium,
     hull_body=m.body("hull").id if floating else -1,
     hull_qpos=int(m.joint("hull").qposadr[0]) if floating else -1,
     hull_dof=int(m.joint("hull").dofadr[0]) if floating else -1,
@@ -370,7 +363,7 @@ def _build(name: str) -> Scene:
       g: m.geom(g).id
       for g in ("pad_left", "pad_right", "palm", "cube", "support", "tip_left", "tip_right")
     },
-    floating_mass=float(mdock.body_subtreemass[mdock.body("hull").id]),
+    floating_mass=float(calm.m.body_subtreemass[calm.m.body("hull").id]),
   )
 
 
