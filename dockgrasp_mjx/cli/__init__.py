@@ -104,7 +104,6 @@ def envs_main(argv: list[str] | None = None) -> int:
   if argv and argv[0] not in ("-h", "--help"):
     print(f"error: `dockgrasp envs` takes no arguments, got {' '.join(argv)}", file=sys.stderr)
     return 2
-  from dockgrasp_mjx import config
   from dockgrasp_mjx.envs import registry
 
   if argv:
@@ -116,7 +115,7 @@ def envs_main(argv: list[str] | None = None) -> int:
     except Exception as e:  # noqa: BLE001 - a broken plug-in is listed, not fatal
       print(f"{name:12s} (cannot be loaded: {str(e).splitlines()[0]})")
       continue
-    cfg = config.EnvConfig(name=name)
+    cfg = registry.config_for(name)
     default = " (default)" if name == registry.DEFAULT else ""
     print(f"{name}{default}: {spec.summary}")
     scenes = ", ".join(f"{k} = {v}" for k, v in spec.scenes.items())

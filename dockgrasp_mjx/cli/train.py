@@ -86,12 +86,21 @@ def _env_name(first: argparse.Namespace) -> str | None:
   return first.env
 
 
+def _preset(scale: str, conditions: str | None, first: argparse.Namespace) -> config.TrainConfig:
+  """The preset's TrainConfig for the --env of `first`, its episodes raised to that
+  environment's least length (registry.config_for)."""
+  from dockgrasp_mjx.envs import registry
+
+  cfg = presets.train_preset(scale, conditions, _env_name(first))
+  return dataclasses.replace(cfg, env=registry.config_for(cfg.env.name, cfg.env))
+
+
 def config_of(argv: list[str]) -> config.TrainConfig:
   """The TrainConfig that `dockgrasp train ARGV` (no --resume) trains, parsed as `_main` parses
   it and not validated; a parse error raises SystemExit(2) after its `error: ...` line."""
   first = _first_pass(argv)
   removed.check(argv, "train")
-  base = presets.train_preset(first.preset, first.conditions, _env_name(first))
+  base = _preset(first.preset, first.conditions, first)
   default = Train(cfg=base, run=RunOptions(preset=first.preset, conditions=first.conditions))
   return parsing.parse(Train, _without_env(argv), prog="dockgrasp train", default=default).cfg
 
@@ -170,7 +179,7 @@ def _main(argv: list[str], sweep: bool) -> int:
       scale, conditions = "(saved run)", "(saved run)"
     else:
       scale, conditions = presets.resolve(first.preset, first.conditions)
-      base = presets.train_preset(scale, conditions, _env_name(first))
+      base = _preset(scale, conditions, first)
   except (ValueError, FileNotFoundError) as e:
     print(f"error: {e}", file=sys.stderr)
     return 2

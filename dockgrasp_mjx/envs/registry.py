@@ -50,6 +50,11 @@ class EnvSpec:
       in target's (starting a run with more observation fields from one with fewer); None: the
       observation has no variants.
     timed: policy -> that policy started when a privileged oracle would start (None: no oracle).
+    legend: what "success at the end" means, for the tables' legend (a format string;
+      {lift:g}: the success lift, cm).
+    paper: its evaluation rows are the paper's task (the paper's rates go beside them).
+    horizon: the least episode length the task needs, control steps (its scripted baseline's
+      measured time with a margin); `config_for` raises a config's horizon to it (0: none).
   """
 
   name: str
@@ -63,6 +68,9 @@ class EnvSpec:
   baselines: Mapping[str, Callable[[], Callable]] = dataclasses.field(default_factory=dict)
   observation_index: Callable[[config.EnvConfig, config.EnvConfig], Any] | None = None
   timed: Callable[[Callable], Callable] | None = None
+  legend: str = "success at the last step"
+  paper: bool = False
+  horizon: int = 0
 
   def validate(self, cfg: config.EnvConfig) -> None:
     """The checks of `cfg` against this environment, once, before one is built: its scene is
@@ -95,6 +103,13 @@ _ENVS = plugins.Registry(
   "dockgrasp envs",
 )
 register, unregister, names, get = _ENVS.register, _ENVS.unregister, _ENVS.names, _ENVS.get
+
+
+def config_for(name: str, cfg: config.EnvConfig = config.EnvConfig()) -> config.EnvConfig:
+  """`cfg` as environment `name`'s: its name set and its horizon raised to the environment's
+  least (EnvSpec.horizon), as a preset or `eval scripted --env NAME` builds it."""
+  spec = get(name)
+  return dataclasses.replace(cfg, name=name, horizon=max(cfg.horizon, spec.horizon))
 
 
 def of(cfg: config.EnvConfig) -> EnvSpec:

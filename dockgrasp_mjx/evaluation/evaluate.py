@@ -114,6 +114,8 @@ def condition_fields(env: config.EnvConfig, wave_model: str | None = None) -> di
     "buoyancy_samples": h.samples(wave_model or w.model),
     "speed_scale": env.speed_scale,
   }
+  if env.name != registry.DEFAULT:  # rows of the default environment stay as they were
+    out["env"] = env.name
   if h.current_speed and not h.current_random_direction and h.current_direction_rad:
     out["current_direction_rad"] = h.current_direction_rad
   if not w.random_direction and w.mean_direction_rad:

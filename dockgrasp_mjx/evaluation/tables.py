@@ -26,11 +26,16 @@ import math
 from dockgrasp_mjx import config
 from dockgrasp_mjx.evaluation import rollouts
 
-# What the two success rates of a row mean (rollouts.summarize), for a table's legend.
-LEGEND = (
-  "at the end: grasped and >= {lift:g} cm above the support at the last step; "
-  "within: at some step (the paper's criterion)"
-)
+# What the two success rates of a row mean (rollouts.summarize), for a table's legend: "at the
+# end" as the rows' environment defines it (EnvSpec.legend).
+LEGEND = "at the end: {end}; within: at some step{paper}"
+
+
+def _env_spec(row: dict):
+  """The registered environment of an evaluation row (rows name a non-default one)."""
+  from dockgrasp_mjx.envs import registry
+
+  return registry.get(row.get("env", registry.DEFAULT))
 
 
 def num(x, digits: int = 3) -> str:
@@ -58,7 +63,7 @@ def _grasp_time(r: dict) -> str:
 
 def paper_cell(r: dict) -> str:
   """The paper's success rate for row r's condition, formatted ("" for another scene or none)."""
-  if any(k.startswith("scene_") for k in r):  # another cube or dock height: not the paper's task
+  if any(k.startswith("scene_") for k in r) or not _env_spec(r).paper:  # not the paper's task
     return ""
   paper = rollouts.paper_success(r.get("scene", "dock"), r.get("wave_model", ""), r["sea_state"])
   return "" if paper is None else num(paper)
@@ -298,9 +303,12 @@ def console_table(rows: list[dict], legend: bool = True, lift_m: float = 0.20) -
       first = False
   lines = _aligned([list(h) for h in zip(*head)] + body)
   n = f"{counts[0]} episodes" if len(counts) == 1 else "n episodes"
-  lines.append(f"{n} per condition and agent; paper: the paper's success over 15 trials")
+  spec = _env_spec(rows[0])
+  paper = "; paper: the paper's success over 15 trials" if spec.paper else ""
+  lines.append(f"{n} per condition and agent{paper}")
   if legend:
-    lines.append(LEGEND.format(lift=100 * lift_m))
+    end = spec.legend.format(lift=100 * lift_m)
+    lines.append(LEGEND.format(end=end, paper=" (the paper's criterion)" if spec.paper else ""))
   return "\n".join(lines)
 
 

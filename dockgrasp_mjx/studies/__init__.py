@@ -15,6 +15,7 @@ STUDIES: dict[str, str] = {
   "hold_duration": "success at the end of 30 / 60 / 120 s dock episodes, policy and scripted",
   "hull_response": "buoyancy convergence: the hull's RAO in regular waves per buoyancy points",
   "reachability": "the share of each episode in which the grasp and hold poses are reachable",
+  "reach_maps": "where the arm reaches with a top grasp in calm water, at three heights",
   "final_eval_seeding": "the training run's final evaluation under its old and new seedings",
   "pad_hinge": "fixed against hinged pads: contact points, creep and the scripted grasp (C, MJX)",
 }

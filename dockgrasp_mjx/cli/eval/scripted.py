@@ -64,7 +64,7 @@ def run(args: Scripted) -> int:
     if not args.scripted and not args.oracle and episodes > 0:
       raise ValueError("nothing to evaluate: --no-scripted needs --oracle (the oracle alone)")
     env_spec = registry.get(args.env)
-    base = args.overrides.apply(config.EnvConfig(name=args.env))
+    base = args.overrides.apply(registry.config_for(args.env))
     spec = eval_args.eval_spec(base, args.evaluation, episodes=max(episodes, 1))
     spec.validate()
     agents = [ev.Agent("scripted", env_spec.baseline("scripted"))] if args.scripted else []

@@ -17,4 +17,6 @@ SPEC = EnvSpec(
   baselines={"scripted": scripted.policy, "oracle": oracle.policy},
   observation_index=env.observation_index,
   timed=oracle.timed,
+  legend="grasped and >= {lift:g} cm above the support at the last step",
+  paper=True,
 )
