@@ -67,7 +67,7 @@ def test_no_module_outside_the_env_package_names_its_class():
   """run/, evaluation/, studies/, checkpoints and the CLI reach the grasp env through the
   registry: only envs/grasp/ (its module and its registration) and the module defining it name
   DockGraspEnv."""
-  allowed = {"envs/grasp"}
+  allowed = {"envs/grasp", "envs/stow"}  # the stow task extends the grasp env
   named = sorted(
     str(p.relative_to(PACKAGE))
     for p in PACKAGE.rglob("*.py")

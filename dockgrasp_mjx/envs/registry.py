@@ -98,6 +98,7 @@ _ENVS = plugins.Registry(
   "environment",
   {
     "grasp": "dockgrasp_mjx.envs.grasp",
+    "stow": "dockgrasp_mjx.envs.stow",
   },
   "dockgrasp_mjx.envs",
   "dockgrasp envs",
