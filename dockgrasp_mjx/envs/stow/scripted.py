@@ -9,8 +9,8 @@ re-plans every control step against the moving bin:
   carry    gripped at the carry height: along an arc about the arm base (`arc_step_rad` of
            azimuth per waypoint; a straight line would fold the arm past its shoulder's limit)
            to above the bin's centre; while gripped the
-           gripper turns with its azimuth about the arm base (modulo a quarter turn), which
-           keeps the wrist inside its joint limits over the bin;
+           gripper turns with its azimuth about the arm base (modulo a quarter turn): over the
+           bin the reach maps find the carry height only near that yaw (docs/stow.md);
   lower    gripped above the bin's centre (within `over_xy_m`): down until the cube's bottom is
            `release_m` above the floor;
   release  gripped and low over the bin: open;
