@@ -249,6 +249,10 @@ def test_configs_for_the_env_get_its_episode_length():
 
   cfg = train.config_of(["--preset", "cpu", "--env", "stow"])
   assert cfg.env.name == "stow" and cfg.env.horizon == 200
+  assert cfg.env.sim.scene == "stow_static"  # the preset's "static", this env's of that kind
+  at_sea = train.config_of(["--preset", "cpu", "--conditions", "waves_mbzirc", "--env", "stow"])
+  assert at_sea.env.sim.scene == "stow"
+  registry.get("stow").validate(at_sea.env)
   assert train.config_of(["--preset", "cpu"]).env.horizon == 100
   longer = train.config_of(["--preset", "cpu", "--conditions", "waves_mbzirc_30s", "--env", "stow"])
   assert longer.env.horizon == 300

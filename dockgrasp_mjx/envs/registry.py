@@ -107,9 +107,14 @@ register, unregister, names, get = _ENVS.register, _ENVS.unregister, _ENVS.names
 
 
 def config_for(name: str, cfg: config.EnvConfig = config.EnvConfig()) -> config.EnvConfig:
-  """`cfg` as environment `name`'s: its name set and its horizon raised to the environment's
-  least (EnvSpec.horizon), as a preset or `eval scripted --env NAME` builds it."""
+  """`cfg` as environment `name`'s, as a preset or `eval scripted --env NAME` builds it: its
+  name set, a scene of the default environment's (the presets' "static" / "dock") replaced by
+  this environment's scene of the same kind, and its horizon raised to the environment's least
+  (EnvSpec.horizon)."""
   spec = get(name)
+  kind = {v: k for k, v in get(DEFAULT).scenes.items()}.get(cfg.sim.scene)
+  if kind in spec.scenes:
+    cfg = dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, scene=spec.scenes[kind]))
   return dataclasses.replace(cfg, name=name, horizon=max(cfg.horizon, spec.horizon))
 
 
