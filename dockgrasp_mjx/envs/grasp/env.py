@@ -325,8 +325,9 @@ class DockGraspEnv(brax_base.Env):
     meas = self.measure(ps.data, scene)
     f = self.frame(meas, ps.data)
     zero = jnp.zeros(())
-    metrics = {f"reward/{k}": jnp.zeros(()) for k in rewards.TERMS}
-    metrics.update(success=zero, distance=meas["distance"], lift_m=meas["lift_m"], grasped=zero)
+    _, own = self.outcome(meas)
+    metrics = {k: jnp.zeros_like(v) for k, v in own.items()}
+    metrics.update({k: own[k] for k in self.RESET_METRICS})
     info = {
       "steps": jnp.zeros((), jnp.int32),
       "truncation": zero,
@@ -370,15 +371,14 @@ class DockGraspEnv(brax_base.Env):
     f_new = kinematics.rate_limit(jnp.full(2, f_target), f_prev, self._finger_vmax, cfg.ctrl_dt)
     return d.ctrl.at[s.arm_act].set(q_arm).at[s.finger_act].set(f_new)
 
-  @precision.physics
-  def step(self, state: brax_base.State, action: jax.Array) -> brax_base.State:
-    cfg = self.cfg
-    ps = state.pipeline_state
-    ctrl = self.control(ps.data, action, ps.scene)
-    ps = self.sim.step(ps, ctrl, cfg.n_substeps)
-    meas = self.measure(ps.data, ps.scene)
+  # Metrics a reset records as measured (the others start at zero).
+  RESET_METRICS = ("distance", "lift_m")
+
+  def outcome(self, meas: dict[str, jax.Array]) -> tuple[jax.Array, dict[str, jax.Array]]:
+    """The reward of measurements `meas` and the env's own metrics: each reward term
+    ("reward/<name>"), "success", "grasped", "distance", "lift_m" (and an extending task's)."""
     named = rewards.terms(
-      cfg.reward,
+      self.cfg.reward,
       meas["distance"],
       meas["psi_cube"],
       meas["psi_gripper"],
@@ -386,9 +386,24 @@ class DockGraspEnv(brax_base.Env):
       meas["touch_right"],
       meas["lift_m"],
     )
-    reward = rewards.total(named)
     both = rewards.grasped(meas["touch_left"], meas["touch_right"])
-    success = rewards.is_success(cfg.reward, both, meas["lift_m"]).astype(jnp.float32)
+    own = {f"reward/{k}": v for k, v in named.items()}
+    own.update(
+      success=rewards.is_success(self.cfg.reward, both, meas["lift_m"]).astype(jnp.float32),
+      distance=meas["distance"],
+      lift_m=meas["lift_m"],
+      grasped=both.astype(jnp.float32),
+    )
+    return rewards.total(named), own
+
+  @precision.physics
+  def step(self, state: brax_base.State, action: jax.Array) -> brax_base.State:
+    cfg = self.cfg
+    ps = state.pipeline_state
+    ctrl = self.control(ps.data, action, ps.scene)
+    ps = self.sim.step(ps, ctrl, cfg.n_substeps)
+    meas = self.measure(ps.data, ps.scene)
+    reward, own = self.outcome(meas)
     steps = state.info["steps"] + 1
     finite = jnp.all(jnp.isfinite(ps.data.qpos)) & jnp.all(jnp.isfinite(ps.data.qvel))
     fell = meas["p_cube"][2] < self.support_z(ps.scene) - 0.2
@@ -399,19 +414,12 @@ class DockGraspEnv(brax_base.Env):
     reward = jnp.where(finite, reward, 0.0)
     obs = jnp.concatenate([self.frame(meas, ps.data), state.obs[: self.frame_size * (STACK - 1)]])
     obs = jnp.where(finite, obs, 0.0)
-    own = {f"reward/{k}": v for k, v in named.items()}
-    own.update(
-      success=success,
-      distance=meas["distance"],
-      lift_m=meas["lift_m"],
-      grasped=both.astype(jnp.float32),
-    )
     # Only the env's own keys are overwritten: keys that a wrapper put into metrics or info
     # (brax's EvalWrapper: metrics["reward"], info["eval_metrics"]; EpisodeWrapper and
     # AutoResetWrapper: info["episode_metrics"], ...) survive the step, so the state keeps its
     # pytree structure (the carry of brax's and the rollouts' lax.scan).
     metrics = {**state.metrics, **own}
-    info = dict(state.info, steps=steps, truncation=truncation, success=success)
+    info = dict(state.info, steps=steps, truncation=truncation, success=own["success"])
     return state.replace(
       pipeline_state=ps, obs=obs, reward=reward, done=done, metrics=metrics, info=info
     )

@@ -22,12 +22,10 @@ import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
-from brax.envs import base as brax_base
 
 from dockgrasp_mjx import config
 from dockgrasp_mjx.envs.grasp import env as grasp_env, rewards as grasp_rewards
 from dockgrasp_mjx.envs.stow import rewards
-from dockgrasp_mjx.physics import precision
 
 BIN_FIELDS = (
   ("p_bin", 3),  # the bin floor's centre, task frame, m
@@ -61,11 +59,10 @@ class StowEnv(grasp_env.DockGraspEnv):
     super().__init__(cfg)
     m = self.scene.m
     self._bin_site = m.site("bin").id
-    walls = [m.geom(f"bin_wall_{w}").id for w in ("px", "nx", "py", "ny")]
     # The walls' inner half width from the model (bin.xml): the +x wall's centre minus its half
     # thickness.
-    self.bin_inner_half_m = float(m.geom_pos[walls[0]][0] - m.geom_size[walls[0]][0])
-    self.bin_wall_top_m = float(m.geom_pos[walls[0]][2] + m.geom_size[walls[0]][2])
+    wall = m.geom("bin_wall_px").id
+    self.bin_inner_half_m = float(m.geom_pos[wall][0] - m.geom_size[wall][0])
     self.reward = REWARD
     # The gripper target's box: the grasp task's, widened to hold the bin's calm-water position.
     p_bin0 = self._bin_calm_task()
@@ -130,10 +127,13 @@ class StowEnv(grasp_env.DockGraspEnv):
     )
     return {"grasped": both, "placed": placed, "released": release, "success": success}
 
-  def reward_terms(self, meas: dict[str, jax.Array]) -> dict[str, jax.Array]:
-    """The named reward terms of measurements `meas` (rewards.terms)."""
+  RESET_METRICS = grasp_env.DockGraspEnv.RESET_METRICS + ("bin_distance_m",)
+
+  def outcome(self, meas: dict[str, jax.Array]) -> tuple[jax.Array, dict[str, jax.Array]]:
+    """The staged reward (rewards.terms) and the metrics: the grasp task's keys, with success
+    the stow's, and "placed" and "bin_distance_m"."""
     st = self.stage(meas)
-    return rewards.terms(
+    named = rewards.terms(
       self.cfg.reward,
       self.reward,
       meas["distance"],
@@ -144,11 +144,8 @@ class StowEnv(grasp_env.DockGraspEnv):
       st["released"],
       st["success"],
     )
-
-  def _metrics(self, meas: dict[str, jax.Array]) -> dict[str, jax.Array]:
-    st = self.stage(meas)
-    out = {f"reward/{k}": v for k, v in self.reward_terms(meas).items()}
-    out.update(
+    own = {f"reward/{k}": v for k, v in named.items()}
+    own.update(
       success=st["success"].astype(jnp.float32),
       distance=meas["distance"],
       lift_m=meas["lift_m"],
@@ -156,38 +153,4 @@ class StowEnv(grasp_env.DockGraspEnv):
       placed=st["placed"].astype(jnp.float32),
       bin_distance_m=meas["bin_distance_m"],
     )
-    return out
-
-  @precision.physics
-  def reset(self, rng: jax.Array, difficulty=None, scene=None) -> brax_base.State:
-    state = super().reset(rng, difficulty, scene)
-    ps = state.pipeline_state
-    meas = self.measure(ps.data, ps.scene)
-    metrics = {k: jnp.zeros_like(v) for k, v in self._metrics(meas).items()}
-    metrics.update(distance=meas["distance"], lift_m=meas["lift_m"])
-    metrics.update(bin_distance_m=meas["bin_distance_m"])
-    return state.replace(metrics=metrics)
-
-  @precision.physics
-  def step(self, state: brax_base.State, action: jax.Array) -> brax_base.State:
-    ps = state.pipeline_state
-    ctrl = self.control(ps.data, action, ps.scene)
-    ps = self.sim.step(ps, ctrl, self.cfg.n_substeps)
-    meas = self.measure(ps.data, ps.scene)
-    own = self._metrics(meas)
-    reward = rewards.total({k: own[f"reward/{k}"] for k in rewards.TERMS})
-    steps = state.info["steps"] + 1
-    finite = jnp.all(jnp.isfinite(ps.data.qpos)) & jnp.all(jnp.isfinite(ps.data.qvel))
-    fell = meas["p_cube"][2] < self.support_z(ps.scene) - 0.2
-    terminal = jnp.logical_or(~finite, fell)
-    timeout = steps >= self.cfg.horizon
-    done = jnp.logical_or(terminal, timeout).astype(jnp.float32)
-    truncation = jnp.logical_and(timeout, ~terminal).astype(jnp.float32)
-    reward = jnp.where(finite, reward, 0.0)
-    obs = jnp.concatenate([self.frame(meas, ps.data), state.obs[: self.frame_size * (STACK - 1)]])
-    obs = jnp.where(finite, obs, 0.0)
-    metrics = {**state.metrics, **own}  # a wrapper's keys survive (see the grasp task's step)
-    info = dict(state.info, steps=steps, truncation=truncation, success=own["success"])
-    return state.replace(
-      pipeline_state=ps, obs=obs, reward=reward, done=done, metrics=metrics, info=info
-    )
+    return rewards.total(named), own
