@@ -917,6 +917,23 @@ def from_dict(cls: type, d: dict):
 RESUME_LIMITS = ("max_env_steps", "max_wall_s", "target_success")
 
 
+def load_file(path) -> TrainConfig:
+  """The TrainConfig of a JSON file: a run's config.json or a tune folder's best_config.json
+  (the config under "config"), or a bare `dataclasses.asdict(TrainConfig)`."""
+  import json
+  import pathlib
+
+  path = pathlib.Path(path)
+  if not path.is_file():
+    raise FileNotFoundError(f"--config {path} does not exist; pass a config.json file")
+  try:
+    body = json.loads(path.read_text())
+    body = body.get("config", body) if isinstance(body, dict) else body
+    return from_dict(TrainConfig, body)
+  except (ValueError, KeyError, TypeError, AttributeError) as e:
+    raise ValueError(f"--config {path} is not a dockgrasp_mjx TrainConfig ({e})") from None
+
+
 def load_run(run_dir) -> tuple[TrainConfig, SweepConfig | None]:
   """The TrainConfig (and the SweepConfig of a sweep) saved in a run folder's config.json."""
   import json

@@ -1,4 +1,4 @@
-"""The command line: `dockgrasp train | sweep | eval {policy, scripted, motion, table, robustness}
+"""The command line: `dockgrasp train | sweep | tune | eval {policy, scripted, motion, table, robustness}
 | study NAME | envs`.
 
   dockgrasp train --preset smoke                       # end to end in about a minute, CPU
@@ -7,6 +7,7 @@
   dockgrasp train --preset fast --conditions waves_spectral  # one GPU, wave-aware training
   dockgrasp train --resume runs/cpu --max-env-steps 2000000   # continue a run, train it longer
   dockgrasp sweep --preset cpu --sweep.seeds 0 1 2 --out runs/sweep_cpu
+  dockgrasp tune --preset cpu --space cpu --trials 16   # Optuna, trials vmapped
   dockgrasp eval policy --episodes 200                 # the shipped policy at sea states 0-2
   dockgrasp study --list                               # the physics and grasp studies
   dockgrasp envs                                       # the environments (--env NAME)
@@ -21,10 +22,11 @@ from __future__ import annotations
 
 import sys
 
-USAGE = """usage: dockgrasp [--version] {train,sweep,eval,study,envs} ...
+USAGE = """usage: dockgrasp [--version] {train,sweep,tune,eval,study,envs} ...
 
   train   train SAC on an environment (one run; default: grasp, the paper's)
   sweep   train several seeds / hyperparameters in one vmapped program (the same loop)
+  tune    search hyperparameters with Optuna, trials batched into vmapped programs
   eval    evaluate: policy | scripted | motion | table | robustness
   study   run a physics or grasp study (`dockgrasp study --list`)
   envs    list the environments that --env NAME picks
@@ -47,6 +49,8 @@ def main(argv: list[str] | None = None) -> int:
     return train_main(rest)
   if command == "sweep":
     return sweep_main(rest)
+  if command == "tune":
+    return tune_main(rest)
   if command == "eval":
     return eval_main(rest)
   if command == "study":
@@ -54,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
   if command == "envs":
     return envs_main(rest)
   print(
-    f"error: unknown command {command!r}; valid: train, sweep, eval, study, envs (see "
+    f"error: unknown command {command!r}; valid: train, sweep, tune, eval, study, envs (see "
     "`dockgrasp --help`)",
     file=sys.stderr,
   )
@@ -71,6 +75,12 @@ def sweep_main(argv: list[str] | None = None) -> int:
   from dockgrasp_mjx.cli import train
 
   return train.main(sys.argv[1:] if argv is None else argv, sweep=True)
+
+
+def tune_main(argv: list[str] | None = None) -> int:
+  from dockgrasp_mjx.cli import tune
+
+  return tune.main(sys.argv[1:] if argv is None else argv)
 
 
 def eval_main(argv: list[str] | None = None) -> int:

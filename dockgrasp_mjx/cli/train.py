@@ -25,6 +25,8 @@ class RunOptions:
 
   preset: str = "paper"
   """the scale (paper, fast, cpu, smoke); chosen before the other flags apply (see the list above)"""
+  config: pathlib.Path | None = None
+  """start from the config in this JSON file instead of a preset (a run's config.json, or the best_config.json of `dockgrasp tune`); the other flags apply on top"""
   conditions: str | None = None
   """the seas, currents and randomisation ranges trained in (static, waves_spectral, waves_mbzirc, ...; default static); see the list above"""
   out: pathlib.Path | None = None
@@ -53,9 +55,10 @@ class Sweep(Train):
   sweep: config.SweepConfig = config.SweepConfig()
 
 
-def _first_pass(argv: list[str]) -> argparse.Namespace:
+def first_pass(argv: list[str]) -> argparse.Namespace:
   p = argparse.ArgumentParser(add_help=False)
   p.add_argument("--preset", default="paper")
+  p.add_argument("--config", default=None)
   p.add_argument("--conditions", default=None)
   p.add_argument("--resume", default=None)
   p.add_argument("--env", default=None)
@@ -91,17 +94,29 @@ def _preset(scale: str, conditions: str | None, first: argparse.Namespace) -> co
   environment's least length (registry.config_for)."""
   from dockgrasp_mjx.envs import registry
 
+  if first.config is not None:
+    if first.conditions is not None or first.env is not None:
+      raise ValueError(
+        "--config gives the whole config, its environment and conditions included; leave out "
+        "--conditions and --env (set single fields with their flags)"
+      )
+    return config.load_file(first.config)
   cfg = presets.train_preset(scale, conditions, _env_name(first))
   return dataclasses.replace(cfg, env=registry.config_for(cfg.env.name, cfg.env))
+
+
+def _run_options(first: argparse.Namespace) -> RunOptions:
+  config_file = None if first.config is None else pathlib.Path(first.config)
+  return RunOptions(preset=first.preset, conditions=first.conditions, config=config_file)
 
 
 def config_of(argv: list[str]) -> config.TrainConfig:
   """The TrainConfig that `dockgrasp train ARGV` (no --resume) trains, parsed as `_main` parses
   it and not validated; a parse error raises SystemExit(2) after its `error: ...` line."""
-  first = _first_pass(argv)
+  first = first_pass(argv)
   removed.check(argv, "train")
   base = _preset(first.preset, first.conditions, first)
-  default = Train(cfg=base, run=RunOptions(preset=first.preset, conditions=first.conditions))
+  default = Train(cfg=base, run=_run_options(first))
   return parsing.parse(Train, _without_env(argv), prog="dockgrasp train", default=default).cfg
 
 
@@ -136,7 +151,7 @@ def _check_resumable(run_dir: pathlib.Path, name: str) -> None:
     )
 
 
-def _flags(message: str, sweep: bool) -> str:
+def flag_names(message: str, sweep: bool) -> str:
   """A validation message with its config field names spelled as the flags of --help."""
   message = parsing.with_flags(message, config.TrainConfig)
   return parsing.with_flags(message, config.SweepConfig, "sweep.") if sweep else message
@@ -162,7 +177,7 @@ def _main(argv: list[str], sweep: bool) -> int:
   xla_flags.set_cpu_flags()  # before jax is imported: MJX on XLA:CPU 0.10 is ~100x faster
   xla_flags.set_compile_cache()  # XLA programs kept on disk: a later run skips their compile
   name = "sweep" if sweep else "train"
-  first = _first_pass(argv)
+  first = first_pass(argv)
   saved_sweep = None
   try:
     removed.check(argv, name)
@@ -183,7 +198,7 @@ def _main(argv: list[str], sweep: bool) -> int:
   except (ValueError, FileNotFoundError) as e:
     print(f"error: {e}", file=sys.stderr)
     return 2
-  run = RunOptions(preset=first.preset, conditions=first.conditions)
+  run = _run_options(first)
   cls = Sweep if sweep else Train
   default = cls(cfg=base, run=run)
   if sweep:
@@ -191,6 +206,8 @@ def _main(argv: list[str], sweep: bool) -> int:
   source = (
     f"the run in {first.resume}"
     if first.resume is not None
+    else f"--config {first.config}"
+    if first.config is not None
     else f"--preset {scale} --conditions {conditions}"
   )
   other = (
@@ -232,7 +249,7 @@ def _main(argv: list[str], sweep: bool) -> int:
       if sweep:
         args.sweep.validate(args.cfg.sac)
   except ValueError as e:
-    print(f"error: {_flags(str(e), sweep)}", file=sys.stderr)
+    print(f"error: {flag_names(str(e), sweep)}", file=sys.stderr)
     return 2
   from dockgrasp_mjx.run import distributed, loop  # jax is imported from here on
 
@@ -246,13 +263,15 @@ def _main(argv: list[str], sweep: bool) -> int:
       agents.of(args.cfg)  # a registered agent
       registry.of(args.cfg.env).validate(args.cfg.env)
   except ValueError as e:
-    print(f"error: {_flags(str(e), sweep)}", file=sys.stderr)
+    print(f"error: {flag_names(str(e), sweep)}", file=sys.stderr)
     return 2
   command = f"dockgrasp {name} " + shlex.join(argv)
   if args.run.resume is not None:
     out = args.run.resume
   else:
     default_out = scale if conditions == "static" else f"{scale}_{conditions}"
+    if first.config is not None:
+      default_out = pathlib.Path(first.config).stem
     out = args.run.out or pathlib.Path("runs") / (f"sweep_{default_out}" if sweep else default_out)
   try:
     summary = loop.train(

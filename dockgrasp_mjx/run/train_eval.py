@@ -45,13 +45,21 @@ class TrainingEval:
     if tr.members is None:
       succ, *_ = self._rollout(params, keys, None)
       return float(jnp.mean(succ[:, -1]))
+    return np.asarray(self._members_fn()(params, keys))
+
+  def _members_fn(self):
     if self._members is None:
       f = jax.vmap(self.rate, in_axes=(0, None))
-      if len(tr.devices) > 1:
-        mesh = Mesh(np.array(tr.devices), ("g",))
+      if len(self.tr.devices) > 1:
+        mesh = Mesh(np.array(self.tr.devices), ("g",))
         f = jax.shard_map(f, mesh=mesh, in_specs=(P("g"), P()), out_specs=P("g"), check_vma=False)
       self._members = jax.jit(f)
-    return np.asarray(self._members(params, keys))
+    return self._members
+
+  def compile_members(self, ts) -> None:
+    """Compiles a sweep's evaluation ahead (what its first `success` would spend compiling)."""
+    keys = jax.random.split(self.key(0), self.tr.cfg.eval_envs)
+    self._members = self._members_fn().lower(ts.policy_params(), keys).compile()
 
   def rate(self, params, keys: jax.Array) -> jax.Array:
     """Success rate of the deterministic policy with `params` on keys (B, 2), on one device (a
