@@ -186,6 +186,20 @@ def test_best_config_file_trains_as_dockgrasp_train_config(tmp_path):
   assert over.seed == 5 and over.sac.learning_rate == best_lr
 
 
+def test_the_result_of_a_time_study_is_the_best_trial_that_reached_the_target(tmp_path):
+  """A trial short of the target scores a projection (here 700 * 0.95 / 0.9375 = 709) that
+  undercuts one that got there at 780 s; the study's result is the latter."""
+  st = optuna.create_study(storage=study_lib.sqlite_url(tmp_path / "s.db"), direction="minimize")
+  t = objective.Objective("time", 0.95)
+  for cost, best in ((780.0, 1.0), (700.0, 0.9375)):
+    trial = st.ask()
+    trial.suggest_float("x", 0, 1)
+    trial.set_user_attr("reached_target", best >= t.target)
+    st.tell(trial, t.final({"cost_s": cost, "env_steps": 0, "success": best}, best))
+  assert st.best_trial.number == 1 and st.best_trial.value == pytest.approx(709.33, abs=0.01)
+  assert report.best_trial(st).number == 0
+
+
 # -- the command: storage, resume, workers ------------------------------------------------------
 @pytest.fixture(scope="module")
 def cache(tmp_path_factory):

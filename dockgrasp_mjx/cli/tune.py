@@ -172,7 +172,7 @@ def _main(argv: list[str]) -> int:
   written = report.write(st, params, out, url)
   print(report.markdown(report.trial_rows(st, params)))
   if "best_config.json" in written:
-    best = st.best_trial
+    best = report.best_trial(st)
     print(
       f"best: trial {best.number}, {args.objective} {best.value:.4g}, {json.dumps(best.params)}"
     )

@@ -6,8 +6,11 @@
 - `env_steps`: the env steps to that evaluation (minimised).
 
 A `time` / `env_steps` trial that spends its budget short of the target scores its cost
-stretched by how far it fell short, cost * target / max(best success, 0.05): worse than any trial
-that reached the target at that cost, and ordered by how close it came.
+stretched by how far it fell short, cost * target / max(best success, 0.05) (the cost at which
+it would have got there at the same pace): worse than a trial that reached the target at that
+cost, and ordered by how close it came, which the sampler learns from. Such a projection can
+undercut a costlier trial that did reach the target, so the study's result (report.best_trial)
+is the best of the trials that reached it.
 
 Pruners compare intermediate values at equal env steps in the study's direction: `success`
 reports the success, the others 1 - success (lower is better there too).

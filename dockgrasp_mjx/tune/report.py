@@ -28,7 +28,7 @@ def trial_rows(study: optuna.Study, params: list[space.Param]) -> list[dict]:
       {
         "trial": t.number,
         "state": t.state.name.lower(),
-        "value": "" if t.value is None else t.value,
+        "value": t.value if t.state.name == "COMPLETE" else "",  # a pruned one's: its last report
         **{p.name: t.params.get(p.name, "") for p in params},
         "evaluations": len(curve),
         "env_steps": curve[-1][0] if curve else "",
@@ -55,12 +55,24 @@ def markdown(rows: list[dict]) -> str:
   return "\n".join(lines) + "\n"
 
 
-def best_config(study: optuna.Study, params: list[space.Param]) -> config.TrainConfig | None:
-  """The base config with the best complete trial's values (None: no trial complete yet)."""
+def best_trial(study: optuna.Study) -> optuna.trial.FrozenTrial | None:
+  """The best complete trial; of a time / env-steps study (minimised), the best of those that
+  reached the target if any did (a trial short of it scores a projection, objective.py, which
+  may undercut a slower one that got there). None: no trial complete yet."""
   done = [t for t in study.get_trials(deepcopy=False) if t.state.name == "COMPLETE"]
   if not done:
     return None
-  best = study.best_trial
+  if study.direction == optuna.study.StudyDirection.MAXIMIZE:
+    return max(done, key=lambda t: t.value)
+  reached = [t for t in done if t.user_attrs.get("reached_target")]
+  return min(reached or done, key=lambda t: t.value)
+
+
+def best_config(study: optuna.Study, params: list[space.Param]) -> config.TrainConfig | None:
+  """The base config with the best trial's values (best_trial; None: no trial complete yet)."""
+  best = best_trial(study)
+  if best is None:
+    return None
   base = config.from_dict(config.TrainConfig, json.loads(study.user_attrs["base_config"]))
   values = {p.name: p.value(best.params[p.name]) for p in params}
   return space.apply(base, params, values)
@@ -84,12 +96,13 @@ def write(study: optuna.Study, params: list[space.Param], out: pathlib.Path, url
   written["trials.md"] = files.atomic_write(out / "trials.md", markdown(rows))
   cfg = best_config(study, params)
   if cfg is not None:
-    best = study.best_trial
+    best = best_trial(study)
     body = {
       "config": dataclasses.asdict(cfg),
       "study": study.study_name,
       "trial": best.number,
       "value": best.value,
+      "reached_target": bool(best.user_attrs.get("reached_target")),
       "params": best.params,
       "train": f"dockgrasp train --config {out / 'best_config.json'}",
     }
@@ -121,7 +134,7 @@ def _plots(study: optuna.Study, out: pathlib.Path) -> dict:
     fig.set_size_inches(7, 4.5)
     fig.tight_layout()
     tmp = out / (name + ".partial.png")
-    fig.savefig(tmp, dpi=110)
+    fig.savefig(tmp, dpi=110, bbox_inches="tight")
     plt.close(fig)
     tmp.replace(out / name)
     written[name] = out / name
