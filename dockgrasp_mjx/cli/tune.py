@@ -145,7 +145,6 @@ def _main(argv: list[str]) -> int:
     print(f"trials {stale} were left running by a process that is gone: marked failed")
   files.write_json(out / "tune.json", {"command": command, "storage": url, "study": args.study})
   bar = tqdm(total=args.trials, unit="trial", dynamic_ncols=True)
-  bar.update(min(args.trials, study_lib.Tuner(st, base, params, objective).counts()[0]))
 
   def log(line: str) -> None:
     bar.write(line)
@@ -153,6 +152,7 @@ def _main(argv: list[str]) -> int:
     bar.update(max(0, min(args.trials, done) - bar.n))
 
   tuner = study_lib.Tuner(st, base, params, objective, trials_dir=out / "trials", log=log)
+  bar.update(min(args.trials, tuner.counts()[0]))  # the trials finished before this worker
   stop = signals.StopRequest()
   code = 0
   try:

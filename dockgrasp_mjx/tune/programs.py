@@ -66,8 +66,9 @@ class ProgramResult:
   wall_s: float
 
 
-def _replace_member(ts, fresh, i):
-  return jax.tree.map(lambda a, b: a.at[i].set(b), ts, fresh)
+def _replace_members(ts, fresh, idx):
+  """`ts` with the members at indices `idx` taken from the stacked state `fresh`."""
+  return jax.tree.map(lambda a, b: a.at[idx].set(b[idx]), ts, fresh)
 
 
 def run_program(
@@ -93,9 +94,9 @@ def run_program(
   devices = spec.usable_devices(sweep_cfg, k)
   tr = spec.trainer(sweep_cfg, devices=devices, members=k)
   ev = train_eval.TrainingEval(tr)
-  ts = tr.init_members([s.member for s in slots])
-  init_one = jax.jit(tr.init_state)
-  replace = jax.jit(_replace_member)
+  members = [s.member for s in slots]  # each member's (lr, gamma, tau, seed), idle ones' last
+  ts = tr.init_members(members)
+  replace = jax.jit(_replace_members)
   t_c = time.time()
   epoch_fn = signals.run_interruptibly(lambda: tr.epoch.lower(ts).compile())
   signals.run_interruptibly(lambda: ev.compile_members(ts))  # not in the first trials' cost
@@ -126,6 +127,7 @@ def run_program(
       success = np.atleast_1d(np.asarray(success, np.float64))
       eval_s = time.time() - t1
     share = (epoch_s + eval_s) / k
+    replaced = []
     for i, s in enumerate(live):
       if s is None:
         continue
@@ -153,12 +155,11 @@ def run_program(
       live[i] = None
       new = refill() if stop.requested is None else None
       if new is not None:
-        lr, gamma, tau, seed = new.member
-        fresh = init_one(jax.random.PRNGKey(seed), jnp.float32(lr))
-        hyper = fresh.sac.hyper.replace(gamma=jnp.float32(gamma), tau=jnp.float32(tau))
-        fresh = fresh.replace(sac=fresh.sac.replace(hyper=hyper))
-        ts = tr.place(replace(ts, fresh, i))
-        live[i] = new
+        live[i], members[i] = new, new.member
+        replaced.append(i)
+    if replaced:  # the agent's own initial state of the new members (trainer.init_members)
+      fresh = tr.init_members(members)
+      ts = tr.place(replace(ts, fresh, jnp.asarray(replaced)))
     if progress is not None:
       running = sum(s is not None for s in live)
       best = "" if success is None else f", best evaluation {np.max(success):.2f}"

@@ -30,6 +30,7 @@ import time
 import warnings
 
 import optuna
+import sqlalchemy.exc
 
 from dockgrasp_mjx import config, signals
 from dockgrasp_mjx.tune import objective as objective_lib, programs, space
@@ -54,10 +55,12 @@ def storage(url: str) -> optuna.storages.RDBStorage:
   for attempt in range(3):
     try:
       return optuna.storages.RDBStorage(url, engine_kwargs=kwargs)
-    except Exception as e:  # SQLAlchemy's errors: a bad URL, a server that is not there, ...
-      error = e
-      # ... or another worker creating the same tables at this moment: then theirs exist
+    except sqlalchemy.exc.DBAPIError as e:  # the database's own error: a server that is not
+      error = e  # there, or another worker creating the same tables now (then theirs exist)
       time.sleep(1.0 + attempt)
+    except Exception as e:  # noqa: BLE001 - SQLAlchemy's others, e.g. a bad URL: no retry
+      error = e
+      break
   why = " ".join(str(error).split())[:200]
   raise ValueError(f"--storage {url}: cannot open it ({why})") from None
 
@@ -189,8 +192,9 @@ class Tuner:
     self.log = log
     self._base_sampler = study.sampler
     self._trials: dict[int, optuna.Trial] = {}
-    self._best: dict[int, float] = {}
-    self._curves: dict[int, list] = {}
+    self._curves: dict[
+      int, list
+    ] = {}  # per running trial: [env steps, success, cost s] per evaluation
     self.searches_seed = any("seed" in p.fields for p in params)
 
   # -- trials ---------------------------------------------------------------------------------
@@ -216,7 +220,6 @@ class Tuner:
       cfg = dataclasses.replace(cfg, seed=self.base.seed + trial.number)
     cfg.validate(1)
     self._trials[trial.number] = trial
-    self._best[trial.number] = 0.0
     self._curves[trial.number] = []
     return trial, values, cfg
 
@@ -232,14 +235,15 @@ class Tuner:
     """After an evaluation of trial `number`: report it; tell the study when it is done."""
     trial = self._trials[number]
     success = float(row["success"])
-    self._best[number] = max(self._best[number], success)
-    self._curves[number].append([row["env_steps"], round(success, 4), round(row["cost_s"], 1)])
-    trial.set_user_attr("curve", self._curves[number])
+    curve = self._curves[number]
+    curve.append([row["env_steps"], success, round(row["cost_s"], 1)])
+    best = max(c[1] for c in curve)
+    trial.set_user_attr("curve", curve)
     trial.set_user_attr("cost_s", row["cost_s"])
     trial.report(self.objective.intermediate(success), step=int(row["env_steps"]))
     if self.objective.reached(success) or row["last"]:
-      value = self.objective.final(row, self._best[number])
-      trial.set_user_attr("reached_target", self._best[number] >= self.objective.target)
+      value = self.objective.final(row, best)
+      trial.set_user_attr("reached_target", best >= self.objective.target)
       self.study.tell(trial, value)
       self._forget(number)
       return "done"
@@ -251,6 +255,7 @@ class Tuner:
 
   def _forget(self, number: int) -> None:
     self._trials.pop(number, None)
+    self._curves.pop(number, None)
 
   def fail_running(self, reason: str) -> list[int]:
     """Fails this worker's running trials (a stop): returns their numbers."""
@@ -278,11 +283,7 @@ class Tuner:
         break
       k = min(members, free)
       leader, values, cfg = self.ask()
-      fixed = {
-        p.name: (p.labels()[p.choices.index(values[p.name])] if p.choices else values[p.name])
-        for p in self.params
-        if not p.per_member
-      }
+      fixed = {n: space.label(v) for n, v in space.structure(self.params, values).items()}
       slots = [self._slot(leader, cfg)]
       for _ in range(k - 1):
         trial, _, c = self.ask(fixed)
@@ -297,9 +298,7 @@ class Tuner:
         trial, _, c = self.ask(fixed)
         return self._slot(trial, c)
 
-      shape = ", ".join(
-        f"{n}={space.label(values[n])}" for n in space.structure(self.params, values)
-      )
+      shape = ", ".join(f"{n}={v}" for n, v in fixed.items())
       self.log(f"program {n_programs + 1}: {k} members ({shape or 'no structural parameters'})")
       result = programs.run_program(
         dataclasses.replace(cfg, seed=self.base.seed),
